@@ -1,0 +1,306 @@
+//! Flags. Values are taken as text and parsed by the core, so every malformed or out-of-range
+//! value gets the same one-line message that names it.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+
+use crate::dynamics::error::parse_number;
+use crate::dynamics::{ControlMode, Error, Integrator, Method, Result, Setup, SystemKind};
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "lagrange-lab",
+    version,
+    about = "Four Lagrangian-mechanics systems: simulate, analyse, control, render.\nWith no command, opens the interactive window."
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// List the systems with their states, inputs and parameters.
+    Systems {
+        #[arg(long, value_enum, default_value_t = SystemsFormat::Text)]
+        format: SystemsFormat,
+    },
+    /// Simulate a system and print samples of its trajectory.
+    Simulate(SimulateArgs),
+    /// Print the equilibrium picked by the setpoint.
+    Equilibrium(AnalysisArgs),
+    /// Print the linearization (A, B, C, D, eigenvalues) about the equilibrium.
+    Linearize(AnalysisArgs),
+    /// Design an LQR controller about the equilibrium.
+    Lqr(LqrArgs),
+    /// Simulate to a time and render that frame to a PNG, offscreen.
+    Snapshot(SnapshotArgs),
+    /// Simulate and render an animation (GIF, APNG or a numbered PNG sequence), offscreen.
+    Record(RecordArgs),
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum SystemsFormat {
+    Json,
+    Text,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum SimulateFormat {
+    Json,
+    Csv,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum JsonFormat {
+    Json,
+}
+
+/// The system and its parameters, as every command takes them.
+#[derive(Args, Debug, Clone)]
+pub struct SystemArgs {
+    /// pulleys, pendulum, drone or robot (optional with --scenario).
+    pub system: Option<String>,
+    /// A scenario file (TOML); flags override it.
+    #[arg(long, value_name = "FILE", allow_hyphen_values = true)]
+    pub scenario: Option<PathBuf>,
+    /// Set a parameter.
+    #[arg(long = "set", value_name = "NAME=VALUE", allow_hyphen_values = true)]
+    pub set: Vec<String>,
+    /// Pick the equilibrium (pulleys x, drone x_m, robot theta1).
+    #[arg(long, value_name = "NAME=VALUE", allow_hyphen_values = true)]
+    pub setpoint: Vec<String>,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct AnalysisArgs {
+    #[command(flatten)]
+    pub system: SystemArgs,
+    #[arg(long, value_enum, default_value_t = JsonFormat::Json)]
+    pub format: JsonFormat,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct LqrArgs {
+    #[command(flatten)]
+    pub system: SystemArgs,
+    /// Diagonal state weights, in state order (default: the system's).
+    #[arg(long, value_name = "W,W,...", allow_hyphen_values = true)]
+    pub q: Option<String>,
+    /// Diagonal input weights, in input order (default: the system's).
+    #[arg(long, value_name = "W,...", allow_hyphen_values = true)]
+    pub r: Option<String>,
+    #[arg(long, value_enum, default_value_t = JsonFormat::Json)]
+    pub format: JsonFormat,
+}
+
+/// Everything that defines a run.
+#[derive(Args, Debug, Clone)]
+pub struct RunArgs {
+    #[command(flatten)]
+    pub system: SystemArgs,
+    /// Set an initial state value (others take the documented default).
+    #[arg(long, value_name = "NAME=VALUE", allow_hyphen_values = true)]
+    pub init: Vec<String>,
+    /// A constant open-loop input.
+    #[arg(long, value_name = "NAME=VALUE", allow_hyphen_values = true)]
+    pub input: Vec<String>,
+    /// open-loop or lqr.
+    #[arg(long, value_name = "MODE", allow_hyphen_values = true)]
+    pub control: Option<String>,
+    /// Diagonal state weights for LQR, in state order.
+    #[arg(long, value_name = "W,W,...", allow_hyphen_values = true)]
+    pub q: Option<String>,
+    /// Diagonal input weights for LQR, in input order.
+    #[arg(long, value_name = "W,...", allow_hyphen_values = true)]
+    pub r: Option<String>,
+    /// Input saturation |u| <= VALUE.
+    #[arg(long = "u-max", value_name = "VALUE", allow_hyphen_values = true)]
+    pub u_max: Option<String>,
+    /// rk4 or dopri5.
+    #[arg(long, value_name = "METHOD", allow_hyphen_values = true)]
+    pub integrator: Option<String>,
+    /// RK4 step [s].
+    #[arg(long, value_name = "S", allow_hyphen_values = true)]
+    pub dt: Option<String>,
+    /// Relative tolerance of dopri5.
+    #[arg(long, value_name = "R", allow_hyphen_values = true)]
+    pub rtol: Option<String>,
+    /// Absolute tolerance of dopri5.
+    #[arg(long, value_name = "A", allow_hyphen_values = true)]
+    pub atol: Option<String>,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct SimulateArgs {
+    #[command(flatten)]
+    pub run: RunArgs,
+    /// End time [s].
+    #[arg(long = "t-end", value_name = "S", allow_hyphen_values = true)]
+    pub t_end: Option<String>,
+    /// Sample interval [s] (default 0.01, or dt if larger).
+    #[arg(long, value_name = "S", allow_hyphen_values = true)]
+    pub every: Option<String>,
+    #[arg(long, value_enum, default_value_t = SimulateFormat::Json)]
+    pub format: SimulateFormat,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct ImageArgs {
+    /// Output width [px].
+    #[arg(long, value_name = "W", allow_hyphen_values = true)]
+    pub width: Option<String>,
+    /// Output height [px].
+    #[arg(long, value_name = "H", allow_hyphen_values = true)]
+    pub height: Option<String>,
+    /// Include the egui panels as the page shows them.
+    #[arg(long)]
+    pub ui: bool,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct SnapshotArgs {
+    #[command(flatten)]
+    pub run: RunArgs,
+    #[command(flatten)]
+    pub image: ImageArgs,
+    /// Time of the frame [s].
+    #[arg(long, value_name = "SECONDS", allow_hyphen_values = true)]
+    pub t: Option<String>,
+    /// Output PNG.
+    #[arg(long, value_name = "FILE.png", allow_hyphen_values = true)]
+    pub out: PathBuf,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct RecordArgs {
+    #[command(flatten)]
+    pub run: RunArgs,
+    #[command(flatten)]
+    pub image: ImageArgs,
+    /// Length [s].
+    #[arg(long, value_name = "S", allow_hyphen_values = true)]
+    pub duration: Option<String>,
+    /// Frames per second.
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
+    pub fps: Option<String>,
+    /// Output: .gif, .png (APNG) or a folder / pattern for a PNG sequence.
+    #[arg(long, value_name = "FILE", allow_hyphen_values = true)]
+    pub out: PathBuf,
+}
+
+/// `NAME=VALUE` into its parts.
+pub fn split_assignment(flag: &str, text: &str) -> Result<(String, f64)> {
+    let Some((name, value)) = text.split_once('=') else {
+        return Err(Error::Malformed {
+            what: flag.to_string(),
+            text: text.to_string(),
+            expected: "NAME=VALUE".into(),
+        });
+    };
+    let name = name.trim().to_string();
+    let value = parse_number(&format!("{flag} {name}"), value)?;
+    Ok((name, value))
+}
+
+/// `W,W,...` into numbers.
+pub fn parse_list(flag: &str, text: &str) -> Result<Vec<f64>> {
+    text.split(',').map(|w| parse_number(flag, w)).collect()
+}
+
+pub fn parse_opt(flag: &str, text: &Option<String>) -> Result<Option<f64>> {
+    text.as_deref().map(|t| parse_number(flag, t)).transpose()
+}
+
+impl SystemArgs {
+    /// The setup these flags describe, starting from the scenario file if one is given.
+    pub fn setup(&self) -> Result<(Setup, Option<crate::scenario::Scenario>)> {
+        let scenario = match &self.scenario {
+            Some(path) => Some(crate::scenario::Scenario::load(path)?),
+            None => None,
+        };
+        let system = match (&self.system, &scenario) {
+            (Some(name), Some(s)) => {
+                let kind = SystemKind::from_name(name)?;
+                if kind != s.setup.system {
+                    return Err(Error::Unsupported(format!(
+                        "the command names system '{}' but the scenario is for '{}'",
+                        kind.name(),
+                        s.setup.system.name()
+                    )));
+                }
+                kind
+            }
+            (Some(name), None) => SystemKind::from_name(name)?,
+            (None, Some(s)) => s.setup.system,
+            (None, None) => {
+                return Err(Error::Unsupported(
+                    "missing SYSTEM: give one of pulleys, pendulum, drone, robot (or --scenario FILE)".into(),
+                ));
+            }
+        };
+        let mut setup = scenario.as_ref().map(|s| s.setup.clone()).unwrap_or_else(|| Setup::new(system));
+        for s in &self.set {
+            let (name, value) = split_assignment("--set", s)?;
+            setup.set_param(&name, value)?;
+        }
+        for s in &self.setpoint {
+            let (name, value) = split_assignment("--setpoint", s)?;
+            setup.set_setpoint(&name, value)?;
+        }
+        Ok((setup, scenario))
+    }
+}
+
+impl RunArgs {
+    pub fn setup(&self) -> Result<(Setup, Option<crate::scenario::Scenario>)> {
+        let (mut setup, scenario) = self.system.setup()?;
+        for s in &self.init {
+            let (name, value) = split_assignment("--init", s)?;
+            setup.set_init(&name, value)?;
+        }
+        for s in &self.input {
+            let (name, value) = split_assignment("--input", s)?;
+            setup.set_input(&name, value)?;
+        }
+        if let Some(mode) = &self.control {
+            setup.control.mode = ControlMode::from_name(mode)?;
+        }
+        if let Some(q) = &self.q {
+            setup.control.q = parse_list("--q", q)?;
+        }
+        if let Some(r) = &self.r {
+            setup.control.r = parse_list("--r", r)?;
+        }
+        if let Some(u_max) = parse_opt("--u-max", &self.u_max)? {
+            setup.control.u_max = Some(u_max);
+        }
+        let mut integrator = setup.integrator;
+        if let Some(method) = &self.integrator {
+            integrator.method = match method.as_str() {
+                "rk4" => Method::Rk4,
+                "dopri5" => Method::Dopri5,
+                other => {
+                    return Err(Error::Malformed {
+                        what: "--integrator".into(),
+                        text: other.into(),
+                        expected: "one of: rk4, dopri5".into(),
+                    });
+                }
+            };
+        }
+        if let Some(dt) = parse_opt("--dt", &self.dt)? {
+            integrator.dt = dt;
+        }
+        if let Some(rtol) = parse_opt("--rtol", &self.rtol)? {
+            integrator.rtol = rtol;
+        }
+        if let Some(atol) = parse_opt("--atol", &self.atol)? {
+            integrator.atol = atol;
+        }
+        let Integrator { .. } = integrator;
+        setup.set_integrator(integrator)?;
+        Ok((setup, scenario))
+    }
+}

@@ -1,0 +1,160 @@
+//! Controllers: values that map `(t, x)` to the input, swappable while a simulation runs.
+
+use std::f64::consts::TAU;
+
+use libm::sin;
+use serde::{Deserialize, Serialize};
+
+/// The shape of an open-loop input signal.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Waveform {
+    /// `offset`.
+    #[default]
+    Constant,
+    /// `offset` before `delay`, `offset + amplitude` from then on.
+    Step,
+    /// `offset + amplitude sin(2 pi frequency t)`.
+    Sine,
+    /// `offset ± amplitude`, starting high, switching every half period.
+    Square,
+}
+
+impl Waveform {
+    pub const ALL: [Self; 4] = [Self::Constant, Self::Step, Self::Sine, Self::Square];
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Constant => "constant",
+            Self::Step => "step",
+            Self::Sine => "sine",
+            Self::Square => "square",
+        }
+    }
+}
+
+/// An open-loop signal generator for one input.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Signal {
+    pub waveform: Waveform,
+    /// Value the signal moves about, in the input's unit (default 0).
+    pub offset: f64,
+    /// Height of the step, sine or square, in the input's unit (default 0).
+    pub amplitude: f64,
+    /// Frequency of the sine or square [Hz] (default 1).
+    pub frequency: f64,
+    /// Time of the step [s] (default 1).
+    pub delay: f64,
+}
+
+impl Default for Signal {
+    fn default() -> Self {
+        Self { waveform: Waveform::Constant, offset: 0.0, amplitude: 0.0, frequency: 1.0, delay: 1.0 }
+    }
+}
+
+impl Signal {
+    pub fn constant(value: f64) -> Self {
+        Self { offset: value, ..Self::default() }
+    }
+
+    /// The signal's value at time `t` [s].
+    #[inline]
+    pub fn at(&self, t: f64) -> f64 {
+        match self.waveform {
+            Waveform::Constant => self.offset,
+            Waveform::Step => {
+                if t >= self.delay {
+                    self.offset + self.amplitude
+                } else {
+                    self.offset
+                }
+            }
+            Waveform::Sine => self.offset + self.amplitude * sin(TAU * self.frequency * t),
+            Waveform::Square => {
+                // Decided by the phase, not by the sign of a sine, so the edges fall exactly
+                // on multiples of half a period.
+                let half_periods = libm::floor(2.0 * self.frequency * t);
+                if half_periods.rem_euclid(2.0) == 0.0 {
+                    self.offset + self.amplitude
+                } else {
+                    self.offset - self.amplitude
+                }
+            }
+        }
+    }
+
+    /// Whether the value never changes.
+    pub fn is_constant(&self) -> bool {
+        self.waveform == Waveform::Constant || self.amplitude == 0.0
+    }
+}
+
+/// The linear state feedback `u = u_eq - K (x - x_ref)` of an LQR design.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Feedback<const N: usize, const M: usize> {
+    /// Gain, one row per input.
+    pub k: [[f64; N]; M],
+    /// Reference state (an equilibrium).
+    pub x_ref: [f64; N],
+    /// Input at the reference.
+    pub u_eq: [f64; M],
+}
+
+/// What drives the inputs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Law<const N: usize, const M: usize> {
+    OpenLoop([Signal; M]),
+    Feedback(Feedback<N, M>),
+}
+
+/// A control law plus optional saturation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Controller<const N: usize, const M: usize> {
+    pub law: Law<N, M>,
+    /// Saturation `|u_i| <= u_max` (in each input's unit); `None` for none.
+    pub u_max: Option<f64>,
+}
+
+impl<const N: usize, const M: usize> Controller<N, M> {
+    pub fn open_loop(signals: [Signal; M]) -> Self {
+        Self { law: Law::OpenLoop(signals), u_max: None }
+    }
+
+    pub fn constant(u: [f64; M]) -> Self {
+        Self::open_loop(u.map(Signal::constant))
+    }
+
+    /// The input at time `t` [s] and integrated state `y`.
+    #[inline]
+    pub fn eval(&self, t: f64, y: &[f64; N]) -> [f64; M] {
+        let mut u = match &self.law {
+            Law::OpenLoop(signals) => signals.map(|s| s.at(t)),
+            Law::Feedback(fb) => {
+                let mut u = fb.u_eq;
+                for (ui, row) in u.iter_mut().zip(&fb.k) {
+                    for j in 0..N {
+                        *ui -= row[j] * (y[j] - fb.x_ref[j]);
+                    }
+                }
+                u
+            }
+        };
+        if let Some(limit) = self.u_max {
+            for ui in &mut u {
+                *ui = ui.clamp(-limit, limit);
+            }
+        }
+        u
+    }
+
+    /// Whether the input stays constant along any trajectory (so energy is conserved where
+    /// nothing dissipates).
+    pub fn is_constant(&self) -> bool {
+        match &self.law {
+            Law::OpenLoop(signals) => signals.iter().all(Signal::is_constant),
+            Law::Feedback(_) => false,
+        }
+    }
+}

@@ -1,0 +1,211 @@
+//! Continuous-time LQR: the stabilizing solution `P` of the algebraic Riccati equation
+//! `A'P + PA - P B R^-1 B' P + Q = 0` and the gain `K = R^-1 B' P`.
+//!
+//! Method: the matrix sign function of the Hamiltonian (Newton's iteration with determinant
+//! scaling; Roberts 1971, Byers 1987) gives its stable invariant subspace, and from it `P`; then
+//! Newton–Kleinman steps (each a Lyapunov solve) polish `P` until the residual stops falling.
+//! Decompositions (LU, SVD, eigenvalues) come from nalgebra.
+
+use nalgebra::{Complex, DMatrix, DVector};
+
+use super::error::{Error, Result};
+
+/// An LQR design.
+#[derive(Clone, Debug)]
+pub struct LqrDesign {
+    /// Gain `K` (one row per input).
+    pub k: DMatrix<f64>,
+    /// Stabilizing Riccati solution `P` (symmetric, positive semidefinite).
+    pub p: DMatrix<f64>,
+    /// Eigenvalues of `A - B K`.
+    pub closed_loop: Vec<Complex<f64>>,
+    /// Relative Riccati residual `||A'P + PA - PBR^-1B'P + Q||_F / (||Q||_F + ||A'P||_F)`.
+    pub residual: f64,
+}
+
+/// `A'P + PA - P B R^-1 B' P + Q`.
+pub fn riccati_residual(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r_inv: &DMatrix<f64>,
+    p: &DMatrix<f64>,
+) -> DMatrix<f64> {
+    let at_p = a.transpose() * p;
+    let pb = p * b;
+    &at_p + at_p.transpose() - &pb * r_inv * pb.transpose() + q
+}
+
+fn relative_residual(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r_inv: &DMatrix<f64>,
+    p: &DMatrix<f64>,
+) -> f64 {
+    let scale = q.norm() + (a.transpose() * p).norm();
+    riccati_residual(a, b, q, r_inv, p).norm() / scale.max(f64::MIN_POSITIVE)
+}
+
+/// Matrix sign function by the scaled Newton iteration `Z <- (c Z + (c Z)^-1) / 2`.
+/// `None` if an iterate is singular or it does not converge: then the matrix has eigenvalues on
+/// (or numerically at) the imaginary axis.
+fn matrix_sign(h: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    let n = h.nrows() as f64;
+    let mut z = h.clone();
+    for iteration in 0..100 {
+        let lu = z.clone().lu();
+        let log_det: f64 = lu.u().diagonal().iter().map(|d| d.abs().ln()).sum();
+        let inverse = lu.try_inverse()?;
+        if !log_det.is_finite() {
+            return None;
+        }
+        // Determinant scaling speeds the early iterations; near convergence it is 1 anyway.
+        let c = if iteration < 20 { (-log_det / n).exp() } else { 1.0 };
+        let next = (&z * c + inverse / c) * 0.5;
+        let change = (&next - &z).norm();
+        let size = next.norm();
+        z = next;
+        if !size.is_finite() {
+            return None;
+        }
+        if change <= 1e-13 * size {
+            return Some(z);
+        }
+    }
+    None
+}
+
+/// Solves the Lyapunov equation `F' X + X F + C = 0` for `X` through its Kronecker form
+/// (n <= 6 here, so the n^2 x n^2 LU is small).
+fn lyapunov(f: &DMatrix<f64>, c: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    let n = f.nrows();
+    let eye = DMatrix::<f64>::identity(n, n);
+    let ft = f.transpose();
+    // Column-major vec: vec(F'X) = (I ⊗ F') vec X, vec(XF) = (F' ⊗ I) vec X.
+    let big = eye.kronecker(&ft) + ft.kronecker(&eye);
+    let rhs = DVector::from_iterator(n * n, c.iter().map(|v| -v));
+    let x = big.lu().solve(&rhs)?;
+    let x = DMatrix::from_column_slice(n, n, x.as_slice());
+    Some((&x + x.transpose()) * 0.5)
+}
+
+/// The stabilizing solution of the CARE for diagonal weights `q` (>= 0) and `r` (> 0), which
+/// the caller has validated. Fails when no stabilizing solution exists.
+pub fn lqr(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &[f64], r: &[f64]) -> Result<LqrDesign> {
+    let n = a.nrows();
+    let m = b.ncols();
+    if m == 0 {
+        return Err(Error::Unsupported("LQR needs at least one input".into()));
+    }
+    let q_mat = DMatrix::from_diagonal(&DVector::from_column_slice(q));
+    let r_inv = DMatrix::from_diagonal(&DVector::from_iterator(m, r.iter().map(|v| 1.0 / v)));
+    let g = b * &r_inv * b.transpose();
+
+    let mut h = DMatrix::zeros(2 * n, 2 * n);
+    h.view_mut((0, 0), (n, n)).copy_from(a);
+    h.view_mut((0, n), (n, n)).copy_from(&(-&g));
+    h.view_mut((n, 0), (n, n)).copy_from(&(-&q_mat));
+    h.view_mut((n, n), (n, n)).copy_from(&(-a.transpose()));
+
+    let no_solution = || no_stabilizing_solution(a, b, q);
+    let w = matrix_sign(&h).ok_or_else(no_solution)?;
+
+    // The stable subspace is the null space of W + I, spanned by [I; P]:
+    // [W12; W22 + I] P = -[W11 + I; W21], solved in the least-squares sense.
+    let eye = DMatrix::<f64>::identity(n, n);
+    let mut lhs = DMatrix::zeros(2 * n, n);
+    lhs.view_mut((0, 0), (n, n)).copy_from(&w.view((0, n), (n, n)));
+    lhs.view_mut((n, 0), (n, n)).copy_from(&(w.view((n, n), (n, n)) + &eye));
+    let mut rhs = DMatrix::zeros(2 * n, n);
+    rhs.view_mut((0, 0), (n, n)).copy_from(&(-(w.view((0, 0), (n, n)) + &eye)));
+    rhs.view_mut((n, 0), (n, n)).copy_from(&(-w.view((n, 0), (n, n))));
+    let p = lhs.svd(true, true).solve(&rhs, 1e-14).map_err(|_| no_solution())?;
+    let mut p = (&p + p.transpose()) * 0.5;
+    if !p.iter().all(|v| v.is_finite()) {
+        return Err(no_solution());
+    }
+
+    // Newton–Kleinman polish: each step solves (A - BK)'P + P(A - BK) + Q + K'RK = 0.
+    let r_mat = DMatrix::from_diagonal(&DVector::from_column_slice(r));
+    let mut residual = relative_residual(a, b, &q_mat, &r_inv, &p);
+    for _ in 0..4 {
+        if residual < 1e-14 {
+            break;
+        }
+        let k = &r_inv * b.transpose() * &p;
+        let closed = a - b * &k;
+        let c = &q_mat + k.transpose() * &r_mat * &k;
+        let Some(candidate) = lyapunov(&closed, &c) else { break };
+        let candidate_residual = relative_residual(a, b, &q_mat, &r_inv, &candidate);
+        if !(candidate_residual < residual) {
+            break;
+        }
+        p = candidate;
+        residual = candidate_residual;
+    }
+
+    let k = &r_inv * b.transpose() * &p;
+    let closed_loop: Vec<Complex<f64>> = (a - b * &k).complex_eigenvalues().iter().copied().collect();
+    if closed_loop.iter().any(|l| !(l.re < 0.0)) || residual > 1e-6 {
+        return Err(no_solution());
+    }
+    Ok(LqrDesign { k, p, closed_loop, residual })
+}
+
+/// Explains why no stabilizing Riccati solution exists.
+fn no_stabilizing_solution(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &[f64]) -> Error {
+    let unreachable = uncontrollable_modes(a, b, true);
+    if let Some(l) = unreachable.first() {
+        return Error::Control(format!(
+            "(A, B) is not stabilizable: the mode with eigenvalue {} is not reachable from the \
+             inputs and is not stable, so no controller can stabilize it",
+            fmt_complex(*l)
+        ));
+    }
+    let zeros: Vec<String> =
+        q.iter().enumerate().filter(|(_, w)| **w == 0.0).map(|(i, _)| format!("#{}", i + 1)).collect();
+    Error::Control(format!(
+        "no stabilizing LQR solution: Q leaves an unstable or marginal mode unweighted \
+         (zero weights at states {}); give those states a positive weight",
+        if zeros.is_empty() { "none".to_string() } else { zeros.join(", ") }
+    ))
+}
+
+pub fn fmt_complex(l: Complex<f64>) -> String {
+    if l.im == 0.0 {
+        format!("{:.6}", l.re)
+    } else {
+        format!("{:.6} {} {:.6}i", l.re, if l.im < 0.0 { '-' } else { '+' }, l.im.abs())
+    }
+}
+
+/// Eigenvalues `l` of `A` for which `[A - l I, B]` loses rank (PBH test), optionally only those
+/// with `Re l >= 0`.
+pub fn uncontrollable_modes(a: &DMatrix<f64>, b: &DMatrix<f64>, only_unstable: bool) -> Vec<Complex<f64>> {
+    let n = a.nrows();
+    let m = b.ncols();
+    let scale = a.norm() + b.norm() + 1.0;
+    let mut out = Vec::new();
+    for &l in a.clone().complex_eigenvalues().iter() {
+        if only_unstable && l.re < -1e-9 * scale {
+            continue;
+        }
+        let mut pbh = DMatrix::<Complex<f64>>::zeros(n, n + m);
+        for i in 0..n {
+            for j in 0..n {
+                pbh[(i, j)] = Complex::new(a[(i, j)], 0.0);
+            }
+            pbh[(i, i)] -= l;
+            for j in 0..m {
+                pbh[(i, n + j)] = Complex::new(b[(i, j)], 0.0);
+            }
+        }
+        let sigma = pbh.singular_values();
+        let smallest = sigma.iter().copied().fold(f64::INFINITY, f64::min);
+        if smallest <= 1e-10 * (scale + l.norm()) {
+            out.push(l);
+        }
+    }
+    out
+}

@@ -1,0 +1,131 @@
+//! The contract every system implements: a pure derivative function over a fixed-size state,
+//! the hybrid parts (modes, guards, switches), and the analysis hooks in public coordinates.
+
+use nalgebra::DMatrix;
+use serde::Serialize;
+
+use super::error::Result;
+use super::spec::SystemSpec;
+
+/// What happened at a mode switch.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum EventKind {
+    /// The rotor stopped and Coulomb friction holds it.
+    Stick,
+    /// The rotor broke free of Coulomb friction.
+    Breakaway,
+    /// A body left the ground.
+    Liftoff,
+    /// A body landed (plastic: its velocity is zeroed).
+    Touchdown,
+    /// The robot's body hit the floor.
+    Fell,
+}
+
+impl EventKind {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Stick => "stick",
+            Self::Breakaway => "breakaway",
+            Self::Liftoff => "liftoff",
+            Self::Touchdown => "touchdown",
+            Self::Fell => "fell",
+        }
+    }
+}
+
+/// One located mode switch.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Event {
+    /// Time of the switch [s], located to within 1e-9 s.
+    pub t: f64,
+    pub kind: EventKind,
+    /// Which body or part: `rotor`, `platform`, `load`, `body`.
+    pub detail: &'static str,
+}
+
+/// A system: data (its parameters) plus a pure derivative function.
+///
+/// `N` is the size of the integrated state and `M` the number of inputs. The integrated state is
+/// the public state for every system but the pendulum, which integrates the bob's Cartesian
+/// position and velocity to stay regular at the pole and reports `theta, phi` from them.
+pub trait Model<const N: usize, const M: usize>: Clone + std::fmt::Debug + Send + Sync + 'static {
+    /// The discrete part of a hybrid state (contacts, stuck rotor). `()` for smooth systems.
+    type Mode: Copy + PartialEq + std::fmt::Debug + Send + Sync;
+    /// Reporting memory carried along the trajectory (the pendulum's unwrapped `phi`).
+    type Aux: Copy + Default + std::fmt::Debug + Send + Sync;
+
+    /// The declaration: names, units, defaults, ranges.
+    const SPEC: &'static SystemSpec;
+    /// Whether the system has modes and guards; smooth systems skip event detection.
+    const HYBRID: bool;
+
+    /// Builds the model from parameter values in declaration order (already validated).
+    fn from_params(p: &[f64]) -> Self;
+    /// Parameter values in declaration order.
+    fn params(&self) -> Vec<f64>;
+
+    /// Integrated state from public state (`SPEC.states` order).
+    fn to_internal(&self, x: &[f64]) -> [f64; N];
+    /// Public state from integrated state.
+    fn to_public(&self, y: &[f64; N], aux: &Self::Aux, x: &mut [f64]);
+    /// Reporting memory for a trajectory that starts at public state `x`.
+    fn initial_aux(&self, _x: &[f64]) -> Self::Aux {
+        Self::Aux::default()
+    }
+    /// Updates the reporting memory after each accepted step.
+    fn update_aux(&self, _y: &[f64; N], _aux: &mut Self::Aux) {}
+
+    /// The mode consistent with a state and input (used at the start and after edits).
+    fn mode_at(&self, y: &[f64; N], u: &[f64; M]) -> Self::Mode;
+    /// Time derivative of the integrated state in a mode.
+    fn rhs(&self, mode: Self::Mode, y: &[f64; N], u: &[f64; M]) -> [f64; N];
+    /// The smallest of the mode's guard functions: non-negative while the mode holds, negative
+    /// once it must switch.
+    fn guard(&self, _mode: Self::Mode, _y: &[f64; N], _u: &[f64; M]) -> f64 {
+        f64::INFINITY
+    }
+    /// Called at a located guard crossing: fixes up the state (zeroes a landing velocity, say),
+    /// records what happened and returns the new mode.
+    fn switch(
+        &self,
+        mode: Self::Mode,
+        _t: f64,
+        _y: &mut [f64; N],
+        _u: &[f64; M],
+        _events: &mut Vec<Event>,
+    ) -> Self::Mode {
+        mode
+    }
+    /// Returns a state to its constraint manifold after a step (the pendulum's sphere).
+    fn project(&self, _y: &mut [f64; N]) {}
+
+    /// Energy [J]: kinetic plus potential, plus the potential `-u q` of the input held constant
+    /// where the input is a generalized force on coordinate `q`. Constant while no input varies
+    /// and nothing dissipates.
+    fn energy(&self, y: &[f64; N], u: &[f64; M]) -> f64;
+    /// Whether [`Model::energy`] is conserved with these parameters under a constant input.
+    fn conserves_energy(&self) -> bool;
+    /// A second conserved quantity, where the system has one (`p_phi` for the pendulum).
+    fn momentum(&self, _y: &[f64; N]) -> Option<(&'static str, &'static str, f64)> {
+        None
+    }
+
+    /// The documented default initial state (public order) for these parameters.
+    fn default_state(&self) -> Vec<f64>;
+    /// The default input for these parameters.
+    fn default_input(&self) -> [f64; M];
+    /// Rejects public states that no motion can reach, with the reason.
+    fn check_state(&self, _x: &[f64]) -> Result<(), String> {
+        Ok(())
+    }
+
+    /// The equations of SYSTEMS.md in public coordinates, smooth mode (no contact, rotor
+    /// turning forward). Used for linearization checks and to test the integrated form.
+    fn public_rhs(&self, x: &[f64], u: &[f64]) -> Vec<f64>;
+    /// Analytic Jacobians `(df/dx, df/du)` of [`Model::public_rhs`].
+    fn jacobians(&self, x: &[f64], u: &[f64]) -> (DMatrix<f64>, DMatrix<f64>);
+    /// The equilibrium picked by setpoint values (`SPEC.setpoints` order): `(x_eq, u_eq)`.
+    fn equilibrium(&self, setpoint: &[f64]) -> Result<(Vec<f64>, Vec<f64>)>;
+}

@@ -1,0 +1,366 @@
+//! `drone`: a DC motor and propeller on a platform, tied to a load by a spring-damper, vertical
+//! motion only. SYSTEMS.md §3.
+//!
+//! Hybrid parts: the rotor sticks under Coulomb friction while `|V| <= i0 R`, and each body rests
+//! on the ground (height 0) while the other forces push it down. Those are modes; their guards
+//! are located inside the step by the integrator, so nothing chatters around `omega = 0` or
+//! sinks into the ground.
+
+use libm::sqrt;
+use nalgebra::DMatrix;
+
+use crate::dynamics::error::{Error, Result};
+use crate::dynamics::model::{Event, EventKind, Model};
+use crate::dynamics::spec::{Quantity, Range, SystemSpec, fmt_num};
+
+pub static SPEC: SystemSpec = SystemSpec {
+    name: "drone",
+    description: "a DC motor and propeller on a platform, tied to a load by a spring-damper",
+    states: &[
+        Quantity::new("omega", "rad/s", 0.0, Range::closed(-1e5, 1e5), "rotor speed"),
+        Quantity::new("x_p", "m", 0.1 - 0.05 * 9.81 / 50.0, Range::closed(0.0, 1e4), "platform height"),
+        Quantity::new("x_p_dot", "m/s", 0.0, Range::closed(-1e4, 1e4), "platform velocity"),
+        Quantity::new("x_m", "m", 0.0, Range::closed(0.0, 1e4), "load height"),
+        Quantity::new("x_m_dot", "m/s", 0.0, Range::closed(-1e4, 1e4), "load velocity"),
+    ],
+    inputs: &[Quantity::new("V", "V", 0.0, Range::closed(-50.0, 50.0), "motor voltage")],
+    parameters: &[
+        Quantity::new("kv", "V s/rad", 0.01, Range::positive(1.0), "back-emf and torque constant"),
+        Quantity::new("R", "ohm", 0.2, Range::positive(100.0), "winding resistance"),
+        Quantity::new("i0", "A", 0.5, Range::closed(0.0, 100.0), "zero-load current (Coulomb friction)"),
+        Quantity::new("J", "kg m^2", 2e-5, Range::positive(1.0), "rotor and propeller inertia"),
+        Quantity::new("kd", "N m s^2", 1e-7, Range::closed(0.0, 1.0), "propeller drag coefficient"),
+        Quantity::new("kt", "N s^2", 2e-6, Range::positive(1.0), "propeller thrust coefficient"),
+        Quantity::new("m", "kg", 0.05, Range::positive(100.0), "platform mass (with motor and propeller)"),
+        Quantity::new("M", "kg", 0.2, Range::positive(100.0), "load mass"),
+        Quantity::new("k", "N/m", 50.0, Range::positive(1e5), "link stiffness"),
+        Quantity::new("c", "N s/m", 0.5, Range::closed(0.0, 1e3), "link damping"),
+        Quantity::new("l", "m", 0.1, Range::closed(0.0, 10.0), "link rest length"),
+        Quantity::new("g", "m/s^2", 9.81, Range::positive(100.0), "gravity"),
+    ],
+    setpoints: &[Quantity::new("x_m", "m", 0.5, Range::positive(1e3), "load height to hover at")],
+    default_dt: 5e-4,
+    default_q: &[1e-4, 10.0, 1.0, 1000.0, 10.0],
+    default_r: &[0.01],
+};
+
+/// Parameters of the drone (SI units; defaults in [`SPEC`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Drone {
+    /// Back-emf and torque constant [V s/rad] (default 0.01).
+    pub kv: f64,
+    /// Winding resistance [ohm] (default 0.2).
+    pub r: f64,
+    /// Zero-load current [A] (default 0.5).
+    pub i0: f64,
+    /// Rotor and propeller inertia [kg m^2] (default 2e-5).
+    pub j: f64,
+    /// Drag coefficient [N m s^2] (default 1e-7).
+    pub kd: f64,
+    /// Thrust coefficient [N s^2] (default 2e-6).
+    pub kt: f64,
+    /// Platform mass [kg] (default 0.05).
+    pub m: f64,
+    /// Load mass [kg] (default 0.2).
+    pub big_m: f64,
+    /// Link stiffness [N/m] (default 50).
+    pub k: f64,
+    /// Link damping [N s/m] (default 0.5).
+    pub c: f64,
+    /// Link rest length [m] (default 0.1).
+    pub l: f64,
+    /// Gravity [m/s^2] (default 9.81).
+    pub g: f64,
+}
+
+impl Default for Drone {
+    fn default() -> Self {
+        Self::from_params(&SPEC.default_params())
+    }
+}
+
+/// How the rotor moves: held by Coulomb friction, or turning one way.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Rotor {
+    Stuck,
+    Forward,
+    Backward,
+}
+
+/// The drone's discrete state.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct DroneMode {
+    pub rotor: Rotor,
+    /// The platform rests on the ground.
+    pub platform_grounded: bool,
+    /// The load rests on the ground.
+    pub load_grounded: bool,
+}
+
+const OMEGA: usize = 0;
+const X_P: usize = 1;
+const X_P_DOT: usize = 2;
+const X_M: usize = 3;
+const X_M_DOT: usize = 4;
+
+impl Drone {
+    /// Hover rotor speed [rad/s]: `sqrt((m + M) g / kt)`.
+    pub fn hover_omega(&self) -> f64 {
+        sqrt((self.m + self.big_m) * self.g / self.kt)
+    }
+
+    /// Hover voltage [V]: `kv omega* + R i0 + R kd omega*^2 / kv`.
+    pub fn hover_voltage(&self) -> f64 {
+        let w = self.hover_omega();
+        self.kv * w + self.r * self.i0 + self.r * self.kd * w * w / self.kv
+    }
+
+    /// The voltage below which a resting rotor stays stuck [V]: `i0 R`.
+    pub fn breakaway_voltage(&self) -> f64 {
+        self.i0 * self.r
+    }
+
+    /// Link tension [N] (positive pulls the platform down and the load up).
+    fn link_force(&self, y: &[f64; 5]) -> f64 {
+        self.k * (y[X_P] - y[X_M] - self.l) + self.c * (y[X_P_DOT] - y[X_M_DOT])
+    }
+
+    /// Net force on the platform and on the load without the ground reaction [N].
+    fn free_forces(&self, y: &[f64; 5]) -> (f64, f64) {
+        let w = y[OMEGA];
+        let link = self.link_force(y);
+        let thrust = self.kt * w * w.abs();
+        (-self.m * self.g - link + thrust, -self.big_m * self.g + link)
+    }
+
+    /// Rotor acceleration [rad/s^2] with Coulomb friction of sign `direction`.
+    #[inline]
+    fn omega_dot(&self, w: f64, voltage: f64, direction: f64) -> f64 {
+        let jr = self.j * self.r;
+        self.kv / jr * voltage
+            - self.kv * self.kv / jr * w
+            - self.kv * self.i0 / self.j * direction
+            - self.kd / self.j * w * w.abs()
+    }
+
+    fn rotor_at(&self, w: f64, voltage: f64) -> Rotor {
+        if w > 0.0 {
+            Rotor::Forward
+        } else if w < 0.0 {
+            Rotor::Backward
+        } else if voltage.abs() <= self.breakaway_voltage() {
+            Rotor::Stuck
+        } else if voltage > 0.0 {
+            Rotor::Forward
+        } else {
+            Rotor::Backward
+        }
+    }
+}
+
+impl Model<5, 1> for Drone {
+    type Mode = DroneMode;
+    type Aux = ();
+    const SPEC: &'static SystemSpec = &SPEC;
+    const HYBRID: bool = true;
+
+    fn from_params(p: &[f64]) -> Self {
+        Self {
+            kv: p[0],
+            r: p[1],
+            i0: p[2],
+            j: p[3],
+            kd: p[4],
+            kt: p[5],
+            m: p[6],
+            big_m: p[7],
+            k: p[8],
+            c: p[9],
+            l: p[10],
+            g: p[11],
+        }
+    }
+
+    fn params(&self) -> Vec<f64> {
+        vec![
+            self.kv, self.r, self.i0, self.j, self.kd, self.kt, self.m, self.big_m, self.k, self.c, self.l,
+            self.g,
+        ]
+    }
+
+    fn to_internal(&self, x: &[f64]) -> [f64; 5] {
+        [x[0], x[1], x[2], x[3], x[4]]
+    }
+
+    fn to_public(&self, y: &[f64; 5], _aux: &(), x: &mut [f64]) {
+        x.copy_from_slice(y);
+    }
+
+    fn mode_at(&self, y: &[f64; 5], u: &[f64; 1]) -> DroneMode {
+        let (f_p, f_m) = self.free_forces(y);
+        DroneMode {
+            rotor: self.rotor_at(y[OMEGA], u[0]),
+            platform_grounded: y[X_P] <= 0.0 && y[X_P_DOT] <= 0.0 && f_p <= 0.0,
+            load_grounded: y[X_M] <= 0.0 && y[X_M_DOT] <= 0.0 && f_m <= 0.0,
+        }
+    }
+
+    #[inline]
+    fn rhs(&self, mode: DroneMode, y: &[f64; 5], u: &[f64; 1]) -> [f64; 5] {
+        let omega_dot = match mode.rotor {
+            Rotor::Stuck => 0.0,
+            Rotor::Forward => self.omega_dot(y[OMEGA], u[0], 1.0),
+            Rotor::Backward => self.omega_dot(y[OMEGA], u[0], -1.0),
+        };
+        let (f_p, f_m) = self.free_forces(y);
+        let (x_p_dot, x_p_ddot) =
+            if mode.platform_grounded { (0.0, 0.0) } else { (y[X_P_DOT], f_p / self.m) };
+        let (x_m_dot, x_m_ddot) =
+            if mode.load_grounded { (0.0, 0.0) } else { (y[X_M_DOT], f_m / self.big_m) };
+        [omega_dot, x_p_dot, x_p_ddot, x_m_dot, x_m_ddot]
+    }
+
+    fn guard(&self, mode: DroneMode, y: &[f64; 5], u: &[f64; 1]) -> f64 {
+        let rotor = match mode.rotor {
+            Rotor::Stuck => self.breakaway_voltage() - u[0].abs(),
+            Rotor::Forward => y[OMEGA],
+            Rotor::Backward => -y[OMEGA],
+        };
+        let (f_p, f_m) = self.free_forces(y);
+        let platform = if mode.platform_grounded { -f_p } else { y[X_P] };
+        let load = if mode.load_grounded { -f_m } else { y[X_M] };
+        rotor.min(platform).min(load)
+    }
+
+    fn switch(
+        &self,
+        mode: DroneMode,
+        t: f64,
+        y: &mut [f64; 5],
+        u: &[f64; 1],
+        events: &mut Vec<Event>,
+    ) -> DroneMode {
+        let mut next = mode;
+        let mut log = |kind, detail| events.push(Event { t, kind, detail });
+
+        match mode.rotor {
+            Rotor::Stuck if u[0].abs() > self.breakaway_voltage() => {
+                next.rotor = if u[0] > 0.0 { Rotor::Forward } else { Rotor::Backward };
+                log(EventKind::Breakaway, "rotor");
+            }
+            Rotor::Forward | Rotor::Backward if (mode.rotor == Rotor::Forward) != (y[OMEGA] > 0.0) => {
+                // The rotor reached zero speed: friction holds it unless the voltage beats it,
+                // in which case it turns the way the voltage drives it.
+                y[OMEGA] = 0.0;
+                next.rotor = self.rotor_at(0.0, u[0]);
+                if next.rotor == Rotor::Stuck {
+                    log(EventKind::Stick, "rotor");
+                }
+            }
+            _ => {}
+        }
+
+        // Bodies: a landing is plastic; a grounded body leaves once the net force points up.
+        let bodies =
+            [(X_P, X_P_DOT, mode.platform_grounded, "platform"), (X_M, X_M_DOT, mode.load_grounded, "load")];
+        for (pos, vel, grounded, name) in bodies {
+            if !grounded && y[pos] < 0.0 {
+                y[pos] = 0.0;
+                y[vel] = 0.0;
+                log(EventKind::Touchdown, name);
+            }
+        }
+        let (f_p, f_m) = self.free_forces(y);
+        for (pos, vel, grounded, force, name) in [
+            (X_P, X_P_DOT, mode.platform_grounded, f_p, "platform"),
+            (X_M, X_M_DOT, mode.load_grounded, f_m, "load"),
+        ] {
+            let now_grounded = y[pos] <= 0.0 && y[vel] <= 0.0 && force <= 0.0;
+            if grounded && !now_grounded {
+                log(EventKind::Liftoff, name);
+            }
+            if pos == X_P {
+                next.platform_grounded = now_grounded;
+            } else {
+                next.load_grounded = now_grounded;
+            }
+        }
+        next
+    }
+
+    fn energy(&self, y: &[f64; 5], _u: &[f64; 1]) -> f64 {
+        let stretch = y[X_P] - y[X_M] - self.l;
+        0.5 * self.j * y[OMEGA] * y[OMEGA]
+            + 0.5 * self.m * y[X_P_DOT] * y[X_P_DOT]
+            + 0.5 * self.big_m * y[X_M_DOT] * y[X_M_DOT]
+            + self.m * self.g * y[X_P]
+            + self.big_m * self.g * y[X_M]
+            + 0.5 * self.k * stretch * stretch
+    }
+
+    fn conserves_energy(&self) -> bool {
+        // The winding resistance always dissipates, and the thrust does work.
+        false
+    }
+
+    fn default_state(&self) -> Vec<f64> {
+        // At rest on the ground with V = 0: the load on the ground, the platform on the link.
+        let x_p = (self.l - self.m * self.g / self.k).max(0.0);
+        vec![0.0, x_p, 0.0, 0.0, 0.0]
+    }
+
+    fn default_input(&self) -> [f64; 1] {
+        [0.0]
+    }
+
+    fn check_state(&self, x: &[f64]) -> Result<(), String> {
+        for (pos, vel, body) in [(X_P, X_P_DOT, "platform"), (X_M, X_M_DOT, "load")] {
+            if x[pos] == 0.0 && x[vel] < 0.0 {
+                return Err(format!(
+                    "the {body} is on the ground ({} = 0) and cannot move down ({} = {})",
+                    SPEC.states[pos].name,
+                    SPEC.states[vel].name,
+                    fmt_num(x[vel])
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    fn public_rhs(&self, x: &[f64], u: &[f64]) -> Vec<f64> {
+        let mode = DroneMode { rotor: Rotor::Forward, platform_grounded: false, load_grounded: false };
+        self.rhs(mode, &self.to_internal(x), &[u[0]]).to_vec()
+    }
+
+    fn jacobians(&self, x: &[f64], _u: &[f64]) -> (DMatrix<f64>, DMatrix<f64>) {
+        let Self { kv, r, j, kd, kt, m, big_m, k, c, .. } = *self;
+        let w = x[OMEGA].abs();
+        let mut a = DMatrix::zeros(5, 5);
+        a[(OMEGA, OMEGA)] = -kv * kv / (j * r) - 2.0 * kd * w / j;
+        a[(X_P, X_P_DOT)] = 1.0;
+        a[(X_P_DOT, OMEGA)] = 2.0 * kt * w / m;
+        a[(X_P_DOT, X_P)] = -k / m;
+        a[(X_P_DOT, X_P_DOT)] = -c / m;
+        a[(X_P_DOT, X_M)] = k / m;
+        a[(X_P_DOT, X_M_DOT)] = c / m;
+        a[(X_M, X_M_DOT)] = 1.0;
+        a[(X_M_DOT, X_P)] = k / big_m;
+        a[(X_M_DOT, X_P_DOT)] = c / big_m;
+        a[(X_M_DOT, X_M)] = -k / big_m;
+        a[(X_M_DOT, X_M_DOT)] = -c / big_m;
+        let mut b = DMatrix::zeros(5, 1);
+        b[(OMEGA, 0)] = kv / (j * r);
+        (a, b)
+    }
+
+    fn equilibrium(&self, setpoint: &[f64]) -> Result<(Vec<f64>, Vec<f64>)> {
+        let x_m = setpoint[0];
+        let omega = self.hover_omega();
+        let voltage = self.hover_voltage();
+        if !(omega.is_finite() && voltage.is_finite()) {
+            return Err(Error::Control("no finite hover equilibrium for these parameters".into()));
+        }
+        let x_p = x_m + self.l + self.big_m * self.g / self.k;
+        Ok((vec![omega, x_p, 0.0, x_m, 0.0], vec![voltage]))
+    }
+}

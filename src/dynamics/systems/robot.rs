@@ -1,0 +1,295 @@
+//! `robot`: a two-wheeled self-balancing robot. SYSTEMS.md §4.
+//!
+//! The body is a point mass at distance `L` above the axle; the axle is at height `r`. Where
+//! `r < L` the body reaches the floor at `|theta2| = acos(-r / L)`: there it stops (plastic) and
+//! lies on the floor until the motor torque lifts it again. That is the one hybrid part.
+
+use std::f64::consts::PI;
+
+use libm::{acos, sincos};
+use nalgebra::DMatrix;
+
+use crate::dynamics::error::{Error, Result};
+use crate::dynamics::model::{Event, EventKind, Model};
+use crate::dynamics::spec::{Quantity, Range, SystemSpec, fmt_num};
+
+pub static SPEC: SystemSpec = SystemSpec {
+    name: "robot",
+    description: "a two-wheeled self-balancing robot (wheel plus a body on a rod)",
+    states: &[
+        Quantity::new("theta1", "rad", 0.0, Range::any(), "wheel angle (travel x = r theta1)"),
+        Quantity::new("theta2", "rad", 0.1, Range::closed(-PI, PI), "body angle from upright"),
+        Quantity::new("theta1_dot", "rad/s", 0.0, Range::closed(-1e4, 1e4), "wheel rate"),
+        Quantity::new("theta2_dot", "rad/s", 0.0, Range::closed(-1e4, 1e4), "body rate"),
+    ],
+    inputs: &[Quantity::new("tau", "N m", 0.0, Range::closed(-50.0, 50.0), "motor torque on the wheel")],
+    parameters: &[
+        Quantity::new("m1", "kg", 2.0, Range::positive(100.0), "wheel mass"),
+        Quantity::new("m2", "kg", 3.5, Range::positive(100.0), "body mass"),
+        Quantity::new("I1", "kg m^2", 0.32, Range::closed(0.0, 100.0), "wheel inertia"),
+        Quantity::new("I2", "kg m^2", 0.07, Range::closed(0.0, 100.0), "body inertia"),
+        Quantity::new("L", "m", 0.4, Range::positive(10.0), "axle to body mass"),
+        Quantity::new("r", "m", 0.061, Range::positive(10.0), "wheel radius"),
+        Quantity::new("b", "N m s/rad", 0.1, Range::closed(0.0, 100.0), "motor friction"),
+        Quantity::new("g", "m/s^2", 9.81, Range::positive(100.0), "gravity"),
+    ],
+    setpoints: &[
+        Quantity::new("theta1", "rad", 0.0, Range::any(), "wheel angle to hold"),
+        Quantity::new("theta2", "rad", 0.0, Range::closed(0.0, PI), "branch: 0 (upright) or pi (hanging)"),
+    ],
+    default_dt: 1e-3,
+    default_q: &[1.0, 100.0, 1.0, 10.0],
+    default_r: &[1.0],
+};
+
+/// Parameters of the robot (SI units; defaults in [`SPEC`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Robot {
+    /// Wheel mass [kg] (default 2).
+    pub m1: f64,
+    /// Body mass [kg] (default 3.5).
+    pub m2: f64,
+    /// Wheel inertia [kg m^2] (default 0.32).
+    pub i1: f64,
+    /// Body inertia [kg m^2] (default 0.07).
+    pub i2: f64,
+    /// Axle to body mass [m] (default 0.4).
+    pub l: f64,
+    /// Wheel radius [m] (default 0.061).
+    pub r: f64,
+    /// Motor friction [N m s/rad] (default 0.1).
+    pub b: f64,
+    /// Gravity [m/s^2] (default 9.81).
+    pub g: f64,
+}
+
+impl Default for Robot {
+    fn default() -> Self {
+        Self::from_params(&SPEC.default_params())
+    }
+}
+
+/// Whether the body is up, or lies on the floor on one side.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Posture {
+    Free,
+    /// On the floor, at `theta2 = side * floor_angle` with `side` = ±1.
+    Fallen {
+        forward: bool,
+    },
+}
+
+impl Robot {
+    /// The body angle at which the body mass touches the floor [rad]; `None` when `r >= L`
+    /// (the body swings under the axle without touching).
+    pub fn floor_angle(&self) -> Option<f64> {
+        (self.r < self.l).then(|| acos(-self.r / self.l))
+    }
+
+    /// Accelerations `(theta1_ddot, theta2_ddot)` of the free equations.
+    #[inline]
+    fn accelerations(&self, theta2: f64, theta1_dot: f64, theta2_dot: f64, tau: f64) -> (f64, f64) {
+        let (s, c) = sincos(theta2);
+        let h1 = (self.m1 + self.m2) * self.r * self.r + self.i1;
+        let h2 = self.m2 * self.l * self.l + self.i2;
+        let h3 = self.m2 * self.r * self.l * c;
+        let loss = self.b * (theta1_dot - theta2_dot);
+        let f1 = tau - loss + self.m2 * self.r * self.l * s * theta2_dot * theta2_dot;
+        let f2 = -tau + loss + self.m2 * self.g * self.l * s;
+        let inv_det = 1.0 / (h1 * h2 - h3 * h3);
+        ((h2 * f1 - h3 * f2) * inv_det, (h1 * f2 - h3 * f1) * inv_det)
+    }
+
+    /// Wheel acceleration while the body lies on the floor (body fixed, `theta2_dot = 0`).
+    fn fallen_wheel_acceleration(&self, theta1_dot: f64, tau: f64) -> f64 {
+        let h1 = (self.m1 + self.m2) * self.r * self.r + self.i1;
+        (tau - self.b * theta1_dot) / h1
+    }
+
+    /// Wheel travel [m] for a wheel angle [rad].
+    pub fn travel(&self, theta1: f64) -> f64 {
+        self.r * theta1
+    }
+}
+
+impl Model<4, 1> for Robot {
+    type Mode = Posture;
+    type Aux = ();
+    const SPEC: &'static SystemSpec = &SPEC;
+    const HYBRID: bool = true;
+
+    fn from_params(p: &[f64]) -> Self {
+        Self { m1: p[0], m2: p[1], i1: p[2], i2: p[3], l: p[4], r: p[5], b: p[6], g: p[7] }
+    }
+
+    fn params(&self) -> Vec<f64> {
+        vec![self.m1, self.m2, self.i1, self.i2, self.l, self.r, self.b, self.g]
+    }
+
+    fn to_internal(&self, x: &[f64]) -> [f64; 4] {
+        [x[0], x[1], x[2], x[3]]
+    }
+
+    fn to_public(&self, y: &[f64; 4], _aux: &(), x: &mut [f64]) {
+        x.copy_from_slice(y);
+    }
+
+    fn mode_at(&self, y: &[f64; 4], u: &[f64; 1]) -> Posture {
+        match self.floor_angle() {
+            Some(floor) if y[1].abs() >= floor => {
+                let forward = y[1] > 0.0;
+                let (_, theta2_ddot) = self.accelerations(y[1], y[2], 0.0, u[0]);
+                let pressing = if forward { theta2_ddot >= 0.0 } else { theta2_ddot <= 0.0 };
+                if pressing { Posture::Fallen { forward } } else { Posture::Free }
+            }
+            _ => Posture::Free,
+        }
+    }
+
+    #[inline]
+    fn rhs(&self, mode: Posture, y: &[f64; 4], u: &[f64; 1]) -> [f64; 4] {
+        match mode {
+            Posture::Free => {
+                let (a1, a2) = self.accelerations(y[1], y[2], y[3], u[0]);
+                [y[2], y[3], a1, a2]
+            }
+            Posture::Fallen { .. } => [y[2], 0.0, self.fallen_wheel_acceleration(y[2], u[0]), 0.0],
+        }
+    }
+
+    fn guard(&self, mode: Posture, y: &[f64; 4], u: &[f64; 1]) -> f64 {
+        match (mode, self.floor_angle()) {
+            (Posture::Free, Some(floor)) => floor - y[1].abs(),
+            (Posture::Free, None) => f64::INFINITY,
+            (Posture::Fallen { forward }, _) => {
+                // Stays down while the free equations would push the body into the floor.
+                let (_, theta2_ddot) = self.accelerations(y[1], y[2], 0.0, u[0]);
+                if forward { theta2_ddot } else { -theta2_ddot }
+            }
+        }
+    }
+
+    fn switch(
+        &self,
+        mode: Posture,
+        t: f64,
+        y: &mut [f64; 4],
+        u: &[f64; 1],
+        events: &mut Vec<Event>,
+    ) -> Posture {
+        match (mode, self.floor_angle()) {
+            (Posture::Free, Some(floor)) => {
+                // The body hits the floor: it stops there (plastic).
+                y[1] = floor.copysign(y[1]);
+                y[3] = 0.0;
+                events.push(Event { t, kind: EventKind::Fell, detail: "body" });
+                self.mode_at(y, u)
+            }
+            (Posture::Fallen { .. }, _) => {
+                events.push(Event { t, kind: EventKind::Liftoff, detail: "body" });
+                Posture::Free
+            }
+            (Posture::Free, None) => mode,
+        }
+    }
+
+    fn energy(&self, y: &[f64; 4], u: &[f64; 1]) -> f64 {
+        let [theta1, theta2, w1, w2] = *y;
+        let (_, c) = sincos(theta2);
+        let h1 = (self.m1 + self.m2) * self.r * self.r + self.i1;
+        let h2 = self.m2 * self.l * self.l + self.i2;
+        let h3 = self.m2 * self.r * self.l * c;
+        // The motor torque acts on the relative angle theta1 - theta2.
+        0.5 * h1 * w1 * w1 + h3 * w1 * w2 + 0.5 * h2 * w2 * w2 + self.m2 * self.g * self.l * c
+            - u[0] * (theta1 - theta2)
+    }
+
+    fn conserves_energy(&self) -> bool {
+        self.b == 0.0
+    }
+
+    fn default_state(&self) -> Vec<f64> {
+        SPEC.states.iter().map(|q| q.default).collect()
+    }
+
+    fn default_input(&self) -> [f64; 1] {
+        [0.0]
+    }
+
+    fn check_state(&self, x: &[f64]) -> Result<(), String> {
+        match self.floor_angle() {
+            Some(floor) if x[1].abs() > floor => Err(format!(
+                "theta2 = {} puts the body below the floor; with r = {} m and L = {} m, \
+                 |theta2| must be <= acos(-r/L) = {:.6} rad",
+                fmt_num(x[1]),
+                fmt_num(self.r),
+                fmt_num(self.l),
+                floor
+            )),
+            _ => Ok(()),
+        }
+    }
+
+    fn public_rhs(&self, x: &[f64], u: &[f64]) -> Vec<f64> {
+        self.rhs(Posture::Free, &self.to_internal(x), &[u[0]]).to_vec()
+    }
+
+    fn jacobians(&self, x: &[f64], u: &[f64]) -> (DMatrix<f64>, DMatrix<f64>) {
+        let Self { m2, r, l, b, g, .. } = *self;
+        let (theta2, w1, w2, tau) = (x[1], x[2], x[3], u[0]);
+        let (s, c) = sincos(theta2);
+        let h1 = (self.m1 + m2) * r * r + self.i1;
+        let h2 = m2 * l * l + self.i2;
+        let h3 = m2 * r * l * c;
+        let dh3 = -m2 * r * l * s;
+        let loss = b * (w1 - w2);
+        let f1 = tau - loss + m2 * r * l * s * w2 * w2;
+        let f2 = -tau + loss + m2 * g * l * s;
+        let det = h1 * h2 - h3 * h3;
+        let ddet = -2.0 * h3 * dh3;
+        let n1 = h2 * f1 - h3 * f2;
+        let n2 = h1 * f2 - h3 * f1;
+        let df1 = m2 * r * l * c * w2 * w2;
+        let df2 = m2 * g * l * c;
+        let dn1 = h2 * df1 - dh3 * f2 - h3 * df2;
+        let dn2 = h1 * df2 - dh3 * f1 - h3 * df1;
+
+        // Partials of (f1, f2) with respect to theta1_dot, theta2_dot and tau.
+        let (f1_w1, f2_w1) = (-b, b);
+        let (f1_w2, f2_w2) = (b + 2.0 * m2 * r * l * s * w2, -b);
+        let (f1_tau, f2_tau) = (1.0, -1.0);
+        let row1 = |df1: f64, df2: f64| (h2 * df1 - h3 * df2) / det;
+        let row2 = |df1: f64, df2: f64| (h1 * df2 - h3 * df1) / det;
+
+        let mut a = DMatrix::zeros(4, 4);
+        a[(0, 2)] = 1.0;
+        a[(1, 3)] = 1.0;
+        a[(2, 1)] = (dn1 * det - n1 * ddet) / (det * det);
+        a[(3, 1)] = (dn2 * det - n2 * ddet) / (det * det);
+        a[(2, 2)] = row1(f1_w1, f2_w1);
+        a[(3, 2)] = row2(f1_w1, f2_w1);
+        a[(2, 3)] = row1(f1_w2, f2_w2);
+        a[(3, 3)] = row2(f1_w2, f2_w2);
+        let mut bm = DMatrix::zeros(4, 1);
+        bm[(2, 0)] = row1(f1_tau, f2_tau);
+        bm[(3, 0)] = row2(f1_tau, f2_tau);
+        (a, bm)
+    }
+
+    fn equilibrium(&self, setpoint: &[f64]) -> Result<(Vec<f64>, Vec<f64>)> {
+        let theta1 = setpoint[0];
+        let branch = setpoint.get(1).copied().unwrap_or(0.0);
+        let theta2 = if branch.abs() < 1e-9 {
+            0.0
+        } else if (branch - PI).abs() < 1e-6 {
+            PI
+        } else {
+            return Err(Error::Control(format!(
+                "setpoint 'theta2' of 'robot' picks the branch and must be 0 (upright) or pi \
+                 (hanging), got {}",
+                fmt_num(branch)
+            )));
+        };
+        Ok((vec![theta1, theta2, 0.0, 0.0], vec![0.0]))
+    }
+}

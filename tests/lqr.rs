@@ -1,0 +1,130 @@
+//! LQR: the Riccati residual, closed-loop stability, a closed form, and the clear errors.
+
+use lagrange_lab::dynamics::lqr::{lqr, riccati_residual};
+use lagrange_lab::dynamics::{ControlMode, Error, Setup, SystemKind};
+use nalgebra::{DMatrix, dmatrix};
+
+#[test]
+fn double_integrator_matches_the_closed_form() {
+    // x'' = u, Q = diag(q1, q2), R = r: K = [sqrt(q1/r), sqrt(q2/r + 2 sqrt(q1/r))].
+    let a = dmatrix![0.0, 1.0; 0.0, 0.0];
+    let b = dmatrix![0.0; 1.0];
+    let (q1, q2, r) = (4.0_f64, 3.0_f64, 0.5_f64);
+    let d = lqr(&a, &b, &[q1, q2], &[r]).unwrap();
+    let k1 = (q1 / r).sqrt();
+    let k2 = (q2 / r + 2.0 * k1).sqrt();
+    assert!((d.k[(0, 0)] - k1).abs() < 1e-12, "{}", d.k);
+    assert!((d.k[(0, 1)] - k2).abs() < 1e-12, "{}", d.k);
+}
+
+#[test]
+fn scalar_riccati_closed_form() {
+    // a p + p a - p^2 b^2 / r + q = 0: p = r (a + sqrt(a^2 + b^2 q / r)) / b^2.
+    let (a, b, q, r) = (1.5_f64, 2.0_f64, 3.0_f64, 0.7_f64);
+    let d = lqr(&dmatrix![a], &dmatrix![b], &[q], &[r]).unwrap();
+    let p = r * (a + (a * a + b * b * q / r).sqrt()) / (b * b);
+    assert!((d.p[(0, 0)] - p).abs() < 1e-12 * p);
+}
+
+fn check_design(kind: SystemKind) {
+    let mut setup = Setup::new(kind);
+    setup.control.mode = ControlMode::Lqr;
+    let (lin, design) = setup.lqr().unwrap();
+    let n = lin.a.nrows();
+    let q = DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(&setup.control.q));
+    let r_inv = DMatrix::from_diagonal(&nalgebra::DVector::from_iterator(
+        setup.control.r.len(),
+        setup.control.r.iter().map(|r| 1.0 / r),
+    ));
+    let res = riccati_residual(&lin.a, &lin.b, &q, &r_inv, &design.p);
+    let scale = q.norm() + (lin.a.transpose() * &design.p).norm();
+    assert!(res.norm() <= 1e-10 * scale, "{}: residual {} (scale {scale})", kind.name(), res.norm());
+    // P symmetric positive definite (Q > 0 here).
+    assert!((&design.p - design.p.transpose()).norm() <= 1e-12 * design.p.norm());
+    let eig = design.p.clone().symmetric_eigenvalues();
+    assert!(eig.iter().all(|l| *l > 0.0), "{}: P eigenvalues {eig}", kind.name());
+    // Closed loop A - BK is Hurwitz, computed here independently of the design's own list.
+    let closed = &lin.a - &lin.b * &design.k;
+    let poles = closed.complex_eigenvalues();
+    assert!(poles.iter().all(|l| l.re < 0.0), "{}: closed-loop poles {poles}", kind.name());
+    assert_eq!(poles.len(), n);
+}
+
+#[test]
+fn default_designs_solve_the_riccati_equation_and_stabilize() {
+    for kind in [SystemKind::Pulleys, SystemKind::Drone, SystemKind::Robot] {
+        check_design(kind);
+    }
+}
+
+#[test]
+fn six_state_design_for_stiff_random_weights() {
+    let mut setup = Setup::new(SystemKind::Pulleys);
+    for (q, r) in [([1e4, 1e-3, 1.0, 1e2, 1e-2, 1.0], 1e-3), ([1e-6, 1.0, 1e3, 1.0, 1.0, 1e-4], 1e3)] {
+        setup.control.q = q.to_vec();
+        setup.control.r = vec![r];
+        let (lin, design) = setup.lqr().unwrap();
+        let closed = &lin.a - &lin.b * &design.k;
+        assert!(closed.complex_eigenvalues().iter().all(|l| l.re < 0.0));
+        assert!(design.residual < 1e-10, "residual {}", design.residual);
+    }
+}
+
+#[test]
+fn uncontrollable_unstable_mode_is_reported() {
+    // Two decoupled unstable modes, one input reaching only the first.
+    let a = dmatrix![1.0, 0.0; 0.0, 2.0];
+    let b = dmatrix![1.0; 0.0];
+    let e = lqr(&a, &b, &[1.0, 1.0], &[1.0]).unwrap_err();
+    let msg = e.to_string();
+    assert!(msg.contains("not stabilizable") && msg.contains("2.0"), "{msg}");
+}
+
+#[test]
+fn unweighted_marginal_mode_is_reported() {
+    // Double integrator with no weight at all on position: no stabilizing solution.
+    let a = dmatrix![0.0, 1.0; 0.0, 0.0];
+    let b = dmatrix![0.0; 1.0];
+    let msg = lqr(&a, &b, &[0.0, 1.0], &[1.0]).unwrap_err().to_string();
+    assert!(msg.contains("unweighted") && msg.contains("#1"), "{msg}");
+}
+
+#[test]
+fn invalid_weights_name_the_state() {
+    let mut setup = Setup::new(SystemKind::Robot);
+    setup.control.q = vec![1.0, -1.0, 1.0, 1.0];
+    let msg = setup.lqr().unwrap_err().to_string();
+    assert!(msg.contains("'theta2'") && msg.contains(">= 0"), "{msg}");
+    setup.control.q = vec![1.0, 1.0];
+    let msg = setup.lqr().unwrap_err().to_string();
+    assert!(msg.contains("needs 4 weights"), "{msg}");
+    setup.control.q = vec![1.0; 4];
+    setup.control.r = vec![0.0];
+    let msg = setup.lqr().unwrap_err().to_string();
+    assert!(msg.contains("'tau'") && msg.contains("> 0"), "{msg}");
+}
+
+#[test]
+fn pendulum_has_no_input_to_control() {
+    let mut setup = Setup::new(SystemKind::Pendulum);
+    setup.control.mode = ControlMode::Lqr;
+    let e = setup.build().unwrap_err();
+    assert!(matches!(e, Error::Unsupported(_)), "{e}");
+    assert!(e.to_string().contains("no inputs"), "{e}");
+}
+
+#[test]
+fn lqr_keeps_the_robot_upright_while_open_loop_falls() {
+    let mut setup = Setup::new(SystemKind::Robot);
+    let mut open = setup.build().unwrap();
+    open.advance_to(5.0).unwrap();
+    assert!(open.events().iter().any(|e| e.kind == lagrange_lab::dynamics::EventKind::Fell));
+
+    setup.control.mode = ControlMode::Lqr;
+    let mut closed = setup.build().unwrap();
+    for k in 1..=50 {
+        closed.advance_to(k as f64 * 0.1).unwrap();
+        assert!(closed.state()[1].abs() < 0.11, "theta2 = {} at t = {}", closed.state()[1], closed.t());
+    }
+    assert!(closed.state()[1].abs() < 1e-3, "settles upright: {:?}", closed.state());
+}
