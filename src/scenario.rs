@@ -160,7 +160,10 @@ impl Scenario {
                                     "rk4" => Method::Rk4,
                                     "dopri5" => Method::Dopri5,
                                     other => {
-                                        return Err(err(&k, format!("expected rk4 or dopri5, got '{other}'")));
+                                        return Err(err(
+                                            &k,
+                                            format!("expected rk4 or dopri5, got '{other}'"),
+                                        ));
                                     }
                                 }
                             }

@@ -11,6 +11,7 @@ pub mod lqr;
 pub mod model;
 pub mod sim;
 pub mod spec;
+pub mod sweep;
 pub mod systems;
 
 pub use control::{Controller, Signal, Waveform};

@@ -282,7 +282,7 @@ fn check_finite<S: Model<N, M>, const N: usize, const M: usize>(y: &[f64; N], t:
 }
 
 /// The object-safe face of a running simulation.
-pub trait Simulation: Send + std::fmt::Debug {
+pub trait Simulation: Send + Sync + std::fmt::Debug {
     fn system(&self) -> SystemKind;
     fn spec(&self) -> &'static SystemSpec {
         self.system().spec()
@@ -318,6 +318,9 @@ pub trait Simulation: Send + std::fmt::Debug {
     fn set_params(&mut self, params: &[f64], control: &ControlConfig) -> Result<()>;
     fn set_integrator(&mut self, integrator: Integrator);
     fn clone_box(&self) -> Box<dyn Simulation>;
+    /// A fresh simulation with the same model, controller and integrator, at `t = 0` from
+    /// public state `x` (unchecked: the caller validates it).
+    fn restarted_at(&self, x: &[f64]) -> Box<dyn Simulation>;
 }
 
 impl Clone for Box<dyn Simulation> {
@@ -421,5 +424,9 @@ where
 
     fn clone_box(&self) -> Box<dyn Simulation> {
         Box::new(self.clone())
+    }
+
+    fn restarted_at(&self, x: &[f64]) -> Box<dyn Simulation> {
+        Box::new(Sim::new(self.model.clone(), x, self.controller, self.integrator))
     }
 }

@@ -92,6 +92,8 @@ pub struct Quantity {
     pub range: Range,
     /// One line for tooltips and `systems --format text`.
     pub description: &'static str,
+    /// Where only a few values make sense (an equilibrium branch): the values and their names.
+    pub choices: &'static [(f64, &'static str)],
 }
 
 impl Quantity {
@@ -102,7 +104,12 @@ impl Quantity {
         range: Range,
         description: &'static str,
     ) -> Self {
-        Self { name, unit, default, range, description }
+        Self { name, unit, default, range, description, choices: &[] }
+    }
+
+    /// The same quantity restricted to named values.
+    pub const fn with_choices(self, choices: &'static [(f64, &'static str)]) -> Self {
+        Self { choices, ..self }
     }
 
     /// The range with its unit, as error messages and tooltips print it: `(0, 100] kg`.
@@ -110,23 +117,23 @@ impl Quantity {
         if self.unit.is_empty() { self.range.to_string() } else { format!("{} {}", self.range, self.unit) }
     }
 
-    /// Whether a slider should be logarithmic: a strictly positive range spanning decades.
-    pub fn is_log_scale(&self) -> bool {
-        self.range.min >= 0.0 && self.default > 0.0 && self.slider_range().1 / self.slider_range().0 >= 100.0
+    /// Whether the quantity is a positive physical constant (an open lower bound at 0), whose
+    /// slider is logarithmic.
+    pub fn is_positive_constant(&self) -> bool {
+        self.range.min == 0.0 && !self.range.min_inclusive
     }
 
-    /// The range a slider spans: the valid range, narrowed to three decades either side of the
-    /// default where the valid range is open-ended toward zero or very wide.
+    /// The range a slider spans. Positive constants: three decades either side of the default,
+    /// within the valid range (logarithmic). Everything else: the valid range, narrowed to ten
+    /// times the default (or ±10) where it is very wide.
     pub fn slider_range(&self) -> (f64, f64) {
         let Range { min, max, .. } = self.range;
         let d = self.default.abs();
-        if d > 0.0 && min >= 0.0 {
-            let lo = if min > 0.0 { min.max(d * 1e-3) } else { d * 1e-3 };
-            let hi = max.min(d * 1e3);
-            (lo, hi)
+        if self.is_positive_constant() && d > 0.0 {
+            (d * 1e-3, max.min(d * 1e3))
         } else {
             let span = if d > 0.0 { 10.0 * d } else { 10.0 };
-            (min.max(-span), max.min(span))
+            (self.range.clamp(min.max(-span)), self.range.clamp(max.min(span)))
         }
     }
 }

@@ -1,0 +1,98 @@
+//! Speed of the dynamics core: steps per second per system and integrator, LQR design time,
+//! and a 64 x 64 sweep of robot starts under LQR. Results and the machine: BENCHMARKS.md.
+
+use std::hint::black_box;
+
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use lagrange_lab::dynamics::sweep::{Grid, sweep};
+use lagrange_lab::dynamics::systems::{Drone, Pendulum, Pulleys, Robot};
+use lagrange_lab::dynamics::{ControlMode, Controller, Integrator, Model, Setup, Sim, SystemKind};
+
+const STEPS: usize = 10_000;
+
+fn rk4_steps(c: &mut Criterion) {
+    let mut group = c.benchmark_group("rk4_steps");
+    group.throughput(Throughput::Elements(STEPS as u64));
+    macro_rules! bench {
+        ($name:literal, $S:ty, $N:literal, $M:literal, $u:expr) => {{
+            let model = <$S>::default();
+            let x0 = model.default_state();
+            let sim = Sim::<$S, $N, $M>::new(model, &x0, Controller::constant($u), Integrator::rk4(1e-4));
+            group.bench_function($name, |b| {
+                b.iter_batched_ref(
+                    || sim.clone(),
+                    |s| s.rk4_steps(black_box(STEPS)),
+                    criterion::BatchSize::SmallInput,
+                )
+            });
+        }};
+    }
+    bench!("pulleys", Pulleys, 6, 1, [Pulleys::default().holding_torque()]);
+    bench!("pendulum", Pendulum, 6, 0, []);
+    bench!("drone", Drone, 5, 1, [14.0]);
+    bench!("robot", Robot, 4, 1, [0.0]);
+    // The robot under LQR: the controller is evaluated at every stage.
+    let mut setup = Setup::new(SystemKind::Robot);
+    setup.control.mode = ControlMode::Lqr;
+    setup.set_integrator(Integrator::rk4(1e-4)).unwrap();
+    let sim = setup.build().unwrap();
+    group.bench_function("robot_lqr", |b| {
+        b.iter_batched_ref(
+            || sim.clone(),
+            |s| {
+                for _ in 0..STEPS {
+                    s.step().unwrap();
+                }
+            },
+            criterion::BatchSize::SmallInput,
+        )
+    });
+    group.finish();
+}
+
+fn dopri5(c: &mut Criterion) {
+    let mut group = c.benchmark_group("dopri5_1s");
+    for kind in SystemKind::ALL {
+        let mut setup = Setup::new(kind);
+        setup.set_integrator(Integrator::dopri5(1e-8, 1e-10)).unwrap();
+        if kind == SystemKind::Drone {
+            setup.set_input("V", 14.0).unwrap();
+        }
+        let sim = setup.build().unwrap();
+        group.bench_function(kind.name(), |b| {
+            b.iter_batched_ref(
+                || sim.clone(),
+                |s| s.advance_to(1.0).unwrap(),
+                criterion::BatchSize::SmallInput,
+            )
+        });
+    }
+    group.finish();
+}
+
+fn lqr_design(c: &mut Criterion) {
+    let mut group = c.benchmark_group("lqr_design");
+    for kind in [SystemKind::Pulleys, SystemKind::Drone, SystemKind::Robot] {
+        let setup = Setup::new(kind);
+        let n = kind.spec().states.len();
+        group.bench_with_input(BenchmarkId::new(kind.name(), format!("{n}_states")), &setup, |b, s| {
+            b.iter(|| black_box(s.lqr().unwrap()))
+        });
+    }
+    group.finish();
+}
+
+fn robot_sweep(c: &mut Criterion) {
+    let mut setup = Setup::new(SystemKind::Robot);
+    setup.control.mode = ControlMode::Lqr;
+    let grid = Grid { a: 1, a_range: (-0.6, 0.6), b: 3, b_range: (-3.0, 3.0), n: 64 };
+    let mut group = c.benchmark_group("sweep");
+    group.sample_size(10);
+    group.bench_function("robot_lqr_64x64_10s_2_threads", |b| {
+        b.iter(|| black_box(sweep(&setup, grid, 10.0, 2).unwrap()))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, rk4_steps, dopri5, lqr_design, robot_sweep);
+criterion_main!(benches);

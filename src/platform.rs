@@ -1,0 +1,125 @@
+//! The few things that differ between the native window and the browser: where a PNG goes,
+//! what a link looks like, and the page's read-only test hook.
+
+use crate::app::LagrangeApp;
+
+/// Percent-encodes text for a query-string value (RFC 3986 unreserved characters kept).
+pub fn percent_encode(text: &str) -> String {
+    let mut out = String::with_capacity(text.len() * 3);
+    for b in text.bytes() {
+        if b.is_ascii_alphanumeric() || b"-_.~".contains(&b) {
+            out.push(b as char);
+        } else {
+            out.push_str(&format!("%{b:02X}"));
+        }
+    }
+    out
+}
+
+/// Decodes `percent_encode` (and `+` as space, as forms write it). `None` if malformed.
+pub fn percent_decode(text: &str) -> Option<String> {
+    let bytes = text.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        match bytes[i] {
+            b'%' => {
+                let hex = std::str::from_utf8(bytes.get(i + 1..i + 3)?).ok()?;
+                out.push(u8::from_str_radix(hex, 16).ok()?);
+                i += 3;
+            }
+            b'+' => {
+                out.push(b' ');
+                i += 1;
+            }
+            b => {
+                out.push(b);
+                i += 1;
+            }
+        }
+    }
+    String::from_utf8(out).ok()
+}
+
+#[cfg(not(target_arch = "wasm32"))]
+mod imp {
+    use super::*;
+
+    pub fn publish_state(_app: &LagrangeApp) {}
+
+    pub fn scenario_link(toml: &str) -> String {
+        format!("http://127.0.0.1:8080/?scenario={}", percent_encode(toml))
+    }
+
+    pub fn save_png(name: &str, image: &egui::ColorImage) -> Result<String, String> {
+        let [w, h] = image.size;
+        let bytes: Vec<u8> = image.pixels.iter().flat_map(|c| c.to_array()).collect();
+        let buffer = image::RgbaImage::from_raw(w as u32, h as u32, bytes).ok_or("bad image size")?;
+        buffer.save(name).map_err(|e| e.to_string())?;
+        Ok(name.to_string())
+    }
+}
+
+#[cfg(target_arch = "wasm32")]
+mod imp {
+    use std::cell::RefCell;
+
+    use wasm_bindgen::JsCast as _;
+
+    use super::*;
+
+    thread_local! {
+        static STATE: RefCell<String> = const { RefCell::new(String::new()) };
+    }
+
+    pub fn publish_state(app: &LagrangeApp) {
+        let json = app.state_json();
+        STATE.with(|s| *s.borrow_mut() = json);
+    }
+
+    /// The latest state as JSON, for `window.lagrangeLab.state()`.
+    pub fn state_json() -> String {
+        STATE.with(|s| s.borrow().clone())
+    }
+
+    pub fn scenario_link(toml: &str) -> String {
+        let location = web_sys::window().map(|w| w.location());
+        let base = location
+            .and_then(|l| Some(format!("{}{}", l.origin().ok()?, l.pathname().ok()?)))
+            .unwrap_or_default();
+        format!("{base}?scenario={}", percent_encode(toml))
+    }
+
+    pub fn save_png(name: &str, image: &egui::ColorImage) -> Result<String, String> {
+        let js = |e: wasm_bindgen::JsValue| format!("{e:?}");
+        let document = web_sys::window().and_then(|w| w.document()).ok_or("no document")?;
+        let canvas: web_sys::HtmlCanvasElement =
+            document.create_element("canvas").map_err(js)?.dyn_into().map_err(|_| "no canvas")?;
+        let [w, h] = image.size;
+        canvas.set_width(w as u32);
+        canvas.set_height(h as u32);
+        let ctx: web_sys::CanvasRenderingContext2d = canvas
+            .get_context("2d")
+            .map_err(js)?
+            .ok_or("no 2d context")?
+            .dyn_into()
+            .map_err(|_| "no 2d context")?;
+        let bytes: Vec<u8> = image.pixels.iter().flat_map(|c| c.to_array()).collect();
+        let data = web_sys::ImageData::new_with_u8_clamped_array_and_sh(
+            wasm_bindgen::Clamped(&bytes),
+            w as u32,
+            h as u32,
+        )
+        .map_err(js)?;
+        ctx.put_image_data(&data, 0.0, 0.0).map_err(js)?;
+        let url = canvas.to_data_url_with_type("image/png").map_err(js)?;
+        let a: web_sys::HtmlAnchorElement =
+            document.create_element("a").map_err(js)?.dyn_into().map_err(|_| "no anchor")?;
+        a.set_href(&url);
+        a.set_download(name);
+        a.click();
+        Ok(format!("{name} (download)"))
+    }
+}
+
+pub use imp::*;

@@ -1,0 +1,80 @@
+//! Load on the ground, spring-damper link, platform with motor and propeller, thrust arrow.
+
+use glam::{Quat, Vec3};
+
+use super::{ACCENT, DARK, STEEL, View, heat};
+use crate::render::{Ground, Scene};
+
+/// Drawn load thickness [m]; the link starts on its top face.
+const LOAD_THICKNESS: f32 = 0.025;
+
+pub fn build(view: &View<'_>, scene: &mut Scene) {
+    let p = view.params;
+    let (kt, m, big_m, k, l, g) = (p[5], p[6], p[7], p[8], p[10], p[11]);
+    let x = view.state;
+    let (omega, x_p, x_m) = (x[0], x[1] as f32, x[3] as f32);
+    scene.ground = Some(Ground {
+        height: 0.0,
+        spacing: 0.05,
+        major_every: 10.0,
+        center: [0.0, 0.0],
+        extent: 1.5,
+        color: super::GROUND,
+    });
+
+    let load_top = Vec3::new(0.0, 0.0, x_m + LOAD_THICKNESS);
+    scene.cuboid(
+        Vec3::new(0.0, 0.0, x_m + LOAD_THICKNESS / 2.0),
+        Vec3::new(0.16, 0.16, LOAD_THICKNESS),
+        Quat::IDENTITY,
+        [0.35, 0.36, 0.4, 1.0],
+    );
+    let platform_bottom = Vec3::new(0.0, 0.0, x_p);
+    // Link: spring in the middle (coloured by its force relative to the load's weight), damper
+    // beside it.
+    let stretch = f64::from(x_p - x_m) - l;
+    let tension = k * stretch / (big_m * g);
+    if platform_bottom.z > load_top.z {
+        scene.spring(load_top, platform_bottom, 0.018, 8, 0.0025, heat(tension as f32 + 1.0));
+    } else {
+        scene.rod(load_top, platform_bottom, 0.003, heat(tension as f32 + 1.0));
+    }
+    let side = Vec3::new(0.05, 0.0, 0.0);
+    let mid = 0.5 * (load_top.z + platform_bottom.z);
+    scene.rod(load_top + side, Vec3::new(side.x, 0.0, mid.max(load_top.z)), 0.008, DARK);
+    scene.rod(
+        Vec3::new(side.x, 0.0, (mid - 0.01).min(platform_bottom.z)),
+        platform_bottom + side,
+        0.004,
+        STEEL,
+    );
+
+    // Platform, motor, propeller.
+    let plate = Vec3::new(0.14, 0.09, 0.008);
+    scene.cuboid(
+        platform_bottom + Vec3::new(0.0, 0.0, plate.z / 2.0),
+        plate,
+        Quat::IDENTITY,
+        [0.85, 0.85, 0.88, 1.0],
+    );
+    let motor_base = platform_bottom + Vec3::new(0.0, 0.0, plate.z);
+    scene.rod(motor_base, motor_base + Vec3::new(0.0, 0.0, 0.035), 0.015, [0.15, 0.15, 0.18, 1.0]);
+    let hub = motor_base + Vec3::new(0.0, 0.0, 0.045);
+    scene.rod(hub - Vec3::Z * 0.01, hub, 0.004, STEEL);
+    let spin = Quat::from_rotation_z(view.propeller_angle);
+    for i in 0..2 {
+        let blade =
+            spin * Quat::from_rotation_z(i as f32 * std::f32::consts::PI) * Quat::from_rotation_x(0.25);
+        scene.cuboid(hub + blade * Vec3::new(0.055, 0.0, 0.0), Vec3::new(0.11, 0.018, 0.003), blade, ACCENT);
+    }
+    let blur = ((omega.abs() / 800.0) as f32).clamp(0.0, 1.0);
+    if blur > 0.05 {
+        scene.disc(hub, Vec3::Z, 0.115, 0.002, [0.9, 0.5, 0.2, 0.35 * blur]);
+    }
+    // Thrust arrow: 0.15 m is the weight of the whole drone.
+    let thrust = kt * omega * omega.abs();
+    let scale = (thrust / ((m + big_m) * g)) as f32 * 0.15;
+    if scale.abs() > 0.003 {
+        scene.arrow(hub + Vec3::Z * 0.01, hub + Vec3::Z * (0.01 + scale), 0.004, [0.1, 0.6, 0.2, 1.0]);
+    }
+}

@@ -1,0 +1,72 @@
+//! Two wheels on an axle, the body rod and mass, the floor with distance marks, the motor
+//! torque as an arc about the axle.
+
+use glam::{Quat, Vec3};
+
+use super::{ACCENT, BLUE, DARK, STEEL, View};
+use crate::render::{Ground, Scene};
+
+const TRACK: f32 = 0.12;
+
+pub fn build(view: &View<'_>, scene: &mut Scene) {
+    let p = view.params;
+    let (l, r) = (p[4] as f32, p[5] as f32);
+    let x = view.state;
+    let (theta1, theta2) = (x[0] as f32, x[1] as f32);
+    let tau = view.input.first().copied().unwrap_or(0.0) as f32;
+    let travel = r * theta1;
+    let axle = Vec3::new(travel, 0.0, r);
+    scene.ground = Some(Ground {
+        height: 0.0,
+        spacing: 0.1,
+        major_every: 10.0,
+        center: [travel, 0.0],
+        extent: 4.0,
+        color: super::GROUND,
+    });
+
+    // Wheels turn about +y: theta1 > 0 rolls toward +x.
+    for side in [-1.0_f32, 1.0] {
+        let c = axle + Vec3::Y * side * TRACK;
+        scene.disc(c, Vec3::Y, r, 0.025, [0.12, 0.12, 0.13, 1.0]);
+        scene.disc(c, Vec3::Y, r * 0.75, 0.028, STEEL);
+        let turn = Quat::from_rotation_y(theta1);
+        for i in 0..3 {
+            let spoke = turn * Quat::from_rotation_y(i as f32 * std::f32::consts::TAU / 3.0);
+            let dir = spoke * Vec3::X;
+            scene.cuboid(
+                c + dir * r * 0.4 + Vec3::Y * side * 0.016,
+                Vec3::new(r * 0.75, 0.004, r * 0.14),
+                spoke,
+                DARK,
+            );
+        }
+    }
+    scene.rod(axle - Vec3::Y * TRACK, axle + Vec3::Y * TRACK, 0.008, DARK);
+
+    // Body: rod from the axle to the point mass, theta2 from upright toward +x.
+    let tip = axle + Vec3::new(theta2.sin(), 0.0, theta2.cos()) * l;
+    scene.rod(axle, tip, 0.012, STEEL);
+    let chassis = Quat::from_rotation_y(theta2);
+    scene.cuboid(axle + (tip - axle) * 0.35, Vec3::new(0.05, 0.16, 0.14), chassis, [0.25, 0.5, 0.3, 1.0]);
+    scene.sphere(tip, 0.045, BLUE);
+
+    // Motor torque on the wheel: an arc about the axle, 1 N m ~ 1 rad.
+    scene.arc_arrow(
+        axle + Vec3::Y * (TRACK + 0.04),
+        -Vec3::Y,
+        r + 0.03,
+        (tau * 1.0).clamp(-5.0, 5.0),
+        0.004,
+        ACCENT,
+    );
+    // Travel marker: a tick on the floor under the axle.
+    scene.cuboid(Vec3::new(travel, -0.25, 0.001), Vec3::new(0.004, 0.06, 0.002), Quat::IDENTITY, ACCENT);
+}
+
+/// Metre marks along the floor near the robot.
+pub fn labels(view: &View<'_>) -> Vec<(Vec3, String)> {
+    let travel = (view.params[5] * view.state[0]) as f32;
+    let first = (travel - 3.0).ceil() as i32;
+    (first..first + 7).map(|k| (Vec3::new(k as f32, -0.25, 0.0), format!("{k} m"))).collect()
+}

@@ -1,0 +1,122 @@
+//! egui panels: system tabs and run controls on top, parameters and control on the left,
+//! plots and the event log at the bottom, the 3D view in the middle.
+
+mod controls;
+mod plots;
+mod view;
+pub mod widgets;
+
+use egui::{RichText, Ui};
+
+use crate::app::LagrangeApp;
+use crate::dynamics::SystemKind;
+
+pub const ERROR_COLOR: egui::Color32 = egui::Color32::from_rgb(200, 40, 30);
+
+pub fn app_ui(app: &mut LagrangeApp, ui: &mut Ui) {
+    egui::Panel::top("top").show(ui, |ui| top_bar(app, ui));
+    egui::Panel::left("controls").resizable(true).default_size(340.0).show(ui, |ui| {
+        egui::ScrollArea::vertical().show(ui, |ui| controls::controls_ui(app, ui));
+    });
+    egui::Panel::bottom("plots")
+        .resizable(true)
+        .default_size(230.0)
+        .show(ui, |ui| plots::plots_ui(app.session(), ui));
+    egui::CentralPanel::default().show(ui, |ui| view::view_ui(app, ui));
+    scenario_window(app, ui.ctx());
+}
+
+fn top_bar(app: &mut LagrangeApp, ui: &mut Ui) {
+    ui.horizontal_wrapped(|ui| {
+        ui.heading("lagrange-lab");
+        ui.separator();
+        for kind in SystemKind::ALL {
+            let name = kind.name();
+            let mut label = String::with_capacity(name.len());
+            label.extend(name.chars().next().map(|c| c.to_ascii_uppercase()));
+            label.push_str(&name[1..]);
+            if ui.selectable_label(app.session().system() == kind, label).clicked() {
+                app.select(kind);
+            }
+        }
+        ui.separator();
+        let play = if app.running { "⏸ Pause" } else { "▶ Play" };
+        if ui.button(play).clicked() {
+            app.running = !app.running;
+            if app.running {
+                app.session_mut().halted = None;
+            }
+        }
+        if ui.button("Step").on_hover_text("one integrator step").clicked() {
+            app.running = false;
+            app.session_mut().single_step();
+        }
+        if ui.button("Reset").clicked() {
+            app.session_mut().reset();
+        }
+        ui.add(
+            egui::Slider::new(&mut app.speed, 0.1..=4.0)
+                .logarithmic(true)
+                .text("speed")
+                .custom_formatter(|v, _| format!("{v:.2}x")),
+        );
+        ui.separator();
+        if ui.button("Save PNG").on_hover_text("download the 3D view").clicked() {
+            view::request_png(app, ui.ctx());
+        }
+        if ui.button("Scenario…").on_hover_text("copy this setup as a scenario file, or load one").clicked()
+        {
+            app.scenario_text = Some(app.session().scenario().to_toml());
+            app.scenario_error = None;
+        }
+        ui.separator();
+        let t = app.session().sim.t();
+        ui.label(format!("t = {t:.2} s"));
+        ui.checkbox(&mut app.show_frame_time, "frame time");
+        if app.show_frame_time {
+            ui.label(format!("{:.2} ms/frame · {}", app.frame_ms, app.backend.as_str()));
+        }
+        if let Some(n) = &app.notice {
+            ui.label(RichText::new(n).italics());
+        }
+    });
+}
+
+fn scenario_window(app: &mut LagrangeApp, ctx: &egui::Context) {
+    let Some(mut text) = app.scenario_text.take() else { return };
+    let mut open = true;
+    let mut load = false;
+    egui::Window::new("Scenario").open(&mut open).default_width(420.0).show(ctx, |ui| {
+        ui.label("The current setup as a scenario file (TOML). Edit or paste one, then Load.");
+        ui.horizontal(|ui| {
+            if ui.button("Copy").clicked() {
+                ui.ctx().copy_text(text.clone());
+            }
+            if ui.button("Copy link").on_hover_text("a URL that opens this setup").clicked() {
+                ui.ctx().copy_text(crate::platform::scenario_link(&text));
+            }
+            load = ui.button("Load").clicked();
+        });
+        if let Some(e) = &app.scenario_error {
+            ui.colored_label(ERROR_COLOR, e);
+        }
+        egui::ScrollArea::vertical().max_height(400.0).show(ui, |ui| {
+            ui.add(egui::TextEdit::multiline(&mut text).code_editor().desired_width(f32::INFINITY));
+        });
+    });
+    if load {
+        match crate::scenario::Scenario::from_toml(&text) {
+            Ok(s) => match app.load_scenario(s) {
+                Ok(()) => {
+                    app.scenario_error = None;
+                    open = false;
+                }
+                Err(e) => app.scenario_error = Some(e),
+            },
+            Err(e) => app.scenario_error = Some(e.to_string()),
+        }
+    }
+    if open {
+        app.scenario_text = Some(text);
+    }
+}

@@ -1,0 +1,98 @@
+//! The browser entry: reads the query string, picks the graphics backend, starts eframe on the
+//! page's canvas, and exposes the read-only test hook.
+
+use wasm_bindgen::JsCast as _;
+use wasm_bindgen::prelude::*;
+
+use crate::app::{LagrangeApp, StartOptions};
+use crate::dynamics::{ControlMode, SystemKind};
+
+/// Shows a message in the page's error box (the canvas may be unusable).
+fn show_error(message: &str) {
+    if let Some(el) = web_sys::window().and_then(|w| w.document()).and_then(|d| d.get_element_by_id("error"))
+    {
+        el.set_text_content(Some(message));
+        let _ = el.set_attribute("style", "display:block");
+    }
+}
+
+/// `?system=robot&control=lqr&renderer=webgl&scenario=...&paused=1`
+fn start_options(search: &str) -> (StartOptions, bool, Vec<String>) {
+    let mut options = StartOptions::default();
+    let mut force_webgl = false;
+    let mut problems = Vec::new();
+    for pair in search.trim_start_matches('?').split('&').filter(|p| !p.is_empty()) {
+        let (key, value) = pair.split_once('=').unwrap_or((pair, ""));
+        let value = crate::platform::percent_decode(value).unwrap_or_default();
+        match key {
+            "system" => match SystemKind::from_name(&value) {
+                Ok(k) => options.system = k,
+                Err(e) => problems.push(e.to_string()),
+            },
+            "control" => match ControlMode::from_name(&value) {
+                Ok(c) => options.control = c,
+                Err(e) => problems.push(e.to_string()),
+            },
+            "renderer" => force_webgl = value == "webgl",
+            "paused" => options.paused = value != "0",
+            "scenario" => match crate::scenario::Scenario::from_toml(&value) {
+                Ok(s) => options.scenario = Some(s),
+                Err(e) => problems.push(e.to_string()),
+            },
+            _ => {}
+        }
+    }
+    (options, force_webgl, problems)
+}
+
+/// The latest app state as JSON (`window.lagrangeLab.state()` parses it).
+#[wasm_bindgen]
+pub fn lagrange_lab_state() -> String {
+    crate::platform::state_json()
+}
+
+/// Starts the app on the canvas with id `canvas_id`.
+#[wasm_bindgen]
+pub async fn start(canvas_id: String) -> Result<(), JsValue> {
+    let runner = eframe::WebRunner::new();
+    // eframe's panic handler is installed by `WebRunner::new`; chain one that tells the user.
+    let previous = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        previous(info);
+        show_error(&format!("lagrange-lab stopped: {info}. Reload the page to start again."));
+    }));
+    let window = web_sys::window().ok_or("no window")?;
+    let document = window.document().ok_or("no document")?;
+    let canvas = document
+        .get_element_by_id(&canvas_id)
+        .ok_or_else(|| format!("no element with id '{canvas_id}'"))?
+        .dyn_into::<web_sys::HtmlCanvasElement>()
+        .map_err(|_| format!("'{canvas_id}' is not a canvas"))?;
+    let search = window.location().search().unwrap_or_default();
+    let (options, force_webgl, problems) = start_options(&search);
+
+    let mut web_options = eframe::WebOptions::default();
+    if force_webgl && let egui_wgpu::WgpuSetup::CreateNew(create) = &mut web_options.wgpu_options.wgpu_setup {
+        create.instance_descriptor.backends = wgpu::Backends::GL;
+    }
+    let result = runner
+        .start(
+            canvas,
+            web_options,
+            Box::new(move |cc| {
+                let mut app = LagrangeApp::new(options, cc.wgpu_render_state.as_ref());
+                if !problems.is_empty() {
+                    app.notice = Some(format!("ignored in the link: {}", problems.join("; ")));
+                }
+                Ok(Box::new(app))
+            }),
+        )
+        .await;
+    if let Err(e) = &result {
+        show_error(&format!("lagrange-lab could not start: {e:?}"));
+    }
+    if let Some(loading) = document.get_element_by_id("loading") {
+        loading.remove();
+    }
+    result
+}
