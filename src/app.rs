@@ -134,7 +134,7 @@ impl Session {
             ControlMode::Lqr => self.setup.lqr().ok().map(|(lin, design)| LqrSummary {
                 k: (0..design.k.nrows()).map(|i| design.k.row(i).iter().copied().collect()).collect(),
                 poles: design.closed_loop.iter().map(|l| (l.re, l.im)).collect(),
-                open_loop: lin.eigenvalues.iter().map(|l| (l.re, l.im)).collect(),
+                open_loop: lin.analyze().eigenvalues.iter().map(|l| (l.re, l.im)).collect(),
             }),
             ControlMode::OpenLoop => None,
         };
@@ -429,7 +429,21 @@ impl LagrangeApp {
         }
     }
 
-    /// The page's test hook: `window.lagrangeLab.state()`.
+    /// The page's test hook: `window.lagrangeLab.state()`. `widgets` maps labels of sliders and
+    /// buttons to their `[x, y, width, height]` in CSS pixels (points).
+    pub fn state_json_with(&self, ctx: &egui::Context) -> String {
+        let mut value: serde_json::Value = serde_json::from_str(&self.state_json()).unwrap_or_default();
+        let rects = crate::ui::widgets::rects(ctx);
+        let widgets: serde_json::Map<String, serde_json::Value> = rects
+            .0
+            .iter()
+            .map(|(label, r)| (label.clone(), serde_json::json!([r.min.x, r.min.y, r.width(), r.height()])))
+            .collect();
+        value["widgets"] = serde_json::Value::Object(widgets);
+        value.to_string()
+    }
+
+    /// The state part of the test hook (without widget positions).
     pub fn state_json(&self) -> String {
         let s = self.session();
         let spec = s.setup.spec();
@@ -444,6 +458,7 @@ impl LagrangeApp {
             "x": named(spec.states, &s.sim.state()),
             "u": named(spec.inputs, &s.sim.input()),
             "control": s.setup.control.mode.as_str(),
+            "params": named(spec.parameters, &s.setup.params),
             "backend": self.backend.as_str(),
             "frame_ms": self.frame_ms,
             "running": self.running,
@@ -471,7 +486,7 @@ impl LagrangeApp {
 impl eframe::App for LagrangeApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         LagrangeApp::ui(self, ui);
-        crate::platform::publish_state(self);
+        crate::platform::publish_state(self, ui.ctx());
     }
 }
 

@@ -45,7 +45,7 @@ pub fn percent_decode(text: &str) -> Option<String> {
 mod imp {
     use super::*;
 
-    pub fn publish_state(_app: &LagrangeApp) {}
+    pub fn publish_state(_app: &LagrangeApp, _ctx: &egui::Context) {}
 
     pub fn scenario_link(toml: &str) -> String {
         format!("http://127.0.0.1:8080/?scenario={}", percent_encode(toml))
@@ -72,9 +72,19 @@ mod imp {
         static STATE: RefCell<String> = const { RefCell::new(String::new()) };
     }
 
-    pub fn publish_state(app: &LagrangeApp) {
-        let json = app.state_json();
-        STATE.with(|s| *s.borrow_mut() = json);
+    pub fn publish_state(app: &LagrangeApp, ctx: &egui::Context) {
+        let json = app.state_json_with(ctx);
+        let first = STATE.with(|s| {
+            let mut s = s.borrow_mut();
+            let first = s.is_empty();
+            *s = json;
+            first
+        });
+        if first && let Some(window) = web_sys::window() {
+            // When the first frame was produced, for the page-load budget test.
+            let now = window.performance().map_or(0.0, |p| p.now());
+            let _ = js_sys::Reflect::set(&window, &"lagrangeLabFirstFrameMs".into(), &now.into());
+        }
     }
 
     /// The latest state as JSON, for `window.lagrangeLab.state()`.

@@ -146,10 +146,11 @@ fn linearization_json(setup: &Setup, lin: &Linearization) -> Map<String, Value> 
     m.insert("B".into(), rows(&lin.b));
     m.insert("C".into(), rows(&lin.c()));
     m.insert("D".into(), rows(&lin.d()));
-    m.insert("eigenvalues".into(), complex_list(&lin.eigenvalues));
-    m.insert("controllable".into(), json!(lin.controllable));
-    m.insert("stable".into(), json!(lin.stable()));
-    m.insert("stability".into(), json!(lin.stability.describe()));
+    let analysis = lin.analyze();
+    m.insert("eigenvalues".into(), complex_list(&analysis.eigenvalues));
+    m.insert("controllable".into(), json!(analysis.controllable));
+    m.insert("stable".into(), json!(analysis.stable()));
+    m.insert("stability".into(), json!(analysis.stability.describe()));
     m
 }
 

@@ -29,23 +29,42 @@ impl Stability {
 }
 
 /// `x_dot ≈ A (x - x_eq) + B (u - u_eq)`, `y = C x + D u` with full-state measurement.
+///
+/// The analysis (eigenvalues, controllability, stability) is computed on request: an LQR
+/// redesign on every slider drag needs only `A` and `B`.
 #[derive(Clone, Debug)]
 pub struct Linearization {
     pub x_eq: Vec<f64>,
     pub u_eq: Vec<f64>,
     pub a: DMatrix<f64>,
     pub b: DMatrix<f64>,
+}
+
+/// Eigenvalues, controllability and the stability verdict of a linearization.
+#[derive(Clone, Debug)]
+pub struct Analysis {
     pub eigenvalues: Vec<Complex<f64>>,
+    /// PBH test: no eigenvalue whose mode the inputs cannot reach.
     pub controllable: bool,
     pub stability: Stability,
 }
 
+impl Analysis {
+    pub fn stable(&self) -> bool {
+        self.stability == Stability::Asymptotic
+    }
+}
+
 impl Linearization {
     pub fn new(x_eq: Vec<f64>, u_eq: Vec<f64>, a: DMatrix<f64>, b: DMatrix<f64>) -> Self {
-        let eigenvalues: Vec<Complex<f64>> = a.clone().complex_eigenvalues().iter().copied().collect();
-        let controllable = b.ncols() > 0 && uncontrollable_modes(&a, &b, false).is_empty();
-        let stability = stability(&a, &eigenvalues);
-        Self { x_eq, u_eq, a, b, eigenvalues, controllable, stability }
+        Self { x_eq, u_eq, a, b }
+    }
+
+    pub fn analyze(&self) -> Analysis {
+        let eigenvalues: Vec<Complex<f64>> = self.a.clone().complex_eigenvalues().iter().copied().collect();
+        let controllable = self.b.ncols() > 0 && uncontrollable_modes(&self.a, &self.b, false).is_empty();
+        let stability = stability(&self.a, &eigenvalues);
+        Analysis { eigenvalues, controllable, stability }
     }
 
     /// `C = I`.
@@ -56,10 +75,6 @@ impl Linearization {
     /// `D = 0`.
     pub fn d(&self) -> DMatrix<f64> {
         DMatrix::zeros(self.a.nrows(), self.b.ncols())
-    }
-
-    pub fn stable(&self) -> bool {
-        self.stability == Stability::Asymptotic
     }
 }
 

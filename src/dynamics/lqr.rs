@@ -55,13 +55,10 @@ fn matrix_sign(h: &DMatrix<f64>) -> Option<DMatrix<f64>> {
     let mut z = h.clone();
     for iteration in 0..100 {
         let lu = z.clone().lu();
-        let log_det: f64 = lu.u().diagonal().iter().map(|d| d.abs().ln()).sum();
+        let det = lu.determinant();
         let inverse = lu.try_inverse()?;
-        if !log_det.is_finite() {
-            return None;
-        }
         // Determinant scaling speeds the early iterations; near convergence it is 1 anyway.
-        let c = if iteration < 20 { (-log_det / n).exp() } else { 1.0 };
+        let c = if iteration < 20 && det.is_normal() { det.abs().powf(-1.0 / n) } else { 1.0 };
         let next = (&z * c + inverse / c) * 0.5;
         let change = (&next - &z).norm();
         let size = next.norm();
@@ -120,7 +117,10 @@ pub fn lqr(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &[f64], r: &[f64]) -> Result<L
     let mut rhs = DMatrix::zeros(2 * n, n);
     rhs.view_mut((0, 0), (n, n)).copy_from(&(-(w.view((0, 0), (n, n)) + &eye)));
     rhs.view_mut((n, 0), (n, n)).copy_from(&(-w.view((n, 0), (n, n))));
-    let p = lhs.svd(true, true).solve(&rhs, 1e-14).map_err(|_| no_solution())?;
+    // Least squares through QR: lhs = Q R with R n x n upper triangular.
+    let qr = lhs.qr();
+    let qt_rhs = qr.q().transpose() * &rhs;
+    let p = qr.r().solve_upper_triangular(&qt_rhs).ok_or_else(no_solution)?;
     let mut p = (&p + p.transpose()) * 0.5;
     if !p.iter().all(|v| v.is_finite()) {
         return Err(no_solution());
@@ -130,7 +130,8 @@ pub fn lqr(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &[f64], r: &[f64]) -> Result<L
     let r_mat = DMatrix::from_diagonal(&DVector::from_column_slice(r));
     let mut residual = relative_residual(a, b, &q_mat, &r_inv, &p);
     for _ in 0..4 {
-        if residual < 1e-14 {
+        // Polish only where the subspace solve left a visible residual.
+        if residual < 1e-12 {
             break;
         }
         let k = &r_inv * b.transpose() * &p;

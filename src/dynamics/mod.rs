@@ -17,7 +17,7 @@ pub mod systems;
 pub use control::{Controller, Signal, Waveform};
 pub use error::{Error, Result};
 pub use integrate::{Integrator, Method};
-pub use linearize::{Linearization, Stability};
+pub use linearize::{Analysis, Linearization, Stability};
 pub use lqr::LqrDesign;
 pub use model::{Event, EventKind, Model};
 pub use setup::{ControlConfig, ControlMode, Setup, SystemKind};

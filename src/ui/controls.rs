@@ -81,8 +81,11 @@ fn control_ui(session: &mut Session, ui: &mut Ui) {
     let mut control = session.setup.control.clone();
     let mut changed = false;
     ui.horizontal(|ui| {
-        changed |= ui.radio_value(&mut control.mode, ControlMode::OpenLoop, "Open loop").changed();
-        changed |= ui.radio_value(&mut control.mode, ControlMode::Lqr, "LQR").changed();
+        let open = ui.radio_value(&mut control.mode, ControlMode::OpenLoop, "Open loop");
+        super::widgets::track(ui, "Open loop", &open);
+        let lqr = ui.radio_value(&mut control.mode, ControlMode::Lqr, "LQR");
+        super::widgets::track(ui, "LQR", &lqr);
+        changed |= open.changed() || lqr.changed();
     });
     match control.mode {
         ControlMode::OpenLoop => {

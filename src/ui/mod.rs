@@ -14,6 +14,7 @@ use crate::dynamics::SystemKind;
 pub const ERROR_COLOR: egui::Color32 = egui::Color32::from_rgb(200, 40, 30);
 
 pub fn app_ui(app: &mut LagrangeApp, ui: &mut Ui) {
+    widgets::clear_rects(ui.ctx());
     egui::Panel::top("top").show(ui, |ui| top_bar(app, ui));
     egui::Panel::left("controls").resizable(true).default_size(340.0).show(ui, |ui| {
         egui::ScrollArea::vertical().show(ui, |ui| controls::controls_ui(app, ui));
@@ -35,23 +36,25 @@ fn top_bar(app: &mut LagrangeApp, ui: &mut Ui) {
             let mut label = String::with_capacity(name.len());
             label.extend(name.chars().next().map(|c| c.to_ascii_uppercase()));
             label.push_str(&name[1..]);
-            if ui.selectable_label(app.session().system() == kind, label).clicked() {
+            let response = ui.selectable_label(app.session().system() == kind, &label);
+            widgets::track(ui, &label, &response);
+            if response.clicked() {
                 app.select(kind);
             }
         }
         ui.separator();
         let play = if app.running { "⏸ Pause" } else { "▶ Play" };
-        if ui.button(play).clicked() {
+        if widgets::button(ui, play).clicked() {
             app.running = !app.running;
             if app.running {
                 app.session_mut().halted = None;
             }
         }
-        if ui.button("Step").on_hover_text("one integrator step").clicked() {
+        if widgets::button(ui, "Step").on_hover_text("one integrator step").clicked() {
             app.running = false;
             app.session_mut().single_step();
         }
-        if ui.button("Reset").clicked() {
+        if widgets::button(ui, "Reset").clicked() {
             app.session_mut().reset();
         }
         ui.add(

@@ -1,6 +1,6 @@
 //! Sliders built from a system's declarations: label, unit, range, log scale, reset.
 
-use egui::{Response, Slider, Ui};
+use egui::{Id, Rect, Response, Slider, Ui};
 
 use crate::dynamics::Quantity;
 use crate::dynamics::spec::fmt_num;
@@ -42,6 +42,7 @@ pub fn quantity_slider(
                 .text(label(q)),
         );
         let response = response.on_hover_text(format!("{} — allowed {}", q.description, q.range_text()));
+        track(ui, &label(q), &response);
         changed |= response.changed();
         if let Some(default) = reset_to {
             let at_default = (*value - default).abs() <= 1e-12 * default.abs().max(1e-300);
@@ -60,12 +61,46 @@ pub fn quantity_slider(
 
 /// A slider for a weight or tolerance spanning decades.
 pub fn log_slider(ui: &mut Ui, text: &str, value: &mut f64, lo: f64, hi: f64) -> bool {
-    ui.add(
+    let response = ui.add(
         Slider::new(value, lo..=hi)
             .logarithmic(true)
             .smallest_positive(lo)
             .custom_formatter(|v, _| fmt_num(v))
             .text(text),
-    )
-    .changed()
+    );
+    track(ui, text, &response);
+    response.changed()
+}
+
+/// A button whose position the test hook reports.
+pub fn button(ui: &mut Ui, text: &str) -> Response {
+    let response = ui.button(text);
+    track(ui, text, &response);
+    response
+}
+
+/// Where labelled widgets were drawn this frame, for the page's test hook (tests drive the real
+/// UI with the mouse and need to know where a slider is).
+#[derive(Clone, Debug, Default)]
+pub struct WidgetRects(pub Vec<(String, Rect)>);
+
+fn rects_id() -> Id {
+    Id::unique("lagrange-lab widget rects")
+}
+
+/// Forgets last frame's rectangles.
+pub fn clear_rects(ctx: &egui::Context) {
+    ctx.data_mut(|d| d.insert_temp(rects_id(), WidgetRects::default()));
+}
+
+/// Records where the widget labelled `label` is.
+pub fn track(ui: &Ui, label: &str, response: &Response) {
+    let rect = response.rect;
+    ui.ctx()
+        .data_mut(|d| d.get_temp_mut_or_default::<WidgetRects>(rects_id()).0.push((label.to_string(), rect)));
+}
+
+/// The rectangles recorded this frame.
+pub fn rects(ctx: &egui::Context) -> WidgetRects {
+    ctx.data(|d| d.get_temp::<WidgetRects>(rects_id())).unwrap_or_default()
 }

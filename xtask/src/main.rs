@@ -1,1 +1,289 @@
-fn main() {}
+//! `cargo xtask serve [--port N]`: build the web app and serve it on 127.0.0.1.
+//! `cargo xtask dist [DIR]`: build the same site into a folder (default `dist/`).
+//! `cargo xtask test`: every test: formatting, `cargo test` (core, CLI, UI, images), and the
+//! browser tests against the served site. Installs what a fresh machine lacks where it can.
+//! `cargo xtask check`: `test` plus clippy with `-D warnings`, natively and for wasm32.
+//!
+//! Everything comes from crates.io and rustup: the wasm32 target is added if missing, the JS
+//! glue is written by `wasm-bindgen-cli-support` (no downloaded binaries), and `wasm-opt` from
+//! npm's `binaryen` package is used when `npm ci` has installed it.
+
+use std::io::{BufRead as _, BufReader, Read as _, Write as _};
+use std::net::{TcpListener, TcpStream};
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitCode};
+
+const TARGET: &str = "wasm32-unknown-unknown";
+const PROFILE: &str = "wasm-release";
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let result = match args.first().map(String::as_str) {
+        Some("dist") => {
+            let dir = args.get(1).map_or_else(|| root().join("dist"), PathBuf::from);
+            dist(&dir).map(|_| ())
+        }
+        Some("test") => test(),
+        Some("check") => check(),
+        Some("serve") => {
+            let port = match args.iter().position(|a| a == "--port") {
+                Some(i) => match args.get(i + 1).and_then(|p| p.parse::<u16>().ok()) {
+                    Some(p) => p,
+                    None => return usage("--port needs a number in 1..65535"),
+                },
+                None => 8080,
+            };
+            let dir = root().join("dist");
+            dist(&dir).and_then(|_| serve(&dir, port))
+        }
+        _ => return usage("expected a command"),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("xtask: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn usage(problem: &str) -> ExitCode {
+    eprintln!("xtask: {problem}\nusage: cargo xtask serve [--port N] | dist [DIR] | test | check");
+    ExitCode::from(2)
+}
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().map(Path::to_path_buf).unwrap_or_default()
+}
+
+fn run(cmd: &mut Command) -> Result<(), String> {
+    let status = cmd.status().map_err(|e| format!("cannot run {cmd:?}: {e}"))?;
+    if status.success() { Ok(()) } else { Err(format!("{cmd:?} failed with {status}")) }
+}
+
+fn ensure_target() -> Result<(), String> {
+    let out = Command::new("rustup").args(["target", "list", "--installed"]).output();
+    match out {
+        Ok(o) if String::from_utf8_lossy(&o.stdout).lines().any(|l| l.trim() == TARGET) => Ok(()),
+        Ok(_) => {
+            eprintln!("xtask: installing the {TARGET} target with rustup");
+            run(Command::new("rustup").args(["target", "add", TARGET]))
+        }
+        // No rustup: let cargo report a missing target itself.
+        Err(_) => Ok(()),
+    }
+}
+
+/// Builds the site into `dir`; returns the path of the final wasm file.
+fn dist(dir: &Path) -> Result<PathBuf, String> {
+    ensure_target()?;
+    let root = root();
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    eprintln!("xtask: building the web app (release, {TARGET})");
+    run(Command::new(&cargo).current_dir(&root).args([
+        "build",
+        "--lib",
+        "--target",
+        TARGET,
+        "--profile",
+        PROFILE,
+        "-p",
+        "lagrange-lab",
+    ]))?;
+    let target_dir = std::env::var("CARGO_TARGET_DIR").map_or_else(|_| root.join("target"), PathBuf::from);
+    let wasm = target_dir.join(TARGET).join(PROFILE).join("lagrange_lab.wasm");
+    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    let mut bindgen = wasm_bindgen_cli_support::Bindgen::new();
+    bindgen.input_path(&wasm).web(true).map_err(|e| e.to_string())?;
+    // The default drops the wasm URL from the glue, and `init()` without arguments breaks.
+    bindgen.omit_default_module_path(false);
+    bindgen.generate(dir).map_err(|e| format!("wasm-bindgen: {e}"))?;
+    let out = dir.join("lagrange_lab_bg.wasm");
+    let wasm_opt = root.join("node_modules/.bin/wasm-opt");
+    if wasm_opt.exists() {
+        eprintln!("xtask: optimizing with wasm-opt -Oz");
+        run(Command::new(&wasm_opt).arg(&out).arg("-o").arg(&out).args([
+            "-Oz",
+            "--enable-bulk-memory",
+            "--enable-nontrapping-float-to-int",
+            "--enable-sign-ext",
+            "--enable-mutable-globals",
+        ]))?;
+    }
+    for entry in std::fs::read_dir(root.join("web")).map_err(|e| format!("cannot read web/: {e}"))? {
+        let entry = entry.map_err(|e| e.to_string())?;
+        if entry.file_type().map(|t| t.is_file()).unwrap_or(false) {
+            std::fs::copy(entry.path(), dir.join(entry.file_name())).map_err(|e| e.to_string())?;
+        }
+    }
+    let size = std::fs::metadata(&out).map(|m| m.len()).unwrap_or(0);
+    eprintln!("xtask: site in {} (wasm {:.2} MB)", dir.display(), size as f64 / 1e6);
+    Ok(out)
+}
+
+fn serve(dir: &Path, port: u16) -> Result<(), String> {
+    let listener = TcpListener::bind(("127.0.0.1", port))
+        .map_err(|e| format!("cannot listen on 127.0.0.1:{port}: {e}"))?;
+    println!("lagrange-lab: serving on http://127.0.0.1:{port}/  (Ctrl-C to stop)");
+    let _ = std::io::stdout().flush();
+    accept(listener, dir);
+    Ok(())
+}
+
+fn accept(listener: TcpListener, dir: &Path) {
+    for stream in listener.incoming().flatten() {
+        let dir = dir.to_path_buf();
+        std::thread::spawn(move || {
+            let _ = respond(stream, &dir);
+        });
+    }
+}
+
+fn have(program: &str) -> bool {
+    Command::new("sh")
+        .args(["-c", &format!("command -v {program}")])
+        .output()
+        .is_ok_and(|o| o.status.success())
+}
+
+fn is_root() -> bool {
+    Command::new("id").arg("-u").output().is_ok_and(|o| String::from_utf8_lossy(&o.stdout).trim() == "0")
+}
+
+/// Debian packages the tests need: a real browser and Mesa's software Vulkan for offscreen
+/// rendering. Installed with apt-get when running as root; otherwise named.
+fn ensure_system_packages() -> Result<(), String> {
+    let chromium = Path::new("/usr/bin/chromium").exists() || std::env::var_os("CHROMIUM").is_some();
+    let lavapipe = Path::new("/usr/share/vulkan/icd.d/lvp_icd.x86_64.json").exists()
+        || std::fs::read_dir("/usr/share/vulkan/icd.d")
+            .is_ok_and(|d| d.flatten().any(|e| e.file_name().to_string_lossy().starts_with("lvp")));
+    let mut missing = Vec::new();
+    if !chromium {
+        missing.push("chromium");
+    }
+    if !lavapipe {
+        missing.push("mesa-vulkan-drivers");
+    }
+    if missing.is_empty() {
+        return Ok(());
+    }
+    if is_root() && have("apt-get") {
+        eprintln!("xtask: installing {}", missing.join(" "));
+        run(Command::new("apt-get").args(["update", "-q"]))?;
+        run(Command::new("apt-get")
+            .args(["install", "-y", "-q", "--no-install-recommends"])
+            .args(&missing)
+            .env("DEBIAN_FRONTEND", "noninteractive"))
+    } else {
+        Err(format!("the tests need these packages: sudo apt-get install {}", missing.join(" ")))
+    }
+}
+
+fn ensure_node_modules(root: &Path) -> Result<(), String> {
+    let installed = root.join("node_modules/playwright-core/package.json").exists()
+        && root.join("node_modules/.bin/wasm-opt").exists();
+    if installed {
+        return Ok(());
+    }
+    if !have("npm") {
+        return Err("the browser tests need Node.js and npm (Debian: apt-get install nodejs npm)".into());
+    }
+    eprintln!("xtask: npm ci");
+    run(Command::new("npm").current_dir(root).args(["ci", "--no-audit", "--no-fund"]))
+}
+
+fn test() -> Result<(), String> {
+    let root = root();
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    ensure_target()?;
+    ensure_system_packages()?;
+    ensure_node_modules(&root)?;
+    run(Command::new(&cargo).current_dir(&root).args(["fmt", "--all", "--", "--check"]))?;
+    run(Command::new(&cargo).current_dir(&root).args(["test", "--workspace"]))?;
+    let site = root.join("target/web-test-site");
+    dist(&site)?;
+    let listener = TcpListener::bind("127.0.0.1:0").map_err(|e| format!("cannot listen: {e}"))?;
+    let port = listener.local_addr().map_err(|e| e.to_string())?.port();
+    let served = site.clone();
+    std::thread::spawn(move || accept(listener, &served));
+    eprintln!("xtask: browser tests against http://127.0.0.1:{port}/");
+    run(Command::new("node")
+        .current_dir(&root)
+        .args(["--test", "--test-concurrency=1", "tests/web/"])
+        .env("LAGRANGE_URL", format!("http://127.0.0.1:{port}/"))
+        .env("LAGRANGE_BIN", root.join("target/debug/lagrange-lab")))?;
+    eprintln!("xtask: all tests passed (screenshots in tests/web/artifacts/)");
+    Ok(())
+}
+
+fn check() -> Result<(), String> {
+    let root = root();
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    ensure_target()?;
+    run(Command::new(&cargo).current_dir(&root).args([
+        "clippy",
+        "--workspace",
+        "--all-targets",
+        "--",
+        "-D",
+        "warnings",
+    ]))?;
+    run(Command::new(&cargo).current_dir(&root).args([
+        "clippy",
+        "--lib",
+        "-p",
+        "lagrange-lab",
+        "--target",
+        TARGET,
+        "--",
+        "-D",
+        "warnings",
+    ]))?;
+    test()
+}
+
+fn content_type(path: &Path) -> &'static str {
+    match path.extension().and_then(|e| e.to_str()) {
+        Some("html") => "text/html; charset=utf-8",
+        Some("js") => "text/javascript",
+        Some("wasm") => "application/wasm",
+        Some("css") => "text/css",
+        Some("png") => "image/png",
+        Some("json") => "application/json",
+        Some("svg") => "image/svg+xml",
+        _ => "application/octet-stream",
+    }
+}
+
+fn respond(mut stream: TcpStream, dir: &Path) -> std::io::Result<()> {
+    let mut reader = BufReader::new(stream.try_clone()?);
+    let mut request_line = String::new();
+    reader.read_line(&mut request_line)?;
+    // Drain the headers.
+    let mut line = String::new();
+    while reader.read_line(&mut line)? > 2 {
+        line.clear();
+    }
+    let path = request_line.split_whitespace().nth(1).unwrap_or("/");
+    let path = path.split('?').next().unwrap_or("/");
+    let relative = path.trim_start_matches('/');
+    let relative = if relative.is_empty() { "index.html" } else { relative };
+    let file = dir.join(relative);
+    // Only files inside the site.
+    let inside = !relative.split('/').any(|p| p == "..");
+    let (status, body, kind) = match std::fs::File::open(&file) {
+        Ok(mut f) if inside => {
+            let mut body = Vec::new();
+            f.read_to_end(&mut body)?;
+            ("200 OK", body, content_type(&file))
+        }
+        _ => ("404 Not Found", b"not found".to_vec(), "text/plain"),
+    };
+    write!(
+        stream,
+        "HTTP/1.1 {status}\r\nContent-Type: {kind}\r\nContent-Length: {}\r\nCache-Control: no-cache\r\nConnection: close\r\n\r\n",
+        body.len()
+    )?;
+    stream.write_all(&body)?;
+    stream.flush()
+}

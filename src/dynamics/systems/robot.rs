@@ -61,6 +61,18 @@ pub struct Robot {
     pub b: f64,
     /// Gravity [m/s^2] (default 9.81).
     pub g: f64,
+    /// Derived once from the parameters (the step runs tens of millions of times a second).
+    derived: Derived,
+}
+
+/// Constants of the equations of motion.
+#[derive(Clone, Debug, PartialEq)]
+struct Derived {
+    h1: f64,
+    h2: f64,
+    m2_r_l: f64,
+    m2_g_l: f64,
+    floor: Option<f64>,
 }
 
 impl Default for Robot {
@@ -83,27 +95,25 @@ impl Robot {
     /// The body angle at which the body mass touches the floor [rad]; `None` when `r >= L`
     /// (the body swings under the axle without touching).
     pub fn floor_angle(&self) -> Option<f64> {
-        (self.r < self.l).then(|| acos(-self.r / self.l))
+        self.derived.floor
     }
 
     /// Accelerations `(theta1_ddot, theta2_ddot)` of the free equations.
     #[inline]
     fn accelerations(&self, theta2: f64, theta1_dot: f64, theta2_dot: f64, tau: f64) -> (f64, f64) {
         let (s, c) = sincos(theta2);
-        let h1 = (self.m1 + self.m2) * self.r * self.r + self.i1;
-        let h2 = self.m2 * self.l * self.l + self.i2;
-        let h3 = self.m2 * self.r * self.l * c;
+        let Derived { h1, h2, m2_r_l, m2_g_l, .. } = self.derived;
+        let h3 = m2_r_l * c;
         let loss = self.b * (theta1_dot - theta2_dot);
-        let f1 = tau - loss + self.m2 * self.r * self.l * s * theta2_dot * theta2_dot;
-        let f2 = -tau + loss + self.m2 * self.g * self.l * s;
+        let f1 = tau - loss + m2_r_l * s * theta2_dot * theta2_dot;
+        let f2 = -tau + loss + m2_g_l * s;
         let inv_det = 1.0 / (h1 * h2 - h3 * h3);
         ((h2 * f1 - h3 * f2) * inv_det, (h1 * f2 - h3 * f1) * inv_det)
     }
 
     /// Wheel acceleration while the body lies on the floor (body fixed, `theta2_dot = 0`).
     fn fallen_wheel_acceleration(&self, theta1_dot: f64, tau: f64) -> f64 {
-        let h1 = (self.m1 + self.m2) * self.r * self.r + self.i1;
-        (tau - self.b * theta1_dot) / h1
+        (tau - self.b * theta1_dot) / self.derived.h1
     }
 
     /// Wheel travel [m] for a wheel angle [rad].
@@ -119,7 +129,15 @@ impl Model<4, 1> for Robot {
     const HYBRID: bool = true;
 
     fn from_params(p: &[f64]) -> Self {
-        Self { m1: p[0], m2: p[1], i1: p[2], i2: p[3], l: p[4], r: p[5], b: p[6], g: p[7] }
+        let (m1, m2, i1, i2, l, r, b, g) = (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7]);
+        let derived = Derived {
+            h1: (m1 + m2) * r * r + i1,
+            h2: m2 * l * l + i2,
+            m2_r_l: m2 * r * l,
+            m2_g_l: m2 * g * l,
+            floor: (r < l).then(|| acos(-r / l)),
+        };
+        Self { m1, m2, i1, i2, l, r, b, g, derived }
     }
 
     fn params(&self) -> Vec<f64> {
@@ -196,9 +214,8 @@ impl Model<4, 1> for Robot {
     fn energy(&self, y: &[f64; 4], u: &[f64; 1]) -> f64 {
         let [theta1, theta2, w1, w2] = *y;
         let (_, c) = sincos(theta2);
-        let h1 = (self.m1 + self.m2) * self.r * self.r + self.i1;
-        let h2 = self.m2 * self.l * self.l + self.i2;
-        let h3 = self.m2 * self.r * self.l * c;
+        let Derived { h1, h2, m2_r_l, .. } = self.derived;
+        let h3 = m2_r_l * c;
         // The motor torque acts on the relative angle theta1 - theta2.
         0.5 * h1 * w1 * w1 + h3 * w1 * w2 + 0.5 * h2 * w2 * w2 + self.m2 * self.g * self.l * c
             - u[0] * (theta1 - theta2)

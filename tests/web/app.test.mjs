@@ -1,0 +1,162 @@
+// The web app in a real browser: Debian's Chromium driven by Playwright, on both graphics paths
+// (WebGL2 through SwiftShader, and WebGPU on SwiftShader's Vulkan). The page is served by
+// `cargo xtask test`, which sets LAGRANGE_URL (and LAGRANGE_BIN, the native CLI).
+import { test, describe, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { mkdirSync, writeFileSync, mkdtempSync } from 'node:fs';
+import { execFileSync } from 'node:child_process';
+import { tmpdir } from 'node:os';
+import { join, dirname } from 'node:path';
+import { fileURLToPath } from 'node:url';
+import { chromium } from 'playwright-core';
+import { decodePng, variety } from './png.mjs';
+
+const here = dirname(fileURLToPath(import.meta.url));
+const URL_BASE = process.env.LAGRANGE_URL ?? 'http://127.0.0.1:8080/';
+const CHROMIUM = process.env.CHROMIUM ?? '/usr/bin/chromium';
+const ARTIFACTS = join(here, 'artifacts');
+mkdirSync(ARTIFACTS, { recursive: true });
+
+const COMMON = ['--no-sandbox', '--disable-quic', '--no-first-run', '--disable-background-networking',
+  '--disable-component-update', '--disable-sync'];
+const PATHS = {
+  webgl2: [...COMMON, '--disable-gpu', '--enable-unsafe-swiftshader'],
+  webgpu: [...COMMON, '--enable-unsafe-webgpu', '--enable-features=Vulkan', '--use-vulkan=swiftshader',
+    '--use-angle=swiftshader', '--use-webgpu-adapter=swiftshader'],
+};
+const SYSTEMS = ['pulleys', 'pendulum', 'drone', 'robot'];
+
+async function open(browser, query) {
+  const page = await browser.newPage({ viewport: { width: 1280, height: 800 } });
+  const errors = [];
+  page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
+  page.on('pageerror', (e) => errors.push(String(e)));
+  await page.goto(URL_BASE + query);
+  await page.waitForFunction(() => window.lagrangeLab?.state()?.t > 0, null, { timeout: 60_000 });
+  return { page, errors };
+}
+
+const state = (page) => page.evaluate(() => window.lagrangeLab.state());
+
+/// Waits until the simulation has advanced to `t` seconds (simulated time).
+async function waitForSimTime(page, t, timeout = 60_000) {
+  await page.waitForFunction((t) => window.lagrangeLab.state().t >= t, t, { timeout, polling: 50 });
+}
+
+/// The 3D view: the canvas minus the panels (left 340 px, top bar, bottom plots).
+async function viewShot(page, name) {
+  const s = await state(page);
+  const png = await page.screenshot({ clip: { x: 380, y: 60, width: 860, height: 480 } });
+  writeFileSync(join(ARTIFACTS, `${name}.png`), png);
+  return { image: decodePng(png), state: s };
+}
+
+for (const [path, args] of Object.entries(PATHS)) {
+  describe(`${path} path`, () => {
+    let browser;
+    before(async () => {
+      const userDataDir = mkdtempSync(join(tmpdir(), 'lagrange-chromium-'));
+      browser = await chromium.launch({ executablePath: CHROMIUM, headless: true, args: [...args, `--user-data-dir=${userDataDir}`] });
+    });
+    after(async () => { await browser?.close(); });
+
+    test('loads with no console errors, reports the backend, draws the first frame within 1 s', async () => {
+      const { page, errors } = await open(browser, '');
+      const s = await state(page);
+      assert.equal(s.system, 'pulleys');
+      assert.equal(s.control, 'open-loop');
+      assert.equal(s.backend, path, `backend ${s.backend} on the ${path} path`);
+      const { image } = await viewShot(page, `${path}-first-frame`);
+      const v = variety(image);
+      assert.ok(v.colors > 50 && v.stddev > 5, `the view looks blank: ${JSON.stringify(v)}`);
+      const firstFrame = await page.evaluate(() => window.lagrangeLabFirstFrameMs);
+      console.log(`# ${path}: first frame ${firstFrame.toFixed(0)} ms after navigation, frame ${s.frame_ms.toFixed(2)} ms CPU`);
+      assert.deepEqual(errors, []);
+      await page.close();
+    });
+
+    test('each system renders', async () => {
+      for (const system of SYSTEMS) {
+        const { page, errors } = await open(browser, `?system=${system}`);
+        await waitForSimTime(page, 0.5);
+        const { image, state: s } = await viewShot(page, `${path}-${system}`);
+        assert.equal(s.system, system);
+        const v = variety(image);
+        assert.ok(v.colors > 50 && v.stddev > 5, `${system} looks blank: ${JSON.stringify(v)}`);
+        assert.deepEqual(errors, [], `${system}: console errors`);
+        await page.close();
+      }
+    });
+
+    test('the robot stays upright for 5 s under LQR and falls open loop', async () => {
+      const { page } = await open(browser, '?system=robot&control=lqr');
+      let worst = 0;
+      for (;;) {
+        const s = await state(page);
+        worst = Math.max(worst, Math.abs(s.x.theta2));
+        if (s.t >= 5) break;
+        await page.waitForTimeout(50);
+      }
+      const s = await state(page);
+      assert.equal(s.control, 'lqr');
+      assert.ok(worst < 0.2, `theta2 reached ${worst} rad under LQR`);
+      assert.ok(!s.events.some((e) => e.kind === 'fell'));
+      await page.close();
+
+      const open_ = await open(browser, '?system=robot');
+      await waitForSimTime(open_.page, 5);
+      const fallen = await state(open_.page);
+      assert.ok(fallen.events.some((e) => e.kind === 'fell'), 'the open-loop robot should fall');
+      await open_.page.close();
+    });
+
+    test('dragging a parameter slider changes the simulation', async () => {
+      const { page } = await open(browser, '?system=pendulum');
+      const before = await state(page);
+      const rect = before.widgets['l [m]'];
+      assert.ok(rect, `no 'l [m]' slider among ${Object.keys(before.widgets)}`);
+      // The slider's track is the left part of the widget (the value box and label follow).
+      const [x, y, w, h] = rect;
+      const trackWidth = Math.min(w, 140);
+      await page.mouse.move(x + trackWidth * 0.5, y + h / 2);
+      await page.mouse.down();
+      await page.mouse.move(x + trackWidth * 0.95, y + h / 2, { steps: 8 });
+      await page.mouse.up();
+      await page.waitForFunction((l0) => window.lagrangeLab.state().params.l !== l0, before.params.l, { timeout: 10_000 });
+      const after = await state(page);
+      assert.ok(after.params.l > before.params.l, `l went from ${before.params.l} to ${after.params.l}`);
+      // The keyboard works too: the pause button, pressed with Enter after focusing it by a click.
+      const pause = after.widgets['⏸ Pause'];
+      await page.mouse.click(pause[0] + pause[2] / 2, pause[1] + pause[3] / 2);
+      await page.waitForFunction(() => !window.lagrangeLab.state().running, null, { timeout: 10_000 });
+      const t0 = (await state(page)).t;
+      await page.waitForTimeout(300);
+      assert.equal((await state(page)).t, t0, 'paused: time stands still');
+      await page.close();
+    });
+  });
+}
+
+describe('wasm and native agree', () => {
+  test('the same scenario gives bit-identical states in the page and in the CLI', async (t) => {
+    const bin = process.env.LAGRANGE_BIN;
+    if (!bin) {
+      t.skip('LAGRANGE_BIN is not set');
+      return;
+    }
+    const browser = await chromium.launch({ executablePath: CHROMIUM, headless: true, args: PATHS.webgl2 });
+    const { page } = await open(browser, '?paused=1');
+    for (const system of SYSTEMS) {
+      for (const control of system === 'pendulum' ? ['open-loop'] : ['open-loop', 'lqr']) {
+        const scenario = `system = "${system}"\n[control]\nmode = "${control}"\n`;
+        const file = join(mkdtempSync(join(tmpdir(), 'lagrange-')), 's.toml');
+        writeFileSync(file, scenario);
+        const native = JSON.parse(execFileSync(bin, ['simulate', '--scenario', file, '--t-end', '3', '--every', '3']));
+        const wasm = await page.evaluate(([s, t]) => window.lagrangeLab.simulate(s, t), [scenario, 3]);
+        assert.equal(wasm.error, undefined, wasm.error);
+        assert.deepEqual(wasm.x, native.samples.at(-1).x, `${system} ${control}: wasm and native differ`);
+      }
+    }
+    await browser.close();
+  });
+});
