@@ -34,6 +34,8 @@ pub struct Sample {
     pub x: Vec<f64>,
     pub u: Vec<f64>,
     pub energy: f64,
+    /// The second conserved quantity, where there is one (`p_phi`).
+    pub momentum: Option<f64>,
 }
 
 /// The LQR gain and poles shown in the UI.
@@ -45,6 +47,7 @@ pub struct LqrSummary {
 }
 
 /// Everything about one system's simulation in the app.
+#[derive(Clone)]
 pub struct Session {
     /// The configuration the running simulation was built from (always valid).
     pub setup: Setup,
@@ -56,6 +59,8 @@ pub struct Session {
     pub visuals: Visuals,
     /// Energy at the last reset or change (for drift).
     pub energy_reference: f64,
+    /// `p_phi` at the last reset or change.
+    pub momentum_reference: Option<f64>,
     /// Why the last edit was rejected (shown inline; the previous value stays).
     pub error: Option<String>,
     /// Why the simulation stopped by itself (divergence).
@@ -78,6 +83,7 @@ impl Session {
             history: Default::default(),
             visuals: Visuals::default(),
             energy_reference: 0.0,
+            momentum_reference: None,
             error: None,
             halted: None,
             lqr: None,
@@ -130,6 +136,7 @@ impl Session {
 
     fn after_change(&mut self, record: bool) {
         self.energy_reference = self.sim.energy();
+        self.momentum_reference = self.sim.momentum().map(|(_, _, v)| v);
         self.lqr = match self.setup.control.mode {
             ControlMode::Lqr => self.setup.lqr().ok().map(|(lin, design)| LqrSummary {
                 k: (0..design.k.nrows()).map(|i| design.k.row(i).iter().copied().collect()).collect(),
@@ -224,7 +231,8 @@ impl Session {
         {
             self.camera.target = target;
         }
-        self.history.push_back(Sample { t, x, u, energy: self.sim.energy() });
+        let momentum = self.sim.momentum().map(|(_, _, v)| v);
+        self.history.push_back(Sample { t, x, u, energy: self.sim.energy(), momentum });
         while self.history.front().is_some_and(|s| t - s.t > HISTORY_SECONDS) {
             self.history.pop_front();
         }

@@ -53,10 +53,10 @@ fn render(
     if ui {
         let app = match app {
             Some(app) => {
-                app.install(session_clone(session));
+                app.install(session.clone());
                 app
             }
-            None => app.insert(app_for(session_clone(session), off.gpu.backend())),
+            None => app.insert(app_for(session.clone(), off.gpu.backend())),
         };
         return off.render_app(app).map_err(Failure::Runtime);
     }
@@ -71,24 +71,6 @@ fn render(
         session.camera,
     );
     off.render_scene(&scene).map_err(Failure::Runtime)
-}
-
-/// A copy of the session for the app to show (sessions own boxed simulations).
-fn session_clone(s: &Session) -> Session {
-    Session {
-        setup: s.setup.clone(),
-        sim: s.sim.clone(),
-        camera: s.camera,
-        follow: s.follow,
-        history: s.history.clone(),
-        visuals: s.visuals.clone(),
-        energy_reference: s.energy_reference,
-        error: None,
-        halted: s.halted.clone(),
-        lqr: s.lqr.clone(),
-        events_seen: s.events_seen,
-        log: s.log.clone(),
-    }
 }
 
 fn check_halted(session: &Session) -> Result<(), Failure> {

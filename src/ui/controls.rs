@@ -14,10 +14,10 @@ pub fn controls_ui(app: &mut LagrangeApp, ui: &mut Ui) {
     let spec = session.setup.spec();
     ui.label(RichText::new(spec.description).italics());
     if let Some(e) = &session.error {
-        ui.colored_label(ERROR_COLOR, format!("⚠ {e}"));
+        ui.colored_label(ERROR_COLOR, format!("Not applied: {e}"));
     }
     if let Some(h) = &session.halted {
-        ui.colored_label(ERROR_COLOR, format!("⏹ {h}"));
+        ui.colored_label(ERROR_COLOR, format!("Stopped: {h}"));
     }
     let mode = session.sim.mode_text();
     if !mode.is_empty() {
@@ -157,15 +157,13 @@ fn pole_text(re: f64, im: f64) -> String {
 fn signal_ui(ui: &mut Ui, q: &crate::dynamics::Quantity, s: &mut Signal, default: f64) -> bool {
     let mut changed = false;
     ui.horizontal(|ui| {
-        ui.label(label(q));
-        egui::ComboBox::from_id_salt(("waveform", q.name)).selected_text(s.waveform.as_str()).show_ui(
-            ui,
-            |ui| {
+        egui::ComboBox::from_label(format!("{} waveform", label(q)))
+            .selected_text(s.waveform.as_str())
+            .show_ui(ui, |ui| {
                 for w in Waveform::ALL {
                     changed |= ui.selectable_value(&mut s.waveform, w, w.as_str()).changed();
                 }
-            },
-        );
+            });
     });
     let range = (q.range.min, q.range.max);
     let offset_label = crate::dynamics::Quantity { name: "offset", ..*q };

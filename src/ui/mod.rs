@@ -43,7 +43,7 @@ fn top_bar(app: &mut LagrangeApp, ui: &mut Ui) {
             }
         }
         ui.separator();
-        let play = if app.running { "⏸ Pause" } else { "▶ Play" };
+        let play = if app.running { "Pause" } else { "Play" };
         if widgets::button(ui, play).clicked() {
             app.running = !app.running;
             if app.running {

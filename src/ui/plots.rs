@@ -2,31 +2,35 @@
 //! log.
 
 use egui::Ui;
-use egui_plot::{Legend, Line, Plot, PlotPoints};
+use egui_plot::{Corner, Legend, Line, Plot, PlotPoints};
 
 use crate::app::Session;
 
+/// Width of the event log column [points].
+const LOG_WIDTH: f32 = 230.0;
+
+fn legend() -> Legend {
+    Legend::default().position(Corner::LeftTop).background_alpha(0.6)
+}
+
 pub fn plots_ui(session: &Session, ui: &mut Ui) {
     let spec = session.setup.spec();
-    let width = ui.available_width();
-    let height = ui.available_height().max(120.0);
+    let height = ui.available_height().max(120.0) - 6.0;
+    let spacing = ui.spacing().item_spacing.x;
+    let plots = if spec.inputs.is_empty() { 2.0 } else { 3.0 };
+    let plot_width = ((ui.available_width() - LOG_WIDTH - plots * spacing) / plots).max(160.0);
     ui.horizontal(|ui| {
-        let plot_width = (width - 260.0).max(200.0) / 3.0;
-        ui.vertical(|ui| {
-            ui.set_width(plot_width);
-            Plot::new("states").legend(Legend::default()).height(height - 10.0).x_axis_label("t [s]").show(
-                ui,
-                |plot| {
-                    for (i, q) in spec.states.iter().enumerate() {
-                        let points: PlotPoints<'_> = session.history.iter().map(|s| [s.t, s.x[i]]).collect();
-                        plot.line(Line::new(super::widgets::label(q), points));
-                    }
-                },
-            );
-        });
-        ui.vertical(|ui| {
-            ui.set_width(plot_width);
-            Plot::new("inputs").legend(Legend::default()).height(height - 10.0).x_axis_label("t [s]").show(
+        Plot::new("states").legend(legend()).width(plot_width).height(height).x_axis_label("t [s]").show(
+            ui,
+            |plot| {
+                for (i, q) in spec.states.iter().enumerate() {
+                    let points: PlotPoints<'_> = session.history.iter().map(|s| [s.t, s.x[i]]).collect();
+                    plot.line(Line::new(super::widgets::label(q), points));
+                }
+            },
+        );
+        if !spec.inputs.is_empty() {
+            Plot::new("inputs").legend(legend()).width(plot_width).height(height).x_axis_label("t [s]").show(
                 ui,
                 |plot| {
                     for (i, q) in spec.inputs.iter().enumerate() {
@@ -35,29 +39,34 @@ pub fn plots_ui(session: &Session, ui: &mut Ui) {
                     }
                 },
             );
-        });
-        ui.vertical(|ui| {
-            ui.set_width(plot_width);
-            let conserved = session.sim.conserves_energy();
-            let (title, offset) = if conserved {
-                ("energy drift E − E₀ [J]", session.energy_reference)
-            } else {
-                ("energy E [J] (input and losses change it)", 0.0)
-            };
-            Plot::new("energy").legend(Legend::default()).height(height - 10.0).x_axis_label("t [s]").show(
-                ui,
-                |plot| {
+        }
+        let conserved = session.sim.conserves_energy();
+        let (title, offset) = if conserved {
+            ("energy drift E − E(0) [J]", session.energy_reference)
+        } else {
+            ("energy E [J] (inputs and losses change it)", 0.0)
+        };
+        Plot::new("energy").legend(legend()).width(plot_width).height(height).x_axis_label("t [s]").show(
+            ui,
+            |plot| {
+                let points: PlotPoints<'_> =
+                    session.history.iter().map(|s| [s.t, s.energy - offset]).collect();
+                plot.line(Line::new(title, points));
+                if let (Some((name, unit, _)), Some(reference)) =
+                    (session.sim.momentum(), session.momentum_reference)
+                {
                     let points: PlotPoints<'_> =
-                        session.history.iter().map(|s| [s.t, s.energy - offset]).collect();
-                    plot.line(Line::new(title, points));
-                },
-            );
-        });
+                        session.history.iter().filter_map(|s| Some([s.t, s.momentum? - reference])).collect();
+                    plot.line(Line::new(format!("{name} drift [{unit}]"), points));
+                }
+            },
+        );
         ui.vertical(|ui| {
+            ui.set_width(LOG_WIDTH);
             ui.strong("Events");
             egui::ScrollArea::vertical()
                 .id_salt("events")
-                .max_height(height - 30.0)
+                .max_height(height - 20.0)
                 .stick_to_bottom(true)
                 .show(ui, |ui| {
                     if session.log.is_empty() {

@@ -37,7 +37,6 @@ pub fn quantity_slider(
             Slider::new(value, lo..=hi)
                 .logarithmic(logarithmic)
                 .smallest_positive(lo.max(f64::MIN_POSITIVE))
-                .max_decimals(6)
                 .custom_formatter(|v, _| fmt_num(v))
                 .text(label(q)),
         );
@@ -47,7 +46,7 @@ pub fn quantity_slider(
         if let Some(default) = reset_to {
             let at_default = (*value - default).abs() <= 1e-12 * default.abs().max(1e-300);
             if ui
-                .add_enabled(!at_default, egui::Button::new("↺").small())
+                .add_enabled(!at_default, egui::Button::new("reset").small())
                 .on_hover_text(format!("reset to {}", fmt_num(default)))
                 .clicked()
             {

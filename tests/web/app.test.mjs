@@ -125,8 +125,8 @@ for (const [path, args] of Object.entries(PATHS)) {
       await page.waitForFunction((l0) => window.lagrangeLab.state().params.l !== l0, before.params.l, { timeout: 10_000 });
       const after = await state(page);
       assert.ok(after.params.l > before.params.l, `l went from ${before.params.l} to ${after.params.l}`);
-      // The keyboard works too: the pause button, pressed with Enter after focusing it by a click.
-      const pause = after.widgets['⏸ Pause'];
+      // The run controls answer the mouse too: pause stops simulated time.
+      const pause = after.widgets['Pause'];
       await page.mouse.click(pause[0] + pause[2] / 2, pause[1] + pause[3] / 2);
       await page.waitForFunction(() => !window.lagrangeLab.state().running, null, { timeout: 10_000 });
       const t0 = (await state(page)).t;

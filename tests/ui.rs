@@ -1,0 +1,148 @@
+//! The egui UI without a browser or GPU: egui_kittest drives the real widgets through the
+//! accessibility tree, finding each by its label.
+
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable as _;
+use lagrange_lab::app::{Backend, LagrangeApp, StartOptions};
+use lagrange_lab::dynamics::{ControlMode, SystemKind};
+
+/// The slider with this label (its text is a separate node with the same name).
+fn slider<'t>(h: &'t Harness<'static, LagrangeApp>, label: &'t str) -> egui_kittest::Node<'t> {
+    h.get_by_role_and_label(egui::accesskit::Role::Slider, label)
+}
+
+fn harness(system: SystemKind) -> Harness<'static, LagrangeApp> {
+    let app = LagrangeApp::headless(
+        StartOptions { system, paused: true, ..StartOptions::default() },
+        Backend::None,
+        false,
+    );
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1280.0, 800.0))
+        .build_ui_state(|ui, app: &mut LagrangeApp| app.ui(ui), app);
+    h.run_steps(2);
+    h
+}
+
+#[test]
+fn every_parameter_slider_is_labelled_with_name_and_unit() {
+    for system in SystemKind::ALL {
+        let h = harness(system);
+        for q in system.spec().parameters {
+            let label = lagrange_lab::ui::widgets::label(q);
+            let found = h.query_by_role_and_label(egui::accesskit::Role::Slider, &label).is_some();
+            assert!(found, "{}: no slider labelled {label:?}", system.name());
+        }
+    }
+}
+
+#[test]
+fn dragging_a_parameter_slider_changes_the_simulation() {
+    let mut h = harness(SystemKind::Pendulum);
+    let before = h.state().session().sim.state();
+    slider(&h, "l [m]").set_value_accesskit(2.0);
+    h.run_steps(2);
+    assert_eq!(h.state().session().setup.params[1], 2.0);
+    // The simulation runs with the new length: one second later it differs from the old one.
+    h.get_by_label("Play").click();
+    h.run_steps(1);
+    h.state_mut().step_frame(0.05);
+    let mut reference = LagrangeApp::headless(
+        StartOptions { system: SystemKind::Pendulum, ..StartOptions::default() },
+        Backend::None,
+        false,
+    );
+    reference.step_frame(0.05);
+    assert_ne!(h.state().session().sim.state(), reference.session().sim.state());
+    assert_ne!(before, h.state().session().sim.state());
+}
+
+#[test]
+fn switching_to_lqr_designs_a_gain_and_shows_it() {
+    let mut h = harness(SystemKind::Pulleys);
+    h.get_by_label("Robot").click();
+    h.run_steps(2);
+    assert_eq!(h.state().session().system(), SystemKind::Robot);
+    h.get_by_label("LQR").click();
+    h.run_steps(2);
+    assert_eq!(h.state().session().setup.control.mode, ControlMode::Lqr);
+    assert!(h.query_by_label_contains("K (tau) = [").is_some(), "the gain is shown");
+    assert!(h.query_by_label_contains("closed-loop poles").is_some());
+    // Weights change the gain live.
+    let k_before = h.state().session().lqr.as_ref().unwrap().k.clone();
+    slider(&h, "Q theta2").set_value_accesskit(1000.0);
+    h.run_steps(2);
+    let k_after = h.state().session().lqr.as_ref().unwrap().k.clone();
+    assert_ne!(k_before, k_after);
+}
+
+#[test]
+fn an_invalid_edit_is_explained_inline_and_the_last_good_state_kept() {
+    let mut h = harness(SystemKind::Robot);
+    let good = h.state().session().setup.params.clone();
+    let mut bad = good.clone();
+    bad[4] = -1.0; // L
+    h.state_mut().session_mut().set_params(bad);
+    h.run_steps(2);
+    assert_eq!(h.state().session().setup.params, good);
+    assert!(h.query_by_label_contains("parameter 'L' of 'robot' must be in").is_some(), "the error is shown");
+}
+
+#[test]
+fn play_pause_and_reset() {
+    let mut h = harness(SystemKind::Drone);
+    assert!(!h.state().running);
+    h.get_by_label("Play").click();
+    h.run_steps(2);
+    assert!(h.state().running);
+    h.state_mut().step_frame(0.05);
+    assert!(h.state().session().sim.t() > 0.0);
+    h.get_by_label("Pause").click();
+    h.run_steps(1);
+    assert!(!h.state().running);
+    let t = h.state().session().sim.t();
+    h.run_steps(2);
+    assert_eq!(h.state().session().sim.t(), t, "paused: time stands still");
+    h.get_by_label("Reset").click();
+    h.run_steps(1);
+    assert_eq!(h.state().session().sim.t(), 0.0, "reset restarts at t = 0");
+}
+
+#[test]
+fn the_scenario_window_round_trips_the_setup() {
+    let mut h = harness(SystemKind::Drone);
+    h.get_by_label("Scenario…").click();
+    h.run_steps(2);
+    let text = h.state().scenario_text.clone().expect("the window shows the scenario");
+    let scenario = lagrange_lab::scenario::Scenario::from_toml(&text).unwrap();
+    let setup = &h.state().session().setup;
+    assert_eq!(scenario.setup.params, setup.params);
+    assert_eq!(scenario.setup.initial_state(), setup.initial_state());
+    assert_eq!(scenario.setup.control, setup.control);
+    assert_eq!(scenario.setup.integrator, setup.integrator);
+    // Exported again, the text is the same: nothing is lost or rounded.
+    assert_eq!(scenario.to_toml(), text);
+    h.get_by_label("Load").click();
+    h.run_steps(2);
+    assert!(h.state().scenario_error.is_none());
+}
+
+#[test]
+fn showing_the_ui_changes_nothing_by_itself() {
+    // Sliders must not round or clamp a value the user did not touch (kd = 1e-7, say).
+    for system in SystemKind::ALL {
+        let mut h = harness(system);
+        for name in ["Initial state", "Integrator", "View"] {
+            h.get_by_label(name).click();
+            h.run_steps(2);
+        }
+        let fresh = lagrange_lab::dynamics::Setup::new(system);
+        assert_eq!(h.state().session().setup, fresh, "{}", system.name());
+    }
+    let mut h = harness(SystemKind::Robot);
+    h.get_by_label("LQR").click();
+    h.run_steps(3);
+    let mut expected = lagrange_lab::dynamics::Setup::new(SystemKind::Robot);
+    expected.control.mode = ControlMode::Lqr;
+    assert_eq!(h.state().session().setup, expected);
+}
