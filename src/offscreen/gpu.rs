@@ -164,7 +164,7 @@ impl Offscreen {
         // uploaded after every pass, or the font atlas of the first one is lost.
         for _ in 0..3 {
             let raw = egui::RawInput { screen_rect: Some(screen), ..Default::default() };
-            let out = ctx.run_ui(raw, |ui| app.ui(ui));
+            let mut out = ctx.run_ui(raw, |ui| app.ui(ui));
             for (id, deltas) in &out.textures_delta.set {
                 for delta in deltas {
                     egui_renderer.update_texture(device, &self.gpu.queue, *id, delta);
@@ -173,6 +173,8 @@ impl Offscreen {
             for id in &out.textures_delta.free {
                 egui_renderer.free_texture(id);
             }
+            // Applied above; tell epaint so.
+            out.textures_delta.clear();
             output = Some(out);
         }
         let Some(out) = output else { return Err("no egui output".into()) };

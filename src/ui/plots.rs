@@ -44,7 +44,7 @@ pub fn plots_ui(session: &Session, ui: &mut Ui) {
         let (title, offset) = if conserved {
             ("energy drift E − E(0) [J]", session.energy_reference)
         } else {
-            ("energy E [J] (inputs and losses change it)", 0.0)
+            ("E [J] (not conserved here)", 0.0)
         };
         Plot::new("energy").legend(legend()).width(plot_width).height(height).x_axis_label("t [s]").show(
             ui,
