@@ -511,7 +511,10 @@ pub fn run_native() -> std::process::ExitCode {
     let result = eframe::run_native(
         "lagrange-lab",
         options,
-        Box::new(|cc| Ok(Box::new(LagrangeApp::new(StartOptions::default(), cc.wgpu_render_state.as_ref())))),
+        Box::new(|cc| {
+            crate::ui::install_fonts(&cc.egui_ctx);
+            Ok(Box::new(LagrangeApp::new(StartOptions::default(), cc.wgpu_render_state.as_ref())))
+        }),
     );
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -80,6 +80,7 @@ pub async fn start(canvas_id: String) -> Result<(), JsValue> {
             canvas,
             web_options,
             Box::new(move |cc| {
+                crate::ui::install_fonts(&cc.egui_ctx);
                 let mut app = LagrangeApp::new(options, cc.wgpu_render_state.as_ref());
                 if !problems.is_empty() {
                     app.notice = Some(format!("ignored in the link: {}", problems.join("; ")));

@@ -164,9 +164,12 @@ fn snapshot_with_the_ui_shows_the_panels() {
     assert_eq!(code, 0, "{err}");
     let img = image::open(&out).unwrap().to_rgba8();
     assert_eq!(img.dimensions(), (1024, 640));
-    // The left panel is egui's light-grey panel with text; the view right of it is the scene.
-    let panel: Vec<_> = (0..200).map(|y| img.get_pixel(20, 100 + y)[0]).collect();
-    assert!(panel.iter().any(|v| *v < 120), "no text in the left panel");
+    // The left panel holds text (dark pixels on the light panel); the scene is right of it.
+    let dark = (0..300)
+        .flat_map(|x| (80..400).map(move |y| (x, y)))
+        .filter(|&(x, y)| img.get_pixel(x, y)[0] < 110)
+        .count();
+    assert!(dark > 500, "no text in the left panel ({dark} dark pixels)");
     let frame = Frame { width: 1024, height: 640, rgba: img.into_raw() };
     assert!(distinct_colors(&frame) > 200);
 }

@@ -58,7 +58,7 @@ fn matrix_sign(h: &DMatrix<f64>) -> Option<DMatrix<f64>> {
         let det = lu.determinant();
         let inverse = lu.try_inverse()?;
         // Determinant scaling speeds the early iterations; near convergence it is 1 anyway.
-        let c = if iteration < 20 && det.is_normal() { det.abs().powf(-1.0 / n) } else { 1.0 };
+        let c = if iteration < 20 && det.is_normal() { libm::pow(det.abs(), -1.0 / n) } else { 1.0 };
         let next = (&z * c + inverse / c) * 0.5;
         let change = (&next - &z).norm();
         let size = next.norm();

@@ -195,7 +195,7 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
             let (y5, err) = dopri5_step(&self.model, self.mode, &self.controller, self.t, &self.y, h);
             let norm = error_norm(&self.y, &y5, &err, rtol, atol);
             // Step-size control with safety factor 0.9 and growth limited to [0.2, 5].
-            let factor = if norm == 0.0 { 5.0 } else { (0.9 * norm.powf(-0.2)).clamp(0.2, 5.0) };
+            let factor = if norm == 0.0 { 5.0 } else { (0.9 * libm::pow(norm, -0.2)).clamp(0.2, 5.0) };
             if norm <= 1.0 && y5.iter().all(|v| v.is_finite()) {
                 if !(truncated && factor >= 1.0) {
                     self.h_next = h * factor;

@@ -155,7 +155,11 @@ impl Offscreen {
         let (ctx, egui_renderer) = self.egui.get_or_insert_with(|| {
             let mut r = egui_wgpu::Renderer::new(device, SCENE_FORMAT, egui_wgpu::RendererOptions::default());
             r.callback_resources.insert(Renderer::new(device, Some(SCENE_FORMAT)));
-            (egui::Context::default(), r)
+            let ctx = egui::Context::default();
+            crate::ui::install_fonts(&ctx);
+            // The page's look (egui follows the system theme there; light on a fresh browser).
+            ctx.set_theme(egui::Theme::Light);
+            (ctx, r)
         });
         let screen =
             egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(self.width as f32, self.height as f32));

@@ -13,8 +13,25 @@ use crate::dynamics::SystemKind;
 
 pub const ERROR_COLOR: egui::Color32 = egui::Color32::from_rgb(200, 40, 30);
 
+/// The app's fonts: Ubuntu Light for proportional and monospace text alike. Every place that
+/// draws the UI (window, page, offscreen `--ui`, UI tests) installs the same set.
+pub fn install_fonts(ctx: &egui::Context) {
+    let mut fonts = egui::FontDefinitions::empty();
+    let name = "Ubuntu-Light".to_string();
+    fonts.font_data.insert(
+        name.clone(),
+        std::sync::Arc::new(egui::FontData::from_static(epaint_default_fonts::UBUNTU_LIGHT)),
+    );
+    for family in [egui::FontFamily::Proportional, egui::FontFamily::Monospace] {
+        fonts.families.insert(family, vec![name.clone()]);
+    }
+    ctx.set_fonts(fonts);
+}
+
 pub fn app_ui(app: &mut LagrangeApp, ui: &mut Ui) {
     widgets::clear_rects(ui.ctx());
+    // Panels can leave a sliver uncovered at the edges; never show the raw framebuffer there.
+    ui.painter().rect_filled(ui.max_rect(), 0.0, ui.visuals().panel_fill);
     egui::Panel::top("top").show(ui, |ui| top_bar(app, ui));
     egui::Panel::left("controls").resizable(true).default_size(340.0).show(ui, |ui| {
         egui::ScrollArea::vertical().show(ui, |ui| controls::controls_ui(app, ui));

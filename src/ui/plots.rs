@@ -6,7 +6,7 @@ use egui_plot::{Corner, Legend, Line, Plot, PlotPoints};
 
 use crate::app::Session;
 
-/// Width of the event log column [points].
+/// Widest the event log column gets [points].
 const LOG_WIDTH: f32 = 230.0;
 
 fn legend() -> Legend {
@@ -18,7 +18,8 @@ pub fn plots_ui(session: &Session, ui: &mut Ui) {
     let height = ui.available_height().max(120.0) - 6.0;
     let spacing = ui.spacing().item_spacing.x;
     let plots = if spec.inputs.is_empty() { 2.0 } else { 3.0 };
-    let plot_width = ((ui.available_width() - LOG_WIDTH - plots * spacing) / plots).max(160.0);
+    let log_width = LOG_WIDTH.min(0.22 * ui.available_width());
+    let plot_width = ((ui.available_width() - log_width - (plots + 1.0) * spacing) / plots).max(80.0);
     ui.horizontal(|ui| {
         Plot::new("states").legend(legend()).width(plot_width).height(height).x_axis_label("t [s]").show(
             ui,
@@ -62,7 +63,7 @@ pub fn plots_ui(session: &Session, ui: &mut Ui) {
             },
         );
         ui.vertical(|ui| {
-            ui.set_width(LOG_WIDTH);
+            ui.set_width(log_width);
             ui.strong("Events");
             egui::ScrollArea::vertical()
                 .id_salt("events")

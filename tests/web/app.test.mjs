@@ -26,13 +26,17 @@ const PATHS = {
 };
 const SYSTEMS = ['pulleys', 'pendulum', 'drone', 'robot'];
 
-async function open(browser, query) {
+async function open(browser, query, { running = true } = {}) {
   const page = await browser.newPage({ viewport: { width: 1280, height: 800 } });
   const errors = [];
   page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
   page.on('pageerror', (e) => errors.push(String(e)));
   await page.goto(URL_BASE + query);
-  await page.waitForFunction(() => window.lagrangeLab?.state()?.t > 0, null, { timeout: 60_000 });
+  if (running) {
+    await page.waitForFunction(() => window.lagrangeLab?.state()?.t > 0, null, { timeout: 60_000 });
+  } else {
+    await page.waitForFunction(() => window.lagrangeLab?.state() != null, null, { timeout: 60_000 });
+  }
   return { page, errors };
 }
 
@@ -55,8 +59,8 @@ for (const [path, args] of Object.entries(PATHS)) {
   describe(`${path} path`, () => {
     let browser;
     before(async () => {
-      const userDataDir = mkdtempSync(join(tmpdir(), 'lagrange-chromium-'));
-      browser = await chromium.launch({ executablePath: CHROMIUM, headless: true, args: [...args, `--user-data-dir=${userDataDir}`] });
+      // Playwright gives every launch a fresh, empty profile directory.
+      browser = await chromium.launch({ executablePath: CHROMIUM, headless: true, args });
     });
     after(async () => { await browser?.close(); });
 
@@ -145,7 +149,7 @@ describe('wasm and native agree', () => {
       return;
     }
     const browser = await chromium.launch({ executablePath: CHROMIUM, headless: true, args: PATHS.webgl2 });
-    const { page } = await open(browser, '?paused=1');
+    const { page } = await open(browser, '?paused=1', { running: false });
     for (const system of SYSTEMS) {
       for (const control of system === 'pendulum' ? ['open-loop'] : ['open-loop', 'lqr']) {
         const scenario = `system = "${system}"\n[control]\nmode = "${control}"\n`;

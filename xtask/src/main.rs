@@ -3,10 +3,12 @@
 //! `cargo xtask test`: every test: formatting, `cargo test` (core, CLI, UI, images), and the
 //! browser tests against the served site. Installs what a fresh machine lacks where it can.
 //! `cargo xtask check`: `test` plus clippy with `-D warnings`, natively and for wasm32.
+//! `cargo xtask docs`: regenerate `docs/images/` (a PNG and a GIF per scenario) from
+//! `docs/scenarios/`.
 //!
 //! Everything comes from crates.io and rustup: the wasm32 target is added if missing, the JS
 //! glue is written by `wasm-bindgen-cli-support` (no downloaded binaries), and `wasm-opt` from
-//! npm's `binaryen` package is used when `npm ci` has installed it.
+//! npm's `binaryen` package strips the module when `npm ci` has installed it.
 
 use std::io::{BufRead as _, BufReader, Read as _, Write as _};
 use std::net::{TcpListener, TcpStream};
@@ -24,6 +26,7 @@ fn main() -> ExitCode {
             dist(&dir).map(|_| ())
         }
         Some("test") => test(),
+        Some("docs") => docs(),
         Some("check") => check(),
         Some("serve") => {
             let port = match args.iter().position(|a| a == "--port") {
@@ -48,7 +51,7 @@ fn main() -> ExitCode {
 }
 
 fn usage(problem: &str) -> ExitCode {
-    eprintln!("xtask: {problem}\nusage: cargo xtask serve [--port N] | dist [DIR] | test | check");
+    eprintln!("xtask: {problem}\nusage: cargo xtask serve [--port N] | dist [DIR] | test | check | docs");
     ExitCode::from(2)
 }
 
@@ -100,10 +103,15 @@ fn dist(dir: &Path) -> Result<PathBuf, String> {
     bindgen.generate(dir).map_err(|e| format!("wasm-bindgen: {e}"))?;
     let out = dir.join("lagrange_lab_bg.wasm");
     let wasm_opt = root.join("node_modules/.bin/wasm-opt");
-    if wasm_opt.exists() {
-        eprintln!("xtask: optimizing with wasm-opt -Oz");
+    let strip = std::env::var("LAGRANGE_WASM_OPT").map_or(true, |v| v != "0");
+    if strip && wasm_opt.exists() {
+        // Strip names and debug sections only: measured here, `-Oz` on top takes minutes with
+        // npm's binaryen and barely changes the gzipped size.
+        eprintln!("xtask: stripping with wasm-opt");
         run(Command::new(&wasm_opt).arg(&out).arg("-o").arg(&out).args([
-            "-Oz",
+            "--strip-debug",
+            "--strip-producers",
+            "--enable-simd",
             "--enable-bulk-memory",
             "--enable-nontrapping-float-to-int",
             "--enable-sign-ext",
@@ -213,6 +221,57 @@ fn test() -> Result<(), String> {
         .env("LAGRANGE_URL", format!("http://127.0.0.1:{port}/"))
         .env("LAGRANGE_BIN", root.join("target/debug/lagrange-lab")))?;
     eprintln!("xtask: all tests passed (screenshots in tests/web/artifacts/)");
+    Ok(())
+}
+
+fn docs() -> Result<(), String> {
+    let root = root();
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let images = root.join("docs/images");
+    std::fs::create_dir_all(&images).map_err(|e| format!("cannot create {}: {e}", images.display()))?;
+    run(Command::new(&cargo).current_dir(&root).args(["build", "--quiet", "-p", "lagrange-lab"]))?;
+    let bin = root.join("target/debug/lagrange-lab");
+    let mut scenarios: Vec<PathBuf> = std::fs::read_dir(root.join("docs/scenarios"))
+        .map_err(|e| format!("cannot read docs/scenarios: {e}"))?
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    scenarios.sort();
+    for scenario in &scenarios {
+        let name = scenario.file_stem().and_then(|s| s.to_str()).unwrap_or("scenario");
+        let png = images.join(format!("{name}.png"));
+        let gif = images.join(format!("{name}.gif"));
+        run(Command::new(&bin)
+            .arg("snapshot")
+            .arg("--scenario")
+            .arg(scenario)
+            .args(["--width", "800", "--height", "500", "--out"])
+            .arg(&png))?;
+        run(Command::new(&bin)
+            .arg("record")
+            .arg("--scenario")
+            .arg(scenario)
+            .args(["--width", "400", "--height", "250", "--out"])
+            .arg(&gif))?;
+    }
+    run(Command::new(&bin)
+        .args([
+            "snapshot",
+            "robot",
+            "--control",
+            "lqr",
+            "--t",
+            "1.5",
+            "--ui",
+            "--width",
+            "1280",
+            "--height",
+            "800",
+            "--out",
+        ])
+        .arg(images.join("app.png")))?;
+    eprintln!("xtask: {} scenarios rendered into {}", scenarios.len(), images.display());
     Ok(())
 }
 
