@@ -5,12 +5,31 @@ use lagrange_lab::dynamics::systems::{Pendulum, Pulleys};
 use lagrange_lab::dynamics::{Controller, Integrator, Model, Sim};
 use nalgebra::{DMatrix, DVector};
 
+/// exp(M) by scaling and squaring with a Taylor series (written out here, independent of the
+/// integrators under test).
+fn expm(m: &DMatrix<f64>) -> DMatrix<f64> {
+    let n = m.nrows();
+    let norm = m.iter().fold(0.0_f64, |a, v| a.max(v.abs())) * n as f64;
+    let squarings = (norm.max(1.0).log2().ceil() as i32 + 4).max(0);
+    let scaled = m / 2f64.powi(squarings);
+    let mut term = DMatrix::<f64>::identity(n, n);
+    let mut sum = term.clone();
+    for k in 1..30 {
+        term = &term * &scaled / k as f64;
+        sum += &term;
+    }
+    for _ in 0..squarings {
+        sum = &sum * &sum;
+    }
+    sum
+}
+
 /// The pulleys are linear: with the holding torque, x(t) = x_eq + exp(A t) (x0 - x_eq).
 fn pulleys_exact(model: &Pulleys, x0: &[f64], t: f64) -> Vec<f64> {
     let (x_eq, u_eq) = model.equilibrium(&[0.0]).unwrap();
     let (a, _) = model.jacobians(&x_eq, &u_eq);
     let delta = DVector::from_iterator(6, x0.iter().zip(&x_eq).map(|(a, b)| a - b));
-    let phi: DMatrix<f64> = (a * t).exp();
+    let phi: DMatrix<f64> = expm(&(a * t));
     let d = phi * delta;
     x_eq.iter().zip(d.iter()).map(|(a, b)| a + b).collect()
 }

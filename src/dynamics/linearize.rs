@@ -94,11 +94,11 @@ fn stability(a: &DMatrix<f64>, eigenvalues: &[Complex<f64>]) -> Stability {
     let mut seen: Vec<Complex<f64>> = Vec::new();
     for &l in &on_axis {
         let l = Complex::new(0.0, l.im);
-        if seen.iter().any(|s| (s - l).norm() <= 10.0 * tol) {
+        if seen.iter().any(|s| cabs(s - l) <= 10.0 * tol) {
             continue;
         }
         seen.push(l);
-        let algebraic = on_axis.iter().filter(|o| (Complex::new(0.0, o.im) - l).norm() <= 10.0 * tol).count();
+        let algebraic = on_axis.iter().filter(|o| cabs(Complex::new(0.0, o.im) - l) <= 10.0 * tol).count();
         let mut shifted = DMatrix::<Complex<f64>>::from_fn(n, n, |i, j| Complex::new(a[(i, j)], 0.0));
         for i in 0..n {
             shifted[(i, i)] -= l;
@@ -111,4 +111,9 @@ fn stability(a: &DMatrix<f64>, eigenvalues: &[Complex<f64>]) -> Stability {
         }
     }
     Stability::Marginal
+}
+
+/// |z| through libm (num-complex's `norm` needs std's platform `hypot`).
+fn cabs(z: Complex<f64>) -> f64 {
+    libm::hypot(z.re, z.im)
 }

@@ -204,7 +204,7 @@ pub fn uncontrollable_modes(a: &DMatrix<f64>, b: &DMatrix<f64>, only_unstable: b
         }
         let sigma = pbh.singular_values();
         let smallest = sigma.iter().copied().fold(f64::INFINITY, f64::min);
-        if smallest <= 1e-10 * (scale + l.norm()) {
+        if smallest <= 1e-10 * (scale + libm::hypot(l.re, l.im)) {
             out.push(l);
         }
     }
