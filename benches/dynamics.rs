@@ -1,6 +1,9 @@
 //! Speed of the dynamics core: steps per second per system and integrator, LQR design time,
 //! and a 64 x 64 sweep of robot starts under LQR. Results and the machine: BENCHMARKS.md.
 
+// Tests unwrap freely: a failure is the report.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use std::hint::black_box;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};

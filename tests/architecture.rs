@@ -1,5 +1,8 @@
 //! Rules of the layout that a reader relies on, checked on the source itself.
 
+// Tests unwrap freely: a failure is the report.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use std::path::Path;
 
 fn sources(dir: &Path, out: &mut Vec<(String, String)>) {

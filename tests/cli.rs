@@ -1,5 +1,8 @@
 //! The CLI contract, run as a user runs it: the real binary, its stdout, stderr and exit code.
 
+// Tests unwrap freely: a failure is the report.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use std::process::Command;
 
 use serde_json::Value;

@@ -1,5 +1,8 @@
 //! Closed-form special cases, computed independently of the simulator.
 
+// Tests unwrap freely: a failure is the report.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use std::f64::consts::PI;
 
 use lagrange_lab::dynamics::systems::{Drone, Pendulum, Pulleys};

@@ -1,6 +1,9 @@
 //! Conserved quantities: energy of every conservative configuration, and the pendulum's
 //! `p_phi`, checked along long runs against their initial values.
 
+// Tests unwrap freely: a failure is the report.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use lagrange_lab::dynamics::systems::{Pendulum, Pulleys, Robot};
 use lagrange_lab::dynamics::{Controller, Integrator, Model, Sim};
 

@@ -1,6 +1,9 @@
 //! Hybrid parts: the drone's stuck rotor and ground contact, the robot's fall. Event times are
 //! checked against closed forms; contact against penetration at every step.
 
+// Tests unwrap freely: a failure is the report.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use lagrange_lab::dynamics::control::Waveform;
 use lagrange_lab::dynamics::systems::robot::Posture;
 use lagrange_lab::dynamics::systems::{Drone, Robot};

@@ -6,6 +6,9 @@
 //! Runs on Mesa's software Vulkan (lavapipe) where there is no GPU. `LAGRANGE_BLESS=1` rewrites
 //! the references.
 
+// Tests unwrap freely: a failure is the report.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 

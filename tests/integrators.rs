@@ -1,6 +1,9 @@
 //! Integrator accuracy against exact solutions: RK4's fourth order, Dormand–Prince meeting its
 //! tolerance, and the pendulum's Cartesian form against the spherical equations of SYSTEMS.md.
 
+// Tests unwrap freely: a failure is the report.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use lagrange_lab::dynamics::systems::{Pendulum, Pulleys};
 use lagrange_lab::dynamics::{Controller, Integrator, Model, Sim};
 use nalgebra::{DMatrix, DVector};

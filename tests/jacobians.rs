@@ -1,6 +1,9 @@
 //! Analytic Jacobians against central finite differences of the equations, at equilibria and
 //! at generic points of the state space.
 
+// Tests unwrap freely: a failure is the report.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use lagrange_lab::dynamics::Model;
 use lagrange_lab::dynamics::systems::{Drone, Pendulum, Pulleys, Robot};
 

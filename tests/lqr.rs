@@ -1,5 +1,8 @@
 //! LQR: the Riccati residual, closed-loop stability, a closed form, and the clear errors.
 
+// Tests unwrap freely: a failure is the report.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use lagrange_lab::dynamics::lqr::{lqr, riccati_residual};
 use lagrange_lab::dynamics::{ControlMode, Error, Setup, SystemKind};
 use nalgebra::{DMatrix, dmatrix};

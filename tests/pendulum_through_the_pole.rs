@@ -1,6 +1,9 @@
 //! Regression: the spherical coordinates are singular at theta = 0; a planar swing goes straight
 //! through it and a near-planar one passes arbitrarily close. Both must stay finite and exact.
 
+// Tests unwrap freely: a failure is the report.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use lagrange_lab::dynamics::systems::Pendulum;
 use lagrange_lab::dynamics::{Controller, Integrator, Sim};
 

@@ -1,6 +1,9 @@
 //! Property tests over random parameters within each system's declared (slider) ranges: no
 //! panic, and a finite state after 10 s.
 
+// Tests unwrap freely: a failure is the report.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use lagrange_lab::dynamics::{Error, Integrator, Setup, SystemKind};
 use proptest::prelude::*;
 

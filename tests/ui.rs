@@ -1,6 +1,9 @@
 //! The egui UI without a browser or GPU: egui_kittest drives the real widgets through the
 //! accessibility tree, finding each by its label.
 
+// Tests unwrap freely: a failure is the report.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable as _;
 use lagrange_lab::app::{Backend, LagrangeApp, StartOptions};

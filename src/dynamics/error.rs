@@ -12,7 +12,7 @@ pub enum Error {
     /// A state, input, parameter or setpoint name the system does not declare.
     UnknownName { kind: QuantityKind, system: &'static str, name: String, allowed: Vec<&'static str> },
     /// A value outside the declared range, or not finite.
-    OutOfRange { kind: QuantityKind, system: &'static str, quantity: Quantity, value: f64 },
+    OutOfRange { kind: QuantityKind, system: &'static str, quantity: &'static Quantity, value: f64 },
     /// Text that should have been a number.
     Malformed { what: String, text: String, expected: String },
     /// An initial state that no motion of the system can reach (below the ground, say).

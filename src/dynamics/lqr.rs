@@ -139,7 +139,8 @@ pub fn lqr(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &[f64], r: &[f64]) -> Result<L
         let c = &q_mat + k.transpose() * &r_mat * &k;
         let Some(candidate) = lyapunov(&closed, &c) else { break };
         let candidate_residual = relative_residual(a, b, &q_mat, &r_inv, &candidate);
-        if !(candidate_residual < residual) {
+        // A NaN residual counts as no improvement.
+        if candidate_residual.is_nan() || candidate_residual >= residual {
             break;
         }
         p = candidate;
@@ -148,7 +149,7 @@ pub fn lqr(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &[f64], r: &[f64]) -> Result<L
 
     let k = &r_inv * b.transpose() * &p;
     let closed_loop: Vec<Complex<f64>> = (a - b * &k).complex_eigenvalues().iter().copied().collect();
-    if closed_loop.iter().any(|l| !(l.re < 0.0)) || residual > 1e-6 {
+    if closed_loop.iter().any(|l| l.re.is_nan() || l.re >= 0.0) || residual.is_nan() || residual > 1e-6 {
         return Err(no_solution());
     }
     Ok(LqrDesign { k, p, closed_loop, residual })

@@ -11,7 +11,7 @@ use super::linearize::Linearization;
 use super::lqr::{LqrDesign, lqr};
 use super::model::Model;
 use super::sim::{DescribeMode, Sim, Simulation};
-use super::spec::{QuantityKind, SpecJson, SystemSpec, fmt_num};
+use super::spec::{Quantity, QuantityKind, SpecJson, SystemSpec, fmt_num};
 use super::systems::drone::{DroneMode, Rotor};
 use super::systems::robot::Posture;
 use super::systems::{Drone, Pendulum, Pulleys, Robot};
@@ -206,14 +206,23 @@ impl ControlConfig {
     }
 }
 
+/// Checks one value against its declaration.
+pub fn check_value(
+    spec: &'static SystemSpec,
+    kind: QuantityKind,
+    q: &'static Quantity,
+    value: f64,
+) -> Result<()> {
+    if value.is_finite() && q.range.contains(value) {
+        Ok(())
+    } else {
+        Err(Error::OutOfRange { kind, system: spec.name, quantity: q, value })
+    }
+}
+
 /// Checks every value of a list against its declaration.
 pub fn check_values(spec: &'static SystemSpec, kind: QuantityKind, values: &[f64]) -> Result<()> {
-    for (q, &v) in spec.list(kind).iter().zip(values) {
-        if !(v.is_finite() && q.range.contains(v)) {
-            return Err(Error::OutOfRange { kind, system: spec.name, quantity: *q, value: v });
-        }
-    }
-    Ok(())
+    spec.list(kind).iter().zip(values).try_for_each(|(q, &v)| check_value(spec, kind, q, v))
 }
 
 /// Finds a declared name, or explains which names exist.
@@ -390,70 +399,39 @@ impl Setup {
         self.system.spec()
     }
 
+    /// Finds `name` among the declared quantities of `kind` and checks `value` against its range;
+    /// returns its index.
+    fn checked(&self, kind: QuantityKind, name: &str, value: f64) -> Result<usize> {
+        let spec = self.spec();
+        let i = lookup(spec, kind, name)?;
+        check_value(spec, kind, &spec.list(kind)[i], value)?;
+        Ok(i)
+    }
+
     /// Sets one parameter by name, checked against its range.
     pub fn set_param(&mut self, name: &str, value: f64) -> Result<()> {
-        let spec = self.spec();
-        let i = lookup(spec, QuantityKind::Parameter, name)?;
-        let q = spec.parameters[i];
-        if !(value.is_finite() && q.range.contains(value)) {
-            return Err(Error::OutOfRange {
-                kind: QuantityKind::Parameter,
-                system: spec.name,
-                quantity: q,
-                value,
-            });
-        }
+        let i = self.checked(QuantityKind::Parameter, name, value)?;
         self.params[i] = value;
         Ok(())
     }
 
     /// Sets one initial state value by name, checked against its range.
     pub fn set_init(&mut self, name: &str, value: f64) -> Result<()> {
-        let spec = self.spec();
-        let i = lookup(spec, QuantityKind::State, name)?;
-        let q = spec.states[i];
-        if !(value.is_finite() && q.range.contains(value)) {
-            return Err(Error::OutOfRange {
-                kind: QuantityKind::State,
-                system: spec.name,
-                quantity: q,
-                value,
-            });
-        }
+        let i = self.checked(QuantityKind::State, name, value)?;
         self.init[i] = Some(value);
         Ok(())
     }
 
     /// Sets a constant open-loop input by name.
     pub fn set_input(&mut self, name: &str, value: f64) -> Result<()> {
-        let spec = self.spec();
-        let i = lookup(spec, QuantityKind::Input, name)?;
-        let q = spec.inputs[i];
-        if !(value.is_finite() && q.range.contains(value)) {
-            return Err(Error::OutOfRange {
-                kind: QuantityKind::Input,
-                system: spec.name,
-                quantity: q,
-                value,
-            });
-        }
+        let i = self.checked(QuantityKind::Input, name, value)?;
         self.control.signals[i] = Some(Signal::constant(value));
         Ok(())
     }
 
     /// Sets one setpoint value by name.
     pub fn set_setpoint(&mut self, name: &str, value: f64) -> Result<()> {
-        let spec = self.spec();
-        let i = lookup(spec, QuantityKind::Setpoint, name)?;
-        let q = spec.setpoints[i];
-        if !(value.is_finite() && q.range.contains(value)) {
-            return Err(Error::OutOfRange {
-                kind: QuantityKind::Setpoint,
-                system: spec.name,
-                quantity: q,
-                value,
-            });
-        }
+        let i = self.checked(QuantityKind::Setpoint, name, value)?;
         self.control.setpoint[i] = value;
         Ok(())
     }

@@ -145,7 +145,7 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
     /// Dormand–Prince adapts its step to the tolerances. On divergence the state stays at the
     /// last good step and an error says when.
     pub fn advance_to(&mut self, t_end: f64) -> Result<()> {
-        if !(t_end > self.t) {
+        if t_end.is_nan() || t_end <= self.t {
             return Ok(());
         }
         match self.integrator.method {
