@@ -12,6 +12,9 @@ use crate::ui;
 
 /// How many seconds of simulated time the plots keep.
 pub const HISTORY_SECONDS: f64 = 10.0;
+/// Plot samples are at least this far apart in simulated time [s]: 500 points per line over the
+/// window, whatever the frame rate or speed (plot cost grows with points).
+const HISTORY_SPACING: f64 = HISTORY_SECONDS / 500.0;
 /// Most simulated time one frame may advance at 1x [s]: a slow frame drops time rather than
 /// trying to catch up (no spiral of death).
 const MAX_SIM_TIME_PER_FRAME: f64 = 0.1;
@@ -146,7 +149,7 @@ impl Session {
             ControlMode::OpenLoop => None,
         };
         if record {
-            self.record();
+            self.record(true);
         }
     }
 
@@ -208,7 +211,7 @@ impl Session {
         if let Err(e) = self.sim.advance_to(t_end) {
             self.halted = Some(e.to_string());
         }
-        self.record();
+        self.record(false);
     }
 
     /// One integrator step.
@@ -217,11 +220,13 @@ impl Session {
             if let Err(e) = self.sim.step() {
                 self.halted = Some(e.to_string());
             }
-            self.record();
+            self.record(true);
         }
     }
 
-    fn record(&mut self) {
+    /// Updates the drawing memory and the camera, and adds a plot sample when one is due (or
+    /// `always`: after a reset or a single step, which the user wants to see).
+    fn record(&mut self, always: bool) {
         let t = self.sim.t();
         let x = self.sim.state();
         let u = self.sim.input();
@@ -231,8 +236,11 @@ impl Session {
         {
             self.camera.target = target;
         }
-        let momentum = self.sim.momentum().map(|(_, _, v)| v);
-        self.history.push_back(Sample { t, x, u, energy: self.sim.energy(), momentum });
+        let due = self.history.back().is_none_or(|last| t - last.t >= HISTORY_SPACING || t < last.t);
+        if always || due {
+            let momentum = self.sim.momentum().map(|(_, _, v)| v);
+            self.history.push_back(Sample { t, x, u, energy: self.sim.energy(), momentum });
+        }
         while self.history.front().is_some_and(|s| t - s.t > HISTORY_SECONDS) {
             self.history.pop_front();
         }

@@ -149,3 +149,16 @@ fn showing_the_ui_changes_nothing_by_itself() {
     expected.control.mode = ControlMode::Lqr;
     assert_eq!(h.state().session().setup, expected);
 }
+
+#[test]
+fn an_equilibrium_branch_is_a_choice_not_a_slider() {
+    let mut h = harness(SystemKind::Robot);
+    h.get_by_label("LQR").click();
+    h.run_steps(2);
+    h.get_by_label("hanging").click();
+    h.run_steps(2);
+    assert_eq!(h.state().session().setup.control.setpoint[1], std::f64::consts::PI);
+    h.get_by_label("upright").click();
+    h.run_steps(2);
+    assert_eq!(h.state().session().setup.control.setpoint[1], 0.0);
+}

@@ -86,6 +86,11 @@ pub trait Model<const N: usize, const M: usize>: Clone + std::fmt::Debug + Send 
     fn guard(&self, _mode: Self::Mode, _y: &[f64; N], _u: &[f64; M]) -> f64 {
         f64::INFINITY
     }
+    /// Whether [`Model::guard`] reads the input in this mode (if not, the step skips evaluating
+    /// the controller at its end point just for the guard).
+    fn guard_reads_input(&self, _mode: Self::Mode) -> bool {
+        true
+    }
     /// Called at a located guard crossing: fixes up the state (zeroes a landing velocity, say),
     /// records what happened and returns the new mode.
     fn switch(

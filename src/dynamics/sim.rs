@@ -230,7 +230,11 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
     ) -> Result<()> {
         let mut remaining = h;
         for _ in 0..MAX_SWITCHES_PER_STEP {
-            let u_new = self.controller.eval(self.t + remaining, &y_new);
+            let u_new = if self.model.guard_reads_input(self.mode) {
+                self.controller.eval(self.t + remaining, &y_new)
+            } else {
+                [0.0; M]
+            };
             if self.model.guard(self.mode, &y_new, &u_new) >= 0.0 {
                 return self.accept(remaining, y_new);
             }

@@ -252,7 +252,7 @@ fn docs() -> Result<(), String> {
             .arg("record")
             .arg("--scenario")
             .arg(scenario)
-            .args(["--width", "400", "--height", "250", "--out"])
+            .args(["--width", "320", "--height", "200", "--out"])
             .arg(&gif))?;
     }
     run(Command::new(&bin)

@@ -232,6 +232,11 @@ impl Model<5, 1> for Drone {
         rotor.min(platform).min(load)
     }
 
+    fn guard_reads_input(&self, mode: DroneMode) -> bool {
+        // The breakaway test reads the voltage; contact forces depend on the state alone.
+        mode.rotor == Rotor::Stuck
+    }
+
     fn switch(
         &self,
         mode: DroneMode,

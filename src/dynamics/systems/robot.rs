@@ -35,7 +35,8 @@ pub static SPEC: SystemSpec = SystemSpec {
     ],
     setpoints: &[
         Quantity::new("theta1", "rad", 0.0, Range::any(), "wheel angle to hold"),
-        Quantity::new("theta2", "rad", 0.0, Range::closed(0.0, PI), "branch: 0 (upright) or pi (hanging)"),
+        Quantity::new("theta2", "rad", 0.0, Range::closed(0.0, PI), "branch: 0 (upright) or pi (hanging)")
+            .with_choices(&[(0.0, "upright"), (PI, "hanging")]),
     ],
     default_dt: 1e-3,
     default_q: &[1.0, 100.0, 1.0, 10.0],
@@ -185,6 +186,11 @@ impl Model<4, 1> for Robot {
                 if forward { theta2_ddot } else { -theta2_ddot }
             }
         }
+    }
+
+    fn guard_reads_input(&self, mode: Posture) -> bool {
+        // Only lying on the floor: the torque decides whether the body lifts.
+        mode != Posture::Free
     }
 
     fn switch(
