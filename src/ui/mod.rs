@@ -81,10 +81,12 @@ fn top_bar(app: &mut LagrangeApp, ui: &mut Ui) {
                 .custom_formatter(|v, _| format!("{v:.2}x")),
         );
         ui.separator();
-        if ui.button("Save PNG").on_hover_text("download the 3D view").clicked() {
+        if widgets::button(ui, "Save PNG").on_hover_text("download the 3D view").clicked() {
             view::request_png(app, ui.ctx());
         }
-        if ui.button("Scenario…").on_hover_text("copy this setup as a scenario file, or load one").clicked()
+        if widgets::button(ui, "Scenario…")
+            .on_hover_text("copy this setup as a scenario file, or load one")
+            .clicked()
         {
             app.scenario_text = Some(app.session().scenario().to_toml());
             app.scenario_error = None;

@@ -3,7 +3,7 @@
 // `cargo xtask test`, which sets LAGRANGE_URL (and LAGRANGE_BIN, the native CLI).
 import { test, describe, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { mkdirSync, writeFileSync, mkdtempSync } from 'node:fs';
+import { mkdirSync, writeFileSync, mkdtempSync, readFileSync } from 'node:fs';
 import { execFileSync } from 'node:child_process';
 import { tmpdir } from 'node:os';
 import { join, dirname } from 'node:path';
@@ -112,6 +112,34 @@ for (const [path, args] of Object.entries(PATHS)) {
       const fallen = await state(open_.page);
       assert.ok(fallen.events.some((e) => e.kind === 'fell'), 'the open-loop robot should fall');
       await open_.page.close();
+    });
+
+    test('Save PNG downloads the 3D view', async () => {
+      const { page } = await open(browser, '?system=pendulum');
+      const s = await state(page);
+      const [x, y, w, h] = s.widgets['Save PNG'];
+      const [download] = await Promise.all([
+        page.waitForEvent('download', { timeout: 20_000 }),
+        page.mouse.click(x + w / 2, y + h / 2),
+      ]);
+      assert.match(download.suggestedFilename(), /^lagrange-lab-pendulum-t[0-9.]+\.png$/);
+      const file = join(ARTIFACTS, `${path}-save-png.png`);
+      await download.saveAs(file);
+      const image = decodePng(readFileSync(file));
+      assert.ok(image.width > 400 && image.height > 300, `${image.width} x ${image.height}`);
+      const v = variety(image);
+      assert.ok(v.colors > 50 && v.stddev > 5, `the saved view looks blank: ${JSON.stringify(v)}`);
+      await page.close();
+    });
+
+    test('a scenario link opens that setup', async () => {
+      const scenario = readFileSync(join(here, '../../docs/scenarios/robot-lqr.toml'), 'utf8');
+      const { page } = await open(browser, `?scenario=${encodeURIComponent(scenario)}`);
+      const s = await state(page);
+      assert.equal(s.system, 'robot');
+      assert.equal(s.control, 'lqr');
+      assert.equal(s.error, null);
+      await page.close();
     });
 
     test('dragging a parameter slider changes the simulation', async () => {
