@@ -1,17 +1,6 @@
 // The ground: a horizontal plane with a metric grid (minor lines every `spacing`, major lines
-// every `major` cells), fading into the background with distance. Drawn opaque.
-
-struct Globals {
-    clip_from_world: mat4x4<f32>,
-    eye: vec4<f32>,
-    light_dir: vec4<f32>,
-    ground: vec4<f32>,
-    ground_center: vec4<f32>,
-    ground_color: vec4<f32>,
-    background: vec4<f32>,
-};
-
-@group(0) @binding(0) var<uniform> globals: Globals;
+// every `major` cells), fading into the background with distance. Drawn opaque. Uses
+// common.wgsl (globals, sRGB).
 
 struct VertexOut {
     @builtin(position) clip: vec4<f32>,
@@ -32,13 +21,6 @@ fn vs_main(@builtin(vertex_index) index: u32) -> VertexOut {
     out.clip = globals.clip_from_world * vec4<f32>(world, 1.0);
     out.world = world;
     return out;
-}
-
-fn srgb_from_linear(c: vec3<f32>) -> vec3<f32> {
-    let cutoff = c < vec3<f32>(0.0031308);
-    let lower = c * 12.92;
-    let higher = 1.055 * pow(max(c, vec3<f32>(0.0)), vec3<f32>(1.0 / 2.4)) - 0.055;
-    return select(higher, lower, cutoff);
 }
 
 fn grid_line(coord: vec2<f32>) -> f32 {

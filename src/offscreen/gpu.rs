@@ -35,32 +35,33 @@ impl Gpu {
                 desc.backends = wgpu::Backends::PRIMARY | wgpu::Backends::GL;
             }
             let instance = wgpu::Instance::new(desc);
-            let adapter = match instance
-                .request_adapter(&wgpu::RequestAdapterOptions {
-                    power_preference: wgpu::PowerPreference::HighPerformance,
-                    force_fallback_adapter: false,
+            // A hardware adapter if there is one, else whatever software adapter is installed.
+            let mut last_error = String::new();
+            let mut found = None;
+            for (power_preference, force_fallback_adapter) in
+                [(wgpu::PowerPreference::HighPerformance, false), (wgpu::PowerPreference::LowPower, true)]
+            {
+                let options = wgpu::RequestAdapterOptions {
+                    power_preference,
+                    force_fallback_adapter,
                     compatible_surface: None,
                     apply_limit_buckets: false,
-                })
-                .await
-            {
-                Ok(a) => a,
-                Err(_) => instance
-                    .request_adapter(&wgpu::RequestAdapterOptions {
-                        power_preference: wgpu::PowerPreference::LowPower,
-                        force_fallback_adapter: true,
-                        compatible_surface: None,
-                        apply_limit_buckets: false,
-                    })
-                    .await
-                    .map_err(|e| {
-                        format!(
-                            "no graphics adapter found ({e}). On a machine without a GPU install Mesa's \
-                             software Vulkan driver: `apt-get install mesa-vulkan-drivers` (Debian/Ubuntu), \
-                             or the EGL/GL software renderer `libegl-mesa0`"
-                        )
-                    })?,
-            };
+                };
+                match instance.request_adapter(&options).await {
+                    Ok(a) => {
+                        found = Some(a);
+                        break;
+                    }
+                    Err(e) => last_error = e.to_string(),
+                }
+            }
+            let adapter = found.ok_or_else(|| {
+                format!(
+                    "no graphics adapter found ({last_error}). On a machine without a GPU install Mesa's \
+                     software Vulkan driver: `apt-get install mesa-vulkan-drivers` (Debian/Ubuntu), \
+                     or the EGL/GL software renderer `libegl-mesa0`"
+                )
+            })?;
             let (device, queue) = adapter
                 .request_device(&wgpu::DeviceDescriptor {
                     label: Some("lagrange-lab offscreen"),

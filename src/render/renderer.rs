@@ -108,11 +108,17 @@ impl Renderer {
     pub fn new(device: &wgpu::Device, blit_format: Option<wgpu::TextureFormat>) -> Self {
         let mesh_shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("mesh.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(include_str!("../../shaders/mesh.wgsl").into()),
+            source: wgpu::ShaderSource::Wgsl(
+                concat!(include_str!("../../shaders/common.wgsl"), include_str!("../../shaders/mesh.wgsl"))
+                    .into(),
+            ),
         });
         let ground_shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("ground.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(include_str!("../../shaders/ground.wgsl").into()),
+            source: wgpu::ShaderSource::Wgsl(
+                concat!(include_str!("../../shaders/common.wgsl"), include_str!("../../shaders/ground.wgsl"))
+                    .into(),
+            ),
         });
         let globals_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("globals"),
