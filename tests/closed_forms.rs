@@ -135,3 +135,14 @@ fn drone_rest_on_the_ground_matches_systems_md() {
     assert_eq!(x[3], 0.0, "load stays on the ground");
     assert!((x[1] - x0[1]).abs() < 1e-12, "platform stays on its spring");
 }
+
+#[test]
+fn display_formatting_rounds_only_the_text() {
+    use lagrange_lab::dynamics::spec::fmt_short;
+    assert_eq!(fmt_short(9.81 * 0.05, 6), "0.4905");
+    assert_eq!(fmt_short(2e-5, 6), "2e-5");
+    assert_eq!(fmt_short(1107.3622, 6), "1107.36");
+    assert_eq!(fmt_short(-0.1, 6), "-0.1");
+    assert_eq!(fmt_short(100000.0, 6), "100000");
+    assert_eq!(fmt_short(0.0, 6), "0");
+}

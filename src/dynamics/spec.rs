@@ -79,6 +79,28 @@ pub fn fmt_num(v: f64) -> String {
     if a != 0.0 && !(1e-3..1e6).contains(&a) { format!("{v:e}") } else { format!("{v}") }
 }
 
+/// Formats a number for display with at most `digits` significant digits (`0.4905` for
+/// 0.49050000000000005); the value itself is not changed.
+pub fn fmt_short(v: f64, digits: usize) -> String {
+    if !v.is_finite() || v == 0.0 {
+        return fmt_num(v);
+    }
+    let magnitude = libm::floor(libm::log10(v.abs())) as i32;
+    let decimals = (digits as i32 - 1 - magnitude).max(0) as usize;
+    if !(-4..6).contains(&magnitude) {
+        let text = format!("{v:.*e}", digits.saturating_sub(1));
+        // Trim trailing zeros of the mantissa: 2.00000e-5 -> 2e-5.
+        return match text.split_once('e') {
+            Some((m, e)) if m.contains('.') => {
+                format!("{}e{e}", m.trim_end_matches('0').trim_end_matches('.'))
+            }
+            _ => text,
+        };
+    }
+    let text = format!("{v:.decimals$}");
+    if text.contains('.') { text.trim_end_matches('0').trim_end_matches('.').to_string() } else { text }
+}
+
 /// One named, unit-carrying quantity of a system: a state, an input, a parameter or a setpoint.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Quantity {

@@ -3,7 +3,7 @@
 use egui::{Id, Rect, Response, Slider, Ui};
 
 use crate::dynamics::Quantity;
-use crate::dynamics::spec::fmt_num;
+use crate::dynamics::spec::{fmt_num, fmt_short};
 
 /// The label every declared slider gets: `name [unit]`. UI tests find sliders by it.
 pub fn label(q: &Quantity) -> String {
@@ -37,7 +37,7 @@ pub fn quantity_slider(
             Slider::new(value, lo..=hi)
                 .logarithmic(logarithmic)
                 .smallest_positive(lo.max(f64::MIN_POSITIVE))
-                .custom_formatter(|v, _| fmt_num(v))
+                .custom_formatter(|v, _| fmt_short(v, 6))
                 .text(label(q)),
         );
         let response = response.on_hover_text(format!("{} — allowed {}", q.description, q.range_text()));
@@ -64,7 +64,7 @@ pub fn log_slider(ui: &mut Ui, text: &str, value: &mut f64, lo: f64, hi: f64) ->
         Slider::new(value, lo..=hi)
             .logarithmic(true)
             .smallest_positive(lo)
-            .custom_formatter(|v, _| fmt_num(v))
+            .custom_formatter(|v, _| fmt_short(v, 6))
             .text(text),
     );
     track(ui, text, &response);
