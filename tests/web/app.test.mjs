@@ -70,11 +70,23 @@ for (const [path, args] of Object.entries(PATHS)) {
       assert.equal(s.system, 'pulleys');
       assert.equal(s.control, 'open-loop');
       assert.equal(s.backend, path, `backend ${s.backend} on the ${path} path`);
+      // WebGPU browsers get the smaller module without the WebGL2 fallback.
+      const module = await page.evaluate(() => window.lagrangeLab.module);
+      assert.equal(module, path === 'webgpu' ? 'lagrange_lab_webgpu' : 'lagrange_lab');
       const { image } = await viewShot(page, `${path}-first-frame`);
       const v = variety(image);
       assert.ok(v.colors > 50 && v.stddev > 5, `the view looks blank: ${JSON.stringify(v)}`);
       const firstFrame = await page.evaluate(() => window.lagrangeLabFirstFrameMs);
       console.log(`# ${path}: first frame ${firstFrame.toFixed(0)} ms after navigation, frame ${s.frame_ms.toFixed(2)} ms CPU`);
+      assert.deepEqual(errors, []);
+      await page.close();
+    });
+
+    test('?renderer=webgl forces the WebGL2 path', async () => {
+      const { page, errors } = await open(browser, '?renderer=webgl&system=drone');
+      const s = await state(page);
+      assert.equal(s.backend, 'webgl2');
+      assert.equal(await page.evaluate(() => window.lagrangeLab.module), 'lagrange_lab');
       assert.deepEqual(errors, []);
       await page.close();
     });

@@ -77,46 +77,51 @@ fn ensure_target() -> Result<(), String> {
     }
 }
 
-/// Builds the site into `dir`; returns the path of the final wasm file.
+/// The two builds of the page. Browsers with a working WebGPU adapter load the smaller one;
+/// the WebGL2 fallback needs wgpu's translation layer (naga's WGSL front end and GLSL back end,
+/// wgpu-core, wgpu-hal), about half a megabyte gzipped, which WebGPU browsers do not download.
+const VARIANTS: [(&str, &[&str]); 2] =
+    [("lagrange_lab", &[]), ("lagrange_lab_webgpu", &["--no-default-features"])];
+
+/// Builds the site into `dir`; returns the path of the full (WebGL2-capable) wasm file.
 fn dist(dir: &Path) -> Result<PathBuf, String> {
     ensure_target()?;
     let root = root();
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    eprintln!("xtask: building the web app (release, {TARGET})");
-    run(Command::new(&cargo).current_dir(&root).args([
-        "build",
-        "--lib",
-        "--target",
-        TARGET,
-        "--profile",
-        PROFILE,
-        "-p",
-        "lagrange-lab",
-    ]))?;
     let target_dir = std::env::var("CARGO_TARGET_DIR").map_or_else(|_| root.join("target"), PathBuf::from);
     let wasm = target_dir.join(TARGET).join(PROFILE).join("lagrange_lab.wasm");
     std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
-    let mut bindgen = wasm_bindgen_cli_support::Bindgen::new();
-    bindgen.input_path(&wasm).web(true).map_err(|e| e.to_string())?;
-    // The default drops the wasm URL from the glue, and `init()` without arguments breaks.
-    bindgen.omit_default_module_path(false);
-    bindgen.generate(dir).map_err(|e| format!("wasm-bindgen: {e}"))?;
-    let out = dir.join("lagrange_lab_bg.wasm");
     let wasm_opt = root.join("node_modules/.bin/wasm-opt");
     let strip = std::env::var("LAGRANGE_WASM_OPT").map_or(true, |v| v != "0");
-    if strip && wasm_opt.exists() {
-        // Strip names and debug sections only: measured here, `-Oz` on top takes minutes with
-        // npm's binaryen and barely changes the gzipped size.
-        eprintln!("xtask: stripping with wasm-opt");
-        run(Command::new(&wasm_opt).arg(&out).arg("-o").arg(&out).args([
-            "--strip-debug",
-            "--strip-producers",
-            "--enable-simd",
-            "--enable-bulk-memory",
-            "--enable-nontrapping-float-to-int",
-            "--enable-sign-ext",
-            "--enable-mutable-globals",
-        ]))?;
+    let mut full = None;
+    for (name, features) in VARIANTS {
+        eprintln!("xtask: building {name} (release, {TARGET})");
+        run(Command::new(&cargo)
+            .current_dir(&root)
+            .args(["build", "--lib", "--target", TARGET, "--profile", PROFILE, "-p", "lagrange-lab"])
+            .args(features))?;
+        let mut bindgen = wasm_bindgen_cli_support::Bindgen::new();
+        bindgen.input_path(&wasm).out_name(name).web(true).map_err(|e| e.to_string())?;
+        // The default drops the wasm URL from the glue, and `init()` without arguments breaks.
+        bindgen.omit_default_module_path(false);
+        bindgen.generate(dir).map_err(|e| format!("wasm-bindgen: {e}"))?;
+        let out = dir.join(format!("{name}_bg.wasm"));
+        if strip && wasm_opt.exists() {
+            // Strip names and debug sections only: measured here, `-Oz` on top takes minutes
+            // with npm's binaryen and barely changes the gzipped size.
+            run(Command::new(&wasm_opt).arg(&out).arg("-o").arg(&out).args([
+                "--strip-debug",
+                "--strip-producers",
+                "--enable-simd",
+                "--enable-bulk-memory",
+                "--enable-nontrapping-float-to-int",
+                "--enable-sign-ext",
+                "--enable-mutable-globals",
+            ]))?;
+        }
+        let size = std::fs::metadata(&out).map(|m| m.len()).unwrap_or(0);
+        eprintln!("xtask: {} ({:.2} MB)", out.display(), size as f64 / 1e6);
+        full.get_or_insert(out);
     }
     for entry in std::fs::read_dir(root.join("web")).map_err(|e| format!("cannot read web/: {e}"))? {
         let entry = entry.map_err(|e| e.to_string())?;
@@ -124,9 +129,8 @@ fn dist(dir: &Path) -> Result<PathBuf, String> {
             std::fs::copy(entry.path(), dir.join(entry.file_name())).map_err(|e| e.to_string())?;
         }
     }
-    let size = std::fs::metadata(&out).map(|m| m.len()).unwrap_or(0);
-    eprintln!("xtask: site in {} (wasm {:.2} MB)", dir.display(), size as f64 / 1e6);
-    Ok(out)
+    eprintln!("xtask: site in {}", dir.display());
+    full.ok_or_else(|| "no build".to_string())
 }
 
 fn serve(dir: &Path, port: u16) -> Result<(), String> {
@@ -287,17 +291,13 @@ fn check() -> Result<(), String> {
         "-D",
         "warnings",
     ]))?;
-    run(Command::new(&cargo).current_dir(&root).args([
-        "clippy",
-        "--lib",
-        "-p",
-        "lagrange-lab",
-        "--target",
-        TARGET,
-        "--",
-        "-D",
-        "warnings",
-    ]))?;
+    for (_, features) in VARIANTS {
+        run(Command::new(&cargo)
+            .current_dir(&root)
+            .args(["clippy", "--lib", "-p", "lagrange-lab", "--target", TARGET])
+            .args(features)
+            .args(["--", "-D", "warnings"]))?;
+    }
     test()
 }
 
