@@ -81,6 +81,14 @@ fn lqr_design(c: &mut Criterion) {
         group.bench_with_input(BenchmarkId::new(kind.name(), format!("{n}_states")), &setup, |b, s| {
             b.iter(|| black_box(s.lqr().unwrap()))
         });
+        // The Riccati solve alone, given A and B.
+        let lin = setup.linearize().unwrap();
+        let (q, r) = (setup.control.q.clone(), setup.control.r.clone());
+        group.bench_with_input(
+            BenchmarkId::new(format!("{}_riccati_only", kind.name()), format!("{n}_states")),
+            &lin,
+            |b, lin| b.iter(|| black_box(lagrange_lab::dynamics::lqr::lqr(&lin.a, &lin.b, &q, &r).unwrap())),
+        );
     }
     group.finish();
 }

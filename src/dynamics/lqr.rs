@@ -3,10 +3,11 @@
 //!
 //! Method: the matrix sign function of the Hamiltonian (Newton's iteration with determinant
 //! scaling; Roberts 1971, Byers 1987) gives its stable invariant subspace, and from it `P`; then
-//! Newton–Kleinman steps (each a Lyapunov solve) polish `P` until the residual stops falling.
+//! Newton–Kleinman steps (each a Lyapunov solve) polish `P` where the residual is still
+//! visible. Up to six states, in fixed-size matrices (it runs on every slider drag).
 //! Decompositions (LU, SVD, eigenvalues) come from nalgebra.
 
-use nalgebra::{Complex, DMatrix, DVector};
+use nalgebra::{Complex, Const, DMatrix, DVector, DimMin, SMatrix};
 
 use super::error::{Error, Result};
 
@@ -47,30 +48,92 @@ fn relative_residual(
     riccati_residual(a, b, q, r_inv, p).norm() / scale.max(f64::MIN_POSITIVE)
 }
 
+/// Most states the Riccati solver takes; the four systems have at most six.
+pub const MAX_STATES: usize = 6;
+
 /// Matrix sign function by the scaled Newton iteration `Z <- (c Z + (c Z)^-1) / 2`.
 /// `None` if an iterate is singular or it does not converge: then the matrix has eigenvalues on
-/// (or numerically at) the imaginary axis.
-fn matrix_sign(h: &DMatrix<f64>) -> Option<DMatrix<f64>> {
-    let n = h.nrows() as f64;
-    let mut z = h.clone();
+/// (or numerically at) the imaginary axis. Fixed-size: no allocation, unrolled by the compiler.
+fn matrix_sign<const H: usize>(h: &SMatrix<f64, H, H>) -> Option<SMatrix<f64, H, H>>
+where
+    Const<H>: DimMin<Const<H>, Output = Const<H>>,
+{
+    let n = H as f64;
+    let mut z = *h;
     for iteration in 0..100 {
-        let lu = z.clone().lu();
+        let lu = z.lu();
         let det = lu.determinant();
         let inverse = lu.try_inverse()?;
         // Determinant scaling speeds the early iterations; near convergence it is 1 anyway.
         let c = if iteration < 20 && det.is_normal() { libm::pow(det.abs(), -1.0 / n) } else { 1.0 };
-        let next = (&z * c + inverse / c) * 0.5;
-        let change = (&next - &z).norm();
+        let next = (z * c + inverse / c) * 0.5;
+        let change = (next - z).norm();
         let size = next.norm();
         z = next;
         if !size.is_finite() {
             return None;
         }
-        if change <= 1e-13 * size {
+        // Newton converges quadratically: once a step changes Z by 1e-9 of its size, the new
+        // iterate is within about 1e-18 of the sign (times a condition number), so stop here
+        // rather than pay for one more step that only confirms it.
+        if change <= 1e-9 * size {
             return Some(z);
         }
     }
     None
+}
+
+/// The stabilizing Riccati solution from the stable invariant subspace of the `H = 2N`
+/// Hamiltonian, in fixed-size matrices.
+fn subspace_solution_fixed<const N: usize, const H: usize>(
+    a: &DMatrix<f64>,
+    g: &DMatrix<f64>,
+    q: &[f64],
+) -> Option<DMatrix<f64>>
+where
+    Const<H>: DimMin<Const<H>, Output = Const<H>>,
+    Const<H>: DimMin<Const<N>, Output = Const<N>>,
+{
+    let mut h = SMatrix::<f64, H, H>::zeros();
+    for i in 0..N {
+        for j in 0..N {
+            h[(i, j)] = a[(i, j)];
+            h[(i, N + j)] = -g[(i, j)];
+            h[(N + i, N + j)] = -a[(j, i)];
+        }
+        h[(N + i, i)] = -q[i];
+    }
+    let w = matrix_sign(&h)?;
+    // The stable subspace is the null space of W + I, spanned by [I; P]:
+    // [W12; W22 + I] P = -[W11 + I; W21], solved in the least-squares sense through QR.
+    let mut lhs = SMatrix::<f64, H, N>::zeros();
+    let mut rhs = SMatrix::<f64, H, N>::zeros();
+    for i in 0..N {
+        for j in 0..N {
+            let eye = if i == j { 1.0 } else { 0.0 };
+            lhs[(i, j)] = w[(i, N + j)];
+            lhs[(N + i, j)] = w[(N + i, N + j)] + eye;
+            rhs[(i, j)] = -(w[(i, j)] + eye);
+            rhs[(N + i, j)] = -w[(N + i, j)];
+        }
+    }
+    let qr = lhs.qr();
+    let p = qr.r().solve_upper_triangular(&(qr.q().transpose() * rhs))?;
+    let p = DMatrix::from_fn(N, N, |i, j| 0.5 * (p[(i, j)] + p[(j, i)]));
+    p.iter().all(|v| v.is_finite()).then_some(p)
+}
+
+/// The stabilizing Riccati solution for `n <= MAX_STATES` states.
+fn subspace_solution(a: &DMatrix<f64>, g: &DMatrix<f64>, q: &[f64]) -> Option<DMatrix<f64>> {
+    match a.nrows() {
+        1 => subspace_solution_fixed::<1, 2>(a, g, q),
+        2 => subspace_solution_fixed::<2, 4>(a, g, q),
+        3 => subspace_solution_fixed::<3, 6>(a, g, q),
+        4 => subspace_solution_fixed::<4, 8>(a, g, q),
+        5 => subspace_solution_fixed::<5, 10>(a, g, q),
+        6 => subspace_solution_fixed::<6, 12>(a, g, q),
+        _ => None,
+    }
 }
 
 /// Solves the Lyapunov equation `F' X + X F + C = 0` for `X` through its Kronecker form
@@ -95,36 +158,14 @@ pub fn lqr(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &[f64], r: &[f64]) -> Result<L
     if m == 0 {
         return Err(Error::Unsupported("LQR needs at least one input".into()));
     }
+    if n > MAX_STATES {
+        return Err(Error::Unsupported(format!("LQR here handles at most {MAX_STATES} states, got {n}")));
+    }
     let q_mat = DMatrix::from_diagonal(&DVector::from_column_slice(q));
     let r_inv = DMatrix::from_diagonal(&DVector::from_iterator(m, r.iter().map(|v| 1.0 / v)));
     let g = b * &r_inv * b.transpose();
-
-    let mut h = DMatrix::zeros(2 * n, 2 * n);
-    h.view_mut((0, 0), (n, n)).copy_from(a);
-    h.view_mut((0, n), (n, n)).copy_from(&(-&g));
-    h.view_mut((n, 0), (n, n)).copy_from(&(-&q_mat));
-    h.view_mut((n, n), (n, n)).copy_from(&(-a.transpose()));
-
     let no_solution = || no_stabilizing_solution(a, b, q);
-    let w = matrix_sign(&h).ok_or_else(no_solution)?;
-
-    // The stable subspace is the null space of W + I, spanned by [I; P]:
-    // [W12; W22 + I] P = -[W11 + I; W21], solved in the least-squares sense.
-    let eye = DMatrix::<f64>::identity(n, n);
-    let mut lhs = DMatrix::zeros(2 * n, n);
-    lhs.view_mut((0, 0), (n, n)).copy_from(&w.view((0, n), (n, n)));
-    lhs.view_mut((n, 0), (n, n)).copy_from(&(w.view((n, n), (n, n)) + &eye));
-    let mut rhs = DMatrix::zeros(2 * n, n);
-    rhs.view_mut((0, 0), (n, n)).copy_from(&(-(w.view((0, 0), (n, n)) + &eye)));
-    rhs.view_mut((n, 0), (n, n)).copy_from(&(-w.view((n, 0), (n, n))));
-    // Least squares through QR: lhs = Q R with R n x n upper triangular.
-    let qr = lhs.qr();
-    let qt_rhs = qr.q().transpose() * &rhs;
-    let p = qr.r().solve_upper_triangular(&qt_rhs).ok_or_else(no_solution)?;
-    let mut p = (&p + p.transpose()) * 0.5;
-    if !p.iter().all(|v| v.is_finite()) {
-        return Err(no_solution());
-    }
+    let mut p = subspace_solution(a, &g, q).ok_or_else(no_solution)?;
 
     // Newton–Kleinman polish: each step solves (A - BK)'P + P(A - BK) + Q + K'RK = 0.
     let r_mat = DMatrix::from_diagonal(&DVector::from_column_slice(r));
@@ -148,11 +189,29 @@ pub fn lqr(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &[f64], r: &[f64]) -> Result<L
     }
 
     let k = &r_inv * b.transpose() * &p;
-    let closed_loop: Vec<Complex<f64>> = (a - b * &k).complex_eigenvalues().iter().copied().collect();
+    let closed_loop = eigenvalues(&(a - b * &k));
     if closed_loop.iter().any(|l| l.re.is_nan() || l.re >= 0.0) || residual.is_nan() || residual > 1e-6 {
         return Err(no_solution());
     }
     Ok(LqrDesign { k, p, closed_loop, residual })
+}
+
+/// Eigenvalues of a square matrix, in fixed-size arithmetic up to six states.
+pub fn eigenvalues(m: &DMatrix<f64>) -> Vec<Complex<f64>> {
+    macro_rules! fixed {
+        ($n:literal) => {
+            SMatrix::<f64, $n, $n>::from_fn(|i, j| m[(i, j)]).complex_eigenvalues().iter().copied().collect()
+        };
+    }
+    match m.nrows() {
+        1 => fixed!(1),
+        2 => fixed!(2),
+        3 => fixed!(3),
+        4 => fixed!(4),
+        5 => fixed!(5),
+        6 => fixed!(6),
+        _ => m.clone().complex_eigenvalues().iter().copied().collect(),
+    }
 }
 
 /// Explains why no stabilizing Riccati solution exists.
