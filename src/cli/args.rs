@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
 use crate::dynamics::error::parse_number;
-use crate::dynamics::{ControlMode, Error, Integrator, Method, Result, Setup, SystemKind};
+use crate::dynamics::{ControlMode, Error, Method, Result, Setup, SystemKind};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -299,7 +299,6 @@ impl RunArgs {
         if let Some(atol) = parse_opt("--atol", &self.atol)? {
             integrator.atol = atol;
         }
-        let Integrator { .. } = integrator;
         setup.set_integrator(integrator)?;
         Ok((setup, scenario))
     }

@@ -60,10 +60,11 @@ pub fn build(view: &View<'_>, scene: &mut Scene) {
     let rope_top = c1 + Vec3::new(-r1f, 0.0, 0.0);
     let rope_end = Vec3::new(-r1f, 0.0, 0.42 + (r1 * (theta1 - theta1_hold)) as f32);
     scene.rod(rope_top, rope_end, 0.003, DARK);
-    let spring_tension = k1 * (r1 * theta1 - x_mass);
+    // The mass sits at its height x (top face 0.2 m above the floor at x = 0); the spring spans
+    // the rest, SPRING_AT_HOLD long at the hold.
     let mass_top =
-        Vec3::new(-r1f, 0.0, rope_end.z - SPRING_AT_HOLD - (spring_tension / k1 - weight / k1) as f32);
-    let _ = x_mass;
+        Vec3::new(-r1f, 0.0, rope_end.z - SPRING_AT_HOLD + (x_mass - r1 * (theta1 - theta1_hold)) as f32);
+    let spring_tension = k1 * (r1 * theta1 - x_mass);
     scene.spring(rope_end, mass_top, 0.025, 10, 0.003, heat((spring_tension / weight) as f32));
     let block = Vec3::new(0.12, 0.12, 0.09);
     scene.cuboid(mass_top - Vec3::new(0.0, 0.0, block.z / 2.0), block, Quat::IDENTITY, [0.2, 0.45, 0.7, 1.0]);
