@@ -3,6 +3,8 @@
 use glam::{Quat, Vec3};
 
 use super::{ACCENT, DARK, STEEL, View, heat};
+use crate::dynamics::Model as _;
+use crate::dynamics::systems::Drone;
 use crate::render::{Ground, Scene};
 
 /// Drawn load thickness [m]; the link starts on its top face.
@@ -10,7 +12,7 @@ const LOAD_THICKNESS: f32 = 0.025;
 
 pub fn build(view: &View<'_>, scene: &mut Scene) {
     let p = view.params;
-    let (kt, m, big_m, k, l, g) = (p[5], p[6], p[7], p[8], p[10], p[11]);
+    let Drone { kt, m, big_m, k, l, g, .. } = Drone::from_params(p);
     let x = view.state;
     let (omega, x_p, x_m) = (x[0], x[1] as f32, x[3] as f32);
     scene.ground = Some(Ground {

@@ -12,7 +12,9 @@ pub use visuals::Visuals;
 
 use glam::Vec3;
 
+use crate::dynamics::Model as _;
 use crate::dynamics::SystemKind;
+use crate::dynamics::systems::{Pendulum, Robot};
 use crate::render::{Color, OrbitCamera, Scene};
 
 /// Everything a frame of a system needs beyond the renderer's own state.
@@ -69,7 +71,7 @@ pub fn default_camera(system: SystemKind, params: &[f64]) -> OrbitCamera {
             ..OrbitCamera::default()
         },
         SystemKind::Pendulum => {
-            let l = params[1] as f32;
+            let l = Pendulum::from_params(params).l as f32;
             OrbitCamera {
                 yaw: 0.6,
                 pitch: 0.3,
@@ -99,7 +101,7 @@ pub fn default_camera(system: SystemKind, params: &[f64]) -> OrbitCamera {
 /// climbs); `None` when the subject stays put.
 pub fn follow_target(system: SystemKind, params: &[f64], state: &[f64]) -> Option<Vec3> {
     match system {
-        SystemKind::Robot => Some(Vec3::new((params[5] * state[0]) as f32, 0.0, 0.25)),
+        SystemKind::Robot => Some(Vec3::new(Robot::from_params(params).travel(state[0]) as f32, 0.0, 0.25)),
         SystemKind::Drone => {
             Some(Vec3::new(0.0, 0.0, (state[3] + 0.5 * (state[1] - state[3])) as f32 + 0.05))
         }

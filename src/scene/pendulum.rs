@@ -3,6 +3,8 @@
 use glam::{Quat, Vec3};
 
 use super::{BLUE, DARK, STEEL, View};
+use crate::dynamics::Model as _;
+use crate::dynamics::systems::Pendulum;
 use crate::render::{Ground, Scene};
 
 fn pivot(l: f32) -> Vec3 {
@@ -10,7 +12,7 @@ fn pivot(l: f32) -> Vec3 {
 }
 
 pub fn bob(params: &[f64], state: &[f64]) -> Vec3 {
-    let l = params[1];
+    let l = Pendulum::from_params(params).l;
     let (theta, phi) = (state[0], state[1]);
     let r =
         Vec3::new((theta.sin() * phi.cos()) as f32, (theta.sin() * phi.sin()) as f32, -(theta.cos() as f32))
@@ -19,7 +21,7 @@ pub fn bob(params: &[f64], state: &[f64]) -> Vec3 {
 }
 
 pub fn build(view: &View<'_>, scene: &mut Scene) {
-    let l = view.params[1] as f32;
+    let l = Pendulum::from_params(view.params).l as f32;
     let top = pivot(l);
     let b = bob(view.params, view.state);
     scene.ground = Some(Ground {

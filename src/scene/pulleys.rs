@@ -4,6 +4,8 @@
 use glam::{Quat, Vec3};
 
 use super::{ACCENT, DARK, STEEL, View, heat};
+use crate::dynamics::Model as _;
+use crate::dynamics::systems::Pulleys;
 use crate::render::{Ground, Scene};
 
 const HUB: Vec3 = Vec3::new(0.0, 0.0, 0.75);
@@ -13,7 +15,7 @@ const SPRING_AT_HOLD: f32 = 0.22;
 
 pub fn build(view: &View<'_>, scene: &mut Scene) {
     let p = view.params;
-    let (m, r1, r2, k1, k2, g) = (p[0], p[3], p[4], p[5], p[6], p[7]);
+    let Pulleys { m, r1, r2, k1, k2, g, .. } = Pulleys::from_params(p);
     let x = view.state;
     let (x_mass, theta1, theta2) = (x[0], x[1], x[2]);
     let tau = view.input.first().copied().unwrap_or(0.0);

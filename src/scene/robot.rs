@@ -4,13 +4,16 @@
 use glam::{Quat, Vec3};
 
 use super::{ACCENT, BLUE, DARK, STEEL, View};
+use crate::dynamics::Model as _;
+use crate::dynamics::systems::Robot;
 use crate::render::{Ground, Scene};
 
 const TRACK: f32 = 0.12;
 
 pub fn build(view: &View<'_>, scene: &mut Scene) {
     let p = view.params;
-    let (l, r) = (p[4] as f32, p[5] as f32);
+    let robot = Robot::from_params(p);
+    let (l, r) = (robot.l as f32, robot.r as f32);
     let x = view.state;
     let (theta1, theta2) = (x[0] as f32, x[1] as f32);
     let tau = view.input.first().copied().unwrap_or(0.0) as f32;
@@ -66,7 +69,7 @@ pub fn build(view: &View<'_>, scene: &mut Scene) {
 
 /// Metre marks along the floor near the robot.
 pub fn labels(view: &View<'_>) -> Vec<(Vec3, String)> {
-    let travel = (view.params[5] * view.state[0]) as f32;
+    let travel = Robot::from_params(view.params).travel(view.state[0]) as f32;
     let first = (travel - 3.0).ceil() as i32;
     (first..first + 7).map(|k| (Vec3::new(k as f32, -0.25, 0.0), format!("{k} m"))).collect()
 }
