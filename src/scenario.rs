@@ -44,6 +44,8 @@ use toml::{Table, Value};
 
 use crate::dynamics::error::{Error, Result};
 use crate::dynamics::integrate::Method;
+use crate::dynamics::setup::check_signal;
+use crate::dynamics::spec::{QuantityKind, SystemSpec, fmt_num};
 use crate::dynamics::{ControlMode, Setup, Signal, SystemKind, Waveform};
 use crate::render::camera::OrbitCamera;
 
@@ -269,9 +271,15 @@ fn read_control(setup: &mut Setup, t: &Table) -> Result<()> {
         let k = format!("control.{name}");
         match name.as_str() {
             "mode" => setup.control.mode = ControlMode::from_name(string(&k, v)?).map_err(|e| at(&k, e))?,
-            "q" => setup.control.q = numbers(&k, v)?,
-            "r" => setup.control.r = numbers(&k, v)?,
-            "u_max" => setup.control.u_max = Some(number(&k, v)?),
+            "q" => setup.control.q = weights(&k, numbers(&k, v)?, setup.spec(), QuantityKind::State)?,
+            "r" => setup.control.r = weights(&k, numbers(&k, v)?, setup.spec(), QuantityKind::Input)?,
+            "u_max" => {
+                let u_max = number(&k, v)?;
+                if !(u_max.is_finite() && u_max > 0.0) {
+                    return Err(err(&k, format!("must be a finite number > 0, got {}", fmt_num(u_max))));
+                }
+                setup.control.u_max = Some(u_max);
+            }
             "setpoint" => {
                 for (sp, value) in table(&k, v)? {
                     let k = format!("control.setpoint.{sp}");
@@ -283,13 +291,12 @@ fn read_control(setup: &mut Setup, t: &Table) -> Result<()> {
                     let k = format!("control.input.{input}");
                     match value {
                         Value::Table(fields) => {
-                            let index = crate::dynamics::setup::lookup(
-                                setup.spec(),
-                                crate::dynamics::QuantityKind::Input,
-                                input,
-                            )
-                            .map_err(|e| at(&k, e))?;
-                            setup.control.signals[index] = Some(read_signal(&k, fields)?);
+                            let index =
+                                crate::dynamics::setup::lookup(setup.spec(), QuantityKind::Input, input)
+                                    .map_err(|e| at(&k, e))?;
+                            let signal = read_signal(&k, fields)?;
+                            check_signal(setup.spec(), index, &signal).map_err(|e| at(&k, e))?;
+                            setup.control.signals[index] = Some(signal);
                         }
                         other => setup.set_input(input, number(&k, other)?).map_err(|e| at(&k, e))?,
                     }
@@ -299,6 +306,31 @@ fn read_control(setup: &mut Setup, t: &Table) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// LQR weights from a scenario: one per state (`Q >= 0`) or per input (`R > 0`), finite.
+fn weights(key: &str, w: Vec<f64>, spec: &SystemSpec, kind: QuantityKind) -> Result<Vec<f64>> {
+    if spec.inputs.is_empty() {
+        return Err(err(key, format!("'{}' has no inputs, so it takes no LQR weights", spec.name)));
+    }
+    let names = spec.list(kind);
+    if w.len() != names.len() {
+        let list = names.iter().map(|q| q.name).collect::<Vec<_>>().join(", ");
+        return Err(err(
+            key,
+            format!("expected {} weights (one each for {list}), got {}", names.len(), w.len()),
+        ));
+    }
+    let (min, allowed) = if kind == QuantityKind::Input { (f64::MIN_POSITIVE, "> 0") } else { (0.0, ">= 0") };
+    for (x, q) in w.iter().zip(names) {
+        if !(x.is_finite() && *x >= min) {
+            return Err(err(
+                key,
+                format!("the weight of '{}' must be a finite number {allowed}, got {}", q.name, fmt_num(*x)),
+            ));
+        }
+    }
+    Ok(w)
 }
 
 fn read_signal(key: &str, t: &Table) -> Result<Signal> {

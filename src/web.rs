@@ -23,7 +23,12 @@ fn start_options(search: &str) -> (StartOptions, bool, Vec<String>) {
     let mut problems = Vec::new();
     for pair in search.trim_start_matches('?').split('&').filter(|p| !p.is_empty()) {
         let (key, value) = pair.split_once('=').unwrap_or((pair, ""));
-        let value = crate::platform::percent_decode(value).unwrap_or_default();
+        let Some(value) = crate::platform::percent_decode(value) else {
+            problems.push(format!(
+                "address parameter '{key}': not valid percent-encoding (%XX with two hex digits, UTF-8 text)"
+            ));
+            continue;
+        };
         match key {
             "system" => match SystemKind::from_name(&value) {
                 Ok(k) => options.system = k,

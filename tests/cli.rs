@@ -177,3 +177,58 @@ fn bad_input_exits_2_with_one_line_naming_it() {
     rejects(&["simulate", "robot", "--t-end", "1", "--bogus"], "--bogus");
     rejects(&["simulate", "robot", "--t-end", "1", "--scenario", "/nonexistent.toml"], "cannot read");
 }
+
+#[test]
+fn scenario_files_and_the_flags_that_override_them() {
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"));
+    let file = dir.join("cli-robot.toml");
+    std::fs::write(
+        &file,
+        "system = \"robot\"\n[parameters]\nm2 = 3\n[initial]\ntheta2 = 0.2\n[control]\nmode = \"lqr\"\n\
+         [time]\nt_end = 0.5\nevery = 0.25\n",
+    )
+    .unwrap();
+    let path = file.to_str().unwrap();
+    // The scenario alone: its parameters, start, controller and times.
+    let v = json(&["simulate", "--scenario", path]);
+    assert_eq!(v["system"], "robot");
+    assert_eq!(v["params"]["m2"], 3.0);
+    assert_eq!(v["samples"][0]["x"][1], 0.2);
+    assert_eq!(v["samples"].as_array().unwrap().len(), 3, "t_end 0.5 every 0.25: t = 0, 0.25, 0.5");
+    assert!(v["final"]["x"]["theta2"].as_f64().unwrap().abs() < 0.2, "LQR from the scenario catches it");
+    // Flags override it, one by one.
+    let v = json(&[
+        "simulate",
+        "robot",
+        "--scenario",
+        path,
+        "--set",
+        "m2=4",
+        "--init",
+        "theta2=0.05",
+        "--control",
+        "open-loop",
+        "--t-end",
+        "0.3",
+        "--every",
+        "0.1",
+    ]);
+    assert_eq!(v["params"]["m2"], 4.0);
+    assert_eq!(v["samples"][0]["x"][1], 0.05);
+    assert_eq!(v["samples"].as_array().unwrap().len(), 4);
+    assert_eq!(v["final"]["u"]["tau"], 0.0, "open loop from the flag");
+    assert!(v["final"]["x"]["theta2"].as_f64().unwrap() > 0.05, "open loop: it falls");
+    // A scenario for another system than the command names.
+    rejects(&["simulate", "drone", "--scenario", path], "the scenario is for 'robot'");
+    // A bad value in the file: exit 2, the key, what is allowed, and the file.
+    let bad = dir.join("cli-bad.toml");
+    std::fs::write(&bad, "system = \"robot\"\n[control]\nq = [1, 2]\n").unwrap();
+    rejects(
+        &["simulate", "--scenario", bad.to_str().unwrap(), "--t-end", "1"],
+        "scenario key 'control.q': expected 4 weights (one each for theta1, theta2, theta1_dot, theta2_dot), got 2",
+    );
+    rejects(
+        &["snapshot", "--scenario", bad.to_str().unwrap(), "--t", "0", "--out", "/tmp/x.png"],
+        "control.q",
+    );
+}

@@ -347,7 +347,8 @@ pub fn build_controller<S: Model<N, M>, const N: usize, const M: usize>(
     Ok(Controller { law, u_max: control.u_max })
 }
 
-fn check_signal(spec: &'static SystemSpec, input: usize, s: &Signal) -> Result<()> {
+/// Checks an open-loop signal for one input (by index).
+pub fn check_signal(spec: &'static SystemSpec, input: usize, s: &Signal) -> Result<()> {
     let q = &spec.inputs[input];
     let bad = |field: &str, allowed: &str, v: f64| {
         Err(Error::Weights(format!(

@@ -1,0 +1,234 @@
+//! Scenario files and scenario links: what is exported loads back exactly (every bit of every
+//! number), and every bad file is an error that names the key and says what is allowed.
+
+// Tests unwrap freely: a failure is the report.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use glam::Vec3;
+use lagrange_lab::dynamics::{ControlMode, Integrator, Quantity, Setup, Signal, SystemKind, Waveform};
+use lagrange_lab::platform::{percent_decode, percent_encode};
+use lagrange_lab::render::camera::OrbitCamera;
+use lagrange_lab::scenario::{Scenario, TimeSpec};
+use proptest::prelude::*;
+
+/// A value anywhere in a quantity's slider range, with a full random mantissa (not a round
+/// number that would survive a lossy format by luck).
+fn within(q: &'static Quantity) -> impl Strategy<Value = f64> {
+    let (lo, hi) = q.slider_range();
+    (0.0..=1.0_f64).prop_map(move |s| q.range.clamp(lo + (hi - lo) * s))
+}
+
+fn values(list: &'static [Quantity]) -> Vec<BoxedStrategy<f64>> {
+    list.iter().map(|q| within(q).boxed()).collect()
+}
+
+/// Log-uniform in `[lo, hi]`.
+fn log_uniform(lo: f64, hi: f64) -> impl Strategy<Value = f64> {
+    (0.0..=1.0_f64).prop_map(move |s| lo * (hi / lo).powf(s))
+}
+
+fn signal(input: &'static Quantity) -> impl Strategy<Value = Signal> {
+    let waveform = prop_oneof![
+        Just(Waveform::Constant),
+        Just(Waveform::Step),
+        Just(Waveform::Sine),
+        Just(Waveform::Square)
+    ];
+    (waveform, within(input), within(input), log_uniform(0.01, 100.0), 0.0..10.0_f64).prop_map(
+        |(waveform, offset, amplitude, frequency, delay)| Signal {
+            waveform,
+            offset,
+            amplitude,
+            frequency,
+            delay,
+        },
+    )
+}
+
+fn camera() -> impl Strategy<Value = OrbitCamera> {
+    (-10.0..10.0_f32, -1.5..=1.5_f32, 0.05..=500.0_f32, 0.06..2.9_f32, prop::array::uniform3(-5.0..5.0_f32))
+        .prop_map(|(yaw, pitch, distance, fov_y, [x, y, z])| OrbitCamera {
+            yaw,
+            pitch,
+            distance,
+            fov_y,
+            target: Vec3::new(x, y, z),
+        })
+}
+
+fn integrator(default_dt: f64) -> impl Strategy<Value = Integrator> {
+    prop_oneof![
+        log_uniform(1e-5, 0.1).prop_map(Integrator::rk4),
+        (log_uniform(1e-14, 0.1), log_uniform(1e-16, 1.0))
+            .prop_map(move |(rtol, atol)| Integrator { dt: default_dt, ..Integrator::dopri5(rtol, atol) }),
+    ]
+}
+
+fn time() -> impl Strategy<Value = TimeSpec> {
+    let opt = || prop::option::of(0.0..100.0_f64);
+    (opt(), opt(), opt(), opt(), opt()).prop_map(|(t_end, every, t, duration, fps)| TimeSpec {
+        t_end,
+        every,
+        t,
+        duration,
+        fps,
+    })
+}
+
+/// Any valid scenario of one system.
+fn scenario(kind: SystemKind) -> impl Strategy<Value = Scenario> {
+    let spec = kind.spec();
+    let init: Vec<_> = spec.states.iter().map(|q| prop::option::of(within(q))).collect();
+    let signals: Vec<_> = spec.inputs.iter().map(|q| prop::option::of(signal(q))).collect();
+    let q = prop::collection::vec(log_uniform(1e-3, 1e3), spec.states.len());
+    let r = prop::collection::vec(log_uniform(1e-3, 1e3), spec.inputs.len());
+    let mode = prop_oneof![Just(ControlMode::OpenLoop), Just(ControlMode::Lqr)];
+    let control = (mode, signals, q, r, values(spec.setpoints), prop::option::of(log_uniform(1e-3, 1e3)));
+    (values(spec.parameters), init, control, integrator(spec.default_dt), prop::option::of(camera()), time())
+        .prop_map(move |(params, init, (mode, signals, q, r, setpoint, u_max), integrator, camera, time)| {
+            let mut setup = Setup::new(kind);
+            setup.params = params;
+            setup.init = init;
+            setup.control.mode = mode;
+            setup.control.signals = signals;
+            if !spec.inputs.is_empty() {
+                setup.control.q = q;
+                setup.control.r = r;
+                setup.control.u_max = u_max;
+            }
+            setup.control.setpoint = setpoint;
+            setup.integrator = integrator;
+            Scenario { setup, camera, time }
+        })
+}
+
+fn any_scenario() -> impl Strategy<Value = Scenario> {
+    prop_oneof![
+        scenario(SystemKind::Pulleys),
+        scenario(SystemKind::Pendulum),
+        scenario(SystemKind::Drone),
+        scenario(SystemKind::Robot),
+    ]
+}
+
+/// Loading what was exported gives back the same setup, bit for bit.
+fn assert_same(a: &Scenario, b: &Scenario) {
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!(a.setup.system, b.setup.system);
+    assert_eq!(bits(&a.setup.params), bits(&b.setup.params));
+    assert_eq!(bits(&a.setup.initial_state()), bits(&b.setup.initial_state()));
+    assert_eq!(a.setup.control, b.setup.control);
+    assert_eq!(a.setup.integrator, b.setup.integrator);
+    assert_eq!(a.camera, b.camera);
+    assert_eq!(a.time, b.time);
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 200, failure_persistence: None, ..ProptestConfig::default() })]
+
+    #[test]
+    fn exported_scenarios_load_back_exactly(s in any_scenario()) {
+        let text = s.to_toml();
+        let back = Scenario::from_toml(&text).map_err(|e| TestCaseError::fail(format!("{e}\n{text}")))?;
+        assert_same(&s, &back);
+        // A fixed point: exporting the loaded scenario writes the same text.
+        prop_assert_eq!(back.to_toml(), text);
+    }
+
+    #[test]
+    fn scenario_links_decode_to_the_same_text(s in any_scenario()) {
+        let text = s.to_toml();
+        let encoded = percent_encode(&text);
+        // A query value: nothing that would end it or be read as another parameter.
+        prop_assert!(!encoded.contains(['&', '=', '#', '?', ' ', '\n', '+']));
+        prop_assert_eq!(percent_decode(&encoded), Some(text));
+    }
+
+    #[test]
+    fn any_text_survives_percent_encoding(text in "\\PC*") {
+        prop_assert_eq!(percent_decode(&percent_encode(&text)), Some(text));
+    }
+}
+
+#[test]
+fn malformed_percent_encoding_is_refused() {
+    for bad in ["%", "%4", "%zz", "%FF%FE"] {
+        assert_eq!(percent_decode(bad), None, "{bad:?}");
+    }
+    assert_eq!(percent_decode("a+b%20c").as_deref(), Some("a b c"));
+}
+
+#[test]
+fn the_shipped_scenarios_load_and_run() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/docs/scenarios");
+    let mut seen = Vec::new();
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        let s = Scenario::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        assert_same(&s, &Scenario::from_toml(&s.to_toml()).unwrap());
+        let mut sim = s.setup.build().unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        sim.advance_to(s.time.duration.unwrap_or(1.0)).unwrap();
+        assert!(sim.state().iter().all(|v| v.is_finite()));
+        seen.push(s.setup.system);
+    }
+    for kind in SystemKind::ALL {
+        assert!(seen.contains(&kind), "no scenario for '{}' in docs/scenarios", kind.name());
+    }
+}
+
+/// Every class of bad scenario: an error that names the key and says what is allowed.
+#[test]
+fn bad_scenarios_name_the_key_and_what_is_allowed() {
+    let cases: &[(&str, &[&str])] = &[
+        ("system = ", &["not valid TOML"]),
+        ("[parameters]\nm = 1", &["'system'", "pulleys, pendulum, drone, robot"]),
+        ("system = \"rocket\"", &["'system'", "rocket", "pulleys"]),
+        ("system = 3", &["'system'", "expected a string"]),
+        ("system = \"drone\"\ncolour = 1", &["'colour'", "allowed here", "parameters"]),
+        ("system = \"drone\"\n[parameters]\nmass = 1", &["'parameters.mass'", "kv, R"]),
+        ("system = \"drone\"\n[parameters]\nm = -1", &["'parameters.m'", "(0, 100]", "-1"]),
+        ("system = \"drone\"\n[parameters]\nm = nan", &["'parameters.m'", "NaN"]),
+        (
+            "system = \"drone\"\n[parameters]\nm = \"heavy\"",
+            &["'parameters.m'", "expected a number", "string"],
+        ),
+        ("system = \"drone\"\nparameters = 1", &["'parameters'", "expected a table"]),
+        ("system = \"pendulum\"\n[initial]\ntheta = inf", &["'initial.theta'", "inf"]),
+        ("system = \"pendulum\"\n[initial]\npsi = 1", &["'initial.psi'", "theta", "phi"]),
+        ("system = \"robot\"\n[control]\nmode = \"pid\"", &["'control.mode'", "open-loop", "lqr"]),
+        ("system = \"robot\"\n[control]\ngain = 1", &["'control.gain'", "q, r, u_max"]),
+        ("system = \"robot\"\n[control]\nq = [1, 2]", &["'control.q'", "4 weights", "theta1, theta2"]),
+        ("system = \"robot\"\n[control]\nq = [1, -2, 1, 1]", &["'control.q'", "'theta2'", ">= 0", "-2"]),
+        ("system = \"robot\"\n[control]\nr = [0]", &["'control.r'", "'tau'", "> 0"]),
+        ("system = \"robot\"\n[control]\nr = 1", &["'control.r'", "expected an array"]),
+        ("system = \"pendulum\"\n[control]\nq = [1, 1, 1, 1]", &["'control.q'", "no inputs"]),
+        ("system = \"robot\"\n[control]\nu_max = 0", &["'control.u_max'", "> 0", "0"]),
+        ("system = \"robot\"\n[control]\nsetpoint = { x = 1 }", &["'control.setpoint.x'", "theta1"]),
+        ("system = \"robot\"\n[control.input.V]\nwaveform = \"sine\"", &["'control.input.V'", "tau"]),
+        (
+            "system = \"robot\"\n[control.input.tau]\nwaveform = \"saw\"",
+            &["'control.input.tau.waveform'", "sine"],
+        ),
+        ("system = \"robot\"\n[control.input.tau]\nphase = 1", &["'control.input.tau.phase'", "frequency"]),
+        ("system = \"robot\"\n[control.input.tau]\nfrequency = 0", &["'control.input.tau'", "(0, 10000] Hz"]),
+        ("system = \"robot\"\n[control.input]\ntau = 1e9", &["'control.input.tau'", "[-50, 50] N m", "1e9"]),
+        ("system = \"robot\"\n[integrator]\nmethod = \"euler\"", &["'integrator.method'", "rk4 or dopri5"]),
+        ("system = \"robot\"\n[integrator]\ndt = 1", &["'integrator'", "(0, 0.1]"]),
+        ("system = \"robot\"\n[integrator]\nsteps = 1", &["'integrator.steps'", "dt"]),
+        ("system = \"robot\"\n[camera]\ndistance = 1e6", &["'camera'", "distance in"]),
+        ("system = \"robot\"\n[camera]\ntarget = [0, 1]", &["'camera.target'", "3 numbers"]),
+        ("system = \"robot\"\n[camera]\nzoom = 2", &["'camera.zoom'", "distance"]),
+        ("system = \"robot\"\n[time]\nt = -1", &["'time.t'", ">= 0"]),
+        ("system = \"robot\"\n[time]\nstart = 1", &["'time.start'", "t_end"]),
+    ];
+    for (text, needles) in cases {
+        let e = match Scenario::from_toml(text) {
+            Ok(_) => panic!("accepted a bad scenario:\n{text}"),
+            Err(e) => e.to_string(),
+        };
+        assert_eq!(e.lines().count(), 1, "not one line: {e}");
+        for needle in *needles {
+            assert!(e.contains(needle), "{text:?}\n  gave {e:?}\n  which does not mention {needle:?}");
+        }
+    }
+}
