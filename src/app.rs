@@ -324,10 +324,14 @@ pub struct LagrangeApp {
     /// Text of the scenario window (load / copy).
     pub scenario_text: Option<String>,
     pub scenario_error: Option<String>,
-    /// Where the 3D view was last drawn (points), for the PNG crop.
+    /// Where the 3D view was last drawn (points).
     pub view_rect: Option<egui::Rect>,
+    /// "Save PNG" was pressed this frame: the view records its rect for the crop.
+    pub shot_wanted: bool,
+    /// The view's rect in the frame the screenshot shows (the layout may move a frame later).
+    pub shot_rect: Option<egui::Rect>,
     pub pending_shot: PendingShot,
-    /// Status line for saves and copies.
+    /// A message over the 3D view (saves, links that could not be read), until dismissed.
     pub notice: Option<String>,
     /// Whether a renderer is registered (false in UI tests without a GPU).
     pub has_renderer: bool,
@@ -383,6 +387,8 @@ impl LagrangeApp {
             scenario_text: None,
             scenario_error: None,
             view_rect: None,
+            shot_wanted: false,
+            shot_rect: None,
             pending_shot: Arc::default(),
             notice,
             has_renderer,
@@ -480,6 +486,7 @@ impl LagrangeApp {
             "running": self.running,
             "halted": s.halted,
             "error": s.error,
+            "notice": self.notice,
             "events": s.sim.events().iter().map(|e| serde_json::json!({"t": e.t, "kind": e.kind.as_str(), "detail": e.detail})).collect::<Vec<_>>(),
         })
         .to_string()

@@ -162,3 +162,20 @@ fn an_equilibrium_branch_is_a_choice_not_a_slider() {
     h.run_steps(2);
     assert_eq!(h.state().session().setup.control.setpoint[1], 0.0);
 }
+
+#[test]
+fn the_layout_holds_still_while_the_simulation_runs() {
+    // The plots fill their panel exactly: a panel that sizes itself to its content must neither
+    // shrink nor grow from frame to frame (the 3D view would creep).
+    for system in SystemKind::ALL {
+        let mut h = harness(system);
+        h.state_mut().running = true;
+        h.run_steps(3);
+        let first = h.state().view_rect.unwrap();
+        for _ in 0..20 {
+            h.state_mut().step_frame(0.02);
+            h.run_steps(1);
+        }
+        assert_eq!(h.state().view_rect.unwrap(), first, "{}: the 3D view moved", system.name());
+    }
+}

@@ -19,7 +19,9 @@ fn legend() -> Legend {
 
 pub fn plots_ui(session: &Session, ui: &mut Ui) {
     let spec = session.setup.spec();
-    let height = ui.available_height().max(120.0) - 6.0;
+    // Exactly the panel's height: the panel sizes itself to its content, so anything less would
+    // shrink it frame after frame.
+    let height = ui.available_height().max(120.0);
     let spacing = ui.spacing().item_spacing.x;
     // Coordinates and their rates apart: one legend each stays small, and units are alike.
     let (rates, coordinates): (Vec<usize>, Vec<usize>) =

@@ -8,6 +8,10 @@ use crate::render::callback::SceneCallback;
 pub fn view_ui(app: &mut LagrangeApp, ui: &mut Ui) {
     let (rect, response) = ui.allocate_exact_size(ui.available_size(), Sense::click_and_drag());
     app.view_rect = Some(rect);
+    if std::mem::take(&mut app.shot_wanted) {
+        app.shot_rect = Some(rect);
+    }
+    super::widgets::track(ui, "3D view", &response);
     let has_renderer = app.has_renderer;
     let session = app.session_mut();
     if response.dragged() {
@@ -68,11 +72,31 @@ pub fn view_ui(app: &mut LagrangeApp, ui: &mut Ui) {
             egui::Color32::from_gray(30),
         );
     }
+    // Over the view, not in a panel: a message must not move the layout (nor get into the PNG).
+    if app.shot_rect.is_none()
+        && let Some(text) = app.notice.clone()
+    {
+        egui::Area::new(egui::Id::unique("lagrange-lab notice"))
+            .fixed_pos(rect.left_top() + egui::vec2(8.0, 8.0))
+            .order(egui::Order::Foreground)
+            .show(ui.ctx(), |ui| {
+                egui::Frame::popup(ui.style()).show(ui, |ui| {
+                    ui.horizontal(|ui| {
+                        ui.label(egui::RichText::new(text).italics());
+                        if super::widgets::button(ui, "Dismiss").clicked() {
+                            app.notice = None;
+                        }
+                    });
+                });
+            });
+    }
     deliver_png(app, ui.ctx());
 }
 
-/// Asks egui for a screenshot; [`deliver_png`] crops it to the view a frame later.
+/// Asks egui for a screenshot of this frame; [`deliver_png`] crops it to the view's rect in this
+/// frame once it arrives.
 pub fn request_png(app: &mut LagrangeApp, ctx: &egui::Context) {
+    app.shot_wanted = true;
     let slot = app.pending_shot.clone();
     let repaint = ctx.clone();
     ctx.send_viewport_cmd(egui::ViewportCommand::Screenshot(egui::ScreenshotCallback::new(move |image| {
@@ -85,7 +109,8 @@ pub fn request_png(app: &mut LagrangeApp, ctx: &egui::Context) {
 
 fn deliver_png(app: &mut LagrangeApp, ctx: &egui::Context) {
     let image = app.pending_shot.lock().ok().and_then(|mut s| s.take());
-    let (Some(image), Some(rect)) = (image, app.view_rect) else { return };
+    let Some(image) = image else { return };
+    let Some(rect) = app.shot_rect.take() else { return };
     let ppp = ctx.pixels_per_point();
     let region = image.region(&rect, Some(ppp));
     let name = format!("lagrange-lab-{}-t{:.2}.png", app.session().setup.spec().name, app.session().sim.t());

@@ -126,9 +126,12 @@ for (const [path, args] of Object.entries(PATHS)) {
       await open_.page.close();
     });
 
-    test('Save PNG downloads the 3D view', async () => {
-      const { page } = await open(browser, '?system=pendulum');
+    test('Save PNG downloads exactly the 3D view, without moving the layout', async () => {
+      // Paused: the page and the saved picture show the same instant.
+      const { page } = await open(browser, '?system=pendulum&paused=1', { running: false });
+      await page.waitForTimeout(500);
       const s = await state(page);
+      const view = s.widgets['3D view'];
       const [x, y, w, h] = s.widgets['Save PNG'];
       const [download] = await Promise.all([
         page.waitForEvent('download', { timeout: 20_000 }),
@@ -138,9 +141,26 @@ for (const [path, args] of Object.entries(PATHS)) {
       const file = join(ARTIFACTS, `${path}-save-png.png`);
       await download.saveAs(file);
       const image = decodePng(readFileSync(file));
-      assert.ok(image.width > 400 && image.height > 300, `${image.width} x ${image.height}`);
+      assert.deepEqual([image.width, image.height], [Math.round(view[2]), Math.round(view[3])],
+        `the PNG is not the size of the view ${view}`);
       const v = variety(image);
       assert.ok(v.colors > 50 && v.stddev > 5, `the saved view looks blank: ${JSON.stringify(v)}`);
+      await page.waitForFunction(() => window.lagrangeLab.state().notice?.startsWith('saved'), null, { timeout: 10_000 });
+      const after = await state(page);
+      assert.deepEqual(after.widgets['3D view'], view, 'the layout moved when the notice appeared');
+      // The saved picture is what the page shows there (the lower half: the notice sits on top).
+      const shot = decodePng(await page.screenshot({ clip: { x: view[0], y: view[1], width: view[2], height: view[3] } }));
+      let diff = 0, n = 0;
+      const rows = Math.min(shot.height, image.height);
+      for (let r = Math.floor(rows / 2); r < rows; r++) {
+        for (let c = 0; c < Math.min(shot.width, image.width); c++) {
+          for (let k = 0; k < 3; k++) {
+            diff += Math.abs(shot.data[(r * shot.width + c) * 4 + k] - image.data[(r * image.width + c) * 4 + k]);
+            n++;
+          }
+        }
+      }
+      assert.ok(diff / n < 4, `the saved PNG differs from the page's view by ${(diff / n).toFixed(1)} per channel`);
       await page.close();
     });
 

@@ -98,7 +98,10 @@ fn dist(dir: &Path) -> Result<PathBuf, String> {
         eprintln!("xtask: building {name} (release, {TARGET})");
         run(Command::new(&cargo)
             .current_dir(&root)
-            .args(["build", "--lib", "--target", TARGET, "--profile", PROFILE, "-p", "lagrange-lab"])
+            // `rustc --crate-type cdylib`, not `build`: cargo skips LTO for a library that is
+            // also an rlib (the CLI and tests link it), and fat LTO is what makes the module small.
+            .args(["rustc", "--lib", "--crate-type", "cdylib", "--target", TARGET, "--profile", PROFILE])
+            .args(["-p", "lagrange-lab"])
             .args(features))?;
         let mut bindgen = wasm_bindgen_cli_support::Bindgen::new();
         bindgen.input_path(&wasm).out_name(name).web(true).map_err(|e| e.to_string())?;
