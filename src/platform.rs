@@ -62,7 +62,7 @@ mod imp {
 
 #[cfg(target_arch = "wasm32")]
 mod imp {
-    use std::cell::RefCell;
+    use std::cell::{Cell, RefCell};
 
     use wasm_bindgen::JsCast as _;
 
@@ -70,25 +70,38 @@ mod imp {
 
     thread_local! {
         static STATE: RefCell<String> = const { RefCell::new(String::new()) };
+        /// Whether anyone has asked for the state: until then no frame pays for the JSON.
+        static WANTED: Cell<bool> = const { Cell::new(false) };
+        /// To ask for a frame when the hook is first called (a paused app draws none by itself).
+        static CONTEXT: RefCell<Option<egui::Context>> = const { RefCell::new(None) };
+        static FIRST_FRAME: Cell<bool> = const { Cell::new(true) };
     }
 
     pub fn publish_state(app: &LagrangeApp, ctx: &egui::Context) {
-        let json = app.state_json_with(ctx);
-        let first = STATE.with(|s| {
-            let mut s = s.borrow_mut();
-            let first = s.is_empty();
-            *s = json;
-            first
-        });
-        if first && let Some(window) = web_sys::window() {
-            // When the first frame was produced, for the page-load budget test.
-            let now = window.performance().map_or(0.0, |p| p.now());
-            let _ = js_sys::Reflect::set(&window, &"lagrangeLabFirstFrameMs".into(), &now.into());
+        if FIRST_FRAME.replace(false) {
+            CONTEXT.with(|c| *c.borrow_mut() = Some(ctx.clone()));
+            if let Some(window) = web_sys::window() {
+                // When the first frame was produced, for the page-load budget test.
+                let now = window.performance().map_or(0.0, |p| p.now());
+                let _ = js_sys::Reflect::set(&window, &"lagrangeLabFirstFrameMs".into(), &now.into());
+            }
+        }
+        if WANTED.get() {
+            let json = app.state_json_with(ctx);
+            STATE.with(|s| *s.borrow_mut() = json);
         }
     }
 
-    /// The latest state as JSON, for `window.lagrangeLab.state()`.
+    /// The latest state as JSON, for `window.lagrangeLab.state()`; empty until a frame has been
+    /// drawn since the first call.
     pub fn state_json() -> String {
+        if !WANTED.replace(true) {
+            CONTEXT.with(|c| {
+                if let Some(ctx) = c.borrow().as_ref() {
+                    ctx.request_repaint();
+                }
+            });
+        }
         STATE.with(|s| s.borrow().clone())
     }
 

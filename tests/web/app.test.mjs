@@ -141,8 +141,9 @@ for (const [path, args] of Object.entries(PATHS)) {
       const file = join(ARTIFACTS, `${path}-save-png.png`);
       await download.saveAs(file);
       const image = decodePng(readFileSync(file));
-      assert.deepEqual([image.width, image.height], [Math.round(view[2]), Math.round(view[3])],
-        `the PNG is not the size of the view ${view}`);
+      // The view's edges fall between pixels; egui's crop takes the pixels they touch.
+      assert.ok(Math.abs(image.width - view[2]) <= 1.5 && Math.abs(image.height - view[3]) <= 1.5,
+        `the PNG is ${image.width} x ${image.height}, the view ${view}`);
       const v = variety(image);
       assert.ok(v.colors > 50 && v.stddev > 5, `the saved view looks blank: ${JSON.stringify(v)}`);
       await page.waitForFunction(() => window.lagrangeLab.state().notice?.startsWith('saved'), null, { timeout: 10_000 });
