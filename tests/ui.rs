@@ -89,6 +89,19 @@ fn an_invalid_edit_is_explained_inline_and_the_last_good_state_kept() {
     h.run_steps(2);
     assert_eq!(h.state().session().setup.params, good);
     assert!(h.query_by_label_contains("parameter 'L' of 'robot' must be in").is_some(), "the error is shown");
+
+    // An invalid controller: the reason inline, the running controller and its gain kept.
+    h.get_by_label("LQR").click();
+    h.run_steps(2);
+    let k = h.state().session().lqr.as_ref().unwrap().k.clone();
+    let control = h.state().session().setup.control.clone();
+    let mut bad = control.clone();
+    bad.r = vec![0.0];
+    h.state_mut().session_mut().set_control(bad);
+    h.run_steps(2);
+    assert_eq!(h.state().session().setup.control, control);
+    assert_eq!(h.state().session().lqr.as_ref().unwrap().k, k);
+    assert!(h.query_by_label_contains("R weight of input 'tau' must be").is_some(), "the reason is shown");
 }
 
 #[test]
