@@ -131,3 +131,36 @@ fn lqr_keeps_the_robot_upright_while_open_loop_falls() {
     }
     assert!(closed.state()[1].abs() < 1e-3, "settles upright: {:?}", closed.state());
 }
+
+/// Closed loop at the default RK4 step from the default start, 30 s: it settles at the
+/// equilibrium the design linearized about.
+fn settles(setup: &Setup) -> f64 {
+    let (lin, design) = setup.lqr().unwrap();
+    let mut sim = setup.build().unwrap();
+    sim.advance_to(30.0).unwrap();
+    let x = sim.state();
+    let miss = x.iter().zip(&lin.x_eq).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    let scale = lin.x_eq.iter().map(|v| v.abs()).fold(1.0, f64::max);
+    assert!(miss < 1e-6 * scale, "{}: {x:?} is not x_eq {:?}", setup.spec().name, lin.x_eq);
+    design.closed_loop.iter().map(|e| e.re).fold(f64::INFINITY, f64::min)
+}
+
+#[test]
+fn every_default_lqr_settles_at_the_default_step() {
+    for kind in [SystemKind::Pulleys, SystemKind::Drone, SystemKind::Robot] {
+        let mut setup = Setup::new(kind);
+        setup.control.mode = ControlMode::Lqr;
+        settles(&setup);
+    }
+}
+
+#[test]
+fn stiff_drone_gains_stay_stable_at_the_default_step() {
+    // R = 1e-4 puts the fastest closed-loop pole near -2500/s; RK4 at the drone's default step
+    // (0.5 ms, |lambda| dt = 1.25, inside RK4's stability region of 2.78) must still settle.
+    let mut setup = Setup::new(SystemKind::Drone);
+    setup.control.mode = ControlMode::Lqr;
+    setup.control.r = vec![1e-4];
+    let fastest = settles(&setup);
+    assert!((-2600.0..-2400.0).contains(&fastest), "fastest pole {fastest}");
+}
