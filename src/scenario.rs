@@ -44,8 +44,8 @@ use toml::{Table, Value};
 
 use crate::dynamics::error::{Error, Result};
 use crate::dynamics::integrate::Method;
-use crate::dynamics::setup::check_signal;
-use crate::dynamics::spec::{QuantityKind, SystemSpec, fmt_num};
+use crate::dynamics::setup::{check_signal, check_weights};
+use crate::dynamics::spec::{QuantityKind, fmt_num};
 use crate::dynamics::{ControlMode, Setup, Signal, SystemKind, Waveform};
 use crate::render::camera::OrbitCamera;
 
@@ -271,8 +271,17 @@ fn read_control(setup: &mut Setup, t: &Table) -> Result<()> {
         let k = format!("control.{name}");
         match name.as_str() {
             "mode" => setup.control.mode = ControlMode::from_name(string(&k, v)?).map_err(|e| at(&k, e))?,
-            "q" => setup.control.q = weights(&k, numbers(&k, v)?, setup.spec(), QuantityKind::State)?,
-            "r" => setup.control.r = weights(&k, numbers(&k, v)?, setup.spec(), QuantityKind::Input)?,
+            // Checked against the other weights as they stand (the defaults until given).
+            "q" => {
+                let q = numbers(&k, v)?;
+                check_weights(setup.spec(), &q, &setup.control.r).map_err(|e| at(&k, e))?;
+                setup.control.q = q;
+            }
+            "r" => {
+                let r = numbers(&k, v)?;
+                check_weights(setup.spec(), &setup.control.q, &r).map_err(|e| at(&k, e))?;
+                setup.control.r = r;
+            }
             "u_max" => {
                 let u_max = number(&k, v)?;
                 if !(u_max.is_finite() && u_max > 0.0) {
@@ -306,31 +315,6 @@ fn read_control(setup: &mut Setup, t: &Table) -> Result<()> {
         }
     }
     Ok(())
-}
-
-/// LQR weights from a scenario: one per state (`Q >= 0`) or per input (`R > 0`), finite.
-fn weights(key: &str, w: Vec<f64>, spec: &SystemSpec, kind: QuantityKind) -> Result<Vec<f64>> {
-    if spec.inputs.is_empty() {
-        return Err(err(key, format!("'{}' has no inputs, so it takes no LQR weights", spec.name)));
-    }
-    let names = spec.list(kind);
-    if w.len() != names.len() {
-        let list = names.iter().map(|q| q.name).collect::<Vec<_>>().join(", ");
-        return Err(err(
-            key,
-            format!("expected {} weights (one each for {list}), got {}", names.len(), w.len()),
-        ));
-    }
-    let (min, allowed) = if kind == QuantityKind::Input { (f64::MIN_POSITIVE, "> 0") } else { (0.0, ">= 0") };
-    for (x, q) in w.iter().zip(names) {
-        if !(x.is_finite() && *x >= min) {
-            return Err(err(
-                key,
-                format!("the weight of '{}' must be a finite number {allowed}, got {}", q.name, fmt_num(*x)),
-            ));
-        }
-    }
-    Ok(w)
 }
 
 fn read_signal(key: &str, t: &Table) -> Result<Signal> {

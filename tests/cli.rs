@@ -158,7 +158,7 @@ fn bad_input_exits_2_with_one_line_naming_it() {
         "cannot move down",
     );
     rejects(&["simulate", "robot", "--input", "tau=1e9", "--t-end", "1"], "input 'tau' of 'robot'");
-    rejects(&["simulate", "robot", "--t-end", "1", "--control", "lqr", "--q", "1,2"], "--q needs 4 weights");
+    rejects(&["simulate", "robot", "--t-end", "1", "--control", "lqr", "--q", "1,2"], "Q needs 4 weights");
     rejects(&["simulate", "robot", "--t-end", "1", "--control", "pid"], "open-loop, lqr");
     rejects(&["simulate", "robot", "--t-end", "-1"], "--t-end must be in (0, 1e6] s, got -1");
     rejects(
@@ -225,7 +225,7 @@ fn scenario_files_and_the_flags_that_override_them() {
     std::fs::write(&bad, "system = \"robot\"\n[control]\nq = [1, 2]\n").unwrap();
     rejects(
         &["simulate", "--scenario", bad.to_str().unwrap(), "--t-end", "1"],
-        "scenario key 'control.q': expected 4 weights (one each for theta1, theta2, theta1_dot, theta2_dot), got 2",
+        "scenario key 'control.q': Q needs 4 weights for 'robot' (one per state: theta1, theta2, theta1_dot, theta2_dot), got 2",
     );
     rejects(
         &["snapshot", "--scenario", bad.to_str().unwrap(), "--t", "0", "--out", "/tmp/x.png"],

@@ -246,7 +246,7 @@ pub fn check_weights(spec: &'static SystemSpec, q: &[f64], r: &[f64]) -> Result<
     }
     if q.len() != spec.states.len() {
         return Err(Error::Weights(format!(
-            "--q needs {} weights for '{}' (one per state: {}), got {}",
+            "Q needs {} weights for '{}' (one per state: {}), got {}",
             spec.states.len(),
             spec.name,
             names(QuantityKind::State),
@@ -255,7 +255,7 @@ pub fn check_weights(spec: &'static SystemSpec, q: &[f64], r: &[f64]) -> Result<
     }
     if r.len() != spec.inputs.len() {
         return Err(Error::Weights(format!(
-            "--r needs {} weights for '{}' (one per input: {}), got {}",
+            "R needs {} weights for '{}' (one per input: {}), got {}",
             spec.inputs.len(),
             spec.name,
             names(QuantityKind::Input),
