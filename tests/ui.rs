@@ -138,6 +138,9 @@ fn the_scenario_window_round_trips_the_setup() {
     assert_eq!(scenario.setup.integrator, setup.integrator);
     // Exported again, the text is the same: nothing is lost or rounded.
     assert_eq!(scenario.to_toml(), text);
+    h.get_by_label("Copy").click();
+    h.run_steps(2);
+    assert_eq!(h.state().notice.as_deref(), Some("scenario copied to the clipboard"));
     h.get_by_label("Load").click();
     h.run_steps(2);
     assert!(h.state().scenario_error.is_none());

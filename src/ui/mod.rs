@@ -107,14 +107,18 @@ fn scenario_window(app: &mut LagrangeApp, ctx: &egui::Context) {
     let Some(mut text) = app.scenario_text.take() else { return };
     let mut open = true;
     let mut load = false;
+    let mut copied = None;
     egui::Window::new("Scenario").open(&mut open).default_width(420.0).show(ctx, |ui| {
         ui.label("The current setup as a scenario file (TOML). Edit or paste one, then Load.");
         ui.horizontal(|ui| {
             if ui.button("Copy").clicked() {
                 ui.ctx().copy_text(text.clone());
+                copied = Some("scenario copied to the clipboard".to_string());
             }
             if ui.button("Copy link").on_hover_text("a URL that opens this setup").clicked() {
-                ui.ctx().copy_text(crate::platform::scenario_link(&text));
+                let link = crate::platform::scenario_link(&text);
+                copied = Some(format!("link copied to the clipboard ({} characters)", link.len()));
+                ui.ctx().copy_text(link);
             }
             load = ui.button("Load").clicked();
         });
@@ -125,6 +129,9 @@ fn scenario_window(app: &mut LagrangeApp, ctx: &egui::Context) {
             ui.add(egui::TextEdit::multiline(&mut text).code_editor().desired_width(f32::INFINITY));
         });
     });
+    if copied.is_some() {
+        app.notice = copied;
+    }
     if load {
         match crate::scenario::Scenario::from_toml(&text) {
             Ok(s) => match app.load_scenario(s) {
