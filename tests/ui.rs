@@ -195,3 +195,30 @@ fn the_layout_holds_still_while_the_simulation_runs() {
         assert_eq!(h.state().view_rect.unwrap(), first, "{}: the 3D view moved", system.name());
     }
 }
+
+#[test]
+fn a_diverging_simulation_stops_at_its_last_good_state_and_says_so() {
+    let mut h = harness(SystemKind::Pulleys);
+    let session = h.state_mut().session_mut();
+    let mut params = session.setup.params.clone();
+    params[5] = 1e5; // k1 [N/m]
+    params[6] = 1e5; // k2
+    session.set_params(params);
+    session.set_integrator(lagrange_lab::dynamics::Integrator::rk4(0.05));
+    assert!(session.error.is_none(), "{:?}", session.error);
+    h.state_mut().running = true;
+    // RK4 at 50 ms on these springs (|lambda| dt >> 2.8) grows until it overflows.
+    for _ in 0..400 {
+        h.state_mut().step_frame(0.1);
+        if !h.state().running {
+            break;
+        }
+    }
+    h.run_steps(2);
+    let app = h.state();
+    assert!(!app.running, "the app pauses");
+    let halted = app.session().halted.as_deref().expect("the reason is kept");
+    assert!(halted.contains("diverged"), "{halted}");
+    assert!(app.session().sim.state().iter().all(|v| v.is_finite()), "the last good state is kept");
+    assert!(h.query_by_label_contains("Stopped: the 'pulleys' simulation diverged").is_some(), "and shown");
+}
