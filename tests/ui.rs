@@ -222,3 +222,35 @@ fn a_diverging_simulation_stops_at_its_last_good_state_and_says_so() {
     assert!(app.session().sim.state().iter().all(|v| v.is_finite()), "the last good state is kept");
     assert!(h.query_by_label_contains("Stopped: the 'pulleys' simulation diverged").is_some(), "and shown");
 }
+
+#[test]
+fn keyboard_shortcuts_play_step_reset_and_switch() {
+    let mut h = harness(SystemKind::Pulleys);
+    assert!(!h.state().running);
+    h.key_press(egui::Key::Space);
+    h.run_steps(1);
+    assert!(h.state().running, "Space plays");
+    h.key_press(egui::Key::Space);
+    h.run_steps(1);
+    assert!(!h.state().running, "Space pauses");
+    h.key_press(egui::Key::Period);
+    h.run_steps(1);
+    let t = h.state().session().sim.t();
+    assert!(t > 0.0, "'.' steps once");
+    h.key_press(egui::Key::R);
+    h.run_steps(1);
+    assert_eq!(h.state().session().sim.t(), 0.0, "R resets");
+    h.key_press(egui::Key::Num4);
+    h.run_steps(1);
+    assert_eq!(h.state().session().system(), SystemKind::Robot, "4 picks the robot");
+    // Typing in the scenario editor is text, not commands.
+    h.get_by_label("Scenario…").click();
+    h.run_steps(2);
+    h.get_by_role(egui::accesskit::Role::MultilineTextInput).focus();
+    h.run_steps(1);
+    h.key_press(egui::Key::Num1);
+    h.key_press(egui::Key::Space);
+    h.run_steps(1);
+    assert_eq!(h.state().session().system(), SystemKind::Robot);
+    assert!(!h.state().running);
+}

@@ -32,6 +32,7 @@ pub fn install_fonts(ctx: &egui::Context) {
 
 pub fn app_ui(app: &mut LagrangeApp, ui: &mut Ui) {
     widgets::clear_rects(ui.ctx());
+    shortcuts(app, ui.ctx());
     // Panels can leave a sliver uncovered at the edges; never show the raw framebuffer there.
     ui.painter().rect_filled(ui.max_rect(), 0.0, ui.visuals().panel_fill);
     egui::Panel::top("top").show(ui, |ui| top_bar(app, ui));
@@ -46,16 +47,58 @@ pub fn app_ui(app: &mut LagrangeApp, ui: &mut Ui) {
     scenario_window(app, ui.ctx());
 }
 
+/// Space plays and pauses, `.` steps once, `R` resets, `1`–`4` pick the system. Not while a
+/// widget has the keyboard (typing in the scenario editor or a slider's value box, or a focused
+/// button, which Space would also press).
+fn shortcuts(app: &mut LagrangeApp, ctx: &egui::Context) {
+    use egui::{Key, Modifiers};
+    if ctx.egui_wants_keyboard_input() {
+        return;
+    }
+    let digits = [Key::Num1, Key::Num2, Key::Num3, Key::Num4];
+    let (play, step, reset, system) = ctx.input_mut(|i| {
+        let system = digits.iter().position(|&k| i.consume_key(Modifiers::NONE, k));
+        (
+            i.consume_key(Modifiers::NONE, Key::Space),
+            i.consume_key(Modifiers::NONE, Key::Period),
+            i.consume_key(Modifiers::NONE, Key::R),
+            system,
+        )
+    });
+    if play {
+        toggle_running(app);
+    }
+    if step {
+        app.running = false;
+        app.session_mut().single_step();
+    }
+    if reset {
+        app.session_mut().reset();
+    }
+    if let Some(kind) = system.and_then(|i| SystemKind::ALL.get(i)) {
+        app.select(*kind);
+    }
+}
+
+fn toggle_running(app: &mut LagrangeApp) {
+    app.running = !app.running;
+    if app.running {
+        app.session_mut().halted = None;
+    }
+}
+
 fn top_bar(app: &mut LagrangeApp, ui: &mut Ui) {
     ui.horizontal_wrapped(|ui| {
         ui.heading("lagrange-lab");
         ui.separator();
-        for kind in SystemKind::ALL {
+        for (i, kind) in SystemKind::ALL.into_iter().enumerate() {
             let name = kind.name();
             let mut label = String::with_capacity(name.len());
             label.extend(name.chars().next().map(|c| c.to_ascii_uppercase()));
             label.push_str(&name[1..]);
-            let response = ui.selectable_label(app.session().system() == kind, &label);
+            let response = ui
+                .selectable_label(app.session().system() == kind, &label)
+                .on_hover_text(format!("{} ({})", kind.spec().description, i + 1));
             widgets::track(ui, &label, &response);
             if response.clicked() {
                 app.select(kind);
@@ -63,17 +106,14 @@ fn top_bar(app: &mut LagrangeApp, ui: &mut Ui) {
         }
         ui.separator();
         let play = if app.running { "Pause" } else { "Play" };
-        if widgets::button(ui, play).clicked() {
-            app.running = !app.running;
-            if app.running {
-                app.session_mut().halted = None;
-            }
+        if widgets::button(ui, play).on_hover_text("Space").clicked() {
+            toggle_running(app);
         }
-        if widgets::button(ui, "Step").on_hover_text("one integrator step").clicked() {
+        if widgets::button(ui, "Step").on_hover_text("one integrator step (.)").clicked() {
             app.running = false;
             app.session_mut().single_step();
         }
-        if widgets::button(ui, "Reset").clicked() {
+        if widgets::button(ui, "Reset").on_hover_text("back to the initial state (R)").clicked() {
             app.session_mut().reset();
         }
         ui.add(
