@@ -199,6 +199,20 @@ for (const [path, args] of Object.entries(PATHS)) {
       assert.equal((await state(page)).t, t0, 'paused: time stands still');
       await page.close();
     });
+
+    test('the keyboard plays, pauses and switches systems', async () => {
+      const { page } = await open(browser, '?system=robot&paused=1', { running: false });
+      const view = (await state(page)).widgets['3D view'];
+      // Focus the canvas with a click on the view (a click, not a drag: the camera stays).
+      await page.mouse.click(view[0] + view[2] / 2, view[1] + view[3] / 2);
+      await page.keyboard.press('Space');
+      await page.waitForFunction(() => window.lagrangeLab.state().t > 0.1, null, { timeout: 20_000 });
+      await page.keyboard.press('Space');
+      await page.waitForFunction(() => !window.lagrangeLab.state().running, null, { timeout: 10_000 });
+      await page.keyboard.press('2');
+      await page.waitForFunction(() => window.lagrangeLab.state().system === 'pendulum', null, { timeout: 10_000 });
+      await page.close();
+    });
   });
 }
 
