@@ -77,11 +77,14 @@ fn ensure_target() -> Result<(), String> {
     }
 }
 
-/// The two builds of the page. Browsers with a working WebGPU adapter load the smaller one;
-/// the WebGL2 fallback needs wgpu's translation layer (naga's WGSL front end and GLSL back end,
-/// wgpu-core, wgpu-hal), about half a megabyte gzipped, which WebGPU browsers do not download.
-const VARIANTS: [(&str, &[&str]); 2] =
-    [("lagrange_lab", &[]), ("lagrange_lab_webgpu", &["--no-default-features"])];
+/// The two builds of the page, one browser backend each. Browsers with a working WebGPU adapter
+/// load the smaller one; the WebGL2 fallback needs wgpu's translation layer (naga's WGSL front
+/// end and GLSL back end, wgpu-core, wgpu-hal), about 0.6 MB gzipped, which WebGPU browsers do
+/// not download, and leaves out the WebGPU backend and its bindings, which it would never use.
+const VARIANTS: [(&str, &[&str]); 2] = [
+    ("lagrange_lab", &["--no-default-features", "--features", "webgl"]),
+    ("lagrange_lab_webgpu", &["--no-default-features", "--features", "webgpu"]),
+];
 
 /// Builds the site into `dir`; returns the path of the full (WebGL2-capable) wasm file.
 fn dist(dir: &Path) -> Result<PathBuf, String> {
