@@ -250,20 +250,16 @@ fn docs() -> Result<(), String> {
     scenarios.sort();
     for scenario in &scenarios {
         let name = scenario.file_stem().and_then(|s| s.to_str()).unwrap_or("scenario");
-        let png = images.join(format!("{name}.png"));
-        let gif = images.join(format!("{name}.gif"));
-        run(Command::new(&bin)
-            .arg("snapshot")
-            .arg("--scenario")
-            .arg(scenario)
-            .args(["--width", "800", "--height", "500", "--out"])
-            .arg(&png))?;
-        run(Command::new(&bin)
-            .arg("record")
-            .arg("--scenario")
-            .arg(scenario)
-            .args(["--width", "320", "--height", "200", "--out"])
-            .arg(&gif))?;
+        // A still at the scenario's `t`, and a small animation over its `duration`.
+        for (command, width, height, ext) in
+            [("snapshot", "800", "500", "png"), ("record", "320", "200", "gif")]
+        {
+            run(Command::new(&bin)
+                .args([command, "--scenario"])
+                .arg(scenario)
+                .args(["--width", width, "--height", height, "--out"])
+                .arg(images.join(format!("{name}.{ext}"))))?;
+        }
     }
     run(Command::new(&bin)
         .args([
