@@ -1,13 +1,17 @@
 //! lagrange-lab: four classic Lagrangian-mechanics systems, one dynamics core, an interactive
 //! wgpu + egui visualizer, and offscreen rendering for docs.
 //!
-//! `dynamics` is pure physics and control; `render` is wgpu and knows only shapes; `scene` maps
-//! systems to shapes; `ui` and `app` are the egui front end; `offscreen` renders to files.
+//! From the bottom up (each imports only from those before it; `docs/ARCHITECTURE.md` draws
+//! it): `dynamics` is pure physics and control; `render` is wgpu and knows only shapes; `scene`
+//! maps systems to shapes; `scenario` reads and writes setups; `lab` is the app's state, changed
+//! only by actions; `platform` is what differs between the page and the window; `offscreen`
+//! renders to memory; `ui` draws the lab with egui; `cli` and `web` (and `main.rs`) are the
+//! front ends.
 
-pub mod app;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod cli;
 pub mod dynamics;
+pub mod lab;
 pub mod offscreen;
 pub mod platform;
 pub mod render;

@@ -5,8 +5,55 @@ fn main() -> std::process::ExitCode {
     quiet_wayland_probe();
     match lagrange_lab::cli::parse() {
         Ok(Some(command)) => lagrange_lab::cli::run(command),
-        Ok(None) => lagrange_lab::app::run_native(),
+        Ok(None) => window::run(),
         Err(code) => code,
+    }
+}
+
+/// The native window: the lab and the UI that draws it, in eframe.
+#[cfg(not(target_arch = "wasm32"))]
+mod window {
+    use lagrange_lab::lab::{Lab, StartOptions};
+    use lagrange_lab::ui::UiState;
+
+    struct Window {
+        lab: Lab,
+        ui: UiState,
+    }
+
+    impl eframe::App for Window {
+        fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+            self.ui.show(&mut self.lab, ui);
+        }
+    }
+
+    /// Opens the window and runs until it is closed.
+    pub fn run() -> std::process::ExitCode {
+        let options = eframe::NativeOptions {
+            viewport: egui::ViewportBuilder::default()
+                .with_inner_size([1280.0, 800.0])
+                .with_title("lagrange-lab"),
+            renderer: eframe::Renderer::Wgpu,
+            ..Default::default()
+        };
+        let result = eframe::run_native(
+            "lagrange-lab",
+            options,
+            Box::new(|cc| {
+                lagrange_lab::ui::install_fonts(&cc.egui_ctx);
+                let backend = lagrange_lab::ui::register_renderer(cc.wgpu_render_state.as_ref());
+                let (lab, _) = Lab::new(StartOptions::default());
+                let ui = UiState::new(backend, cc.wgpu_render_state.is_some());
+                Ok(Box::new(Window { lab, ui }))
+            }),
+        );
+        match result {
+            Ok(()) => std::process::ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("error: cannot open the window: {e}");
+                std::process::ExitCode::FAILURE
+            }
+        }
     }
 }
 

@@ -1,7 +1,6 @@
 //! The few things that differ between the native window and the browser: where a PNG goes,
-//! what a link looks like, and the page's read-only test hook.
-
-use crate::app::LagrangeApp;
+//! what a link looks like, and the page's read-only test hook. It knows nothing of the app:
+//! callers hand it text and images.
 
 /// Percent-encodes text for a query-string value (RFC 3986 unreserved characters kept).
 pub fn percent_encode(text: &str) -> String {
@@ -45,7 +44,8 @@ pub fn percent_decode(text: &str) -> Option<String> {
 mod imp {
     use super::*;
 
-    pub fn publish_state(_app: &LagrangeApp, _ctx: &egui::Context) {}
+    /// Natively there is no page to read the state.
+    pub fn publish_state(_ctx: &egui::Context, _state: impl FnOnce() -> String) {}
 
     pub fn scenario_link(toml: &str) -> String {
         format!("http://127.0.0.1:8080/?scenario={}", percent_encode(toml))
@@ -77,7 +77,8 @@ mod imp {
         static FIRST_FRAME: Cell<bool> = const { Cell::new(true) };
     }
 
-    pub fn publish_state(app: &LagrangeApp, ctx: &egui::Context) {
+    /// Keeps the state for the test hook; `state` is called only once somebody has asked.
+    pub fn publish_state(ctx: &egui::Context, state: impl FnOnce() -> String) {
         if FIRST_FRAME.replace(false) {
             CONTEXT.with(|c| *c.borrow_mut() = Some(ctx.clone()));
             if let Some(window) = web_sys::window() {
@@ -87,7 +88,7 @@ mod imp {
             }
         }
         if WANTED.get() {
-            let json = app.state_json_with(ctx);
+            let json = state();
             STATE.with(|s| *s.borrow_mut() = json);
         }
     }

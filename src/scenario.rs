@@ -36,17 +36,19 @@
 //! fps = 25
 //! ```
 
-use std::fmt::Write as _;
+use std::fmt::{self, Write as _};
 use std::path::Path;
 
 use glam::Vec3;
-use toml::{Table, Value};
+use serde::Deserialize;
+use serde::de::{Deserializer, MapAccess, SeqAccess, Visitor};
+use toml::Spanned;
 
+use crate::dynamics::control::check_u_max;
 use crate::dynamics::error::{Error, Result};
-use crate::dynamics::integrate::Method;
-use crate::dynamics::setup::{check_signal, check_weights};
-use crate::dynamics::spec::{QuantityKind, fmt_num};
-use crate::dynamics::{ControlMode, Setup, Signal, SystemKind, Waveform};
+use crate::dynamics::format::fmt_num;
+use crate::dynamics::spec::{QuantityKind, check_weights, lookup};
+use crate::dynamics::{Setup, Signal, SystemKind};
 use crate::render::camera::OrbitCamera;
 
 /// Times a scenario may give; flags override them.
@@ -74,42 +76,7 @@ pub struct Scenario {
 }
 
 fn err(key: &str, message: impl Into<String>) -> Error {
-    Error::Scenario { key: key.to_string(), message: message.into() }
-}
-
-fn unknown(key: &str, allowed: &[&str]) -> Error {
-    err(key, format!("unknown key; allowed here: {}", allowed.join(", ")))
-}
-
-fn number(key: &str, v: &Value) -> Result<f64> {
-    match v {
-        Value::Float(f) => Ok(*f),
-        Value::Integer(i) => Ok(*i as f64),
-        other => Err(err(key, format!("expected a number, got {}", other.type_str()))),
-    }
-}
-
-fn numbers(key: &str, v: &Value) -> Result<Vec<f64>> {
-    match v {
-        Value::Array(items) => items.iter().map(|x| number(key, x)).collect(),
-        other => Err(err(key, format!("expected an array of numbers, got {}", other.type_str()))),
-    }
-}
-
-fn table<'a>(key: &str, v: &'a Value) -> Result<&'a Table> {
-    v.as_table().ok_or_else(|| err(key, format!("expected a table, got {}", v.type_str())))
-}
-
-fn string<'a>(key: &str, v: &'a Value) -> Result<&'a str> {
-    v.as_str().ok_or_else(|| err(key, format!("expected a string, got {}", v.type_str())))
-}
-
-/// Re-labels a core error with the scenario key it came from.
-fn at(key: &str, e: Error) -> Error {
-    match e {
-        Error::Scenario { .. } => e,
-        other => err(key, other.to_string()),
-    }
+    Error::Scenario { key: key.to_string(), position: None, file: None, message: message.into() }
 }
 
 impl Scenario {
@@ -122,72 +89,17 @@ impl Scenario {
         let text = std::fs::read_to_string(path)
             .map_err(|e| err("", format!("cannot read '{}': {e}", path.display())))?;
         Self::from_toml(&text).map_err(|e| match e {
-            Error::Scenario { key, message } => err(&key, format!("{message} (in {})", path.display())),
+            Error::Scenario { key, position, message, .. } => {
+                Error::Scenario { key, position, file: Some(path.display().to_string()), message }
+            }
             other => other,
         })
     }
 
+    /// Reads a scenario: the structure with serde, then every value through the core's checks.
+    /// Errors name the key, its line and column, and what is allowed.
     pub fn from_toml(text: &str) -> Result<Self> {
-        let root: Table =
-            text.parse().map_err(|e: toml::de::Error| err("", format!("not valid TOML: {}", e.message())))?;
-        let system = match root.get("system") {
-            Some(v) => SystemKind::from_name(string("system", v)?).map_err(|e| at("system", e))?,
-            None => return Err(err("system", "missing; give one of pulleys, pendulum, drone, robot")),
-        };
-        let mut scenario = Self::new(system);
-        let setup = &mut scenario.setup;
-        for (key, value) in &root {
-            match key.as_str() {
-                "system" => {}
-                "parameters" => {
-                    for (name, v) in table(key, value)? {
-                        let k = format!("parameters.{name}");
-                        setup.set_param(name, number(&k, v)?).map_err(|e| at(&k, e))?;
-                    }
-                }
-                "initial" => {
-                    for (name, v) in table(key, value)? {
-                        let k = format!("initial.{name}");
-                        setup.set_init(name, number(&k, v)?).map_err(|e| at(&k, e))?;
-                    }
-                }
-                "control" => read_control(setup, table(key, value)?)?,
-                "integrator" => {
-                    let mut integrator = setup.integrator;
-                    for (name, v) in table(key, value)? {
-                        let k = format!("integrator.{name}");
-                        match name.as_str() {
-                            "method" => {
-                                integrator.method = match string(&k, v)? {
-                                    "rk4" => Method::Rk4,
-                                    "dopri5" => Method::Dopri5,
-                                    other => {
-                                        return Err(err(
-                                            &k,
-                                            format!("expected rk4 or dopri5, got '{other}'"),
-                                        ));
-                                    }
-                                }
-                            }
-                            "dt" => integrator.dt = number(&k, v)?,
-                            "rtol" => integrator.rtol = number(&k, v)?,
-                            "atol" => integrator.atol = number(&k, v)?,
-                            _ => return Err(unknown(&k, &["method", "dt", "rtol", "atol"])),
-                        }
-                    }
-                    setup.set_integrator(integrator).map_err(|e| at(key, e))?;
-                }
-                "camera" => scenario.camera = Some(read_camera(table(key, value)?)?),
-                "time" => scenario.time = read_time(table(key, value)?)?,
-                _ => {
-                    return Err(unknown(
-                        key,
-                        &["system", "parameters", "initial", "control", "integrator", "camera", "time"],
-                    ));
-                }
-            }
-        }
-        Ok(scenario)
+        Check { text }.file(parse_file(text)?)
     }
 
     /// The scenario as TOML. Every value is written in full, with Rust's shortest round-trip
@@ -244,12 +156,14 @@ impl Scenario {
         let _ = writeln!(s, "atol = {}", num(i.atol));
         if let Some(cam) = &self.camera {
             let _ = writeln!(s, "\n[camera]");
-            let _ = writeln!(s, "yaw = {}", num(f64::from(cam.yaw)));
-            let _ = writeln!(s, "pitch = {}", num(f64::from(cam.pitch)));
-            let _ = writeln!(s, "distance = {}", num(f64::from(cam.distance)));
-            let _ = writeln!(s, "fov_y = {}", num(f64::from(cam.fov_y)));
+            // f32's own shortest form ("0.18", not 0.18000000715255737): read back as f64 and
+            // rounded to f32, it gives the same bits.
+            let _ = writeln!(s, "yaw = {:?}", cam.yaw);
+            let _ = writeln!(s, "pitch = {:?}", cam.pitch);
+            let _ = writeln!(s, "distance = {:?}", cam.distance);
+            let _ = writeln!(s, "fov_y = {:?}", cam.fov_y);
             let t = cam.target;
-            let _ = writeln!(s, "target = {}", list(&[f64::from(t.x), f64::from(t.y), f64::from(t.z)]));
+            let _ = writeln!(s, "target = [{:?}, {:?}, {:?}]", t.x, t.y, t.z);
         }
         let t = &self.time;
         let times =
@@ -266,127 +180,405 @@ impl Scenario {
     }
 }
 
-fn read_control(setup: &mut Setup, t: &Table) -> Result<()> {
-    for (name, v) in t {
-        let k = format!("control.{name}");
-        match name.as_str() {
-            "mode" => setup.control.mode = ControlMode::from_name(string(&k, v)?).map_err(|e| at(&k, e))?,
-            // Checked against the other weights as they stand (the defaults until given).
-            "q" => {
-                let q = numbers(&k, v)?;
-                check_weights(setup.spec(), &q, &setup.control.r).map_err(|e| at(&k, e))?;
-                setup.control.q = q;
+// ---- Reading: serde gives the structure (unknown keys and wrong types are its errors), then
+// one validation pass sends every value through the core's own checks.
+
+/// A number as TOML writes it (integer or float).
+#[derive(Clone, Copy, Debug)]
+struct Number(f64);
+
+impl<'de> Deserialize<'de> for Number {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct Visit;
+        impl Visitor<'_> for Visit {
+            type Value = Number;
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str("a number")
             }
-            "r" => {
-                let r = numbers(&k, v)?;
-                check_weights(setup.spec(), &setup.control.q, &r).map_err(|e| at(&k, e))?;
-                setup.control.r = r;
+            fn visit_f64<E>(self, v: f64) -> std::result::Result<Number, E> {
+                Ok(Number(v))
             }
-            "u_max" => {
-                let u_max = number(&k, v)?;
-                if !(u_max.is_finite() && u_max > 0.0) {
-                    return Err(err(&k, format!("must be a finite number > 0, got {}", fmt_num(u_max))));
+            fn visit_i64<E>(self, v: i64) -> std::result::Result<Number, E> {
+                Ok(Number(v as f64))
+            }
+            fn visit_u64<E>(self, v: u64) -> std::result::Result<Number, E> {
+                Ok(Number(v as f64))
+            }
+        }
+        d.deserialize_any(Visit)
+    }
+}
+
+/// An array of numbers.
+#[derive(Clone, Debug)]
+struct Numbers(Vec<f64>);
+
+impl<'de> Deserialize<'de> for Numbers {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct Visit;
+        impl<'de> Visitor<'de> for Visit {
+            type Value = Numbers;
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str("an array of numbers")
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> std::result::Result<Numbers, A::Error> {
+                let mut out = Vec::new();
+                while let Some(Number(v)) = seq.next_element()? {
+                    out.push(v);
                 }
-                setup.control.u_max = Some(u_max);
+                Ok(Numbers(out))
             }
-            "setpoint" => {
-                for (sp, value) in table(&k, v)? {
-                    let k = format!("control.setpoint.{sp}");
-                    setup.set_setpoint(sp, number(&k, value)?).map_err(|e| at(&k, e))?;
+        }
+        d.deserialize_any(Visit)
+    }
+}
+
+/// A table of named values, in the file's order (names are checked against the declarations
+/// in the validation pass, which knows the system).
+#[derive(Debug)]
+struct Table<V>(Vec<(String, V)>);
+
+impl<'de, V: Deserialize<'de>> Deserialize<'de> for Table<V> {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct Visit<V>(std::marker::PhantomData<V>);
+        impl<'de, V: Deserialize<'de>> Visitor<'de> for Visit<V> {
+            type Value = Table<V>;
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str("a table")
+            }
+            fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> std::result::Result<Table<V>, A::Error> {
+                let mut out = Vec::new();
+                while let Some(entry) = map.next_entry()? {
+                    out.push(entry);
                 }
+                Ok(Table(out))
             }
-            "input" => {
-                for (input, value) in table(&k, v)? {
-                    let k = format!("control.input.{input}");
-                    match value {
-                        Value::Table(fields) => {
-                            let index =
-                                crate::dynamics::setup::lookup(setup.spec(), QuantityKind::Input, input)
-                                    .map_err(|e| at(&k, e))?;
-                            let signal = read_signal(&k, fields)?;
-                            check_signal(setup.spec(), index, &signal).map_err(|e| at(&k, e))?;
-                            setup.control.signals[index] = Some(signal);
-                        }
-                        other => setup.set_input(input, number(&k, other)?).map_err(|e| at(&k, e))?,
+        }
+        d.deserialize_map(Visit(std::marker::PhantomData))
+    }
+}
+
+/// `[control.input]`: a number (a constant input) or a signal table.
+#[derive(Debug)]
+enum InputFile {
+    Constant(f64),
+    Signal(SignalFile),
+}
+
+impl<'de> Deserialize<'de> for InputFile {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct Visit;
+        impl<'de> Visitor<'de> for Visit {
+            type Value = InputFile;
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str("a number, or a table with waveform, offset, amplitude, frequency, delay")
+            }
+            fn visit_f64<E>(self, v: f64) -> std::result::Result<InputFile, E> {
+                Ok(InputFile::Constant(v))
+            }
+            fn visit_i64<E>(self, v: i64) -> std::result::Result<InputFile, E> {
+                Ok(InputFile::Constant(v as f64))
+            }
+            fn visit_u64<E>(self, v: u64) -> std::result::Result<InputFile, E> {
+                Ok(InputFile::Constant(v as f64))
+            }
+            fn visit_map<A: MapAccess<'de>>(self, map: A) -> std::result::Result<InputFile, A::Error> {
+                SignalFile::deserialize(serde::de::value::MapAccessDeserializer::new(map))
+                    .map(InputFile::Signal)
+            }
+        }
+        d.deserialize_any(Visit)
+    }
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct File {
+    system: Option<Spanned<String>>,
+    parameters: Option<Table<Spanned<Number>>>,
+    initial: Option<Table<Spanned<Number>>>,
+    control: Option<ControlFile>,
+    integrator: Option<IntegratorFile>,
+    camera: Option<Spanned<CameraFile>>,
+    time: Option<TimeFile>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ControlFile {
+    mode: Option<Spanned<String>>,
+    q: Option<Spanned<Numbers>>,
+    r: Option<Spanned<Numbers>>,
+    u_max: Option<Spanned<Number>>,
+    setpoint: Option<Table<Spanned<Number>>>,
+    input: Option<Table<Spanned<InputFile>>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SignalFile {
+    waveform: Option<Spanned<String>>,
+    offset: Option<Number>,
+    amplitude: Option<Number>,
+    frequency: Option<Number>,
+    delay: Option<Number>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct IntegratorFile {
+    method: Option<Spanned<String>>,
+    dt: Option<Spanned<Number>>,
+    rtol: Option<Spanned<Number>>,
+    atol: Option<Spanned<Number>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TimeFile {
+    t_end: Option<Spanned<Number>>,
+    every: Option<Spanned<Number>>,
+    t: Option<Spanned<Number>>,
+    duration: Option<Spanned<Number>>,
+    fps: Option<Spanned<Number>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CameraFile {
+    yaw: Option<Number>,
+    pitch: Option<Number>,
+    distance: Option<Number>,
+    fov_y: Option<Number>,
+    target: Option<Spanned<Numbers>>,
+}
+
+/// Line and column (from 1) of a byte offset.
+fn line_column(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, column)
+}
+
+/// serde's "unknown field `x`, expected one of `a`, `b`" in this file's words.
+fn unknown_key_message(message: &str) -> Option<(String, String)> {
+    let rest = message.strip_prefix("unknown field `")?;
+    let (name, rest) = rest.split_once('`')?;
+    let allowed: Vec<&str> = rest.split('`').skip(1).step_by(2).collect();
+    let allowed = if allowed.is_empty() { "none".to_string() } else { allowed.join(", ") };
+    Some((name.to_string(), format!("unknown key; allowed here: {allowed}")))
+}
+
+/// The key path of a serde error, without serde_spanned's internal keys.
+fn key_path(path: &serde_path_to_error::Path) -> String {
+    let keys: Vec<String> = path
+        .iter()
+        .filter_map(|segment| match segment {
+            serde_path_to_error::Segment::Map { key } if !key.starts_with("$__serde_spanned") => {
+                Some(key.clone())
+            }
+            serde_path_to_error::Segment::Seq { index } => Some(index.to_string()),
+            _ => None,
+        })
+        .collect();
+    keys.join(".")
+}
+
+/// Reads the structure of a scenario file.
+fn parse_file(text: &str) -> Result<File> {
+    let position = |span: Option<std::ops::Range<usize>>| span.map(|s| line_column(text, s.start));
+    let deserializer = toml::de::Deserializer::parse(text).map_err(|e| Error::Scenario {
+        key: String::new(),
+        position: position(e.span()),
+        file: None,
+        message: format!("not valid TOML: {}", e.message().trim()),
+    })?;
+    serde_path_to_error::deserialize(deserializer).map_err(|e| {
+        let mut key = key_path(e.path());
+        let inner = e.into_inner();
+        let mut message = inner.message().trim().to_string();
+        if let Some((name, unknown)) = unknown_key_message(&message) {
+            // The path may stop at the table that holds the unknown key.
+            if !key.ends_with(&name) {
+                key = if key.is_empty() { name } else { format!("{key}.{name}") };
+            }
+            message = unknown;
+        }
+        Error::Scenario { key, position: position(inner.span()), file: None, message }
+    })
+}
+
+/// The validation pass: every value through the core's checks, each error at its key.
+struct Check<'a> {
+    text: &'a str,
+}
+
+impl Check<'_> {
+    /// A message about the value at `key`, placed at `span`.
+    fn message_at(&self, key: &str, span: std::ops::Range<usize>, message: String) -> Error {
+        let position = Some(line_column(self.text, span.start));
+        Error::Scenario { key: key.to_string(), position, file: None, message }
+    }
+
+    /// Re-labels a core error with the key and place it came from.
+    fn at(&self, key: &str, span: std::ops::Range<usize>, e: Error) -> Error {
+        match e {
+            Error::Scenario { .. } => e,
+            other => self.message_at(key, span, other.to_string()),
+        }
+    }
+
+    fn file(&self, file: File) -> Result<Scenario> {
+        let Some(system) = file.system else {
+            return Err(err("system", "missing; give one of pulleys, pendulum, drone, robot"));
+        };
+        let kind =
+            SystemKind::from_name(system.get_ref()).map_err(|e| self.at("system", system.span(), e))?;
+        let mut scenario = Scenario::new(kind);
+        let setup = &mut scenario.setup;
+        for (name, v) in file.parameters.map(|t| t.0).unwrap_or_default() {
+            let key = format!("parameters.{name}");
+            setup.set_param(&name, v.get_ref().0).map_err(|e| self.at(&key, v.span(), e))?;
+        }
+        for (name, v) in file.initial.map(|t| t.0).unwrap_or_default() {
+            let key = format!("initial.{name}");
+            setup.set_init(&name, v.get_ref().0).map_err(|e| self.at(&key, v.span(), e))?;
+        }
+        if let Some(control) = file.control {
+            self.control(setup, control)?;
+        }
+        if let Some(integrator) = file.integrator {
+            self.integrator(setup, integrator)?;
+        }
+        if let Some(camera) = file.camera {
+            scenario.camera = Some(self.camera(camera)?);
+        }
+        if let Some(time) = file.time {
+            scenario.time = self.time(time)?;
+        }
+        Ok(scenario)
+    }
+
+    fn control(&self, setup: &mut Setup, c: ControlFile) -> Result<()> {
+        let spec = setup.spec();
+        if let Some(mode) = c.mode {
+            setup.control.mode =
+                mode.get_ref().parse().map_err(|e| self.at("control.mode", mode.span(), e))?;
+        }
+        // Each weight list is checked against the other as it stands (the defaults until given).
+        if let Some(q) = c.q {
+            check_weights(spec, &q.get_ref().0, &setup.control.r)
+                .map_err(|e| self.at("control.q", q.span(), e))?;
+            setup.control.q = q.into_inner().0;
+        }
+        if let Some(r) = c.r {
+            check_weights(spec, &setup.control.q, &r.get_ref().0)
+                .map_err(|e| self.at("control.r", r.span(), e))?;
+            setup.control.r = r.into_inner().0;
+        }
+        if let Some(u_max) = c.u_max {
+            let value = u_max.get_ref().0;
+            check_u_max(value).map_err(|e| self.at("control.u_max", u_max.span(), e))?;
+            setup.control.u_max = Some(value);
+        }
+        for (name, v) in c.setpoint.map(|t| t.0).unwrap_or_default() {
+            let key = format!("control.setpoint.{name}");
+            setup.set_setpoint(&name, v.get_ref().0).map_err(|e| self.at(&key, v.span(), e))?;
+        }
+        for (name, v) in c.input.map(|t| t.0).unwrap_or_default() {
+            let key = format!("control.input.{name}");
+            let span = v.span();
+            match v.into_inner() {
+                InputFile::Constant(value) => {
+                    setup.set_input(&name, value).map_err(|e| self.at(&key, span, e))?
+                }
+                InputFile::Signal(fields) => {
+                    let index = lookup(spec, QuantityKind::Input, &name)
+                        .map_err(|e| self.at(&key, span.clone(), e))?;
+                    let mut s = Signal::default();
+                    if let Some(w) = fields.waveform {
+                        let k = format!("{key}.waveform");
+                        s.waveform = w.get_ref().parse().map_err(|e| self.at(&k, w.span(), e))?;
                     }
+                    let number = |n: Option<Number>, default: f64| n.map_or(default, |n| n.0);
+                    s.offset = number(fields.offset, s.offset);
+                    s.amplitude = number(fields.amplitude, s.amplitude);
+                    s.frequency = number(fields.frequency, s.frequency);
+                    s.delay = number(fields.delay, s.delay);
+                    s.check(spec, index).map_err(|e| self.at(&key, span, e))?;
+                    setup.control.signals[index] = Some(s);
                 }
             }
-            _ => return Err(unknown(&k, &["mode", "q", "r", "u_max", "setpoint", "input"])),
         }
+        Ok(())
     }
-    Ok(())
-}
 
-fn read_signal(key: &str, t: &Table) -> Result<Signal> {
-    let mut s = Signal::default();
-    for (name, v) in t {
-        let k = format!("{key}.{name}");
-        match name.as_str() {
-            "waveform" => {
-                let w = string(&k, v)?;
-                s.waveform = Waveform::ALL.into_iter().find(|x| x.as_str() == w).ok_or_else(|| {
-                    err(&k, format!("expected one of constant, step, sine, square, got '{w}'"))
-                })?;
-            }
-            "offset" => s.offset = number(&k, v)?,
-            "amplitude" => s.amplitude = number(&k, v)?,
-            "frequency" => s.frequency = number(&k, v)?,
-            "delay" => s.delay = number(&k, v)?,
-            _ => return Err(unknown(&k, &["waveform", "offset", "amplitude", "frequency", "delay"])),
+    fn integrator(&self, setup: &mut Setup, i: IntegratorFile) -> Result<()> {
+        let mut integrator = setup.integrator;
+        let mut span = None;
+        if let Some(method) = i.method {
+            integrator.method =
+                method.get_ref().parse().map_err(|e| self.at("integrator.method", method.span(), e))?;
         }
+        for (value, slot) in
+            [(i.dt, &mut integrator.dt), (i.rtol, &mut integrator.rtol), (i.atol, &mut integrator.atol)]
+        {
+            if let Some(v) = value {
+                *slot = v.get_ref().0;
+                span.get_or_insert(v.span());
+            }
+        }
+        // Checked as a whole (tolerances matter only for dopri5): the error names the setting.
+        setup.set_integrator(integrator).map_err(|e| self.at("integrator", span.unwrap_or(0..0), e))
     }
-    Ok(s)
-}
 
-fn read_camera(t: &Table) -> Result<OrbitCamera> {
-    let mut cam = OrbitCamera::default();
-    for (name, v) in t {
-        let k = format!("camera.{name}");
-        match name.as_str() {
-            "yaw" => cam.yaw = number(&k, v)? as f32,
-            "pitch" => cam.pitch = number(&k, v)? as f32,
-            "distance" => cam.distance = number(&k, v)? as f32,
-            "fov_y" => cam.fov_y = number(&k, v)? as f32,
-            "target" => {
-                let xyz = numbers(&k, v)?;
-                let [x, y, z] = xyz[..] else {
-                    return Err(err(&k, format!("expected 3 numbers [x, y, z], got {}", xyz.len())));
-                };
-                cam.target = Vec3::new(x as f32, y as f32, z as f32);
+    fn time(&self, t: TimeFile) -> Result<TimeSpec> {
+        let read = |name: &str, v: Option<Spanned<Number>>| -> Result<Option<f64>> {
+            let Some(v) = v else { return Ok(None) };
+            let value = v.get_ref().0;
+            if value.is_finite() && value >= 0.0 {
+                Ok(Some(value))
+            } else {
+                let message = format!("must be a finite number >= 0, got {}", fmt_num(value));
+                Err(self.message_at(&format!("time.{name}"), v.span(), message))
             }
-            _ => return Err(unknown(&k, &["yaw", "pitch", "distance", "fov_y", "target"])),
-        }
+        };
+        Ok(TimeSpec {
+            t_end: read("t_end", t.t_end)?,
+            every: read("every", t.every)?,
+            t: read("t", t.t)?,
+            duration: read("duration", t.duration)?,
+            fps: read("fps", t.fps)?,
+        })
     }
-    if !cam.is_valid() {
-        return Err(err(
-            "camera",
-            format!(
+
+    fn camera(&self, file: Spanned<CameraFile>) -> Result<OrbitCamera> {
+        let span = file.span();
+        let c = file.into_inner();
+        let mut cam = OrbitCamera::default();
+        // Stored as f32 (the renderer's precision); written back in f32's shortest form.
+        let value = |n: Option<Number>, default: f32| n.map_or(default, |n| n.0 as f32);
+        cam.yaw = value(c.yaw, cam.yaw);
+        cam.pitch = value(c.pitch, cam.pitch);
+        cam.distance = value(c.distance, cam.distance);
+        cam.fov_y = value(c.fov_y, cam.fov_y);
+        if let Some(target) = c.target {
+            let [x, y, z] = target.get_ref().0[..] else {
+                let message = format!("expected 3 numbers [x, y, z], got {}", target.get_ref().0.len());
+                return Err(self.message_at("camera.target", target.span(), message));
+            };
+            cam.target = Vec3::new(x as f32, y as f32, z as f32);
+        }
+        if !cam.is_valid() {
+            let message = format!(
                 "values out of range: pitch must be in [-1.5, 1.5] rad, distance in [{}, {}] m, \
                  fov_y in (0.05, 3) rad, all finite",
                 OrbitCamera::MIN_DISTANCE,
                 OrbitCamera::MAX_DISTANCE
-            ),
-        ));
-    }
-    Ok(cam)
-}
-
-fn read_time(t: &Table) -> Result<TimeSpec> {
-    let mut time = TimeSpec::default();
-    for (name, v) in t {
-        let k = format!("time.{name}");
-        let value = number(&k, v)?;
-        if !(value.is_finite() && value >= 0.0) {
-            return Err(err(&k, format!("must be a finite number >= 0, got {value}")));
+            );
+            return Err(self.message_at("camera", span, message));
         }
-        match name.as_str() {
-            "t_end" => time.t_end = Some(value),
-            "every" => time.every = Some(value),
-            "t" => time.t = Some(value),
-            "duration" => time.duration = Some(value),
-            "fps" => time.fps = Some(value),
-            _ => return Err(unknown(&k, &["t_end", "every", "t", "duration", "fps"])),
-        }
+        Ok(cam)
     }
-    Ok(time)
 }

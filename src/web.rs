@@ -4,8 +4,22 @@
 use wasm_bindgen::JsCast as _;
 use wasm_bindgen::prelude::*;
 
-use crate::app::{LagrangeApp, StartOptions};
 use crate::dynamics::{ControlMode, SystemKind};
+use crate::lab::{Lab, StartOptions};
+use crate::ui::UiState;
+
+/// The app in the page: the lab and the UI that draws it.
+struct Page {
+    lab: Lab,
+    ui: UiState,
+}
+
+impl eframe::App for Page {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        self.ui.show(&mut self.lab, ui);
+        crate::platform::publish_state(ui.ctx(), || self.ui.state_json(&self.lab, ui.ctx()));
+    }
+}
 
 /// Shows a message in the page's error box (the canvas may be unusable).
 fn show_error(message: &str) {
@@ -34,7 +48,7 @@ fn start_options(search: &str) -> (StartOptions, bool, Vec<String>) {
                 Ok(k) => options.system = k,
                 Err(e) => problems.push(e.to_string()),
             },
-            "control" => match ControlMode::from_name(&value) {
+            "control" => match value.parse::<ControlMode>() {
                 Ok(c) => options.control = c,
                 Err(e) => problems.push(e.to_string()),
             },
@@ -86,11 +100,18 @@ pub async fn start(canvas_id: String) -> Result<(), JsValue> {
             web_options,
             Box::new(move |cc| {
                 crate::ui::install_fonts(&cc.egui_ctx);
-                let mut app = LagrangeApp::new(options, cc.wgpu_render_state.as_ref());
+                let backend = crate::ui::register_renderer(cc.wgpu_render_state.as_ref());
+                let (lab, problem) = Lab::new(options);
+                let mut ui = UiState::new(backend, cc.wgpu_render_state.is_some());
+                let mut notices = Vec::new();
                 if !problems.is_empty() {
-                    app.notice = Some(format!("ignored in the link: {}", problems.join("; ")));
+                    notices.push(format!("ignored in the link: {}", problems.join("; ")));
                 }
-                Ok(Box::new(app))
+                notices.extend(problem);
+                if !notices.is_empty() {
+                    ui.set_notice(Some(notices.join("; ")));
+                }
+                Ok(Box::new(Page { lab, ui }))
             }),
         )
         .await;

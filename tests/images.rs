@@ -12,7 +12,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use lagrange_lab::app::Session;
+use lagrange_lab::lab::Session;
 use lagrange_lab::offscreen::{Frame, Gpu, Offscreen};
 use lagrange_lab::scenario::Scenario;
 
@@ -29,18 +29,7 @@ fn render(scenario_file: &str, t: f64) -> Frame {
     session.run_to(t, 60.0);
     let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
     let mut off = Offscreen::new(gpu, WIDTH, HEIGHT).unwrap();
-    let x = session.sim.state();
-    let u = session.sim.input();
-    let setup = &session.setup;
-    let scene = lagrange_lab::scene::build_with(
-        setup.system,
-        &setup.params,
-        &x,
-        &u,
-        &mut session.visuals,
-        session.camera,
-    );
-    off.render_scene(&scene).unwrap()
+    off.render_scene(&session.scene()).unwrap()
 }
 
 /// Mean absolute difference per channel [0, 255] and the fraction of pixels off by more than 48.

@@ -6,23 +6,28 @@
 
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable as _;
-use lagrange_lab::app::{Backend, LagrangeApp, StartOptions};
 use lagrange_lab::dynamics::{ControlMode, SystemKind};
+use lagrange_lab::lab::{Action, Lab, StartOptions};
+use lagrange_lab::render::Backend;
+use lagrange_lab::ui::UiState;
+
+/// The app as the window and the page run it: the lab and the UI that draws it.
+struct App {
+    lab: Lab,
+    ui: UiState,
+}
 
 /// The slider with this label (its text is a separate node with the same name).
-fn slider<'t>(h: &'t Harness<'static, LagrangeApp>, label: &'t str) -> egui_kittest::Node<'t> {
+fn slider<'t>(h: &'t Harness<'static, App>, label: &'t str) -> egui_kittest::Node<'t> {
     h.get_by_role_and_label(egui::accesskit::Role::Slider, label)
 }
 
-fn harness(system: SystemKind) -> Harness<'static, LagrangeApp> {
-    let app = LagrangeApp::headless(
-        StartOptions { system, paused: true, ..StartOptions::default() },
-        Backend::None,
-        false,
-    );
+fn harness(system: SystemKind) -> Harness<'static, App> {
+    let (lab, _) = Lab::new(StartOptions { system, paused: true, ..StartOptions::default() });
+    let app = App { lab, ui: UiState::new(Backend::None, false) };
     let mut h = Harness::builder()
         .with_size(egui::vec2(1280.0, 800.0))
-        .build_ui_state(|ui, app: &mut LagrangeApp| app.ui(ui), app);
+        .build_ui_state(|ui, app: &mut App| app.ui.show(&mut app.lab, ui), app);
     h.run_steps(2);
     h
 }
@@ -42,22 +47,19 @@ fn every_parameter_slider_is_labelled_with_name_and_unit() {
 #[test]
 fn dragging_a_parameter_slider_changes_the_simulation() {
     let mut h = harness(SystemKind::Pendulum);
-    let before = h.state().session().sim.state();
+    let before = h.state().lab.session().sim().state();
     slider(&h, "l [m]").set_value_accesskit(2.0);
     h.run_steps(2);
-    assert_eq!(h.state().session().setup.params[1], 2.0);
+    assert_eq!(h.state().lab.session().setup().params[1], 2.0);
     // The simulation runs with the new length: one second later it differs from the old one.
     h.get_by_label("Play").click();
     h.run_steps(1);
-    h.state_mut().step_frame(0.05);
-    let mut reference = LagrangeApp::headless(
-        StartOptions { system: SystemKind::Pendulum, ..StartOptions::default() },
-        Backend::None,
-        false,
-    );
-    reference.step_frame(0.05);
-    assert_ne!(h.state().session().sim.state(), reference.session().sim.state());
-    assert_ne!(before, h.state().session().sim.state());
+    h.state_mut().lab.tick(0.05);
+    let (mut reference, _) =
+        Lab::new(StartOptions { system: SystemKind::Pendulum, ..StartOptions::default() });
+    reference.tick(0.05);
+    assert_ne!(h.state().lab.session().sim().state(), reference.session().sim().state());
+    assert_ne!(before, h.state().lab.session().sim().state());
 }
 
 #[test]
@@ -65,63 +67,63 @@ fn switching_to_lqr_designs_a_gain_and_shows_it() {
     let mut h = harness(SystemKind::Pulleys);
     h.get_by_label("Robot").click();
     h.run_steps(2);
-    assert_eq!(h.state().session().system(), SystemKind::Robot);
+    assert_eq!(h.state().lab.session().system(), SystemKind::Robot);
     h.get_by_label("LQR").click();
     h.run_steps(2);
-    assert_eq!(h.state().session().setup.control.mode, ControlMode::Lqr);
+    assert_eq!(h.state().lab.session().setup().control.mode, ControlMode::Lqr);
     assert!(h.query_by_label_contains("K (tau) = [").is_some(), "the gain is shown");
     assert!(h.query_by_label_contains("closed-loop poles").is_some());
     // Weights change the gain live.
-    let k_before = h.state().session().lqr.as_ref().unwrap().k.clone();
+    let k_before = h.state().lab.session().lqr().unwrap().k.clone();
     slider(&h, "Q theta2").set_value_accesskit(1000.0);
     h.run_steps(2);
-    let k_after = h.state().session().lqr.as_ref().unwrap().k.clone();
+    let k_after = h.state().lab.session().lqr().unwrap().k.clone();
     assert_ne!(k_before, k_after);
 }
 
 #[test]
 fn an_invalid_edit_is_explained_inline_and_the_last_good_state_kept() {
     let mut h = harness(SystemKind::Robot);
-    let good = h.state().session().setup.params.clone();
+    let good = h.state().lab.session().setup().params.clone();
     let mut bad = good.clone();
     bad[4] = -1.0; // L
-    h.state_mut().session_mut().set_params(bad);
+    h.state_mut().lab.apply(Action::SetParams(bad)).unwrap();
     h.run_steps(2);
-    assert_eq!(h.state().session().setup.params, good);
+    assert_eq!(h.state().lab.session().setup().params, good);
     assert!(h.query_by_label_contains("parameter 'L' of 'robot' must be in").is_some(), "the error is shown");
 
     // An invalid controller: the reason inline, the running controller and its gain kept.
     h.get_by_label("LQR").click();
     h.run_steps(2);
-    let k = h.state().session().lqr.as_ref().unwrap().k.clone();
-    let control = h.state().session().setup.control.clone();
+    let k = h.state().lab.session().lqr().unwrap().k.clone();
+    let control = h.state().lab.session().setup().control.clone();
     let mut bad = control.clone();
     bad.r = vec![0.0];
-    h.state_mut().session_mut().set_control(bad);
+    h.state_mut().lab.apply(Action::SetControl(bad)).unwrap();
     h.run_steps(2);
-    assert_eq!(h.state().session().setup.control, control);
-    assert_eq!(h.state().session().lqr.as_ref().unwrap().k, k);
+    assert_eq!(h.state().lab.session().setup().control, control);
+    assert_eq!(h.state().lab.session().lqr().unwrap().k, k);
     assert!(h.query_by_label_contains("R weight of input 'tau' must be").is_some(), "the reason is shown");
 }
 
 #[test]
 fn play_pause_and_reset() {
     let mut h = harness(SystemKind::Drone);
-    assert!(!h.state().running);
+    assert!(!h.state().lab.running());
     h.get_by_label("Play").click();
     h.run_steps(2);
-    assert!(h.state().running);
-    h.state_mut().step_frame(0.05);
-    assert!(h.state().session().sim.t() > 0.0);
+    assert!(h.state().lab.running());
+    h.state_mut().lab.tick(0.05);
+    assert!(h.state().lab.session().sim().t() > 0.0);
     h.get_by_label("Pause").click();
     h.run_steps(1);
-    assert!(!h.state().running);
-    let t = h.state().session().sim.t();
+    assert!(!h.state().lab.running());
+    let t = h.state().lab.session().sim().t();
     h.run_steps(2);
-    assert_eq!(h.state().session().sim.t(), t, "paused: time stands still");
+    assert_eq!(h.state().lab.session().sim().t(), t, "paused: time stands still");
     h.get_by_label("Reset").click();
     h.run_steps(1);
-    assert_eq!(h.state().session().sim.t(), 0.0, "reset restarts at t = 0");
+    assert_eq!(h.state().lab.session().sim().t(), 0.0, "reset restarts at t = 0");
 }
 
 #[test]
@@ -129,9 +131,9 @@ fn the_scenario_window_round_trips_the_setup() {
     let mut h = harness(SystemKind::Drone);
     h.get_by_label("Scenario…").click();
     h.run_steps(2);
-    let text = h.state().scenario_text.clone().expect("the window shows the scenario");
+    let text = h.state().ui.scenario_text().map(str::to_owned).expect("the window shows the scenario");
     let scenario = lagrange_lab::scenario::Scenario::from_toml(&text).unwrap();
-    let setup = &h.state().session().setup;
+    let setup = h.state().lab.session().setup();
     assert_eq!(scenario.setup.params, setup.params);
     assert_eq!(scenario.setup.initial_state(), setup.initial_state());
     assert_eq!(scenario.setup.control, setup.control);
@@ -140,10 +142,10 @@ fn the_scenario_window_round_trips_the_setup() {
     assert_eq!(scenario.to_toml(), text);
     h.get_by_label("Copy").click();
     h.run_steps(2);
-    assert_eq!(h.state().notice.as_deref(), Some("scenario copied to the clipboard"));
+    assert_eq!(h.state().ui.notice(), Some("scenario copied to the clipboard"));
     h.get_by_label("Load").click();
     h.run_steps(2);
-    assert!(h.state().scenario_error.is_none());
+    assert!(h.state().ui.scenario_error().is_none());
 }
 
 #[test]
@@ -156,14 +158,14 @@ fn showing_the_ui_changes_nothing_by_itself() {
             h.run_steps(2);
         }
         let fresh = lagrange_lab::dynamics::Setup::new(system);
-        assert_eq!(h.state().session().setup, fresh, "{}", system.name());
+        assert_eq!(h.state().lab.session().setup(), &fresh, "{}", system.name());
     }
     let mut h = harness(SystemKind::Robot);
     h.get_by_label("LQR").click();
     h.run_steps(3);
     let mut expected = lagrange_lab::dynamics::Setup::new(SystemKind::Robot);
     expected.control.mode = ControlMode::Lqr;
-    assert_eq!(h.state().session().setup, expected);
+    assert_eq!(h.state().lab.session().setup(), &expected);
 }
 
 #[test]
@@ -173,10 +175,10 @@ fn an_equilibrium_branch_is_a_choice_not_a_slider() {
     h.run_steps(2);
     h.get_by_label("hanging").click();
     h.run_steps(2);
-    assert_eq!(h.state().session().setup.control.setpoint[1], std::f64::consts::PI);
+    assert_eq!(h.state().lab.session().setup().control.setpoint[1], std::f64::consts::PI);
     h.get_by_label("upright").click();
     h.run_steps(2);
-    assert_eq!(h.state().session().setup.control.setpoint[1], 0.0);
+    assert_eq!(h.state().lab.session().setup().control.setpoint[1], 0.0);
 }
 
 #[test]
@@ -185,64 +187,64 @@ fn the_layout_holds_still_while_the_simulation_runs() {
     // shrink nor grow from frame to frame (the 3D view would creep).
     for system in SystemKind::ALL {
         let mut h = harness(system);
-        h.state_mut().running = true;
+        h.state_mut().lab.apply(Action::TogglePlay).unwrap();
         h.run_steps(3);
-        let first = h.state().view_rect.unwrap();
+        let first = h.state().ui.view_rect().unwrap();
         for _ in 0..20 {
-            h.state_mut().step_frame(0.02);
+            h.state_mut().lab.tick(0.02);
             h.run_steps(1);
         }
-        assert_eq!(h.state().view_rect.unwrap(), first, "{}: the 3D view moved", system.name());
+        assert_eq!(h.state().ui.view_rect().unwrap(), first, "{}: the 3D view moved", system.name());
     }
 }
 
 #[test]
 fn a_diverging_simulation_stops_at_its_last_good_state_and_says_so() {
     let mut h = harness(SystemKind::Pulleys);
-    let session = h.state_mut().session_mut();
-    let mut params = session.setup.params.clone();
+    let lab = &mut h.state_mut().lab;
+    let mut params = lab.session().setup().params.clone();
     params[5] = 1e5; // k1 [N/m]
     params[6] = 1e5; // k2
-    session.set_params(params);
-    session.set_integrator(lagrange_lab::dynamics::Integrator::rk4(0.05));
-    assert!(session.error.is_none(), "{:?}", session.error);
-    h.state_mut().running = true;
+    lab.apply(Action::SetParams(params)).unwrap();
+    lab.apply(Action::SetIntegrator(lagrange_lab::dynamics::Integrator::rk4(0.05))).unwrap();
+    assert!(lab.session().error().is_none(), "{:?}", lab.session().error());
+    h.state_mut().lab.apply(Action::TogglePlay).unwrap();
     // RK4 at 50 ms on these springs (|lambda| dt >> 2.8) grows until it overflows.
     for _ in 0..400 {
-        h.state_mut().step_frame(0.1);
-        if !h.state().running {
+        h.state_mut().lab.tick(0.1);
+        if !h.state().lab.running() {
             break;
         }
     }
     h.run_steps(2);
     let app = h.state();
-    assert!(!app.running, "the app pauses");
-    let halted = app.session().halted.as_deref().expect("the reason is kept");
+    assert!(!app.lab.running(), "the app pauses");
+    let halted = app.lab.session().halted().expect("the reason is kept");
     assert!(halted.contains("diverged"), "{halted}");
-    assert!(app.session().sim.state().iter().all(|v| v.is_finite()), "the last good state is kept");
+    assert!(app.lab.session().sim().state().iter().all(|v| v.is_finite()), "the last good state is kept");
     assert!(h.query_by_label_contains("Stopped: the 'pulleys' simulation diverged").is_some(), "and shown");
 }
 
 #[test]
 fn keyboard_shortcuts_play_step_reset_and_switch() {
     let mut h = harness(SystemKind::Pulleys);
-    assert!(!h.state().running);
+    assert!(!h.state().lab.running());
     h.key_press(egui::Key::Space);
     h.run_steps(1);
-    assert!(h.state().running, "Space plays");
+    assert!(h.state().lab.running(), "Space plays");
     h.key_press(egui::Key::Space);
     h.run_steps(1);
-    assert!(!h.state().running, "Space pauses");
+    assert!(!h.state().lab.running(), "Space pauses");
     h.key_press(egui::Key::Period);
     h.run_steps(1);
-    let t = h.state().session().sim.t();
+    let t = h.state().lab.session().sim().t();
     assert!(t > 0.0, "'.' steps once");
     h.key_press(egui::Key::R);
     h.run_steps(1);
-    assert_eq!(h.state().session().sim.t(), 0.0, "R resets");
+    assert_eq!(h.state().lab.session().sim().t(), 0.0, "R resets");
     h.key_press(egui::Key::Num4);
     h.run_steps(1);
-    assert_eq!(h.state().session().system(), SystemKind::Robot, "4 picks the robot");
+    assert_eq!(h.state().lab.session().system(), SystemKind::Robot, "4 picks the robot");
     // Typing in the scenario editor is text, not commands.
     h.get_by_label("Scenario…").click();
     h.run_steps(2);
@@ -251,6 +253,6 @@ fn keyboard_shortcuts_play_step_reset_and_switch() {
     h.key_press(egui::Key::Num1);
     h.key_press(egui::Key::Space);
     h.run_steps(1);
-    assert_eq!(h.state().session().system(), SystemKind::Robot);
-    assert!(!h.state().running);
+    assert_eq!(h.state().lab.session().system(), SystemKind::Robot);
+    assert!(!h.state().lab.running());
 }

@@ -3,10 +3,20 @@
 
 use std::path::PathBuf;
 
+use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
 use crate::dynamics::error::parse_number;
 use crate::dynamics::{ControlMode, Error, Method, Result, Setup, SystemKind};
+
+/// A flag that takes one of an enum's spellings: `--help` lists them, and the enum's own
+/// `FromStr` (the one scenario files and the page use) reads them.
+fn choice<T>(names: impl IntoIterator<Item = &'static str>) -> impl TypedValueParser<Value = T>
+where
+    T: std::str::FromStr<Err = Error> + Clone + Send + Sync + 'static,
+{
+    PossibleValuesParser::new(names.into_iter().collect::<Vec<_>>()).try_map(|s| s.parse::<T>())
+}
 
 #[derive(Parser, Debug)]
 #[command(
@@ -52,11 +62,6 @@ pub enum SimulateFormat {
     Csv,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum JsonFormat {
-    Json,
-}
-
 /// The system and its parameters, as every command takes them.
 #[derive(Args, Debug, Clone)]
 pub struct SystemArgs {
@@ -77,8 +82,9 @@ pub struct SystemArgs {
 pub struct AnalysisArgs {
     #[command(flatten)]
     pub system: SystemArgs,
-    #[arg(long, value_enum, default_value_t = JsonFormat::Json)]
-    pub format: JsonFormat,
+    /// Output format (JSON is the one there is).
+    #[arg(long, value_parser = ["json"], default_value = "json")]
+    pub format: String,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -91,8 +97,9 @@ pub struct LqrArgs {
     /// Diagonal input weights, in input order (default: the system's).
     #[arg(long, value_name = "W,...", allow_hyphen_values = true)]
     pub r: Option<String>,
-    #[arg(long, value_enum, default_value_t = JsonFormat::Json)]
-    pub format: JsonFormat,
+    /// Output format (JSON is the one there is).
+    #[arg(long, value_parser = ["json"], default_value = "json")]
+    pub format: String,
 }
 
 /// Everything that defines a run.
@@ -106,9 +113,9 @@ pub struct RunArgs {
     /// A constant open-loop input.
     #[arg(long, value_name = "NAME=VALUE", allow_hyphen_values = true)]
     pub input: Vec<String>,
-    /// open-loop or lqr.
-    #[arg(long, value_name = "MODE", allow_hyphen_values = true)]
-    pub control: Option<String>,
+    /// Open loop (the inputs' signals) or LQR about the setpoint's equilibrium.
+    #[arg(long, value_name = "MODE", value_parser = choice::<ControlMode>(ControlMode::ALL.map(ControlMode::as_str)))]
+    pub control: Option<ControlMode>,
     /// Diagonal state weights for LQR, in state order.
     #[arg(long, value_name = "W,W,...", allow_hyphen_values = true)]
     pub q: Option<String>,
@@ -118,9 +125,9 @@ pub struct RunArgs {
     /// Input saturation |u| <= VALUE.
     #[arg(long = "u-max", value_name = "VALUE", allow_hyphen_values = true)]
     pub u_max: Option<String>,
-    /// rk4 or dopri5.
-    #[arg(long, value_name = "METHOD", allow_hyphen_values = true)]
-    pub integrator: Option<String>,
+    /// Fixed-step RK4 or adaptive Dormand–Prince 5(4).
+    #[arg(long, value_name = "METHOD", value_parser = choice::<Method>(Method::ALL.map(Method::as_str)))]
+    pub integrator: Option<Method>,
     /// RK4 step [s].
     #[arg(long, value_name = "S", allow_hyphen_values = true)]
     pub dt: Option<String>,
@@ -264,8 +271,8 @@ impl RunArgs {
             let (name, value) = split_assignment("--input", s)?;
             setup.set_input(&name, value)?;
         }
-        if let Some(mode) = &self.control {
-            setup.control.mode = ControlMode::from_name(mode)?;
+        if let Some(mode) = self.control {
+            setup.control.mode = mode;
         }
         if let Some(q) = &self.q {
             setup.control.q = parse_list("--q", q)?;
@@ -277,18 +284,8 @@ impl RunArgs {
             setup.control.u_max = Some(u_max);
         }
         let mut integrator = setup.integrator;
-        if let Some(method) = &self.integrator {
-            integrator.method = match method.as_str() {
-                "rk4" => Method::Rk4,
-                "dopri5" => Method::Dopri5,
-                other => {
-                    return Err(Error::Malformed {
-                        what: "--integrator".into(),
-                        text: other.into(),
-                        expected: "one of: rk4, dopri5".into(),
-                    });
-                }
-            };
+        if let Some(method) = self.integrator {
+            integrator.method = method;
         }
         if let Some(dt) = parse_opt("--dt", &self.dt)? {
             integrator.dt = dt;

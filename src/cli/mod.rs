@@ -2,7 +2,9 @@
 //! `snapshot`, `record`. Bad input exits with code 2 and one line on stderr.
 
 pub mod args;
-mod output;
+mod commands;
+mod failure;
+mod render;
 
 use std::io::Write;
 use std::process::ExitCode;
@@ -10,27 +12,7 @@ use std::process::ExitCode;
 use clap::Parser;
 
 pub use args::{Cli, Command};
-
-use crate::dynamics::Error;
-
-/// Exit code for bad input.
-pub const EXIT_BAD_INPUT: u8 = 2;
-
-/// A failure of a command: bad input (exit 2) or a failure while running (exit 1).
-#[derive(Debug)]
-pub enum Failure {
-    BadInput(String),
-    Runtime(String),
-}
-
-impl From<Error> for Failure {
-    fn from(e: Error) -> Self {
-        match e {
-            Error::Diverged { .. } => Self::Runtime(e.to_string()),
-            other => Self::BadInput(other.to_string()),
-        }
-    }
-}
+pub use failure::{EXIT_BAD_INPUT, Failure};
 
 /// Parses the arguments; with no subcommand returns `None` (the caller opens the window).
 pub fn parse() -> Result<Option<Command>, ExitCode> {
@@ -46,9 +28,14 @@ pub fn parse() -> Result<Option<Command>, ExitCode> {
                     Err(ExitCode::SUCCESS)
                 }
                 _ => {
-                    // One line, like every other bad-input message.
+                    // One line, like every other bad-input message: clap's first paragraph
+                    // (the problem, and the possible values where it lists them).
                     let text = e.render().to_string();
-                    let line = text.lines().next().unwrap_or("bad arguments").trim_start_matches("error: ");
+                    let first: Vec<&str> =
+                        text.lines().take_while(|l| !l.trim().is_empty()).map(str::trim).collect();
+                    let line = first.join(" ");
+                    let line = line.trim_start_matches("error: ");
+                    let line = if line.is_empty() { "bad arguments" } else { line };
                     eprintln!("error: {line} (see --help)");
                     Err(ExitCode::from(EXIT_BAD_INPUT))
                 }
@@ -60,7 +47,7 @@ pub fn parse() -> Result<Option<Command>, ExitCode> {
 /// Runs one command and maps failures to exit codes.
 pub fn run(command: Command) -> ExitCode {
     let mut out = std::io::stdout().lock();
-    let result = output::dispatch(command, &mut out);
+    let result = commands::dispatch(command, &mut out);
     let _ = out.flush();
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,13 +1,16 @@
 //! Controllers: values that map `(t, x)` to the input, swappable while a simulation runs.
 
 use std::f64::consts::TAU;
+use std::fmt;
+use std::str::FromStr;
 
 use libm::sin;
-use serde::{Deserialize, Serialize};
+
+use super::error::{Error, Field, Result, parse_choice};
+use super::spec::SystemSpec;
 
 /// The shape of an open-loop input signal.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Waveform {
     /// `offset`.
     #[default]
@@ -33,9 +36,22 @@ impl Waveform {
     }
 }
 
+impl fmt::Display for Waveform {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl FromStr for Waveform {
+    type Err = Error;
+
+    fn from_str(s: &str) -> Result<Self> {
+        parse_choice("waveform", s, &Self::ALL.map(|w| (w, w.as_str())))
+    }
+}
+
 /// An open-loop signal generator for one input.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Signal {
     pub waveform: Waveform,
     /// Value the signal moves about, in the input's unit (default 0).
@@ -88,6 +104,35 @@ impl Signal {
     /// Whether the value never changes.
     pub fn is_constant(&self) -> bool {
         self.waveform == Waveform::Constant || self.amplitude == 0.0
+    }
+
+    /// Checks the signal for input number `input` of `spec`: finite values of a sensible size.
+    pub fn check(&self, spec: &'static SystemSpec, input: usize) -> Result<()> {
+        let q = &spec.inputs[input];
+        let field = |part| Field::Signal { system: spec.name, input: q.name, part };
+        let bound = 10.0 * q.range.max.abs().max(q.range.min.abs());
+        for (part, v) in [("offset", self.offset), ("amplitude", self.amplitude)] {
+            if !v.is_finite() || v.abs() > bound {
+                let allowed = format!("finite, within ten times the input range {}", q.range_text());
+                return Err(Error::setting(field(part), allowed, v));
+            }
+        }
+        if !(self.frequency.is_finite() && self.frequency > 0.0 && self.frequency <= 1e4) {
+            return Err(Error::setting(field("frequency"), "in (0, 10000] Hz", self.frequency));
+        }
+        if !self.delay.is_finite() || self.delay < 0.0 {
+            return Err(Error::setting(field("delay"), "a finite number >= 0 s", self.delay));
+        }
+        Ok(())
+    }
+}
+
+/// Checks an input saturation `|u| <= u_max`: a finite number above zero.
+pub fn check_u_max(u_max: f64) -> Result<()> {
+    if u_max.is_finite() && u_max > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::setting(Field::UMax, "a finite number > 0", u_max))
     }
 }
 

@@ -1,9 +1,40 @@
 //! Errors of the dynamics core. Each one is a single line that names the offending item and says
 //! what is allowed, because that line is what the CLI prints and what the UI shows inline.
+//! Settings that are not declared quantities carry a [`Field`], which each front end spells its
+//! own way (`--u-max` on the command line, `control.u_max` in a scenario file, `u_max` in the UI).
 
 use std::fmt;
 
-use super::spec::{Quantity, QuantityKind, fmt_num};
+use super::format::fmt_num;
+use super::quantity::{Quantity, QuantityKind};
+
+/// A setting of a run that is not a declared quantity of the system.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Field {
+    /// The RK4 step, or the first trial step of Dormand–Prince [s].
+    Dt,
+    /// The relative tolerance of Dormand–Prince.
+    Rtol,
+    /// The absolute tolerance of Dormand–Prince.
+    Atol,
+    /// The input saturation `|u| <= u_max`.
+    UMax,
+    /// One part (`offset`, `amplitude`, `frequency`, `delay`) of an input's open-loop signal.
+    Signal { system: &'static str, input: &'static str, part: &'static str },
+}
+
+impl fmt::Display for Field {
+    /// The neutral spelling, as the UI and messages without a front end say it.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Dt => f.write_str("dt"),
+            Self::Rtol => f.write_str("rtol"),
+            Self::Atol => f.write_str("atol"),
+            Self::UMax => f.write_str("u_max"),
+            Self::Signal { system, input, part } => write!(f, "{part} of input '{input}' of '{system}'"),
+        }
+    }
+}
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum Error {
@@ -13,7 +44,9 @@ pub enum Error {
     UnknownName { kind: QuantityKind, system: &'static str, name: String, allowed: Vec<&'static str> },
     /// A value outside the declared range, or not finite.
     OutOfRange { kind: QuantityKind, system: &'static str, quantity: &'static Quantity, value: f64 },
-    /// Text that should have been a number.
+    /// A setting outside what is allowed: `requirement` completes "must be ...".
+    Setting { field: Field, requirement: String, value: f64 },
+    /// Text that should have been a number or a name.
     Malformed { what: String, text: String, expected: String },
     /// An initial state that no motion of the system can reach (below the ground, say).
     ImpossibleState { system: &'static str, reason: String },
@@ -23,10 +56,19 @@ pub enum Error {
     Control(String),
     /// The request does not apply to this system (LQR for the pendulum, say).
     Unsupported(String),
-    /// A scenario file that cannot be read, or a key in it that is unknown or has a bad value.
-    Scenario { key: String, message: String },
+    /// A scenario file that cannot be read, or a key in it that is unknown or has a bad value;
+    /// `position` is the line and column (from 1), where known, and `file` the file's path
+    /// when it came from one.
+    Scenario { key: String, position: Option<(usize, usize)>, file: Option<String>, message: String },
     /// The state became non-finite; the simulation stopped at its last good state.
     Diverged { system: &'static str, t: f64 },
+}
+
+impl Error {
+    /// A setting error: `field` must be `requirement`, got `value`.
+    pub fn setting(field: Field, requirement: impl Into<String>, value: f64) -> Self {
+        Self::Setting { field, requirement: requirement.into(), value }
+    }
 }
 
 impl fmt::Display for Error {
@@ -58,17 +100,28 @@ impl fmt::Display for Error {
                     fmt_num(*value)
                 )
             }
+            Self::Setting { field, requirement, value } => {
+                write!(f, "{field} must be {requirement}, got {}", fmt_num(*value))
+            }
             Self::Malformed { what, text, expected } => {
                 write!(f, "{what}: expected {expected}, got '{text}'")
             }
             Self::ImpossibleState { system, reason } => {
                 write!(f, "impossible initial state of '{system}': {reason}")
             }
-            Self::Scenario { key, message } => {
+            Self::Scenario { key, position, file, message } => {
                 if key.is_empty() {
-                    write!(f, "scenario: {message}")
+                    write!(f, "scenario: {message}")?;
                 } else {
-                    write!(f, "scenario key '{key}': {message}")
+                    write!(f, "scenario key '{key}': {message}")?;
+                }
+                match (file, position) {
+                    (Some(file), Some((line, column))) => {
+                        write!(f, " ({file}, line {line}, column {column})")
+                    }
+                    (Some(file), None) => write!(f, " (in {file})"),
+                    (None, Some((line, column))) => write!(f, " (line {line}, column {column})"),
+                    (None, None) => Ok(()),
                 }
             }
             Self::Weights(msg) | Self::Control(msg) | Self::Unsupported(msg) => f.write_str(msg),
@@ -99,4 +152,22 @@ pub fn parse_number(what: &str, text: &str) -> Result<f64> {
         })?,
     };
     Ok(v)
+}
+
+/// `a`, `a or b`, `a, b or c`: how a message lists the allowed spellings.
+pub fn alternatives(names: &[&str]) -> String {
+    match names {
+        [] => String::new(),
+        [one] => (*one).to_string(),
+        [head @ .., last] => format!("{} or {last}", head.join(", ")),
+    }
+}
+
+/// Parses one of a closed set of spellings (an enum's `FromStr`): the error says which were
+/// allowed.
+pub fn parse_choice<T: Copy>(what: &str, text: &str, choices: &[(T, &str)]) -> Result<T> {
+    choices.iter().find(|(_, name)| *name == text).map(|(value, _)| *value).ok_or_else(|| {
+        let names: Vec<&str> = choices.iter().map(|(_, n)| *n).collect();
+        Error::Malformed { what: what.to_string(), text: text.to_string(), expected: alternatives(&names) }
+    })
 }

@@ -3,14 +3,15 @@
 //!
 //! The input is evaluated at every stage, so feedback acts continuously, as the design assumed.
 
-use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::str::FromStr;
 
 use super::control::Controller;
+use super::error::{Error, Field, Result, parse_choice};
 use super::model::Model;
 
 /// Which integrator steps the simulation.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Method {
     /// Classic fixed-step fourth-order Runge–Kutta.
     #[default]
@@ -30,9 +31,22 @@ impl Method {
     }
 }
 
+impl fmt::Display for Method {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl FromStr for Method {
+    type Err = Error;
+
+    fn from_str(s: &str) -> Result<Self> {
+        parse_choice("integrator", s, &Self::ALL.map(|m| (m, m.as_str())))
+    }
+}
+
 /// Integrator settings.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Integrator {
     pub method: Method,
     /// RK4 step [s]; the first trial step of `dopri5` (default: the system's `default_dt`).
@@ -53,6 +67,24 @@ impl Integrator {
 
     pub fn dopri5(rtol: f64, atol: f64) -> Self {
         Self { method: Method::Dopri5, dt: 1e-3, rtol, atol }
+    }
+
+    /// Checks the settings: `dt` in (0, 0.1] s; for Dormand–Prince `rtol` in [1e-14, 0.1] and
+    /// `atol` in (0, 1].
+    pub fn check(&self) -> Result<()> {
+        let Self { method, dt, rtol, atol } = *self;
+        if !(dt.is_finite() && dt > 0.0 && dt <= 0.1) {
+            return Err(Error::setting(Field::Dt, "in (0, 0.1] s", dt));
+        }
+        if method == Method::Dopri5 {
+            if !(rtol.is_finite() && (1e-14..=1e-1).contains(&rtol)) {
+                return Err(Error::setting(Field::Rtol, "in [1e-14, 0.1]", rtol));
+            }
+            if !(atol.is_finite() && atol > 0.0 && atol <= 1.0) {
+                return Err(Error::setting(Field::Atol, "in (0, 1]", atol));
+            }
+        }
+        Ok(())
     }
 }
 

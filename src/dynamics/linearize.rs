@@ -1,14 +1,11 @@
 //! Linearization about an equilibrium, in deviation coordinates, with eigenvalues,
 //! controllability and a stability verdict.
 
-use nalgebra::{Complex, DMatrix};
-use serde::Serialize;
-
 use super::lqr::uncontrollable_modes;
+use nalgebra::{Complex, DMatrix};
 
 /// The verdict on `x_dot = A x` at an equilibrium.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Stability {
     /// Every eigenvalue has negative real part.
     Asymptotic,

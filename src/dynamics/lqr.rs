@@ -10,6 +10,7 @@
 use nalgebra::{Complex, Const, DMatrix, DVector, DimMin, SMatrix};
 
 use super::error::{Error, Result};
+use super::format::fmt_complex;
 
 /// An LQR design.
 #[derive(Clone, Debug)]
@@ -221,7 +222,7 @@ fn no_stabilizing_solution(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &[f64]) -> Err
         return Error::Control(format!(
             "(A, B) is not stabilizable: the mode with eigenvalue {} is not reachable from the \
              inputs and is not stable, so no controller can stabilize it",
-            fmt_complex(*l)
+            fmt_complex(l.re, l.im, 6)
         ));
     }
     let zeros: Vec<String> =
@@ -231,14 +232,6 @@ fn no_stabilizing_solution(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &[f64]) -> Err
          (zero weights at states {}); give those states a positive weight",
         if zeros.is_empty() { "none".to_string() } else { zeros.join(", ") }
     ))
-}
-
-pub fn fmt_complex(l: Complex<f64>) -> String {
-    if l.im == 0.0 {
-        format!("{:.6}", l.re)
-    } else {
-        format!("{:.6} {} {:.6}i", l.re, if l.im < 0.0 { '-' } else { '+' }, l.im.abs())
-    }
 }
 
 /// Eigenvalues `l` of `A` for which `[A - l I, B]` loses rank (PBH test), optionally only those

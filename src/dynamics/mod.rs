@@ -1,25 +1,36 @@
 //! The dynamics core: pure physics and control. Nothing here knows about egui, wgpu or winit
 //! (a test keeps it that way), so the app, the CLI and the tests share it unchanged.
+//!
+//! Layers, each importing only from those above it in this list: `format`, `quantity`,
+//! `error`, `spec` (declarations and their checks), `model` (the trait systems implement),
+//! `control`, `integrate`, `lqr`, `linearize`, `systems` (the four systems and their registry),
+//! `design` (controllers from configurations), `sim` (stepping with events), `setup` (a whole
+//! validated run), `sweep`.
 
-#[macro_use]
-pub mod setup;
 pub mod control;
+pub mod design;
 pub mod error;
+pub mod format;
 pub mod integrate;
 pub mod linearize;
 pub mod lqr;
 pub mod model;
+pub mod quantity;
+pub mod setup;
 pub mod sim;
 pub mod spec;
 pub mod sweep;
 pub mod systems;
 
 pub use control::{Controller, Signal, Waveform};
-pub use error::{Error, Result};
+pub use design::{ControlConfig, ControlMode};
+pub use error::{Error, Field, Result};
 pub use integrate::{Integrator, Method};
 pub use linearize::{Analysis, Linearization, Stability};
 pub use lqr::LqrDesign;
 pub use model::{Event, EventKind, Model};
-pub use setup::{ControlConfig, ControlMode, Setup, SystemKind};
+pub use quantity::{Quantity, QuantityKind, Range};
+pub use setup::Setup;
 pub use sim::{Sim, Simulation, Stats};
-pub use spec::{Quantity, QuantityKind, Range, SystemSpec};
+pub use spec::{Parameters, SystemSpec};
+pub use systems::SystemKind;

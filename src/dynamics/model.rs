@@ -5,7 +5,7 @@ use nalgebra::DMatrix;
 use serde::Serialize;
 
 use super::error::Result;
-use super::spec::SystemSpec;
+use super::spec::{Parameters, SystemSpec};
 
 /// What happened at a mode switch.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -50,7 +50,13 @@ pub struct Event {
 /// `N` is the size of the integrated state and `M` the number of inputs. The integrated state is
 /// the public state for every system but the pendulum, which integrates the bob's Cartesian
 /// position and velocity to stay regular at the pole and reports `theta, phi` from them.
-pub trait Model<const N: usize, const M: usize>: Clone + std::fmt::Debug + Send + Sync + 'static {
+///
+/// The parameters come from [`Parameters`] (the struct that [`declare_system!`] writes).
+///
+/// [`declare_system!`]: super::spec::declare_system
+pub trait Model<const N: usize, const M: usize>:
+    Parameters + Clone + std::fmt::Debug + Send + Sync + 'static
+{
     /// The discrete part of a hybrid state (contacts, stuck rotor). `()` for smooth systems.
     type Mode: Copy + PartialEq + std::fmt::Debug + Send + Sync;
     /// Reporting memory carried along the trajectory (the pendulum's unwrapped `phi`).
@@ -60,11 +66,6 @@ pub trait Model<const N: usize, const M: usize>: Clone + std::fmt::Debug + Send 
     const SPEC: &'static SystemSpec;
     /// Whether the system has modes and guards; smooth systems skip event detection.
     const HYBRID: bool;
-
-    /// Builds the model from parameter values in declaration order (already validated).
-    fn from_params(p: &[f64]) -> Self;
-    /// Parameter values in declaration order.
-    fn params(&self) -> Vec<f64>;
 
     /// Integrated state from public state (`SPEC.states` order).
     fn to_internal(&self, x: &[f64]) -> [f64; N];
@@ -77,6 +78,11 @@ pub trait Model<const N: usize, const M: usize>: Clone + std::fmt::Debug + Send 
     /// Updates the reporting memory after each accepted step.
     fn update_aux(&self, _y: &[f64; N], _aux: &mut Self::Aux) {}
 
+    /// The hybrid mode in words, as the UI shows it (`"rotor stuck, load on the ground"`);
+    /// empty for smooth systems.
+    fn describe_mode(&self, _mode: Self::Mode) -> String {
+        String::new()
+    }
     /// The mode consistent with a state and input (used at the start and after edits).
     fn mode_at(&self, y: &[f64; N], u: &[f64; M]) -> Self::Mode;
     /// Time derivative of the integrated state in a mode.

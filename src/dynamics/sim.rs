@@ -3,11 +3,12 @@
 //! object-safe face the app, the CLI and the renderer use.
 
 use super::control::Controller;
+use super::design::{ControlConfig, build_controller};
 use super::error::{Error, Result};
 use super::integrate::{Integrator, Method, dopri5_step, error_norm, rk4_step};
 use super::model::{Event, Model};
-use super::setup::{ControlConfig, SystemKind};
-use super::spec::SystemSpec;
+use super::spec::{QuantityKind, SystemSpec, check_values};
+use super::systems::{Kind, SystemKind};
 
 /// Guard crossings are located to within this time [s].
 pub const EVENT_TIME_TOL: f64 = 5e-10;
@@ -62,10 +63,6 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
         }
     }
 
-    pub fn model(&self) -> &S {
-        &self.model
-    }
-
     pub fn time(&self) -> f64 {
         self.t
     }
@@ -77,10 +74,6 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
 
     pub fn mode(&self) -> S::Mode {
         self.mode
-    }
-
-    pub fn controller(&self) -> &Controller<N, M> {
-        &self.controller
     }
 
     /// Swaps the controller; the state carries on.
@@ -333,21 +326,9 @@ impl Clone for Box<dyn Simulation> {
     }
 }
 
-/// How a model's mode reads in the UI.
-pub trait DescribeMode {
-    fn describe(&self) -> String;
-}
-
-impl DescribeMode for () {
-    fn describe(&self) -> String {
-        String::new()
-    }
-}
-
 impl<S, const N: usize, const M: usize> Simulation for Sim<S, N, M>
 where
-    S: Model<N, M> + super::setup::Kind,
-    S::Mode: DescribeMode,
+    S: Model<N, M> + Kind,
 {
     fn system(&self) -> SystemKind {
         S::KIND
@@ -388,7 +369,7 @@ where
     }
 
     fn mode_text(&self) -> String {
-        self.mode.describe()
+        self.model.describe_mode(self.mode)
     }
 
     fn stats(&self) -> Stats {
@@ -408,15 +389,15 @@ where
     }
 
     fn set_control(&mut self, control: &ControlConfig) -> Result<()> {
-        let controller = super::setup::build_controller(&self.model, control)?;
+        let controller = build_controller(&self.model, control)?;
         self.set_controller(controller);
         Ok(())
     }
 
     fn set_params(&mut self, params: &[f64], control: &ControlConfig) -> Result<()> {
-        super::setup::check_values(S::SPEC, super::spec::QuantityKind::Parameter, params)?;
+        check_values(S::SPEC, QuantityKind::Parameter, params)?;
         let model = S::from_params(params);
-        let controller = super::setup::build_controller(&model, control)?;
+        let controller = build_controller(&model, control)?;
         self.set_model(model);
         self.set_controller(controller);
         Ok(())

@@ -1,184 +1,13 @@
 //! Declarations: what a system has (states, inputs, parameters, setpoints), with names, units,
-//! defaults and valid ranges. CLI flags, JSON keys, scenario keys, UI sliders and error messages
-//! are all built from these lists; nothing downstream spells a name out again.
-
-use std::fmt;
+//! defaults and valid ranges, and the checks of values against them. CLI flags, JSON keys,
+//! scenario keys, UI sliders and error messages are all built from these lists; nothing
+//! downstream spells a name out again.
 
 use serde::Serialize;
 
-/// A closed, open or half-open interval of allowed values.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Range {
-    pub min: f64,
-    pub max: f64,
-    pub min_inclusive: bool,
-    pub max_inclusive: bool,
-}
-
-impl Range {
-    /// `[min, max]`
-    pub const fn closed(min: f64, max: f64) -> Self {
-        Self { min, max, min_inclusive: true, max_inclusive: true }
-    }
-
-    /// `(min, max]`, the usual range of a positive physical constant.
-    pub const fn positive(max: f64) -> Self {
-        Self { min: 0.0, max, min_inclusive: false, max_inclusive: true }
-    }
-
-    /// Any finite number.
-    pub const fn any() -> Self {
-        Self::closed(-1e12, 1e12)
-    }
-
-    pub fn contains(&self, v: f64) -> bool {
-        let above = if self.min_inclusive { v >= self.min } else { v > self.min };
-        let below = if self.max_inclusive { v <= self.max } else { v < self.max };
-        above && below
-    }
-
-    /// Clamps into the range; an open end is approached but not reached.
-    pub fn clamp(&self, v: f64) -> f64 {
-        let lo = if self.min_inclusive { self.min } else { next_up(self.min) };
-        let hi = if self.max_inclusive { self.max } else { next_down(self.max) };
-        v.clamp(lo, hi)
-    }
-}
-
-fn next_up(v: f64) -> f64 {
-    // The smallest step that makes an open bound strictly satisfied, scaled so it is not lost.
-    if v == 0.0 { f64::MIN_POSITIVE } else { v + v.abs() * 1e-15 }
-}
-
-fn next_down(v: f64) -> f64 {
-    if v == 0.0 { -f64::MIN_POSITIVE } else { v - v.abs() * 1e-15 }
-}
-
-impl fmt::Display for Range {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "{}{}, {}{}",
-            if self.min_inclusive { '[' } else { '(' },
-            fmt_num(self.min),
-            fmt_num(self.max),
-            if self.max_inclusive { ']' } else { ')' }
-        )
-    }
-}
-
-/// Formats a number the short way a person writes it: `100`, `0.5`, `2e-5`.
-pub fn fmt_num(v: f64) -> String {
-    if v.is_nan() {
-        return "NaN".into();
-    }
-    if v.is_infinite() {
-        return if v > 0.0 { "inf".into() } else { "-inf".into() };
-    }
-    let a = v.abs();
-    if a != 0.0 && !(1e-3..1e6).contains(&a) { format!("{v:e}") } else { format!("{v}") }
-}
-
-/// Formats a number for display with at most `digits` significant digits (`0.4905` for
-/// 0.49050000000000005); the value itself is not changed.
-pub fn fmt_short(v: f64, digits: usize) -> String {
-    if !v.is_finite() || v == 0.0 {
-        return fmt_num(v);
-    }
-    let magnitude = libm::floor(libm::log10(v.abs())) as i32;
-    let decimals = (digits as i32 - 1 - magnitude).max(0) as usize;
-    if !(-4..6).contains(&magnitude) {
-        let text = format!("{v:.*e}", digits.saturating_sub(1));
-        // Trim trailing zeros of the mantissa: 2.00000e-5 -> 2e-5.
-        return match text.split_once('e') {
-            Some((m, e)) if m.contains('.') => {
-                format!("{}e{e}", m.trim_end_matches('0').trim_end_matches('.'))
-            }
-            _ => text,
-        };
-    }
-    let text = format!("{v:.decimals$}");
-    if text.contains('.') { text.trim_end_matches('0').trim_end_matches('.').to_string() } else { text }
-}
-
-/// One named, unit-carrying quantity of a system: a state, an input, a parameter or a setpoint.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Quantity {
-    /// The public name, used verbatim by the CLI, scenario files, JSON and the UI.
-    pub name: &'static str,
-    /// SI unit, as printed (`"kg m^2"`, `"rad/s"`, `""` for none).
-    pub unit: &'static str,
-    /// Default value with the default parameters.
-    pub default: f64,
-    /// Allowed values.
-    pub range: Range,
-    /// One line for tooltips and `systems --format text`.
-    pub description: &'static str,
-    /// Where only a few values make sense (an equilibrium branch): the values and their names.
-    pub choices: &'static [(f64, &'static str)],
-}
-
-impl Quantity {
-    pub const fn new(
-        name: &'static str,
-        unit: &'static str,
-        default: f64,
-        range: Range,
-        description: &'static str,
-    ) -> Self {
-        Self { name, unit, default, range, description, choices: &[] }
-    }
-
-    /// The same quantity restricted to named values.
-    pub const fn with_choices(self, choices: &'static [(f64, &'static str)]) -> Self {
-        Self { choices, ..self }
-    }
-
-    /// The range with its unit, as error messages and tooltips print it: `(0, 100] kg`.
-    pub fn range_text(&self) -> String {
-        if self.unit.is_empty() { self.range.to_string() } else { format!("{} {}", self.range, self.unit) }
-    }
-
-    /// Whether the quantity is a positive physical constant (an open lower bound at 0), whose
-    /// slider is logarithmic.
-    pub fn is_positive_constant(&self) -> bool {
-        self.range.min == 0.0 && !self.range.min_inclusive
-    }
-
-    /// The range a slider spans. Positive constants: three decades either side of the default,
-    /// within the valid range (logarithmic). Everything else: the valid range, narrowed to ten
-    /// times the default (or ±10) where it is very wide.
-    pub fn slider_range(&self) -> (f64, f64) {
-        let Range { min, max, .. } = self.range;
-        let d = self.default.abs();
-        if self.is_positive_constant() && d > 0.0 {
-            (d * 1e-3, max.min(d * 1e3))
-        } else {
-            let span = if d > 0.0 { 10.0 * d } else { 10.0 };
-            (self.range.clamp(min.max(-span)), self.range.clamp(max.min(span)))
-        }
-    }
-}
-
-/// The kind of a declared quantity, for messages (`parameter 'm' of 'drone' ...`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum QuantityKind {
-    State,
-    Input,
-    Parameter,
-    Setpoint,
-}
-
-impl QuantityKind {
-    pub fn noun(self) -> &'static str {
-        match self {
-            Self::State => "state",
-            Self::Input => "input",
-            Self::Parameter => "parameter",
-            Self::Setpoint => "setpoint",
-        }
-    }
-}
+use super::error::{Error, Result};
+pub use super::format::{fmt_num, fmt_short};
+pub use super::quantity::{Quantity, QuantityKind, Range};
 
 /// The declaration of one system.
 #[derive(Debug)]
@@ -292,3 +121,216 @@ impl SpecJson {
         }
     }
 }
+/// Checks one value against its declaration.
+pub fn check_value(
+    spec: &'static SystemSpec,
+    kind: QuantityKind,
+    q: &'static Quantity,
+    value: f64,
+) -> Result<()> {
+    if value.is_finite() && q.range.contains(value) {
+        Ok(())
+    } else {
+        Err(Error::OutOfRange { kind, system: spec.name, quantity: q, value })
+    }
+}
+
+/// Checks every value of a list against its declaration.
+pub fn check_values(spec: &'static SystemSpec, kind: QuantityKind, values: &[f64]) -> Result<()> {
+    spec.list(kind).iter().zip(values).try_for_each(|(q, &v)| check_value(spec, kind, q, v))
+}
+
+/// Finds a declared name, or explains which names exist.
+pub fn lookup(spec: &'static SystemSpec, kind: QuantityKind, name: &str) -> Result<usize> {
+    spec.index(kind, name).ok_or_else(|| Error::UnknownName {
+        kind,
+        system: spec.name,
+        name: name.to_string(),
+        allowed: spec.names(kind),
+    })
+}
+
+/// Checks the LQR weights: one per state and input, finite, `Q >= 0`, `R > 0`.
+pub fn check_weights(spec: &'static SystemSpec, q: &[f64], r: &[f64]) -> Result<()> {
+    let names = |kind| spec.names(kind).join(", ");
+    if spec.inputs.is_empty() {
+        return Err(Error::Unsupported(format!(
+            "'{}' has no inputs, so it cannot be controlled; it runs open loop",
+            spec.name
+        )));
+    }
+    if q.len() != spec.states.len() {
+        return Err(Error::Weights(format!(
+            "Q needs {} weights for '{}' (one per state: {}), got {}",
+            spec.states.len(),
+            spec.name,
+            names(QuantityKind::State),
+            q.len()
+        )));
+    }
+    if r.len() != spec.inputs.len() {
+        return Err(Error::Weights(format!(
+            "R needs {} weights for '{}' (one per input: {}), got {}",
+            spec.inputs.len(),
+            spec.name,
+            names(QuantityKind::Input),
+            r.len()
+        )));
+    }
+    let check =
+        |matrix: &str, noun: &str, bound: &str, ok: fn(f64) -> bool, weights: &[f64], names: &[Quantity]| {
+            match weights.iter().zip(names).find(|(w, _)| !(w.is_finite() && ok(**w))) {
+                Some((w, q)) => Err(Error::Weights(format!(
+                    "{matrix} weight of {noun} '{}' must be a finite number {bound}, got {}",
+                    q.name,
+                    fmt_num(*w)
+                ))),
+                None => Ok(()),
+            }
+        };
+    check("Q", "state", ">= 0", |w| w >= 0.0, q, spec.states)?;
+    check("R", "input", "> 0", |w| w > 0.0, r, spec.inputs)
+}
+
+/// A system's parameters as a struct with named fields, built from and read back to the values
+/// in declaration order. [`declare_system!`] implements it; generic code (the registry, the
+/// simulation) goes through it, and concrete code reads the named fields.
+pub trait Parameters: Sized {
+    /// From one value per declared parameter, in declaration order (validated by the caller);
+    /// a missing value takes its default.
+    fn from_params(values: &[f64]) -> Self;
+    /// The values in declaration order.
+    fn params(&self) -> Vec<f64>;
+}
+
+/// Declares one system, once: its `SPEC` (names, units, defaults, ranges, descriptions), the
+/// model struct with one named `f64` field per parameter (plus `Default`, `from_params` and
+/// `params`), and named indices of the public states (`state::THETA2`) and inputs
+/// (`input::TAU`), so that nothing downstream reads a state by a literal number.
+///
+/// ```ignore
+/// declare_system! {
+///     /// Parameters of the robot (SI units).
+///     pub struct Robot { derived: Derived = Derived::of }
+///     name: "robot", description: "a two-wheeled self-balancing robot",
+///     parameters {
+///         m1 "m1": "kg" = 2.0, Range::positive(100.0), "wheel mass";
+///     }
+///     states {
+///         THETA1 "theta1": "rad" = 0.0, Range::any(), "wheel angle";
+///     }
+///     inputs { TAU "tau": "N m" = 0.0, Range::closed(-50.0, 50.0), "motor torque"; }
+///     setpoints [ Quantity::new("theta1", "rad", 0.0, Range::any(), "wheel angle to hold") ]
+///     default_dt: 1e-3, default_q: &[1.0], default_r: &[1.0],
+/// }
+/// ```
+///
+/// A field after the struct name (`derived: Derived = Derived::of`) is computed from the
+/// parameters by the given function whenever the struct is built.
+macro_rules! declare_system {
+    (
+        $(#[$meta:meta])*
+        pub struct $model:ident { $( $extra:ident : $extra_ty:ty = $extra_init:path ),* $(,)? }
+        name: $name:literal, description: $description:literal,
+        parameters {
+            $( $field:ident $pname:literal : $punit:literal = $pdefault:literal, $prange:expr, $pdesc:literal; )*
+        }
+        states {
+            $( $sconst:ident $sname:literal : $sunit:literal = $sdefault:expr, $srange:expr, $sdesc:literal; )*
+        }
+        inputs {
+            $( $iconst:ident $iname:literal : $iunit:literal = $idefault:expr, $irange:expr, $idesc:literal; )*
+        }
+        setpoints [ $( $setpoint:expr ),* $(,)? ]
+        default_dt: $dt:expr, default_q: $q:expr, default_r: $r:expr $(,)?
+    ) => {
+        $(#[$meta])*
+        #[derive(Clone, Debug, PartialEq)]
+        pub struct $model {
+            $(
+                #[doc = concat!($pdesc, " [", $punit, "] (default ", stringify!($pdefault), ").")]
+                pub $field: f64,
+            )*
+            $( $extra: $extra_ty, )*
+        }
+
+        impl $model {
+            /// The parameter declarations, in order.
+            pub const PARAMETERS: &'static [$crate::dynamics::spec::Quantity] = &[
+                $( $crate::dynamics::spec::Quantity::new($pname, $punit, $pdefault, $prange, $pdesc), )*
+            ];
+
+            /// From one value per parameter in declaration order (validated by the caller); a
+            /// missing value takes its default.
+            #[allow(unused_assignments, unused_mut)]
+            pub fn from_params(values: &[f64]) -> Self {
+                let mut values = values.iter().copied();
+                let mut model = Self {
+                    $( $field: values.next().unwrap_or($pdefault), )*
+                    $( $extra: Default::default(), )*
+                };
+                $( model.$extra = $extra_init(&model); )*
+                model
+            }
+
+            /// The values in declaration order.
+            pub fn params(&self) -> Vec<f64> {
+                vec![$( self.$field ),*]
+            }
+        }
+
+        impl Default for $model {
+            fn default() -> Self {
+                Self::from_params(&[])
+            }
+        }
+
+        impl $crate::dynamics::spec::Parameters for $model {
+            fn from_params(values: &[f64]) -> Self {
+                $model::from_params(values)
+            }
+
+            fn params(&self) -> Vec<f64> {
+                $model::params(self)
+            }
+        }
+
+        /// The declaration.
+        pub static SPEC: $crate::dynamics::spec::SystemSpec = $crate::dynamics::spec::SystemSpec {
+            name: $name,
+            description: $description,
+            states: &[
+                $( $crate::dynamics::spec::Quantity::new($sname, $sunit, $sdefault, $srange, $sdesc), )*
+            ],
+            inputs: &[
+                $( $crate::dynamics::spec::Quantity::new($iname, $iunit, $idefault, $irange, $idesc), )*
+            ],
+            parameters: $model::PARAMETERS,
+            setpoints: &[ $( $setpoint ),* ],
+            default_dt: $dt,
+            default_q: $q,
+            default_r: $r,
+        };
+
+        /// Indices of the public states, in state order.
+        pub mod state {
+            #[allow(non_camel_case_types, clippy::upper_case_acronyms, dead_code)]
+            enum Index { $( $sconst ),* }
+            $(
+                #[doc = concat!("`", $sname, "` [", $sunit, "]: ", $sdesc, ".")]
+                pub const $sconst: usize = Index::$sconst as usize;
+            )*
+        }
+
+        /// Indices of the inputs, in input order.
+        pub mod input {
+            #[allow(non_camel_case_types, clippy::upper_case_acronyms, dead_code)]
+            enum Index { $( $iconst ),* }
+            $(
+                #[doc = concat!("`", $iname, "` [", $iunit, "]: ", $idesc, ".")]
+                pub const $iconst: usize = Index::$iconst as usize;
+            )*
+        }
+    };
+}
+pub(crate) use declare_system;

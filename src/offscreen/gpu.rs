@@ -1,8 +1,7 @@
 //! A headless wgpu device and a render target that reads back to memory.
 
-use crate::app::{Backend, LagrangeApp, Session, StartOptions};
 use crate::render::renderer::SCENE_FORMAT;
-use crate::render::{Renderer, Scene};
+use crate::render::{Backend, Renderer, Scene};
 
 /// An RGBA8 image (sRGB-encoded), row-major, tightly packed.
 #[derive(Clone, Debug, PartialEq)]
@@ -96,7 +95,8 @@ pub struct Offscreen {
     readback: wgpu::Buffer,
     padded_row: u32,
     renderer: Renderer,
-    egui: Option<(egui::Context, egui_wgpu::Renderer)>,
+    /// Draws egui's output, with the 3D renderer in its callback resources.
+    egui: Option<egui_wgpu::Renderer>,
 }
 
 impl Offscreen {
@@ -128,10 +128,6 @@ impl Offscreen {
         Ok(Self { gpu, width, height, texture, view, readback, padded_row, renderer, egui: None })
     }
 
-    pub fn size(&self) -> [u32; 2] {
-        [self.width, self.height]
-    }
-
     /// Renders a scene and reads it back.
     pub fn render_scene(&mut self, scene: &Scene) -> Result<Frame, String> {
         let mut encoder = self
@@ -149,18 +145,19 @@ impl Offscreen {
         self.read_back(encoder)
     }
 
-    /// Renders the whole app UI (panels and 3D view) as the page shows it, at one pixel per
-    /// point.
-    pub fn render_app(&mut self, app: &mut LagrangeApp) -> Result<Frame, String> {
+    /// Renders what `draw` puts into a full-size `egui::Ui` (the app's panels and 3D view, say),
+    /// at one pixel per point. `ctx` is the caller's, with its fonts and theme; paint callbacks
+    /// for the 3D view find a [`Renderer`] in the callback resources.
+    pub fn render_ui(
+        &mut self,
+        ctx: &egui::Context,
+        mut draw: impl FnMut(&mut egui::Ui),
+    ) -> Result<Frame, String> {
         let device = &self.gpu.device;
-        let (ctx, egui_renderer) = self.egui.get_or_insert_with(|| {
+        let egui_renderer = self.egui.get_or_insert_with(|| {
             let mut r = egui_wgpu::Renderer::new(device, SCENE_FORMAT, egui_wgpu::RendererOptions::default());
             r.callback_resources.insert(Renderer::new(device, Some(SCENE_FORMAT)));
-            let ctx = egui::Context::default();
-            crate::ui::install_fonts(&ctx);
-            // The page's look (egui follows the system theme there; light on a fresh browser).
-            ctx.set_theme(egui::Theme::Light);
-            (ctx, r)
+            r
         });
         let screen =
             egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(self.width as f32, self.height as f32));
@@ -169,7 +166,7 @@ impl Offscreen {
         // uploaded after every pass, or the font atlas of the first one is lost.
         for _ in 0..3 {
             let raw = egui::RawInput { screen_rect: Some(screen), ..Default::default() };
-            let mut out = ctx.run_ui(raw, |ui| app.ui(ui));
+            let mut out = ctx.run_ui(raw, &mut draw);
             for (id, deltas) in &out.textures_delta.set {
                 for delta in deltas {
                     egui_renderer.update_texture(device, &self.gpu.queue, *id, delta);
@@ -256,13 +253,4 @@ impl Offscreen {
         self.readback.unmap();
         Ok(Frame { width: self.width, height: self.height, rgba })
     }
-}
-
-/// A paused app showing `session`, for `--ui` snapshots.
-pub fn app_for(session: Session, backend: Backend) -> LagrangeApp {
-    let mut app =
-        LagrangeApp::headless(StartOptions { paused: true, ..StartOptions::default() }, backend, true);
-    app.install(session);
-    app.running = false;
-    app
 }

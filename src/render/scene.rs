@@ -64,6 +64,9 @@ pub struct Scene {
     pub background: [f32; 3],
     /// Direction toward the key light.
     pub light_dir: Vec3,
+    /// Text at points in the world (distance marks, say). The renderer draws shapes only; a
+    /// caller with a text engine (the UI) draws these over the frame.
+    pub labels: Vec<(Vec3, String)>,
 }
 
 impl Default for Scene {
@@ -74,6 +77,7 @@ impl Default for Scene {
             ground: None,
             background: [0.62, 0.70, 0.80],
             light_dir: Vec3::new(0.4, -0.6, 0.8).normalize(),
+            labels: Vec::new(),
         }
     }
 }

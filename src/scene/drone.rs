@@ -2,9 +2,9 @@
 
 use glam::{Quat, Vec3};
 
-use super::{ACCENT, DARK, STEEL, View, heat};
-use crate::dynamics::Model as _;
+use super::common::{ACCENT, DARK, GROUND, STEEL, View, heat};
 use crate::dynamics::systems::Drone;
+use crate::dynamics::systems::drone::state::{OMEGA, X_M, X_P};
 use crate::render::{Ground, Scene};
 
 /// Drawn load thickness [m]; the link starts on its top face.
@@ -14,14 +14,14 @@ pub fn build(view: &View<'_>, scene: &mut Scene) {
     let p = view.params;
     let Drone { kt, m, big_m, k, l, g, .. } = Drone::from_params(p);
     let x = view.state;
-    let (omega, x_p, x_m) = (x[0], x[1] as f32, x[3] as f32);
+    let (omega, x_p, x_m) = (x[OMEGA], x[X_P] as f32, x[X_M] as f32);
     scene.ground = Some(Ground {
         height: 0.0,
         spacing: 0.05,
         major_every: 10.0,
         center: [0.0, 0.0],
         extent: 1.5,
-        color: super::GROUND,
+        color: GROUND,
     });
 
     let load_top = Vec3::new(0.0, 0.0, x_m + LOAD_THICKNESS);

@@ -2,9 +2,9 @@
 
 use glam::{Quat, Vec3};
 
-use super::{BLUE, DARK, STEEL, View};
-use crate::dynamics::Model as _;
+use super::common::{BLUE, DARK, GROUND, STEEL, View};
 use crate::dynamics::systems::Pendulum;
+use crate::dynamics::systems::pendulum::state::{PHI, THETA};
 use crate::render::{Ground, Scene};
 
 fn pivot(l: f32) -> Vec3 {
@@ -13,7 +13,7 @@ fn pivot(l: f32) -> Vec3 {
 
 pub fn bob(params: &[f64], state: &[f64]) -> Vec3 {
     let l = Pendulum::from_params(params).l;
-    let (theta, phi) = (state[0], state[1]);
+    let (theta, phi) = (state[THETA], state[PHI]);
     let r =
         Vec3::new((theta.sin() * phi.cos()) as f32, (theta.sin() * phi.sin()) as f32, -(theta.cos() as f32))
             * l as f32;
@@ -30,7 +30,7 @@ pub fn build(view: &View<'_>, scene: &mut Scene) {
         major_every: 5.0,
         center: [0.0, 0.0],
         extent: 3.0 * l,
-        color: super::GROUND,
+        color: GROUND,
     });
     scene.cuboid(
         top + Vec3::new(0.0, 0.0, 0.03 * l),

@@ -3,9 +3,9 @@
 
 use glam::{Quat, Vec3};
 
-use super::{ACCENT, DARK, STEEL, View, heat};
-use crate::dynamics::Model as _;
+use super::common::{ACCENT, DARK, GROUND, STEEL, View, heat};
 use crate::dynamics::systems::Pulleys;
+use crate::dynamics::systems::pulleys::state::{THETA1, THETA2, X};
 use crate::render::{Ground, Scene};
 
 const HUB: Vec3 = Vec3::new(0.0, 0.0, 0.75);
@@ -17,7 +17,7 @@ pub fn build(view: &View<'_>, scene: &mut Scene) {
     let p = view.params;
     let Pulleys { m, r1, r2, k1, k2, g, .. } = Pulleys::from_params(p);
     let x = view.state;
-    let (x_mass, theta1, theta2) = (x[0], x[1], x[2]);
+    let (x_mass, theta1, theta2) = (x[X], x[THETA1], x[THETA2]);
     let tau = view.input.first().copied().unwrap_or(0.0);
     let weight = m * g;
     // Angles of the hold at x = 0, so the drawing is the same at any hold.
@@ -32,7 +32,7 @@ pub fn build(view: &View<'_>, scene: &mut Scene) {
         major_every: 10.0,
         center: [0.2, 0.0],
         extent: 3.0,
-        color: super::GROUND,
+        color: GROUND,
     });
 
     // Support: a beam above, posts to the axles.

@@ -3,9 +3,9 @@
 
 use glam::{Quat, Vec3};
 
-use super::{ACCENT, BLUE, DARK, STEEL, View};
-use crate::dynamics::Model as _;
+use super::common::{ACCENT, BLUE, DARK, GROUND, STEEL, View};
 use crate::dynamics::systems::Robot;
+use crate::dynamics::systems::robot::state::{THETA1, THETA2};
 use crate::render::{Ground, Scene};
 
 const TRACK: f32 = 0.12;
@@ -15,7 +15,7 @@ pub fn build(view: &View<'_>, scene: &mut Scene) {
     let robot = Robot::from_params(p);
     let (l, r) = (robot.l as f32, robot.r as f32);
     let x = view.state;
-    let (theta1, theta2) = (x[0] as f32, x[1] as f32);
+    let (theta1, theta2) = (x[THETA1] as f32, x[THETA2] as f32);
     let tau = view.input.first().copied().unwrap_or(0.0) as f32;
     let travel = r * theta1;
     let axle = Vec3::new(travel, 0.0, r);
@@ -25,7 +25,7 @@ pub fn build(view: &View<'_>, scene: &mut Scene) {
         major_every: 10.0,
         center: [travel, 0.0],
         extent: 4.0,
-        color: super::GROUND,
+        color: GROUND,
     });
 
     // Wheels turn about +y: theta1 > 0 rolls toward +x.
@@ -69,7 +69,7 @@ pub fn build(view: &View<'_>, scene: &mut Scene) {
 
 /// Metre marks along the floor near the robot.
 pub fn labels(view: &View<'_>) -> Vec<(Vec3, String)> {
-    let travel = Robot::from_params(view.params).travel(view.state[0]) as f32;
+    let travel = Robot::from_params(view.params).travel(view.state[THETA1]) as f32;
     let first = (travel - 3.0).ceil() as i32;
     (first..first + 7).map(|k| (Vec3::new(k as f32, -0.25, 0.0), format!("{k} m"))).collect()
 }

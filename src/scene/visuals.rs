@@ -6,6 +6,7 @@ use std::collections::VecDeque;
 use glam::Vec3;
 
 use crate::dynamics::SystemKind;
+use crate::dynamics::systems::drone::state::OMEGA;
 
 /// Length of the pendulum trail [s of simulated time].
 pub const TRAIL_SECONDS: f64 = 3.0;
@@ -16,7 +17,6 @@ const TRAIL_RATE: f64 = 60.0;
 pub struct Visuals {
     /// Recent bob positions with their times, oldest first.
     trail: VecDeque<(f64, Vec3)>,
-    trail_points: Vec<Vec3>,
     /// Drawn propeller angle [rad].
     pub propeller_angle: f32,
     last_t: Option<f64>,
@@ -40,7 +40,7 @@ impl Visuals {
         if system == SystemKind::Drone {
             // A real rotor (~1100 rad/s) would alias to a random angle every frame; draw it
             // turning at a readable speed that still grows with omega and shows its direction.
-            let omega = state[0];
+            let omega = state[OMEGA];
             let drawn_rate = 25.0 * (omega / 400.0).tanh();
             self.propeller_angle =
                 ((f64::from(self.propeller_angle) + drawn_rate * dt) % std::f64::consts::TAU) as f32;
@@ -48,7 +48,7 @@ impl Visuals {
         if system == SystemKind::Pendulum {
             let due = self.trail.back().is_none_or(|(last, _)| t - last >= 1.0 / TRAIL_RATE - 1e-9);
             if due {
-                self.trail.push_back((t, super::bob_position(params, state)));
+                self.trail.push_back((t, super::pendulum::bob(params, state)));
             }
             while self.trail.front().is_some_and(|(t0, _)| t - t0 > TRAIL_SECONDS) {
                 self.trail.pop_front();
@@ -58,10 +58,7 @@ impl Visuals {
     }
 
     /// Trail points, oldest first, ending at `current` (the bob now).
-    pub fn trail(&mut self, current: Vec3) -> &[Vec3] {
-        self.trail_points.clear();
-        self.trail_points.extend(self.trail.iter().map(|(_, p)| *p));
-        self.trail_points.push(current);
-        &self.trail_points
+    pub fn trail(&self, current: Vec3) -> Vec<Vec3> {
+        self.trail.iter().map(|(_, p)| *p).chain(std::iter::once(current)).collect()
     }
 }

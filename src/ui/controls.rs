@@ -1,61 +1,68 @@
-//! The left panel. Every widget edits a copy; the session applies it and, if the core rejects
-//! it, shows why and keeps the last good value.
+//! The left panel. Every widget edits a copy and returns it as an action; the lab applies it
+//! and, if the core rejects it, the session says why and keeps the last good value.
 
 use egui::{CollapsingHeader, RichText, Ui};
 
-use super::ERROR_COLOR;
+use super::style::ERROR_COLOR;
 use super::widgets::{label, log_slider, quantity_slider};
-use crate::app::{LagrangeApp, Session};
-use crate::dynamics::spec::fmt_num;
+use crate::dynamics::format::{fmt_complex, fmt_num};
 use crate::dynamics::{ControlMode, Integrator, Method, Signal, Waveform};
+use crate::lab::{Action, Session};
 
-pub fn controls_ui(app: &mut LagrangeApp, ui: &mut Ui) {
-    let session = app.session_mut();
-    let spec = session.setup.spec();
+pub fn controls_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
+    let spec = session.setup().spec();
     ui.label(RichText::new(spec.description).italics());
-    if let Some(e) = &session.error {
+    if let Some(e) = session.error() {
         ui.colored_label(ERROR_COLOR, format!("Not applied: {e}"));
     }
-    if let Some(h) = &session.halted {
+    if let Some(h) = session.halted() {
         ui.colored_label(ERROR_COLOR, format!("Stopped: {h}"));
     }
-    let mode = session.sim.mode_text();
+    let mode = session.sim().mode_text();
     if !mode.is_empty() {
         ui.label(format!("mode: {mode}"));
     }
-    CollapsingHeader::new("Parameters").default_open(true).show(ui, |ui| parameters_ui(session, ui));
-    CollapsingHeader::new("Initial state").default_open(false).show(ui, |ui| initial_ui(session, ui));
+    CollapsingHeader::new("Parameters").default_open(true).show(ui, |ui| parameters_ui(session, ui, actions));
+    CollapsingHeader::new("Initial state")
+        .default_open(false)
+        .show(ui, |ui| initial_ui(session, ui, actions));
     if !spec.inputs.is_empty() {
-        CollapsingHeader::new("Control").default_open(true).show(ui, |ui| control_ui(session, ui));
+        CollapsingHeader::new("Control").default_open(true).show(ui, |ui| control_ui(session, ui, actions));
     }
-    CollapsingHeader::new("Integrator").default_open(false).show(ui, |ui| integrator_ui(session, ui));
+    CollapsingHeader::new("Integrator")
+        .default_open(false)
+        .show(ui, |ui| integrator_ui(session, ui, actions));
     CollapsingHeader::new("View").default_open(false).show(ui, |ui| {
-        ui.checkbox(&mut session.follow, "follow the subject");
+        let mut follow = session.follow();
+        if ui.checkbox(&mut follow, "follow the subject").changed() {
+            actions.push(Action::SetFollow(follow));
+        }
         if ui.button("reset view").clicked() {
-            session.camera = crate::scene::default_camera(session.setup.system, &session.setup.params);
+            actions.push(Action::ResetCamera);
         }
         ui.label("drag to orbit, scroll or pinch to zoom");
     });
 }
 
-fn parameters_ui(session: &mut Session, ui: &mut Ui) {
-    let spec = session.setup.spec();
-    let mut params = session.setup.params.clone();
+fn parameters_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
+    let spec = session.setup().spec();
+    let mut params = session.setup().params.clone();
     let mut changed = false;
     for (q, v) in spec.parameters.iter().zip(params.iter_mut()) {
         let range = q.slider_range();
         changed |= quantity_slider(ui, q, v, range, q.is_positive_constant(), Some(q.default));
     }
     if changed {
-        session.set_params(params);
+        actions.push(Action::SetParams(params));
     }
 }
 
-fn initial_ui(session: &mut Session, ui: &mut Ui) {
-    let spec = session.setup.spec();
-    let defaults = session.setup.system.default_state(&session.setup.params);
-    let mut values = session.setup.initial_state();
-    let mut init = session.setup.init.clone();
+fn initial_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
+    let setup = session.setup();
+    let spec = setup.spec();
+    let defaults = setup.system.default_state(&setup.params);
+    let mut values = setup.initial_state();
+    let mut init = setup.init.clone();
     let mut changed = false;
     for (i, q) in spec.states.iter().enumerate() {
         let mut range = q.slider_range();
@@ -72,13 +79,14 @@ fn initial_ui(session: &mut Session, ui: &mut Ui) {
     }
     ui.label("Changing the initial state restarts the simulation.");
     if changed {
-        session.set_init(init);
+        actions.push(Action::SetInit(init));
     }
 }
 
-fn control_ui(session: &mut Session, ui: &mut Ui) {
-    let spec = session.setup.spec();
-    let mut control = session.setup.control.clone();
+fn control_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
+    let setup = session.setup();
+    let spec = setup.spec();
+    let mut control = setup.control.clone();
     let mut changed = false;
     ui.horizontal(|ui| {
         let open = ui.radio_value(&mut control.mode, ControlMode::OpenLoop, "Open loop");
@@ -89,7 +97,7 @@ fn control_ui(session: &mut Session, ui: &mut Ui) {
     });
     match control.mode {
         ControlMode::OpenLoop => {
-            let defaults = session.setup.system.default_input(&session.setup.params);
+            let defaults = setup.system.default_input(&setup.params);
             for (i, q) in spec.inputs.iter().enumerate() {
                 let mut signal = control.signals[i].unwrap_or_else(|| Signal::constant(defaults[i]));
                 if signal_ui(ui, q, &mut signal, defaults[i]) {
@@ -118,7 +126,7 @@ fn control_ui(session: &mut Session, ui: &mut Ui) {
             for (q, w) in spec.inputs.iter().zip(control.r.iter_mut()) {
                 changed |= log_slider(ui, &format!("R {}", q.name), w, 1e-6, 1e6);
             }
-            if let Some(lqr) = &session.lqr {
+            if let Some(lqr) = session.lqr() {
                 for (q, row) in spec.inputs.iter().zip(&lqr.k) {
                     let gains: Vec<String> = row.iter().map(|k| format!("{k:.4}")).collect();
                     ui.label(format!("K ({}) = [{}]", q.name, gains.join(", ")));
@@ -141,16 +149,12 @@ fn control_ui(session: &mut Session, ui: &mut Ui) {
         }
     });
     if changed {
-        session.set_control(control);
+        actions.push(Action::SetControl(control));
     }
 }
 
 fn pole_text(re: f64, im: f64) -> String {
-    if im.abs() < 1e-9 {
-        format!("{re:.3}")
-    } else {
-        format!("{re:.3}{}{:.3}i", if im < 0.0 { '−' } else { '+' }, im.abs())
-    }
+    fmt_complex(re, im, 3)
 }
 
 /// The signal generator of one input. Returns whether it changed.
@@ -185,8 +189,8 @@ fn signal_ui(ui: &mut Ui, q: &crate::dynamics::Quantity, s: &mut Signal, default
     changed
 }
 
-fn integrator_ui(session: &mut Session, ui: &mut Ui) {
-    let mut integrator: Integrator = session.setup.integrator;
+fn integrator_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
+    let mut integrator: Integrator = session.setup().integrator;
     let mut changed = false;
     ui.horizontal(|ui| {
         changed |= ui.radio_value(&mut integrator.method, Method::Rk4, "RK4 (fixed step)").changed();
@@ -197,14 +201,14 @@ fn integrator_ui(session: &mut Session, ui: &mut Ui) {
         changed |= log_slider(ui, "rtol", &mut integrator.rtol, 1e-12, 1e-2);
         changed |= log_slider(ui, "atol", &mut integrator.atol, 1e-14, 1e-2);
     }
-    let stats = session.sim.stats();
+    let stats = session.sim().stats();
     ui.label(format!(
         "{} steps, {} rejected; default dt {}",
         stats.steps,
         stats.rejected,
-        fmt_num(session.setup.spec().default_dt)
+        fmt_num(session.setup().spec().default_dt)
     ));
     if changed {
-        session.set_integrator(integrator);
+        actions.push(Action::SetIntegrator(integrator));
     }
 }

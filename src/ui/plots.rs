@@ -4,7 +4,7 @@
 use egui::Ui;
 use egui_plot::{Corner, Legend, Line, Plot, PlotPoints};
 
-use crate::app::Session;
+use crate::lab::Session;
 
 /// Widest the event log column gets [points].
 const LOG_WIDTH: f32 = 230.0;
@@ -18,7 +18,7 @@ fn legend() -> Legend {
 }
 
 pub fn plots_ui(session: &Session, ui: &mut Ui) {
-    let spec = session.setup.spec();
+    let spec = session.setup().spec();
     // Exactly the panel's height: the panel sizes itself to its content, so anything less would
     // shrink it frame after frame.
     let height = ui.available_height().max(120.0);
@@ -34,7 +34,7 @@ pub fn plots_ui(session: &Session, ui: &mut Ui) {
             ui,
             |plot| {
                 for &i in indices {
-                    let points: PlotPoints<'_> = session.history.iter().map(|s| [s.t, s.x[i]]).collect();
+                    let points: PlotPoints<'_> = session.history().iter().map(|s| [s.t, s.x[i]]).collect();
                     plot.line(Line::new(super::widgets::label(&spec.states[i]), points));
                 }
             },
@@ -48,15 +48,16 @@ pub fn plots_ui(session: &Session, ui: &mut Ui) {
                 ui,
                 |plot| {
                     for (i, q) in spec.inputs.iter().enumerate() {
-                        let points: PlotPoints<'_> = session.history.iter().map(|s| [s.t, s.u[i]]).collect();
+                        let points: PlotPoints<'_> =
+                            session.history().iter().map(|s| [s.t, s.u[i]]).collect();
                         plot.line(Line::new(super::widgets::label(q), points));
                     }
                 },
             );
         }
-        let conserved = session.sim.conserves_energy();
+        let conserved = session.sim().conserves_energy();
         let (title, offset) = if conserved {
-            ("E − E(0) [J]", session.energy_reference)
+            ("E − E(0) [J]", session.energy_reference())
         } else {
             ("E [J], not conserved", 0.0)
         };
@@ -69,13 +70,16 @@ pub fn plots_ui(session: &Session, ui: &mut Ui) {
             .y_axis_formatter(|mark, _| crate::dynamics::spec::fmt_short(mark.value, 3))
             .show(ui, |plot| {
                 let points: PlotPoints<'_> =
-                    session.history.iter().map(|s| [s.t, s.energy - offset]).collect();
+                    session.history().iter().map(|s| [s.t, s.energy - offset]).collect();
                 plot.line(Line::new(title, points));
                 if let (Some((name, unit, _)), Some(reference)) =
-                    (session.sim.momentum(), session.momentum_reference)
+                    (session.sim().momentum(), session.momentum_reference())
                 {
-                    let points: PlotPoints<'_> =
-                        session.history.iter().filter_map(|s| Some([s.t, s.momentum? - reference])).collect();
+                    let points: PlotPoints<'_> = session
+                        .history()
+                        .iter()
+                        .filter_map(|s| Some([s.t, s.momentum? - reference]))
+                        .collect();
                     plot.line(Line::new(format!("{name} − {name}(0) [{unit}]"), points));
                 }
             });
@@ -87,10 +91,10 @@ pub fn plots_ui(session: &Session, ui: &mut Ui) {
                 .max_height(height - 20.0)
                 .stick_to_bottom(true)
                 .show(ui, |ui| {
-                    if session.log.is_empty() {
+                    if session.log().is_empty() {
                         ui.weak("none yet");
                     }
-                    for line in &session.log {
+                    for line in session.log() {
                         ui.label(line);
                     }
                 });

@@ -1,5 +1,5 @@
 //! `drone`: a DC motor and propeller on a platform, tied to a load by a spring-damper, vertical
-//! motion only. SYSTEMS.md §3.
+//! motion only (docs/physics.md, section 3).
 //!
 //! Hybrid parts: the rotor sticks under Coulomb friction while `|V| <= i0 R`, and each body rests
 //! on the ground (height 0) while the other forces push it down. Those are modes; their guards
@@ -10,73 +10,45 @@ use libm::sqrt;
 use nalgebra::DMatrix;
 
 use crate::dynamics::error::{Error, Result};
+use crate::dynamics::format::fmt_num;
 use crate::dynamics::model::{Event, EventKind, Model};
-use crate::dynamics::spec::{Quantity, Range, SystemSpec, fmt_num};
+use crate::dynamics::spec::{Quantity, Range, SystemSpec, declare_system};
 
-pub static SPEC: SystemSpec = SystemSpec {
+use self::state::{OMEGA, X_M, X_M_DOT, X_P, X_P_DOT};
+
+declare_system! {
+    /// Parameters of the drone (SI units).
+    pub struct Drone {}
     name: "drone",
     description: "a DC motor and propeller on a platform, tied to a load by a spring-damper",
-    states: &[
-        Quantity::new("omega", "rad/s", 0.0, Range::closed(-1e5, 1e5), "rotor speed"),
-        Quantity::new("x_p", "m", 0.1 - 0.05 * 9.81 / 50.0, Range::closed(0.0, 1e4), "platform height"),
-        Quantity::new("x_p_dot", "m/s", 0.0, Range::closed(-1e4, 1e4), "platform velocity"),
-        Quantity::new("x_m", "m", 0.0, Range::closed(0.0, 1e4), "load height"),
-        Quantity::new("x_m_dot", "m/s", 0.0, Range::closed(-1e4, 1e4), "load velocity"),
-    ],
-    inputs: &[Quantity::new("V", "V", 0.0, Range::closed(-50.0, 50.0), "motor voltage")],
-    parameters: &[
-        Quantity::new("kv", "V s/rad", 0.01, Range::positive(1.0), "back-emf and torque constant"),
-        Quantity::new("R", "ohm", 0.2, Range::positive(100.0), "winding resistance"),
-        Quantity::new("i0", "A", 0.5, Range::closed(0.0, 100.0), "zero-load current (Coulomb friction)"),
-        Quantity::new("J", "kg m^2", 2e-5, Range::positive(1.0), "rotor and propeller inertia"),
-        Quantity::new("kd", "N m s^2", 1e-7, Range::closed(0.0, 1.0), "propeller drag coefficient"),
-        Quantity::new("kt", "N s^2", 2e-6, Range::positive(1.0), "propeller thrust coefficient"),
-        Quantity::new("m", "kg", 0.05, Range::positive(100.0), "platform mass (with motor and propeller)"),
-        Quantity::new("M", "kg", 0.2, Range::positive(100.0), "load mass"),
-        Quantity::new("k", "N/m", 50.0, Range::positive(1e5), "link stiffness"),
-        Quantity::new("c", "N s/m", 0.5, Range::closed(0.0, 1e3), "link damping"),
-        Quantity::new("l", "m", 0.1, Range::closed(0.0, 10.0), "link rest length"),
-        Quantity::new("g", "m/s^2", 9.81, Range::positive(100.0), "gravity"),
-    ],
-    setpoints: &[Quantity::new("x_m", "m", 0.5, Range::positive(1e3), "load height to hover at")],
+    parameters {
+        kv "kv": "V s/rad" = 0.01, Range::positive(1.0), "back-emf and torque constant";
+        r "R": "ohm" = 0.2, Range::positive(100.0), "winding resistance";
+        i0 "i0": "A" = 0.5, Range::closed(0.0, 100.0), "zero-load current (Coulomb friction)";
+        j "J": "kg m^2" = 2e-5, Range::positive(1.0), "rotor and propeller inertia";
+        kd "kd": "N m s^2" = 1e-7, Range::closed(0.0, 1.0), "propeller drag coefficient";
+        kt "kt": "N s^2" = 2e-6, Range::positive(1.0), "propeller thrust coefficient";
+        m "m": "kg" = 0.05, Range::positive(100.0), "platform mass (with motor and propeller)";
+        big_m "M": "kg" = 0.2, Range::positive(100.0), "load mass";
+        k "k": "N/m" = 50.0, Range::positive(1e5), "link stiffness";
+        c "c": "N s/m" = 0.5, Range::closed(0.0, 1e3), "link damping";
+        l "l": "m" = 0.1, Range::closed(0.0, 10.0), "link rest length";
+        g "g": "m/s^2" = 9.81, Range::positive(100.0), "gravity";
+    }
+    states {
+        OMEGA "omega": "rad/s" = 0.0, Range::closed(-1e5, 1e5), "rotor speed";
+        X_P "x_p": "m" = 0.1 - 0.05 * 9.81 / 50.0, Range::closed(0.0, 1e4), "platform height";
+        X_P_DOT "x_p_dot": "m/s" = 0.0, Range::closed(-1e4, 1e4), "platform velocity";
+        X_M "x_m": "m" = 0.0, Range::closed(0.0, 1e4), "load height";
+        X_M_DOT "x_m_dot": "m/s" = 0.0, Range::closed(-1e4, 1e4), "load velocity";
+    }
+    inputs {
+        V "V": "V" = 0.0, Range::closed(-50.0, 50.0), "motor voltage";
+    }
+    setpoints [Quantity::new("x_m", "m", 0.5, Range::positive(1e3), "load height to hover at")]
     default_dt: 5e-4,
     default_q: &[1e-4, 10.0, 1.0, 1000.0, 10.0],
     default_r: &[0.01],
-};
-
-/// Parameters of the drone (SI units; defaults in [`SPEC`]).
-#[derive(Clone, Debug, PartialEq)]
-pub struct Drone {
-    /// Back-emf and torque constant [V s/rad] (default 0.01).
-    pub kv: f64,
-    /// Winding resistance [ohm] (default 0.2).
-    pub r: f64,
-    /// Zero-load current [A] (default 0.5).
-    pub i0: f64,
-    /// Rotor and propeller inertia [kg m^2] (default 2e-5).
-    pub j: f64,
-    /// Drag coefficient [N m s^2] (default 1e-7).
-    pub kd: f64,
-    /// Thrust coefficient [N s^2] (default 2e-6).
-    pub kt: f64,
-    /// Platform mass [kg] (default 0.05).
-    pub m: f64,
-    /// Load mass [kg] (default 0.2).
-    pub big_m: f64,
-    /// Link stiffness [N/m] (default 50).
-    pub k: f64,
-    /// Link damping [N s/m] (default 0.5).
-    pub c: f64,
-    /// Link rest length [m] (default 0.1).
-    pub l: f64,
-    /// Gravity [m/s^2] (default 9.81).
-    pub g: f64,
-}
-
-impl Default for Drone {
-    fn default() -> Self {
-        Self::from_params(&SPEC.default_params())
-    }
 }
 
 /// How the rotor moves: held by Coulomb friction, or turning one way.
@@ -96,12 +68,6 @@ pub struct DroneMode {
     /// The load rests on the ground.
     pub load_grounded: bool,
 }
-
-const OMEGA: usize = 0;
-const X_P: usize = 1;
-const X_P_DOT: usize = 2;
-const X_M: usize = 3;
-const X_M_DOT: usize = 4;
 
 impl Drone {
     /// Hover rotor speed [rad/s]: `sqrt((m + M) g / kt)`.
@@ -164,36 +130,27 @@ impl Model<5, 1> for Drone {
     const SPEC: &'static SystemSpec = &SPEC;
     const HYBRID: bool = true;
 
-    fn from_params(p: &[f64]) -> Self {
-        Self {
-            kv: p[0],
-            r: p[1],
-            i0: p[2],
-            j: p[3],
-            kd: p[4],
-            kt: p[5],
-            m: p[6],
-            big_m: p[7],
-            k: p[8],
-            c: p[9],
-            l: p[10],
-            g: p[11],
-        }
-    }
-
-    fn params(&self) -> Vec<f64> {
-        vec![
-            self.kv, self.r, self.i0, self.j, self.kd, self.kt, self.m, self.big_m, self.k, self.c, self.l,
-            self.g,
-        ]
-    }
-
     fn to_internal(&self, x: &[f64]) -> [f64; 5] {
         [x[0], x[1], x[2], x[3], x[4]]
     }
 
     fn to_public(&self, y: &[f64; 5], _aux: &(), x: &mut [f64]) {
         x.copy_from_slice(y);
+    }
+
+    fn describe_mode(&self, mode: DroneMode) -> String {
+        let mut parts = vec![match mode.rotor {
+            Rotor::Stuck => "rotor stuck",
+            Rotor::Forward => "rotor turning",
+            Rotor::Backward => "rotor turning backwards",
+        }];
+        if mode.platform_grounded {
+            parts.push("platform on the ground");
+        }
+        if mode.load_grounded {
+            parts.push("load on the ground");
+        }
+        parts.join(", ")
     }
 
     fn mode_at(&self, y: &[f64; 5], u: &[f64; 1]) -> DroneMode {

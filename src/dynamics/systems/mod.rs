@@ -1,11 +1,141 @@
-//! The four systems of SYSTEMS.md, one file each.
+//! The four systems (one file each, see `docs/physics.md`) and their registry: [`SystemKind`]
+//! names them, [`with_model!`] runs generic code with the model type of a kind, and [`Kind`]
+//! ties each model type back to its kind.
+
+/// Runs `$body` with `$S` the model type and `$N`, `$M` its sizes for the system `$kind`.
+macro_rules! with_model {
+    ($kind:expr, |$S:ident, $N:ident, $M:ident| $body:expr) => {{
+        use $crate::dynamics::systems::SystemKind as K;
+        #[allow(non_upper_case_globals, unused)]
+        match $kind {
+            K::Pulleys => {
+                type $S = $crate::dynamics::systems::Pulleys;
+                const $N: usize = 6;
+                const $M: usize = 1;
+                $body
+            }
+            K::Pendulum => {
+                type $S = $crate::dynamics::systems::Pendulum;
+                const $N: usize = 6;
+                const $M: usize = 0;
+                $body
+            }
+            K::Drone => {
+                type $S = $crate::dynamics::systems::Drone;
+                const $N: usize = 5;
+                const $M: usize = 1;
+                $body
+            }
+            K::Robot => {
+                type $S = $crate::dynamics::systems::Robot;
+                const $N: usize = 4;
+                const $M: usize = 1;
+                $body
+            }
+        }
+    }};
+}
+pub(crate) use with_model;
 
 pub mod drone;
 pub mod pendulum;
 pub mod pulleys;
 pub mod robot;
 
+use std::fmt;
+use std::str::FromStr;
+
 pub use drone::Drone;
 pub use pendulum::Pendulum;
 pub use pulleys::Pulleys;
 pub use robot::Robot;
+
+use super::error::{Error, Result};
+use super::model::Model as _;
+use super::spec::{SpecJson, SystemSpec};
+
+/// The four systems.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum SystemKind {
+    #[default]
+    Pulleys,
+    Pendulum,
+    Drone,
+    Robot,
+}
+
+impl SystemKind {
+    pub const ALL: [Self; 4] = [Self::Pulleys, Self::Pendulum, Self::Drone, Self::Robot];
+
+    pub fn spec(self) -> &'static SystemSpec {
+        match self {
+            Self::Pulleys => &pulleys::SPEC,
+            Self::Pendulum => &pendulum::SPEC,
+            Self::Drone => &drone::SPEC,
+            Self::Robot => &robot::SPEC,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        self.spec().name
+    }
+
+    /// The position of this kind in [`SystemKind::ALL`] (the app keeps one session each).
+    pub fn index(self) -> usize {
+        self as usize
+    }
+
+    pub fn from_name(name: &str) -> Result<Self> {
+        Self::ALL.into_iter().find(|k| k.name() == name).ok_or_else(|| Error::UnknownSystem {
+            name: name.to_string(),
+            allowed: Self::ALL.iter().map(|k| k.name()).collect(),
+        })
+    }
+
+    /// The default initial state for parameters `params` (public order).
+    pub fn default_state(self, params: &[f64]) -> Vec<f64> {
+        with_model!(self, |S, _N, _M| S::from_params(params).default_state())
+    }
+
+    /// The default input for parameters `params`.
+    pub fn default_input(self, params: &[f64]) -> Vec<f64> {
+        with_model!(self, |S, _N, _M| S::from_params(params).default_input().to_vec())
+    }
+
+    /// The declaration as `systems --format json` prints it.
+    pub fn spec_json(self) -> SpecJson {
+        SpecJson::new(self.spec(), &self.default_state(&self.spec().default_params()))
+    }
+}
+
+impl fmt::Display for SystemKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for SystemKind {
+    type Err = Error;
+
+    fn from_str(s: &str) -> Result<Self> {
+        Self::from_name(s)
+    }
+}
+
+/// Ties a model type to its [`SystemKind`].
+pub trait Kind {
+    const KIND: SystemKind;
+}
+
+impl Kind for Pulleys {
+    const KIND: SystemKind = SystemKind::Pulleys;
+}
+impl Kind for Pendulum {
+    const KIND: SystemKind = SystemKind::Pendulum;
+}
+impl Kind for Drone {
+    const KIND: SystemKind = SystemKind::Drone;
+}
+impl Kind for Robot {
+    const KIND: SystemKind = SystemKind::Robot;
+}

@@ -1,4 +1,4 @@
-//! `pendulum`: a spherical pendulum, a bob on a taut string. SYSTEMS.md §2.
+//! `pendulum`: a spherical pendulum, a bob on a taut string (docs/physics.md, section 2).
 //!
 //! `theta, phi` are singular at the bottom (`theta = 0`), where a planar swing passes straight
 //! through. So the integrated state is the bob's Cartesian position and velocity relative to the
@@ -12,44 +12,29 @@ use nalgebra::DMatrix;
 
 use crate::dynamics::error::Result;
 use crate::dynamics::model::Model;
-use crate::dynamics::spec::{Quantity, Range, SystemSpec};
+use crate::dynamics::spec::{Range, SystemSpec, declare_system};
 
-pub static SPEC: SystemSpec = SystemSpec {
+declare_system! {
+    /// Parameters of the spherical pendulum (SI units).
+    pub struct Pendulum {}
     name: "pendulum",
     description: "a spherical pendulum: a bob on a taut string, free to swing in 3D",
-    states: &[
-        Quantity::new("theta", "rad", 0.8, Range::closed(0.0, PI), "angle from the downward vertical"),
-        Quantity::new("phi", "rad", 0.0, Range::any(), "azimuth"),
-        Quantity::new("theta_dot", "rad/s", 0.0, Range::any(), "rate of theta"),
-        Quantity::new("phi_dot", "rad/s", 2.0, Range::any(), "rate of phi"),
-    ],
-    inputs: &[],
-    parameters: &[
-        Quantity::new("m", "kg", 1.0, Range::positive(100.0), "bob mass"),
-        Quantity::new("l", "m", 1.0, Range::positive(100.0), "string length"),
-        Quantity::new("g", "m/s^2", 9.81, Range::positive(100.0), "gravity"),
-    ],
-    setpoints: &[],
+    parameters {
+        m "m": "kg" = 1.0, Range::positive(100.0), "bob mass";
+        l "l": "m" = 1.0, Range::positive(100.0), "string length";
+        g "g": "m/s^2" = 9.81, Range::positive(100.0), "gravity";
+    }
+    states {
+        THETA "theta": "rad" = 0.8, Range::closed(0.0, PI), "angle from the downward vertical";
+        PHI "phi": "rad" = 0.0, Range::any(), "azimuth";
+        THETA_DOT "theta_dot": "rad/s" = 0.0, Range::any(), "rate of theta";
+        PHI_DOT "phi_dot": "rad/s" = 2.0, Range::any(), "rate of phi";
+    }
+    inputs {}
+    setpoints []
     default_dt: 1e-3,
     default_q: &[1.0, 1.0, 1.0, 1.0],
     default_r: &[],
-};
-
-/// Parameters of the spherical pendulum.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Pendulum {
-    /// Bob mass [kg] (default 1).
-    pub m: f64,
-    /// String length [m] (default 1).
-    pub l: f64,
-    /// Gravity [m/s^2] (default 9.81).
-    pub g: f64,
-}
-
-impl Default for Pendulum {
-    fn default() -> Self {
-        Self::from_params(&SPEC.default_params())
-    }
 }
 
 /// `phi` as last reported, so the next report can continue it without 2 pi jumps.
@@ -85,14 +70,6 @@ impl Model<6, 0> for Pendulum {
     type Aux = PhiTrack;
     const SPEC: &'static SystemSpec = &SPEC;
     const HYBRID: bool = false;
-
-    fn from_params(p: &[f64]) -> Self {
-        Self { m: p[0], l: p[1], g: p[2] }
-    }
-
-    fn params(&self) -> Vec<f64> {
-        vec![self.m, self.l, self.g]
-    }
 
     fn to_internal(&self, x: &[f64]) -> [f64; 6] {
         let [theta, phi, theta_dot, phi_dot] = [x[0], x[1], x[2], x[3]];

@@ -1,73 +1,44 @@
 //! `pulleys`: a mass on a spring below pulley 1, an elastic string from pulley 1 to pulley 2,
-//! a torque on pulley 2. SYSTEMS.md §1.
+//! a torque on pulley 2 (docs/physics.md, section 1).
 
 use nalgebra::DMatrix;
 
 use crate::dynamics::error::{Error, Result};
 use crate::dynamics::model::Model;
-use crate::dynamics::spec::{Quantity, Range, SystemSpec};
+use crate::dynamics::spec::{Quantity, Range, SystemSpec, declare_system};
 
 const G: f64 = 9.81;
 
-pub static SPEC: SystemSpec = SystemSpec {
+declare_system! {
+    /// Parameters of the pulley system (SI units).
+    pub struct Pulleys {}
     name: "pulleys",
     description: "a mass on a spring below pulley 1, tied by an elastic string to a driven pulley 2",
-    states: &[
-        Quantity::new("x", "m", 0.0, Range::any(), "mass height (up positive)"),
-        Quantity::new("theta1", "rad", 0.0, Range::any(), "angle of pulley 1"),
-        Quantity::new("theta2", "rad", 0.0, Range::any(), "angle of pulley 2"),
-        Quantity::new("x_dot", "m/s", 0.0, Range::any(), "mass velocity"),
-        Quantity::new("theta1_dot", "rad/s", 0.0, Range::any(), "rate of pulley 1"),
-        Quantity::new("theta2_dot", "rad/s", 0.0, Range::any(), "rate of pulley 2"),
-    ],
-    inputs: &[Quantity::new("tau", "N m", G * 0.05, Range::closed(-20.0, 20.0), "torque on pulley 2")],
-    parameters: &[
-        Quantity::new("m", "kg", 1.0, Range::positive(100.0), "mass"),
-        Quantity::new("J1", "kg m^2", 0.01, Range::positive(10.0), "inertia of pulley 1"),
-        Quantity::new("J2", "kg m^2", 0.02, Range::positive(10.0), "inertia of pulley 2"),
-        Quantity::new("r1", "m", 0.1, Range::positive(1.0), "radius of pulley 1"),
-        Quantity::new("r2", "m", 0.05, Range::positive(1.0), "radius of pulley 2"),
-        Quantity::new("k1", "N/m", 200.0, Range::positive(1e5), "stiffness of the spring below pulley 1"),
-        Quantity::new(
-            "k2",
-            "N/m",
-            500.0,
-            Range::positive(1e5),
-            "stiffness of the string between the pulleys",
-        ),
-        Quantity::new("g", "m/s^2", G, Range::positive(100.0), "gravity"),
-    ],
-    setpoints: &[Quantity::new("x", "m", 0.0, Range::closed(-100.0, 100.0), "mass height to hold")],
+    parameters {
+        m "m": "kg" = 1.0, Range::positive(100.0), "mass";
+        j1 "J1": "kg m^2" = 0.01, Range::positive(10.0), "inertia of pulley 1";
+        j2 "J2": "kg m^2" = 0.02, Range::positive(10.0), "inertia of pulley 2";
+        r1 "r1": "m" = 0.1, Range::positive(1.0), "radius of pulley 1";
+        r2 "r2": "m" = 0.05, Range::positive(1.0), "radius of pulley 2";
+        k1 "k1": "N/m" = 200.0, Range::positive(1e5), "stiffness of the spring below pulley 1";
+        k2 "k2": "N/m" = 500.0, Range::positive(1e5), "stiffness of the string between the pulleys";
+        g "g": "m/s^2" = 9.81, Range::positive(100.0), "gravity";
+    }
+    states {
+        X "x": "m" = 0.0, Range::any(), "mass height (up positive)";
+        THETA1 "theta1": "rad" = 0.0, Range::any(), "angle of pulley 1";
+        THETA2 "theta2": "rad" = 0.0, Range::any(), "angle of pulley 2";
+        X_DOT "x_dot": "m/s" = 0.0, Range::any(), "mass velocity";
+        THETA1_DOT "theta1_dot": "rad/s" = 0.0, Range::any(), "rate of pulley 1";
+        THETA2_DOT "theta2_dot": "rad/s" = 0.0, Range::any(), "rate of pulley 2";
+    }
+    inputs {
+        TAU "tau": "N m" = G * 0.05, Range::closed(-20.0, 20.0), "torque on pulley 2";
+    }
+    setpoints [Quantity::new("x", "m", 0.0, Range::closed(-100.0, 100.0), "mass height to hold")]
     default_dt: 1e-3,
     default_q: &[100.0, 1.0, 1.0, 1.0, 0.1, 0.1],
     default_r: &[1.0],
-};
-
-/// Parameters of the pulley system (SI units; defaults in [`SPEC`]).
-#[derive(Clone, Debug, PartialEq)]
-pub struct Pulleys {
-    /// Mass [kg] (default 1).
-    pub m: f64,
-    /// Inertia of pulley 1 [kg m^2] (default 0.01).
-    pub j1: f64,
-    /// Inertia of pulley 2 [kg m^2] (default 0.02).
-    pub j2: f64,
-    /// Radius of pulley 1 [m] (default 0.1).
-    pub r1: f64,
-    /// Radius of pulley 2 [m] (default 0.05).
-    pub r2: f64,
-    /// Spring stiffness [N/m] (default 200).
-    pub k1: f64,
-    /// String stiffness [N/m] (default 500).
-    pub k2: f64,
-    /// Gravity [m/s^2] (default 9.81).
-    pub g: f64,
-}
-
-impl Default for Pulleys {
-    fn default() -> Self {
-        Self::from_params(&SPEC.default_params())
-    }
 }
 
 impl Pulleys {
@@ -89,14 +60,6 @@ impl Model<6, 1> for Pulleys {
     type Aux = ();
     const SPEC: &'static SystemSpec = &SPEC;
     const HYBRID: bool = false;
-
-    fn from_params(p: &[f64]) -> Self {
-        Self { m: p[0], j1: p[1], j2: p[2], r1: p[3], r2: p[4], k1: p[5], k2: p[6], g: p[7] }
-    }
-
-    fn params(&self) -> Vec<f64> {
-        vec![self.m, self.j1, self.j2, self.r1, self.r2, self.k1, self.k2, self.g]
-    }
 
     fn to_internal(&self, x: &[f64]) -> [f64; 6] {
         [x[0], x[1], x[2], x[3], x[4], x[5]]

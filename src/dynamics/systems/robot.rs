@@ -1,4 +1,4 @@
-//! `robot`: a two-wheeled self-balancing robot. SYSTEMS.md §4.
+//! `robot`: a two-wheeled self-balancing robot (docs/physics.md, section 4).
 //!
 //! The body is a point mass at distance `L` above the axle; the axle is at height `r`. Where
 //! `r < L` the body reaches the floor at `|theta2| = acos(-r / L)`: there it stops (plastic) and
@@ -10,64 +10,47 @@ use libm::{acos, sincos};
 use nalgebra::DMatrix;
 
 use crate::dynamics::error::{Error, Result};
+use crate::dynamics::format::fmt_num;
 use crate::dynamics::model::{Event, EventKind, Model};
-use crate::dynamics::spec::{Quantity, Range, SystemSpec, fmt_num};
+use crate::dynamics::spec::{Quantity, Range, SystemSpec, declare_system};
 
-pub static SPEC: SystemSpec = SystemSpec {
+declare_system! {
+    /// The robot: its parameters (SI units) and the constants derived from them.
+    pub struct Robot { derived: Derived = Derived::of }
     name: "robot",
     description: "a two-wheeled self-balancing robot (wheel plus a body on a rod)",
-    states: &[
-        Quantity::new("theta1", "rad", 0.0, Range::any(), "wheel angle (travel x = r theta1)"),
-        Quantity::new("theta2", "rad", 0.1, Range::closed(-PI, PI), "body angle from upright"),
-        Quantity::new("theta1_dot", "rad/s", 0.0, Range::closed(-1e4, 1e4), "wheel rate"),
-        Quantity::new("theta2_dot", "rad/s", 0.0, Range::closed(-1e4, 1e4), "body rate"),
-    ],
-    inputs: &[Quantity::new("tau", "N m", 0.0, Range::closed(-50.0, 50.0), "motor torque on the wheel")],
-    parameters: &[
-        Quantity::new("m1", "kg", 2.0, Range::positive(100.0), "wheel mass"),
-        Quantity::new("m2", "kg", 3.5, Range::positive(100.0), "body mass"),
-        Quantity::new("I1", "kg m^2", 0.32, Range::closed(0.0, 100.0), "wheel inertia"),
-        Quantity::new("I2", "kg m^2", 0.07, Range::closed(0.0, 100.0), "body inertia"),
-        Quantity::new("L", "m", 0.4, Range::positive(10.0), "axle to body mass"),
-        Quantity::new("r", "m", 0.061, Range::positive(10.0), "wheel radius"),
-        Quantity::new("b", "N m s/rad", 0.1, Range::closed(0.0, 100.0), "motor friction"),
-        Quantity::new("g", "m/s^2", 9.81, Range::positive(100.0), "gravity"),
-    ],
-    setpoints: &[
+    parameters {
+        m1 "m1": "kg" = 2.0, Range::positive(100.0), "wheel mass";
+        m2 "m2": "kg" = 3.5, Range::positive(100.0), "body mass";
+        i1 "I1": "kg m^2" = 0.32, Range::closed(0.0, 100.0), "wheel inertia";
+        i2 "I2": "kg m^2" = 0.07, Range::closed(0.0, 100.0), "body inertia";
+        l "L": "m" = 0.4, Range::positive(10.0), "axle to body mass";
+        r "r": "m" = 0.061, Range::positive(10.0), "wheel radius";
+        b "b": "N m s/rad" = 0.1, Range::closed(0.0, 100.0), "motor friction";
+        g "g": "m/s^2" = 9.81, Range::positive(100.0), "gravity";
+    }
+    states {
+        THETA1 "theta1": "rad" = 0.0, Range::any(), "wheel angle (travel x = r theta1)";
+        THETA2 "theta2": "rad" = 0.1, Range::closed(-PI, PI), "body angle from upright";
+        THETA1_DOT "theta1_dot": "rad/s" = 0.0, Range::closed(-1e4, 1e4), "wheel rate";
+        THETA2_DOT "theta2_dot": "rad/s" = 0.0, Range::closed(-1e4, 1e4), "body rate";
+    }
+    inputs {
+        TAU "tau": "N m" = 0.0, Range::closed(-50.0, 50.0), "motor torque on the wheel";
+    }
+    setpoints [
         Quantity::new("theta1", "rad", 0.0, Range::any(), "wheel angle to hold"),
         Quantity::new("theta2", "rad", 0.0, Range::closed(0.0, PI), "branch: 0 (upright) or pi (hanging)")
             .with_choices(&[(0.0, "upright"), (PI, "hanging")]),
-    ],
+    ]
     default_dt: 1e-3,
     default_q: &[1.0, 100.0, 1.0, 10.0],
     default_r: &[1.0],
-};
-
-/// Parameters of the robot (SI units; defaults in [`SPEC`]).
-#[derive(Clone, Debug, PartialEq)]
-pub struct Robot {
-    /// Wheel mass [kg] (default 2).
-    pub m1: f64,
-    /// Body mass [kg] (default 3.5).
-    pub m2: f64,
-    /// Wheel inertia [kg m^2] (default 0.32).
-    pub i1: f64,
-    /// Body inertia [kg m^2] (default 0.07).
-    pub i2: f64,
-    /// Axle to body mass [m] (default 0.4).
-    pub l: f64,
-    /// Wheel radius [m] (default 0.061).
-    pub r: f64,
-    /// Motor friction [N m s/rad] (default 0.1).
-    pub b: f64,
-    /// Gravity [m/s^2] (default 9.81).
-    pub g: f64,
-    /// Derived once from the parameters (the step runs tens of millions of times a second).
-    derived: Derived,
 }
 
-/// Constants of the equations of motion.
-#[derive(Clone, Debug, PartialEq)]
+/// Constants of the equations of motion, derived once from the parameters (the step runs tens
+/// of millions of times a second).
+#[derive(Clone, Debug, Default, PartialEq)]
 struct Derived {
     h1: f64,
     h2: f64,
@@ -76,9 +59,15 @@ struct Derived {
     floor: Option<f64>,
 }
 
-impl Default for Robot {
-    fn default() -> Self {
-        Self::from_params(&SPEC.default_params())
+impl Derived {
+    fn of(p: &Robot) -> Self {
+        Self {
+            h1: (p.m1 + p.m2) * p.r * p.r + p.i1,
+            h2: p.m2 * p.l * p.l + p.i2,
+            m2_r_l: p.m2 * p.r * p.l,
+            m2_g_l: p.m2 * p.g * p.l,
+            floor: (p.r < p.l).then(|| acos(-p.r / p.l)),
+        }
     }
 }
 
@@ -129,28 +118,20 @@ impl Model<4, 1> for Robot {
     const SPEC: &'static SystemSpec = &SPEC;
     const HYBRID: bool = true;
 
-    fn from_params(p: &[f64]) -> Self {
-        let (m1, m2, i1, i2, l, r, b, g) = (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7]);
-        let derived = Derived {
-            h1: (m1 + m2) * r * r + i1,
-            h2: m2 * l * l + i2,
-            m2_r_l: m2 * r * l,
-            m2_g_l: m2 * g * l,
-            floor: (r < l).then(|| acos(-r / l)),
-        };
-        Self { m1, m2, i1, i2, l, r, b, g, derived }
-    }
-
-    fn params(&self) -> Vec<f64> {
-        vec![self.m1, self.m2, self.i1, self.i2, self.l, self.r, self.b, self.g]
-    }
-
     fn to_internal(&self, x: &[f64]) -> [f64; 4] {
         [x[0], x[1], x[2], x[3]]
     }
 
     fn to_public(&self, y: &[f64; 4], _aux: &(), x: &mut [f64]) {
         x.copy_from_slice(y);
+    }
+
+    fn describe_mode(&self, mode: Posture) -> String {
+        match mode {
+            Posture::Free => "upright or swinging".into(),
+            Posture::Fallen { forward: true } => "fallen forward: lying on the floor".into(),
+            Posture::Fallen { forward: false } => "fallen backward: lying on the floor".into(),
+        }
     }
 
     fn mode_at(&self, y: &[f64; 4], u: &[f64; 1]) -> Posture {

@@ -4,8 +4,8 @@ use std::io::Write;
 
 use serde_json::{Map, Value, json};
 
-use super::Failure;
 use super::args::{Command, SimulateArgs, SimulateFormat, SystemsFormat, parse_list, parse_opt};
+use super::failure::Failure;
 use crate::dynamics::spec::fmt_num;
 use crate::dynamics::{Error, Linearization, LqrDesign, Setup, SystemKind};
 
@@ -41,8 +41,8 @@ pub fn dispatch(command: Command, out: &mut impl Write) -> Result<(), Failure> {
             let (lin, design) = setup.lqr()?;
             write_json(out, &Value::Object(lqr_json(&setup, &lin, &design)))
         }
-        Command::Snapshot(args) => crate::offscreen::cli::snapshot(&args),
-        Command::Record(args) => crate::offscreen::cli::record(&args),
+        Command::Snapshot(args) => super::render::snapshot(&args),
+        Command::Record(args) => super::render::record(&args),
     }
 }
 

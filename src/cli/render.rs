@@ -2,12 +2,13 @@
 
 use std::path::{Path, PathBuf};
 
-use super::{Frame, Gpu, Offscreen, app_for};
-use crate::app::Session;
-use crate::cli::Failure;
-use crate::cli::args::{ImageArgs, RecordArgs, RunArgs, SnapshotArgs, parse_opt};
-use crate::dynamics::spec::fmt_num;
+use super::args::{ImageArgs, RecordArgs, RunArgs, SnapshotArgs, parse_opt};
+use super::failure::Failure;
+use crate::dynamics::format::fmt_num;
+use crate::lab::{Lab, Session};
+use crate::offscreen::{Frame, Gpu, Offscreen};
 use crate::scenario::Scenario;
+use crate::ui::UiState;
 
 /// Frames per second of simulated time for the trail and propeller memory, as the app draws.
 const VISUAL_FPS: f64 = 60.0;
@@ -43,39 +44,41 @@ fn offscreen(w: u32, h: u32) -> Result<Offscreen, Failure> {
     Offscreen::new(gpu, w, h).map_err(bad)
 }
 
+/// The app as the page shows it, paused on a session, for `--ui` pictures.
+struct AppPicture {
+    ctx: egui::Context,
+    ui: UiState,
+}
+
+impl AppPicture {
+    fn new(backend: crate::render::Backend) -> Self {
+        let ctx = egui::Context::default();
+        crate::ui::install_fonts(&ctx);
+        // The page's look (egui follows the system theme there; light on a fresh browser).
+        ctx.set_theme(egui::Theme::Light);
+        Self { ctx, ui: UiState::new(backend, true) }
+    }
+}
+
 /// Renders the session's current state, with or without the app's panels.
 fn render(
     off: &mut Offscreen,
-    session: &mut Session,
+    session: &Session,
     ui: bool,
-    app: &mut Option<crate::app::LagrangeApp>,
+    picture: &mut Option<AppPicture>,
 ) -> Result<Frame, Failure> {
     if ui {
-        let app = match app {
-            Some(app) => {
-                app.install(session.clone());
-                app
-            }
-            None => app.insert(app_for(session.clone(), off.gpu.backend())),
-        };
-        return off.render_app(app).map_err(Failure::Runtime);
+        let backend = off.gpu.backend();
+        let AppPicture { ctx, ui } = picture.get_or_insert_with(|| AppPicture::new(backend));
+        let mut lab = Lab::showing(session.clone());
+        return off.render_ui(ctx, |egui_ui| ui.show(&mut lab, egui_ui)).map_err(Failure::Runtime);
     }
-    let x = session.sim.state();
-    let u = session.sim.input();
-    let scene = crate::scene::build_with(
-        session.setup.system,
-        &session.setup.params,
-        &x,
-        &u,
-        &mut session.visuals,
-        session.camera,
-    );
-    off.render_scene(&scene).map_err(Failure::Runtime)
+    off.render_scene(&session.scene()).map_err(Failure::Runtime)
 }
 
 fn check_halted(session: &Session) -> Result<(), Failure> {
-    match &session.halted {
-        Some(msg) => Err(Failure::Runtime(msg.clone())),
+    match session.halted() {
+        Some(msg) => Err(Failure::Runtime(msg.to_string())),
         None => Ok(()),
     }
 }
@@ -100,7 +103,7 @@ pub fn snapshot(args: &SnapshotArgs) -> Result<(), Failure> {
     session.run_to(t, VISUAL_FPS);
     check_halted(&session)?;
     let mut off = offscreen(w, h)?;
-    let frame = render(&mut off, &mut session, args.image.ui, &mut None)?;
+    let frame = render(&mut off, &session, args.image.ui, &mut None)?;
     write_png(&args.out, &frame)?;
     eprintln!("wrote {} ({w} x {h}, t = {} s, {})", args.out.display(), fmt_num(t), off.gpu.describe());
     Ok(())
@@ -188,12 +191,12 @@ pub fn record(args: &RecordArgs) -> Result<(), Failure> {
         )
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
-    let mut app = None;
+    let mut picture = None;
     let mut rendered = Vec::with_capacity(if matches!(out, Sink::Sequence(_)) { 0 } else { frames });
     for i in 0..frames {
         session.run_to(i as f64 / fps, VISUAL_FPS.max(fps));
         check_halted(&session)?;
-        let frame = render(&mut off, &mut session, args.image.ui, &mut app)?;
+        let frame = render(&mut off, &session, args.image.ui, &mut picture)?;
         match &out {
             Sink::Sequence(path) => write_png(&path(i), &frame)?,
             _ => rendered.push(frame),

@@ -1,0 +1,40 @@
+//! How a command fails: bad input (exit 2) or a failure while running (exit 1), with the one
+//! line the user sees. Settings are spelled as the flags that set them.
+
+use crate::dynamics::{Error, Field};
+
+/// Exit code for bad input.
+pub const EXIT_BAD_INPUT: u8 = 2;
+
+/// A failure of a command: bad input (exit 2) or a failure while running (exit 1).
+#[derive(Debug)]
+pub enum Failure {
+    BadInput(String),
+    Runtime(String),
+}
+
+/// A core error in the command line's words: a setting by the flag that sets it.
+pub fn message(e: &Error) -> String {
+    match e {
+        Error::Setting { field, requirement, value } => {
+            let flag = match field {
+                Field::Dt => "--dt".to_string(),
+                Field::Rtol => "--rtol".to_string(),
+                Field::Atol => "--atol".to_string(),
+                Field::UMax => "--u-max".to_string(),
+                other => other.to_string(),
+            };
+            format!("{flag} must be {requirement}, got {}", crate::dynamics::format::fmt_num(*value))
+        }
+        other => other.to_string(),
+    }
+}
+
+impl From<Error> for Failure {
+    fn from(e: Error) -> Self {
+        match e {
+            Error::Diverged { .. } => Self::Runtime(message(&e)),
+            other => Self::BadInput(message(&other)),
+        }
+    }
+}

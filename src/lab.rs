@@ -1,0 +1,215 @@
+//! The app's state: one session per system, which one is shown, whether time runs and how
+//! fast. Front ends read it and change it only through [`Action`]s ([`Lab::apply`]); it knows
+//! nothing of egui, the GPU or the platform, so the window, the page, offscreen rendering and
+//! the UI tests drive the same lab.
+
+mod action;
+mod session;
+
+pub use action::Action;
+pub use session::{HISTORY_SECONDS, LqrSummary, Sample, Session};
+
+use crate::dynamics::{ControlMode, Method, Setup, SystemKind};
+use crate::scenario::Scenario;
+
+/// Most simulated time one frame may advance at 1x [s]: a slow frame drops time rather than
+/// trying to catch up (no spiral of death).
+const MAX_SIM_TIME_PER_FRAME: f64 = 0.1;
+
+/// Speeds the lab runs at (simulated seconds per wall-clock second).
+pub const SPEED_RANGE: std::ops::RangeInclusive<f64> = 0.1..=4.0;
+
+/// What the page or the command line asks the app to start with.
+#[derive(Clone, Debug, Default)]
+pub struct StartOptions {
+    pub system: SystemKind,
+    pub control: ControlMode,
+    /// A scenario to load (overrides `system` and `control`).
+    pub scenario: Option<Scenario>,
+    /// Start paused.
+    pub paused: bool,
+}
+
+#[derive(Clone)]
+pub struct Lab {
+    /// One per system, in [`SystemKind::ALL`] order.
+    sessions: Vec<Session>,
+    current: SystemKind,
+    running: bool,
+    /// Simulated seconds per wall-clock second, in [`SPEED_RANGE`].
+    speed: f64,
+    /// Wall-clock time not yet simulated, at speed [s] (RK4 advances in whole steps).
+    accumulator: f64,
+}
+
+impl Lab {
+    /// The lab a start asks for, and a message if part of it could not be honoured (a
+    /// scenario that does not load).
+    pub fn new(options: StartOptions) -> (Self, Option<String>) {
+        let sessions: Vec<Session> = SystemKind::ALL
+            .iter()
+            .map(|&kind| {
+                // The declared defaults are valid by construction (tests check it).
+                Session::new(Setup::new(kind))
+                    .unwrap_or_else(|e| panic!("default setup of {} failed: {e}", kind.name()))
+            })
+            .collect();
+        let mut lab = Self {
+            sessions,
+            current: options.system,
+            running: !options.paused,
+            speed: 1.0,
+            accumulator: 0.0,
+        };
+        let mut problem = None;
+        if let Some(scenario) = options.scenario {
+            lab.current = scenario.setup.system;
+            if let Err(e) = lab.apply(Action::LoadScenario(Box::new(scenario))) {
+                problem = Some(format!("scenario not loaded: {e}"));
+            }
+        } else if options.control == ControlMode::Lqr {
+            let mut control = lab.session().setup().control.clone();
+            control.mode = ControlMode::Lqr;
+            let session = lab.session_mut();
+            session.set_control(control);
+            session.reset();
+        }
+        (lab, problem)
+    }
+
+    /// A paused lab showing `session` (offscreen pictures of the app).
+    pub fn showing(session: Session) -> Self {
+        let (mut lab, _) = Self::new(StartOptions { paused: true, ..StartOptions::default() });
+        lab.install(session);
+        lab
+    }
+
+    /// The session shown now.
+    pub fn session(&self) -> &Session {
+        &self.sessions[self.current.index()]
+    }
+
+    /// The session of a system.
+    pub fn session_of(&self, system: SystemKind) -> &Session {
+        &self.sessions[system.index()]
+    }
+
+    fn session_mut(&mut self) -> &mut Session {
+        &mut self.sessions[self.current.index()]
+    }
+
+    /// Whether simulated time runs.
+    pub fn running(&self) -> bool {
+        self.running
+    }
+
+    /// Simulated seconds per wall-clock second.
+    pub fn speed(&self) -> f64 {
+        self.speed
+    }
+
+    /// Replaces the session of its system and switches to it.
+    fn install(&mut self, session: Session) {
+        let system = session.system();
+        self.sessions[system.index()] = session;
+        self.select(system);
+    }
+
+    fn select(&mut self, system: SystemKind) {
+        self.current = system;
+        self.accumulator = 0.0;
+    }
+
+    /// Carries out one action. An edit the core rejects leaves everything as it was and says
+    /// why in the session ([`Session::error`]); a scenario that does not load is returned.
+    pub fn apply(&mut self, action: Action) -> Result<(), String> {
+        match action {
+            Action::Select(system) => self.select(system),
+            Action::TogglePlay => {
+                self.running = !self.running;
+                if self.running {
+                    self.session_mut().resume();
+                }
+            }
+            Action::Step => {
+                self.running = false;
+                self.session_mut().single_step();
+            }
+            Action::Reset => self.session_mut().reset(),
+            Action::SetSpeed(speed) => {
+                if !SPEED_RANGE.contains(&speed) {
+                    return Err(format!(
+                        "speed must be in [{}, {}], got {speed}",
+                        SPEED_RANGE.start(),
+                        SPEED_RANGE.end()
+                    ));
+                }
+                self.speed = speed;
+            }
+            Action::SetParams(params) => self.session_mut().set_params(params),
+            Action::SetInit(init) => self.session_mut().set_init(init),
+            Action::SetControl(control) => self.session_mut().set_control(control),
+            Action::SetIntegrator(integrator) => self.session_mut().set_integrator(integrator),
+            Action::SetFollow(follow) => self.session_mut().set_follow(follow),
+            Action::ResetCamera => self.session_mut().reset_camera(),
+            Action::Orbit { yaw, pitch } => self.session_mut().orbit(yaw, pitch),
+            Action::Zoom(factor) => self.session_mut().zoom(factor),
+            Action::LoadScenario(scenario) => self.install(Session::from_scenario(&scenario)?),
+        }
+        Ok(())
+    }
+
+    /// Steps the current simulation by the wall-clock time `frame_dt` [s] of one frame.
+    pub fn tick(&mut self, frame_dt: f64) {
+        if !self.running {
+            return;
+        }
+        // A long gap (hidden tab, debugger) is not simulated: the clamp drops it.
+        let wanted = frame_dt.clamp(0.0, MAX_SIM_TIME_PER_FRAME) * self.speed;
+        let integrator = self.session().sim().integrator();
+        match integrator.method {
+            Method::Rk4 => {
+                self.accumulator += wanted;
+                let steps = (self.accumulator / integrator.dt).floor();
+                if steps >= 1.0 {
+                    let span = steps * integrator.dt;
+                    self.accumulator -= span;
+                    self.session_mut().advance(span);
+                }
+            }
+            Method::Dopri5 => self.session_mut().advance(wanted),
+        }
+        if self.session().halted().is_some() {
+            self.running = false;
+        }
+    }
+
+    /// What the page's test hook reports of the lab (`window.lagrangeLab.state()`).
+    pub fn state_json(&self) -> serde_json::Value {
+        let s = self.session();
+        let spec = s.setup().spec();
+        let named = |names: &[crate::dynamics::Quantity], v: &[f64]| {
+            serde_json::Value::Object(
+                names.iter().zip(v).map(|(q, v)| (q.name.to_string(), serde_json::json!(v))).collect(),
+            )
+        };
+        let events: Vec<serde_json::Value> = s
+            .sim()
+            .events()
+            .iter()
+            .map(|e| serde_json::json!({"t": e.t, "kind": e.kind.as_str(), "detail": e.detail}))
+            .collect();
+        serde_json::json!({
+            "system": spec.name,
+            "t": s.sim().t(),
+            "x": named(spec.states, &s.sim().state()),
+            "u": named(spec.inputs, &s.sim().input()),
+            "control": s.setup().control.mode.as_str(),
+            "params": named(spec.parameters, &s.setup().params),
+            "running": self.running,
+            "halted": s.halted(),
+            "error": s.error(),
+            "events": events,
+        })
+    }
+}

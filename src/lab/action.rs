@@ -1,0 +1,38 @@
+//! What the front ends ask the lab to do. Panels, buttons and keyboard shortcuts all produce
+//! these (egui's demo app calls them commands), and [`crate::lab::Lab::apply`] carries them out:
+//! nothing else changes the lab's state.
+
+use crate::dynamics::{ControlConfig, Integrator, SystemKind};
+use crate::scenario::Scenario;
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum Action {
+    /// Switch to a system (its session keeps its state).
+    Select(SystemKind),
+    /// Play when paused, pause when playing.
+    TogglePlay,
+    /// Pause and take one integrator step.
+    Step,
+    /// Restart the current system from its initial state.
+    Reset,
+    /// Simulated seconds per wall-clock second, in [`crate::lab::SPEED_RANGE`].
+    SetSpeed(f64),
+    /// New parameter values (declaration order).
+    SetParams(Vec<f64>),
+    /// New initial-state overrides (`None`: the default); restarts from them.
+    SetInit(Vec<Option<f64>>),
+    /// A new control configuration, applied while the simulation runs.
+    SetControl(ControlConfig),
+    /// New integrator settings.
+    SetIntegrator(Integrator),
+    /// Whether the camera follows the moving subject.
+    SetFollow(bool),
+    /// Back to the system's default view.
+    ResetCamera,
+    /// Turn the camera by a drag [rad].
+    Orbit { yaw: f32, pitch: f32 },
+    /// Zoom by a factor (below 1 moves closer).
+    Zoom(f32),
+    /// Load a scenario into its system's session and switch to it.
+    LoadScenario(Box<Scenario>),
+}

@@ -1,0 +1,350 @@
+//! One system's run as the app shows it: the validated setup, the simulation built from it,
+//! the camera, the plotted history, the drawing memory and the event log. Its fields are
+//! private: the setup is always one the core accepted, and a halted run always says why.
+
+use std::collections::VecDeque;
+
+use crate::dynamics::{ControlConfig, ControlMode, EventKind, Integrator, Setup, Simulation, SystemKind};
+use crate::render::{OrbitCamera, Scene};
+use crate::scenario::Scenario;
+use crate::scene::{View, Visuals};
+
+/// How many seconds of simulated time the plots keep.
+pub const HISTORY_SECONDS: f64 = 10.0;
+/// Plot samples are at least this far apart in simulated time [s]: 500 points per line over the
+/// window, whatever the frame rate or speed (plot cost grows with points).
+const HISTORY_SPACING: f64 = HISTORY_SECONDS / 500.0;
+
+/// One sample of the plotted history.
+#[derive(Clone, Debug)]
+pub struct Sample {
+    pub t: f64,
+    pub x: Vec<f64>,
+    pub u: Vec<f64>,
+    pub energy: f64,
+    /// The second conserved quantity, where there is one (`p_phi`).
+    pub momentum: Option<f64>,
+}
+
+/// The LQR gain and poles shown in the UI.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LqrSummary {
+    pub k: Vec<Vec<f64>>,
+    pub poles: Vec<(f64, f64)>,
+    pub open_loop: Vec<(f64, f64)>,
+}
+
+#[derive(Clone)]
+pub struct Session {
+    /// The configuration the running simulation was built from (always valid).
+    setup: Setup,
+    sim: Box<dyn Simulation>,
+    camera: OrbitCamera,
+    /// Keep the moving subject in view.
+    follow: bool,
+    history: VecDeque<Sample>,
+    visuals: Visuals,
+    /// Energy at the last reset or change (for drift).
+    energy_reference: f64,
+    /// `p_phi` at the last reset or change.
+    momentum_reference: Option<f64>,
+    /// Why the last edit was rejected (shown inline; the previous value stays).
+    error: Option<String>,
+    /// Why the simulation stopped by itself (divergence).
+    halted: Option<String>,
+    lqr: Option<LqrSummary>,
+    /// Events already written to the log.
+    events_seen: usize,
+    log: Vec<String>,
+}
+
+impl Session {
+    pub fn new(setup: Setup) -> Result<Self, String> {
+        let sim = setup.build().map_err(|e| e.to_string())?;
+        let camera = crate::scene::default_camera(setup.system, &setup.params);
+        let mut session = Self {
+            setup,
+            sim,
+            camera,
+            follow: true,
+            history: VecDeque::new(),
+            visuals: Visuals::default(),
+            energy_reference: 0.0,
+            momentum_reference: None,
+            error: None,
+            halted: None,
+            lqr: None,
+            events_seen: 0,
+            log: Vec::new(),
+        };
+        session.after_change(true);
+        Ok(session)
+    }
+
+    /// A session for a scenario: its setup, and its camera if it gives one (then the camera
+    /// stays put instead of following).
+    pub fn from_scenario(scenario: &Scenario) -> Result<Self, String> {
+        let mut session = Self::new(scenario.setup.clone())?;
+        if let Some(cam) = scenario.camera {
+            session.camera = cam;
+            session.follow = false;
+        }
+        Ok(session)
+    }
+
+    pub fn system(&self) -> SystemKind {
+        self.setup.system
+    }
+
+    /// The setup the simulation was built from.
+    pub fn setup(&self) -> &Setup {
+        &self.setup
+    }
+
+    /// The running simulation.
+    pub fn sim(&self) -> &dyn Simulation {
+        self.sim.as_ref()
+    }
+
+    pub fn camera(&self) -> OrbitCamera {
+        self.camera
+    }
+
+    /// Whether the camera follows the moving subject.
+    pub fn follow(&self) -> bool {
+        self.follow
+    }
+
+    /// The plotted samples, oldest first (the last [`HISTORY_SECONDS`]).
+    pub fn history(&self) -> &VecDeque<Sample> {
+        &self.history
+    }
+
+    /// Energy at the last reset or change [J].
+    pub fn energy_reference(&self) -> f64 {
+        self.energy_reference
+    }
+
+    /// The second conserved quantity at the last reset or change.
+    pub fn momentum_reference(&self) -> Option<f64> {
+        self.momentum_reference
+    }
+
+    /// Why the last edit was rejected.
+    pub fn error(&self) -> Option<&str> {
+        self.error.as_deref()
+    }
+
+    /// Why the simulation stopped by itself.
+    pub fn halted(&self) -> Option<&str> {
+        self.halted.as_deref()
+    }
+
+    /// The LQR design in use (LQR mode only).
+    pub fn lqr(&self) -> Option<&LqrSummary> {
+        self.lqr.as_ref()
+    }
+
+    /// The event log, one line per event.
+    pub fn log(&self) -> &[String] {
+        &self.log
+    }
+
+    /// The 3D scene of this moment, seen from the session's camera.
+    pub fn scene(&self) -> Scene {
+        let x = self.sim.state();
+        let u = self.sim.input();
+        let bob = match self.setup.system {
+            SystemKind::Pendulum => crate::scene::bob_position(&self.setup.params, &x),
+            _ => glam::Vec3::ZERO,
+        };
+        let trail = self.visuals.trail(bob);
+        let view = View {
+            system: self.setup.system,
+            params: &self.setup.params,
+            state: &x,
+            input: &u,
+            trail: &trail,
+            propeller_angle: self.visuals.propeller_angle,
+        };
+        crate::scene::build(&view, self.camera)
+    }
+
+    /// The current setup as a scenario (with this camera).
+    pub fn scenario(&self) -> Scenario {
+        Scenario { setup: self.setup.clone(), camera: Some(self.camera), time: Default::default() }
+    }
+
+    /// Advances to simulated time `t` in frames of at most `1 / fps` seconds, as the app would
+    /// show it (the trail and the propeller are updated every frame).
+    pub fn run_to(&mut self, t: f64, fps: f64) {
+        while self.halted.is_none() && t - self.sim.t() > 1e-12 {
+            let span = (t - self.sim.t()).min(1.0 / fps);
+            self.advance(span);
+        }
+    }
+
+    /// Restarts from the setup's initial state.
+    pub fn reset(&mut self) {
+        match self.setup.build() {
+            Ok(sim) => {
+                self.sim = sim;
+                self.halted = None;
+                self.events_seen = 0;
+                self.log.clear();
+                self.history.clear();
+                self.visuals.clear();
+                self.after_change(true);
+            }
+            Err(e) => self.error = Some(e.to_string()),
+        }
+    }
+
+    fn after_change(&mut self, record: bool) {
+        self.energy_reference = self.sim.energy();
+        self.momentum_reference = self.sim.momentum().map(|(_, _, v)| v);
+        self.lqr = match self.setup.control.mode {
+            ControlMode::Lqr => self.setup.lqr().ok().map(|(lin, design)| LqrSummary {
+                k: (0..design.k.nrows()).map(|i| design.k.row(i).iter().copied().collect()).collect(),
+                poles: design.closed_loop.iter().map(|l| (l.re, l.im)).collect(),
+                open_loop: lin.analyze().eigenvalues.iter().map(|l| (l.re, l.im)).collect(),
+            }),
+            ControlMode::OpenLoop => None,
+        };
+        if record {
+            self.record(true);
+        }
+    }
+
+    /// Applies new parameter values; on error keeps the old ones and says why.
+    pub fn set_params(&mut self, params: Vec<f64>) {
+        match self.sim.set_params(&params, &self.setup.control) {
+            Ok(()) => {
+                self.setup.params = params;
+                self.error = None;
+                self.after_change(false);
+            }
+            Err(e) => self.error = Some(e.to_string()),
+        }
+    }
+
+    /// Applies a new controller configuration while the simulation runs.
+    pub fn set_control(&mut self, control: ControlConfig) {
+        match self.sim.set_control(&control) {
+            Ok(()) => {
+                self.setup.control = control;
+                self.error = None;
+                self.after_change(false);
+            }
+            Err(e) => self.error = Some(e.to_string()),
+        }
+    }
+
+    /// Sets the initial state and restarts from it.
+    pub fn set_init(&mut self, init: Vec<Option<f64>>) {
+        let mut candidate = self.setup.clone();
+        candidate.init = init;
+        match candidate.build() {
+            Ok(_) => {
+                self.setup = candidate;
+                self.error = None;
+                self.reset();
+            }
+            Err(e) => self.error = Some(e.to_string()),
+        }
+    }
+
+    pub fn set_integrator(&mut self, integrator: Integrator) {
+        match self.setup.set_integrator(integrator) {
+            Ok(()) => {
+                self.sim.set_integrator(integrator);
+                self.error = None;
+            }
+            Err(e) => self.error = Some(e.to_string()),
+        }
+    }
+
+    pub fn set_follow(&mut self, follow: bool) {
+        self.follow = follow;
+    }
+
+    /// Back to the system's default view.
+    pub fn reset_camera(&mut self) {
+        self.camera = crate::scene::default_camera(self.setup.system, &self.setup.params);
+    }
+
+    /// Turns the camera by a drag [rad].
+    pub fn orbit(&mut self, yaw: f32, pitch: f32) {
+        self.camera.orbit(yaw, pitch);
+    }
+
+    /// Zooms the camera by a factor (below 1 moves closer).
+    pub fn zoom(&mut self, factor: f32) {
+        self.camera.zoom(factor);
+    }
+
+    /// Advances by `span` seconds of simulated time; on divergence halts with the last good
+    /// state.
+    pub fn advance(&mut self, span: f64) {
+        if self.halted.is_some() || span <= 0.0 {
+            return;
+        }
+        let t_end = self.sim.t() + span;
+        if let Err(e) = self.sim.advance_to(t_end) {
+            self.halted = Some(e.to_string());
+        }
+        self.record(false);
+    }
+
+    /// One integrator step.
+    pub fn single_step(&mut self) {
+        if self.halted.is_none() {
+            if let Err(e) = self.sim.step() {
+                self.halted = Some(e.to_string());
+            }
+            self.record(true);
+        }
+    }
+
+    /// Lets a halted run go on from its last good state.
+    pub fn resume(&mut self) {
+        self.halted = None;
+    }
+
+    /// Updates the drawing memory and the camera, and adds a plot sample when one is due (or
+    /// `always`: after a reset or a single step, which the user wants to see).
+    fn record(&mut self, always: bool) {
+        let t = self.sim.t();
+        let x = self.sim.state();
+        let u = self.sim.input();
+        self.visuals.update(self.setup.system, &self.setup.params, &x, t);
+        if self.follow
+            && let Some(target) = crate::scene::follow_target(self.setup.system, &self.setup.params, &x)
+        {
+            self.camera.target = target;
+        }
+        let due = self.history.back().is_none_or(|last| t - last.t >= HISTORY_SPACING || t < last.t);
+        if always || due {
+            let momentum = self.sim.momentum().map(|(_, _, v)| v);
+            self.history.push_back(Sample { t, x, u, energy: self.sim.energy(), momentum });
+        }
+        while self.history.front().is_some_and(|s| t - s.t > HISTORY_SECONDS) {
+            self.history.pop_front();
+        }
+        let events = self.sim.events();
+        for e in &events[self.events_seen.min(events.len())..] {
+            self.log.push(format!("t = {:.4} s  {} ({})", e.t, event_text(e.kind), e.detail));
+        }
+        self.events_seen = events.len();
+    }
+}
+
+fn event_text(kind: EventKind) -> &'static str {
+    match kind {
+        EventKind::Stick => "rotor stuck",
+        EventKind::Breakaway => "rotor broke free",
+        EventKind::Liftoff => "lift-off",
+        EventKind::Touchdown => "touch-down",
+        EventKind::Fell => "fell",
+    }
+}

@@ -1,0 +1,303 @@
+//! One frame of the UI: steps the lab by the frame's time, lays out the panels, collects the
+//! actions they return (and the keyboard's, which are the same actions) and applies them.
+
+use egui::Ui;
+
+use super::style::ERROR_COLOR;
+use super::view::ViewState;
+use super::{controls, plots, widgets};
+use crate::dynamics::SystemKind;
+use crate::lab::{Action, Lab, SPEED_RANGE};
+use crate::render::Backend;
+
+/// The scenario window's text and why the last load failed.
+#[derive(Clone, Debug, Default)]
+struct ScenarioEditor {
+    text: String,
+    error: Option<String>,
+}
+
+/// What only the UI keeps between frames.
+pub struct UiState {
+    backend: Backend,
+    /// Whether a renderer is registered (false in UI tests without a GPU).
+    has_renderer: bool,
+    /// CPU time of the last frame's simulation and UI [ms].
+    frame_ms: f64,
+    show_frame_time: bool,
+    editor: Option<ScenarioEditor>,
+    view: ViewState,
+    /// A message over the 3D view (saves, links that could not be read), until dismissed.
+    notice: Option<String>,
+}
+
+/// Registers the 3D renderer with egui-wgpu (when there is a GPU) and says which backend draws.
+pub fn register_renderer(render_state: Option<&egui_wgpu::RenderState>) -> Backend {
+    match render_state {
+        Some(rs) => {
+            let renderer = crate::render::Renderer::new(&rs.device, Some(rs.target_format));
+            rs.renderer.write().callback_resources.insert(renderer);
+            Backend::from_wgpu(rs.adapter.get_info().backend)
+        }
+        None => Backend::None,
+    }
+}
+
+impl UiState {
+    /// `has_renderer`: whether the caller registered a [`crate::render::Renderer`] in the
+    /// egui-wgpu callback resources ([`register_renderer`]; UI tests do not).
+    pub fn new(backend: Backend, has_renderer: bool) -> Self {
+        Self {
+            backend,
+            has_renderer,
+            frame_ms: 0.0,
+            show_frame_time: false,
+            editor: None,
+            view: ViewState::default(),
+            notice: None,
+        }
+    }
+
+    /// The message shown over the 3D view, if any.
+    pub fn notice(&self) -> Option<&str> {
+        self.notice.as_deref()
+    }
+
+    /// Shows a message over the 3D view.
+    pub fn set_notice(&mut self, notice: Option<String>) {
+        self.notice = notice;
+    }
+
+    /// The text of the scenario window, while it is open.
+    pub fn scenario_text(&self) -> Option<&str> {
+        self.editor.as_ref().map(|e| e.text.as_str())
+    }
+
+    /// Why the scenario window's last load failed.
+    pub fn scenario_error(&self) -> Option<&str> {
+        self.editor.as_ref().and_then(|e| e.error.as_deref())
+    }
+
+    /// Where the 3D view was last drawn [points].
+    pub fn view_rect(&self) -> Option<egui::Rect> {
+        self.view.rect()
+    }
+
+    /// Draws one frame of the app and steps the lab by the frame's time.
+    pub fn show(&mut self, lab: &mut Lab, ui: &mut Ui) {
+        let started = web_time::Instant::now();
+        let frame_dt = ui.input(|i| f64::from(i.unstable_dt));
+        lab.tick(frame_dt);
+
+        let mut actions = Vec::new();
+        widgets::clear_rects(ui.ctx());
+        shortcuts(ui.ctx(), lab, &mut actions);
+        // Panels can leave a sliver uncovered at the edges; never show the raw framebuffer there.
+        ui.painter().rect_filled(ui.max_rect(), 0.0, ui.visuals().panel_fill);
+        egui::Panel::top("top").show(ui, |ui| self.top_bar(lab, ui, &mut actions));
+        egui::Panel::left("controls").resizable(true).default_size(340.0).show(ui, |ui| {
+            egui::ScrollArea::vertical()
+                .show(ui, |ui| controls::controls_ui(lab.session(), ui, &mut actions));
+        });
+        egui::Panel::bottom("plots")
+            .resizable(true)
+            .default_size(230.0)
+            .show(ui, |ui| plots::plots_ui(lab.session(), ui));
+        egui::CentralPanel::default().show(ui, |ui| {
+            self.view.show(lab.session(), self.has_renderer, ui, &mut actions);
+            self.notice_ui(ui);
+        });
+        if let Some(saved) = self.view.take_png(lab.session(), ui.ctx()) {
+            self.notice = Some(saved);
+        }
+        let load = self.scenario_window(ui.ctx());
+        for action in actions {
+            // Edits that the core rejects say why in the session; only speed can fail here.
+            if let Err(e) = lab.apply(action) {
+                self.notice = Some(e);
+            }
+        }
+        if let Some(scenario) = load {
+            let result = lab.apply(Action::LoadScenario(Box::new(scenario)));
+            match (result, self.editor.as_mut()) {
+                (Ok(()), _) => self.editor = None,
+                (Err(e), Some(editor)) => editor.error = Some(e),
+                (Err(e), None) => self.notice = Some(e),
+            }
+        }
+        self.frame_ms = started.elapsed().as_secs_f64() * 1e3;
+        if lab.running() {
+            ui.ctx().request_repaint();
+        }
+    }
+
+    /// The page's test hook: `window.lagrangeLab.state()`. `widgets` maps labels of sliders and
+    /// buttons to their `[x, y, width, height]` in CSS pixels (points).
+    pub fn state_json(&self, lab: &Lab, ctx: &egui::Context) -> String {
+        let mut value = lab.state_json();
+        let rects = widgets::rects(ctx);
+        let widgets: serde_json::Map<String, serde_json::Value> = rects
+            .0
+            .iter()
+            .map(|(label, r)| (label.clone(), serde_json::json!([r.min.x, r.min.y, r.width(), r.height()])))
+            .collect();
+        value["widgets"] = serde_json::Value::Object(widgets);
+        value["backend"] = serde_json::json!(self.backend.as_str());
+        value["frame_ms"] = serde_json::json!(self.frame_ms);
+        value["notice"] = serde_json::json!(self.notice);
+        value.to_string()
+    }
+
+    fn top_bar(&mut self, lab: &Lab, ui: &mut Ui, actions: &mut Vec<Action>) {
+        ui.horizontal_wrapped(|ui| {
+            ui.heading("lagrange-lab");
+            ui.separator();
+            for (i, kind) in SystemKind::ALL.into_iter().enumerate() {
+                let name = kind.name();
+                let mut label = String::with_capacity(name.len());
+                label.extend(name.chars().next().map(|c| c.to_ascii_uppercase()));
+                label.push_str(&name[1..]);
+                let response = ui
+                    .selectable_label(lab.session().system() == kind, &label)
+                    .on_hover_text(format!("{} ({})", kind.spec().description, i + 1));
+                widgets::track(ui, &label, &response);
+                if response.clicked() {
+                    actions.push(Action::Select(kind));
+                }
+            }
+            ui.separator();
+            let play = if lab.running() { "Pause" } else { "Play" };
+            if widgets::button(ui, play).on_hover_text("Space").clicked() {
+                actions.push(Action::TogglePlay);
+            }
+            if widgets::button(ui, "Step").on_hover_text("one integrator step (.)").clicked() {
+                actions.push(Action::Step);
+            }
+            if widgets::button(ui, "Reset").on_hover_text("back to the initial state (R)").clicked() {
+                actions.push(Action::Reset);
+            }
+            let mut speed = lab.speed();
+            let response = ui.add(
+                egui::Slider::new(&mut speed, SPEED_RANGE)
+                    .logarithmic(true)
+                    .text("speed")
+                    .custom_formatter(|v, _| format!("{v:.2}x")),
+            );
+            if response.changed() {
+                actions.push(Action::SetSpeed(speed));
+            }
+            ui.separator();
+            if widgets::button(ui, "Save PNG").on_hover_text("download the 3D view").clicked() {
+                self.view.request_png(ui.ctx());
+            }
+            if widgets::button(ui, "Scenario…")
+                .on_hover_text("copy this setup as a scenario file, or load one")
+                .clicked()
+            {
+                self.editor = Some(ScenarioEditor { text: lab.session().scenario().to_toml(), error: None });
+            }
+            ui.separator();
+            ui.label(format!("t = {:.2} s", lab.session().sim().t()));
+            ui.checkbox(&mut self.show_frame_time, "frame time");
+            if self.show_frame_time {
+                ui.label(format!("{:.2} ms/frame · {}", self.frame_ms, self.backend.as_str()));
+            }
+        });
+    }
+
+    /// A message over the view, not in a panel: it must not move the layout (nor get into the
+    /// PNG).
+    fn notice_ui(&mut self, ui: &Ui) {
+        let (Some(rect), Some(text)) = (self.view.rect(), self.notice.clone()) else { return };
+        if self.view.shot_pending() {
+            return;
+        }
+        egui::Area::new(egui::Id::unique("lagrange-lab notice"))
+            .fixed_pos(rect.left_top() + egui::vec2(8.0, 8.0))
+            .order(egui::Order::Foreground)
+            .show(ui.ctx(), |ui| {
+                egui::Frame::popup(ui.style()).show(ui, |ui| {
+                    ui.horizontal(|ui| {
+                        ui.label(egui::RichText::new(text).italics());
+                        if widgets::button(ui, "Dismiss").clicked() {
+                            self.notice = None;
+                        }
+                    });
+                });
+            });
+    }
+
+    /// The scenario window; returns a scenario to load when Load was pressed on valid text.
+    fn scenario_window(&mut self, ctx: &egui::Context) -> Option<crate::scenario::Scenario> {
+        let editor = self.editor.as_mut()?;
+        let mut open = true;
+        let mut load = false;
+        let mut copied = None;
+        egui::Window::new("Scenario").open(&mut open).default_width(420.0).show(ctx, |ui| {
+            ui.label("The current setup as a scenario file (TOML). Edit or paste one, then Load.");
+            ui.horizontal(|ui| {
+                if ui.button("Copy").clicked() {
+                    ui.ctx().copy_text(editor.text.clone());
+                    copied = Some("scenario copied to the clipboard".to_string());
+                }
+                if ui.button("Copy link").on_hover_text("a URL that opens this setup").clicked() {
+                    let link = crate::platform::scenario_link(&editor.text);
+                    copied = Some(format!("link copied to the clipboard ({} characters)", link.len()));
+                    ui.ctx().copy_text(link);
+                }
+                load = ui.button("Load").clicked();
+            });
+            if let Some(e) = &editor.error {
+                ui.colored_label(ERROR_COLOR, e);
+            }
+            egui::ScrollArea::vertical().max_height(400.0).show(ui, |ui| {
+                ui.add(
+                    egui::TextEdit::multiline(&mut editor.text).code_editor().desired_width(f32::INFINITY),
+                );
+            });
+        });
+        let scenario = if load {
+            match crate::scenario::Scenario::from_toml(&editor.text) {
+                Ok(s) => Some(s),
+                Err(e) => {
+                    editor.error = Some(e.to_string());
+                    None
+                }
+            }
+        } else {
+            None
+        };
+        if copied.is_some() {
+            self.notice = copied;
+        }
+        if !open {
+            self.editor = None;
+        }
+        scenario
+    }
+}
+
+/// Space plays and pauses, `.` steps once, `R` resets, `1`–`4` pick the system. Not while a
+/// widget has the keyboard (typing in the scenario editor or a slider's value box, or a focused
+/// button, which Space would also press).
+fn shortcuts(ctx: &egui::Context, _lab: &Lab, actions: &mut Vec<Action>) {
+    use egui::{Key, Modifiers};
+    if ctx.egui_wants_keyboard_input() {
+        return;
+    }
+    let digits = [Key::Num1, Key::Num2, Key::Num3, Key::Num4];
+    ctx.input_mut(|i| {
+        if i.consume_key(Modifiers::NONE, Key::Space) {
+            actions.push(Action::TogglePlay);
+        }
+        if i.consume_key(Modifiers::NONE, Key::Period) {
+            actions.push(Action::Step);
+        }
+        if i.consume_key(Modifiers::NONE, Key::R) {
+            actions.push(Action::Reset);
+        }
+        if let Some(kind) = digits.iter().position(|&k| i.consume_key(Modifiers::NONE, k)) {
+            actions.push(Action::Select(SystemKind::ALL[kind]));
+        }
+    });
+}
