@@ -14,16 +14,13 @@ fn main() -> std::process::ExitCode {
 #[cfg(not(target_arch = "wasm32"))]
 mod window {
     use lagrange_lab::lab::{Lab, StartOptions};
-    use lagrange_lab::ui::UiState;
+    use lagrange_lab::ui::{App, UiState};
 
-    struct Window {
-        lab: Lab,
-        ui: UiState,
-    }
+    struct Window(App);
 
     impl eframe::App for Window {
         fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
-            self.ui.show(&mut self.lab, ui);
+            self.0.show(ui);
         }
     }
 
@@ -44,7 +41,7 @@ mod window {
                 let backend = lagrange_lab::ui::register_renderer(cc.wgpu_render_state.as_ref());
                 let (lab, _) = Lab::new(StartOptions::default());
                 let ui = UiState::new(backend, cc.wgpu_render_state.is_some());
-                Ok(Box::new(Window { lab, ui }))
+                Ok(Box::new(Window(App::new(lab, ui))))
             }),
         );
         match result {

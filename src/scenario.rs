@@ -183,6 +183,21 @@ impl Scenario {
 // ---- Reading: serde gives the structure (unknown keys and wrong types are its errors), then
 // one validation pass sends every value through the core's own checks.
 
+/// A visitor's methods for a number as TOML writes it (integer or float), mapped by `$wrap`.
+macro_rules! visit_numbers {
+    ($wrap:expr) => {
+        fn visit_f64<E>(self, v: f64) -> std::result::Result<Self::Value, E> {
+            Ok($wrap(v))
+        }
+        fn visit_i64<E>(self, v: i64) -> std::result::Result<Self::Value, E> {
+            Ok($wrap(v as f64))
+        }
+        fn visit_u64<E>(self, v: u64) -> std::result::Result<Self::Value, E> {
+            Ok($wrap(v as f64))
+        }
+    };
+}
+
 /// A number as TOML writes it (integer or float).
 #[derive(Clone, Copy, Debug)]
 struct Number(f64);
@@ -195,15 +210,7 @@ impl<'de> Deserialize<'de> for Number {
             fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
                 f.write_str("a number")
             }
-            fn visit_f64<E>(self, v: f64) -> std::result::Result<Number, E> {
-                Ok(Number(v))
-            }
-            fn visit_i64<E>(self, v: i64) -> std::result::Result<Number, E> {
-                Ok(Number(v as f64))
-            }
-            fn visit_u64<E>(self, v: u64) -> std::result::Result<Number, E> {
-                Ok(Number(v as f64))
-            }
+            visit_numbers!(Number);
         }
         d.deserialize_any(Visit)
     }
@@ -273,15 +280,7 @@ impl<'de> Deserialize<'de> for InputFile {
             fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
                 f.write_str("a number, or a table with waveform, offset, amplitude, frequency, delay")
             }
-            fn visit_f64<E>(self, v: f64) -> std::result::Result<InputFile, E> {
-                Ok(InputFile::Constant(v))
-            }
-            fn visit_i64<E>(self, v: i64) -> std::result::Result<InputFile, E> {
-                Ok(InputFile::Constant(v as f64))
-            }
-            fn visit_u64<E>(self, v: u64) -> std::result::Result<InputFile, E> {
-                Ok(InputFile::Constant(v as f64))
-            }
+            visit_numbers!(InputFile::Constant);
             fn visit_map<A: MapAccess<'de>>(self, map: A) -> std::result::Result<InputFile, A::Error> {
                 SignalFile::deserialize(serde::de::value::MapAccessDeserializer::new(map))
                     .map(InputFile::Signal)

@@ -6,18 +6,15 @@ use wasm_bindgen::prelude::*;
 
 use crate::dynamics::{ControlMode, SystemKind};
 use crate::lab::{Lab, StartOptions};
-use crate::ui::UiState;
+use crate::ui::{App, UiState};
 
-/// The app in the page: the lab and the UI that draws it.
-struct Page {
-    lab: Lab,
-    ui: UiState,
-}
+/// The app in the page, with the test hook's state published after each frame.
+struct Page(App);
 
 impl eframe::App for Page {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
-        self.ui.show(&mut self.lab, ui);
-        crate::platform::publish_state(ui.ctx(), || self.ui.state_json(&self.lab, ui.ctx()));
+        self.0.show(ui);
+        crate::platform::publish_state(ui.ctx(), || self.0.state_json(ui.ctx()));
     }
 }
 
@@ -111,7 +108,7 @@ pub async fn start(canvas_id: String) -> Result<(), JsValue> {
                 if !notices.is_empty() {
                     ui.set_notice(Some(notices.join("; ")));
                 }
-                Ok(Box::new(Page { lab, ui }))
+                Ok(Box::new(Page(App::new(lab, ui))))
             }),
         )
         .await;

@@ -9,13 +9,7 @@ use egui_kittest::kittest::Queryable as _;
 use lagrange_lab::dynamics::{ControlMode, SystemKind};
 use lagrange_lab::lab::{Action, Lab, StartOptions};
 use lagrange_lab::render::Backend;
-use lagrange_lab::ui::UiState;
-
-/// The app as the window and the page run it: the lab and the UI that draws it.
-struct App {
-    lab: Lab,
-    ui: UiState,
-}
+use lagrange_lab::ui::{App, UiState};
 
 /// The slider with this label (its text is a separate node with the same name).
 fn slider<'t>(h: &'t Harness<'static, App>, label: &'t str) -> egui_kittest::Node<'t> {
@@ -24,10 +18,8 @@ fn slider<'t>(h: &'t Harness<'static, App>, label: &'t str) -> egui_kittest::Nod
 
 fn harness(system: SystemKind) -> Harness<'static, App> {
     let (lab, _) = Lab::new(StartOptions { system, paused: true, ..StartOptions::default() });
-    let app = App { lab, ui: UiState::new(Backend::None, false) };
-    let mut h = Harness::builder()
-        .with_size(egui::vec2(1280.0, 800.0))
-        .build_ui_state(|ui, app: &mut App| app.ui.show(&mut app.lab, ui), app);
+    let app = App::new(lab, UiState::new(Backend::None, false));
+    let mut h = Harness::builder().with_size(egui::vec2(1280.0, 800.0)).build_ui_state(App::show, app);
     h.run_steps(2);
     h
 }

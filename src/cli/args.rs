@@ -114,7 +114,7 @@ pub struct RunArgs {
     #[arg(long, value_name = "NAME=VALUE", allow_hyphen_values = true)]
     pub input: Vec<String>,
     /// Open loop (the inputs' signals) or LQR about the setpoint's equilibrium.
-    #[arg(long, value_name = "MODE", value_parser = choice::<ControlMode>(ControlMode::ALL.map(ControlMode::as_str)))]
+    #[arg(long, value_name = "MODE", value_parser = choice::<ControlMode>(ControlMode::ALL.iter().map(|m| m.as_str())))]
     pub control: Option<ControlMode>,
     /// Diagonal state weights for LQR, in state order.
     #[arg(long, value_name = "W,W,...", allow_hyphen_values = true)]
@@ -126,7 +126,7 @@ pub struct RunArgs {
     #[arg(long = "u-max", value_name = "VALUE", allow_hyphen_values = true)]
     pub u_max: Option<String>,
     /// Fixed-step RK4 or adaptive Dormand–Prince 5(4).
-    #[arg(long, value_name = "METHOD", value_parser = choice::<Method>(Method::ALL.map(Method::as_str)))]
+    #[arg(long, value_name = "METHOD", value_parser = choice::<Method>(Method::ALL.iter().map(|m| m.as_str())))]
     pub integrator: Option<Method>,
     /// RK4 step [s].
     #[arg(long, value_name = "S", allow_hyphen_values = true)]

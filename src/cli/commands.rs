@@ -6,13 +6,13 @@ use serde_json::{Map, Value, json};
 
 use super::args::{Command, SimulateArgs, SimulateFormat, SystemsFormat, parse_list, parse_opt};
 use super::failure::Failure;
-use crate::dynamics::spec::fmt_num;
-use crate::dynamics::{Error, Linearization, LqrDesign, Setup, SystemKind};
+use crate::dynamics::format::{fmt_num, fmt_short};
+use crate::dynamics::{Error, Linearization, LqrDesign, Quantity, Setup, SystemKind};
 
 pub fn dispatch(command: Command, out: &mut impl Write) -> Result<(), Failure> {
     let write_json = |out: &mut dyn Write, v: &Value| -> Result<(), Failure> {
         let text = serde_json::to_string_pretty(v).map_err(|e| Failure::Runtime(e.to_string()))?;
-        writeln!(out, "{text}").map_err(|e| Failure::Runtime(e.to_string()))
+        writeln!(out, "{text}").map_err(io)
     };
     match command {
         Command::Systems { format } => systems(format, out),
@@ -47,69 +47,94 @@ pub fn dispatch(command: Command, out: &mut impl Write) -> Result<(), Failure> {
 }
 
 fn io(e: std::io::Error) -> Failure {
-    Failure::Runtime(e.to_string())
+    if e.kind() == std::io::ErrorKind::BrokenPipe { Failure::Closed } else { Failure::Runtime(e.to_string()) }
+}
+
+/// What `systems` shows of one quantity.
+#[derive(Clone, Copy)]
+struct Columns {
+    /// The default value (the states' depends on the parameters).
+    default: Option<f64>,
+    range: bool,
+}
+
+fn quantity_json(q: &Quantity, columns: Columns, description: bool) -> Value {
+    let mut m = Map::new();
+    m.insert("name".into(), json!(q.name));
+    m.insert("unit".into(), json!(q.unit));
+    if let Some(d) = columns.default {
+        m.insert("default".into(), json!(d));
+    }
+    if columns.range {
+        m.insert("min".into(), json!(q.range.min));
+        m.insert("max".into(), json!(q.range.max));
+    }
+    if description {
+        m.insert("description".into(), json!(q.description));
+    }
+    Value::Object(m)
+}
+
+fn quantity_text(q: &Quantity, columns: Columns) -> String {
+    let default = columns.default.map(|d| format!("default {:<10} ", fmt_short(d, 6))).unwrap_or_default();
+    let range = if columns.range { format!("{:<18} ", q.range.to_string()) } else { String::new() };
+    format!("    {:<12} {:<10} {default}{range}{}", q.name, q.unit, q.description)
 }
 
 fn systems(format: SystemsFormat, out: &mut impl Write) -> Result<(), Failure> {
-    match format {
-        SystemsFormat::Json => {
-            let list: Vec<_> = SystemKind::ALL.iter().map(|k| k.spec_json()).collect();
-            let text = serde_json::to_string_pretty(&list).map_err(|e| Failure::Runtime(e.to_string()))?;
-            writeln!(out, "{text}").map_err(io)
-        }
-        SystemsFormat::Text => {
-            for kind in SystemKind::ALL {
-                let spec = kind.spec();
-                let x0 = kind.default_state(&spec.default_params());
+    let mut list = Vec::new();
+    for kind in SystemKind::ALL {
+        let spec = kind.spec();
+        let x0 = kind.default_state(&spec.default_params());
+        let declared = |q: &Quantity| Columns { default: Some(q.default), range: true };
+        let groups: [(&str, Vec<(&Quantity, Columns)>, bool); 4] = [
+            (
+                "states",
+                spec.states
+                    .iter()
+                    .zip(&x0)
+                    .map(|(q, &d)| (q, Columns { default: Some(d), range: false }))
+                    .collect(),
+                false,
+            ),
+            (
+                "inputs",
+                spec.inputs.iter().map(|q| (q, Columns { default: None, range: true })).collect(),
+                false,
+            ),
+            ("parameters", spec.parameters.iter().map(|q| (q, declared(q))).collect(), true),
+            ("setpoints", spec.setpoints.iter().map(|q| (q, declared(q))).collect(), true),
+        ];
+        match format {
+            SystemsFormat::Json => {
+                let mut m = Map::new();
+                m.insert("name".into(), json!(spec.name));
+                m.insert("description".into(), json!(spec.description));
+                for (name, quantities, description) in &groups {
+                    let items = quantities.iter().map(|(q, c)| quantity_json(q, *c, *description));
+                    m.insert((*name).into(), Value::Array(items.collect()));
+                }
+                list.push(Value::Object(m));
+            }
+            SystemsFormat::Text => {
                 writeln!(out, "{} — {}", spec.name, spec.description).map_err(io)?;
-                writeln!(out, "  states:").map_err(io)?;
-                for (q, d) in spec.states.iter().zip(&x0) {
-                    writeln!(
-                        out,
-                        "    {:<12} {:<8} default {:<12} {}",
-                        q.name,
-                        q.unit,
-                        fmt_num(*d),
-                        q.description
-                    )
-                    .map_err(io)?;
-                }
-                if !spec.inputs.is_empty() {
-                    writeln!(out, "  inputs:").map_err(io)?;
-                    for q in spec.inputs {
-                        writeln!(
-                            out,
-                            "    {:<12} {:<8} {:<22} {}",
-                            q.name,
-                            q.unit,
-                            q.range.to_string(),
-                            q.description
-                        )
-                        .map_err(io)?;
+                for (name, quantities, _) in &groups {
+                    if !quantities.is_empty() {
+                        writeln!(out, "  {name}:").map_err(io)?;
                     }
-                }
-                writeln!(out, "  parameters:").map_err(io)?;
-                for q in spec.parameters {
-                    writeln!(
-                        out,
-                        "    {:<12} {:<10} default {:<10} {:<16} {}",
-                        q.name,
-                        q.unit,
-                        fmt_num(q.default),
-                        q.range.to_string(),
-                        q.description
-                    )
-                    .map_err(io)?;
-                }
-                if !spec.setpoints.is_empty() {
-                    let names: Vec<_> = spec.setpoints.iter().map(|q| q.name).collect();
-                    writeln!(out, "  setpoints: {}", names.join(", ")).map_err(io)?;
+                    for (q, c) in quantities {
+                        writeln!(out, "{}", quantity_text(q, *c)).map_err(io)?;
+                    }
                 }
                 writeln!(out).map_err(io)?;
             }
-            Ok(())
         }
     }
+    if format == SystemsFormat::Json {
+        let text = serde_json::to_string_pretty(&list).map_err(|e| Failure::Runtime(e.to_string()))?;
+        writeln!(out, "{text}").map_err(io)?;
+    }
+    Ok(())
 }
 
 fn named(names: impl Iterator<Item = &'static str>, values: &[f64]) -> Value {

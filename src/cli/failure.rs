@@ -11,6 +11,8 @@ pub const EXIT_BAD_INPUT: u8 = 2;
 pub enum Failure {
     BadInput(String),
     Runtime(String),
+    /// Whoever read the output went away (`| head`): nothing more to say.
+    Closed,
 }
 
 /// A core error in the command line's words: a setting by the flag that sets it.

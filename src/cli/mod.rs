@@ -59,5 +59,6 @@ pub fn run(command: Command) -> ExitCode {
             eprintln!("error: {msg}");
             ExitCode::FAILURE
         }
+        Err(Failure::Closed) => ExitCode::SUCCESS,
     }
 }

@@ -8,7 +8,7 @@ use crate::dynamics::format::fmt_num;
 use crate::lab::{Lab, Session};
 use crate::offscreen::{Frame, Gpu, Offscreen};
 use crate::scenario::Scenario;
-use crate::ui::UiState;
+use crate::ui::{App, UiState};
 
 /// Frames per second of simulated time for the trail and propeller memory, as the app draws.
 const VISUAL_FPS: f64 = 60.0;
@@ -47,16 +47,16 @@ fn offscreen(w: u32, h: u32) -> Result<Offscreen, Failure> {
 /// The app as the page shows it, paused on a session, for `--ui` pictures.
 struct AppPicture {
     ctx: egui::Context,
-    ui: UiState,
+    app: App,
 }
 
 impl AppPicture {
-    fn new(backend: crate::render::Backend) -> Self {
+    fn new(backend: crate::render::Backend, session: &Session) -> Self {
         let ctx = egui::Context::default();
         crate::ui::install_fonts(&ctx);
         // The page's look (egui follows the system theme there; light on a fresh browser).
         ctx.set_theme(egui::Theme::Light);
-        Self { ctx, ui: UiState::new(backend, true) }
+        Self { ctx, app: App::new(Lab::showing(session.clone()), UiState::new(backend, true)) }
     }
 }
 
@@ -69,9 +69,9 @@ fn render(
 ) -> Result<Frame, Failure> {
     if ui {
         let backend = off.gpu.backend();
-        let AppPicture { ctx, ui } = picture.get_or_insert_with(|| AppPicture::new(backend));
-        let mut lab = Lab::showing(session.clone());
-        return off.render_ui(ctx, |egui_ui| ui.show(&mut lab, egui_ui)).map_err(Failure::Runtime);
+        let AppPicture { ctx, app } = picture.get_or_insert_with(|| AppPicture::new(backend, session));
+        app.lab = Lab::showing(session.clone());
+        return off.render_ui(ctx, |ui| app.show(ui)).map_err(Failure::Runtime);
     }
     off.render_scene(&session.scene()).map_err(Failure::Runtime)
 }

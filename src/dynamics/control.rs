@@ -1,52 +1,24 @@
 //! Controllers: values that map `(t, x)` to the input, swappable while a simulation runs.
 
 use std::f64::consts::TAU;
-use std::fmt;
-use std::str::FromStr;
 
 use libm::sin;
 
-use super::error::{Error, Field, Result, parse_choice};
+use super::error::{Error, Field, Result, spelled_enum};
 use super::spec::SystemSpec;
 
-/// The shape of an open-loop input signal.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum Waveform {
-    /// `offset`.
-    #[default]
-    Constant,
-    /// `offset` before `delay`, `offset + amplitude` from then on.
-    Step,
-    /// `offset + amplitude sin(2 pi frequency t)`.
-    Sine,
-    /// `offset ± amplitude`, starting high, switching every half period.
-    Square,
-}
-
-impl Waveform {
-    pub const ALL: [Self; 4] = [Self::Constant, Self::Step, Self::Sine, Self::Square];
-
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Self::Constant => "constant",
-            Self::Step => "step",
-            Self::Sine => "sine",
-            Self::Square => "square",
-        }
-    }
-}
-
-impl fmt::Display for Waveform {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
-
-impl FromStr for Waveform {
-    type Err = Error;
-
-    fn from_str(s: &str) -> Result<Self> {
-        parse_choice("waveform", s, &Self::ALL.map(|w| (w, w.as_str())))
+spelled_enum! {
+    /// The shape of an open-loop input signal.
+    pub enum Waveform ("waveform") {
+        /// `offset`.
+        #[default]
+        Constant = "constant",
+        /// `offset` before `delay`, `offset + amplitude` from then on.
+        Step = "step",
+        /// `offset + amplitude sin(2 pi frequency t)`.
+        Sine = "sine",
+        /// `offset ± amplitude`, starting high, switching every half period.
+        Square = "square",
     }
 }
 

@@ -2,50 +2,27 @@
 //! [`Controller`] for a model: open-loop signals as they are, LQR designed on the linearization
 //! at the setpoint's equilibrium.
 
-use std::fmt;
-use std::str::FromStr;
-
 use super::control::{Controller, Feedback, Law, Signal, check_u_max};
-use super::error::{Error, Result, parse_choice};
+use super::error::{Error, Result, spelled_enum};
 use super::linearize::Linearization;
 use super::lqr::{LqrDesign, lqr};
 use super::model::Model;
 use super::spec::{QuantityKind, SystemSpec, check_values, check_weights};
 
-/// Open loop or LQR.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum ControlMode {
-    #[default]
-    OpenLoop,
-    Lqr,
+spelled_enum! {
+    /// Open loop or LQR.
+    pub enum ControlMode ("control mode") {
+        /// The inputs follow their signals.
+        #[default]
+        OpenLoop = "open-loop",
+        /// `u = u_eq - K (x - x_ref)` about the setpoint's equilibrium.
+        Lqr = "lqr",
+    }
 }
 
 impl ControlMode {
-    pub const ALL: [Self; 2] = [Self::OpenLoop, Self::Lqr];
-
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Self::OpenLoop => "open-loop",
-            Self::Lqr => "lqr",
-        }
-    }
-
     pub fn from_name(name: &str) -> Result<Self> {
         name.parse()
-    }
-}
-
-impl fmt::Display for ControlMode {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
-
-impl FromStr for ControlMode {
-    type Err = Error;
-
-    fn from_str(s: &str) -> Result<Self> {
-        parse_choice("control mode", s, &Self::ALL.map(|m| (m, m.as_str())))
     }
 }
 

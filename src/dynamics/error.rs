@@ -171,3 +171,59 @@ pub fn parse_choice<T: Copy>(what: &str, text: &str, choices: &[(T, &str)]) -> R
         Error::Malformed { what: what.to_string(), text: text.to_string(), expected: alternatives(&names) }
     })
 }
+
+/// Declares an enum whose values have one spelling each: `ALL`, `as_str`, and the one
+/// `Display` and `FromStr` that the CLI, scenario files, links and the UI share.
+///
+/// ```ignore
+/// spelled_enum! {
+///     /// Which integrator steps the simulation.
+///     pub enum Method ("integrator") {
+///         /// Fixed-step RK4.
+///         #[default]
+///         Rk4 = "rk4",
+///         Dopri5 = "dopri5",
+///     }
+/// }
+/// ```
+macro_rules! spelled_enum {
+    (
+        $(#[$meta:meta])*
+        pub enum $name:ident ($what:literal) {
+            $( $(#[$vmeta:meta])* $variant:ident = $text:literal ),* $(,)?
+        }
+    ) => {
+        $(#[$meta])*
+        #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+        pub enum $name {
+            $( $(#[$vmeta])* $variant, )*
+        }
+
+        impl $name {
+            /// Every value, in declaration order.
+            pub const ALL: &'static [Self] = &[$( Self::$variant ),*];
+
+            /// The one spelling of this value.
+            pub fn as_str(self) -> &'static str {
+                match self {
+                    $( Self::$variant => $text, )*
+                }
+            }
+        }
+
+        impl std::fmt::Display for $name {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str(self.as_str())
+            }
+        }
+
+        impl std::str::FromStr for $name {
+            type Err = $crate::dynamics::error::Error;
+
+            fn from_str(s: &str) -> $crate::dynamics::error::Result<Self> {
+                $crate::dynamics::error::parse_choice($what, s, &[$( (Self::$variant, $text) ),*])
+            }
+        }
+    };
+}
+pub(crate) use spelled_enum;

@@ -3,45 +3,18 @@
 //!
 //! The input is evaluated at every stage, so feedback acts continuously, as the design assumed.
 
-use std::fmt;
-use std::str::FromStr;
-
 use super::control::Controller;
-use super::error::{Error, Field, Result, parse_choice};
+use super::error::{Error, Field, Result, spelled_enum};
 use super::model::Model;
 
-/// Which integrator steps the simulation.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum Method {
-    /// Classic fixed-step fourth-order Runge–Kutta.
-    #[default]
-    Rk4,
-    /// Adaptive Dormand–Prince 5(4).
-    Dopri5,
-}
-
-impl Method {
-    pub const ALL: [Self; 2] = [Self::Rk4, Self::Dopri5];
-
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Self::Rk4 => "rk4",
-            Self::Dopri5 => "dopri5",
-        }
-    }
-}
-
-impl fmt::Display for Method {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
-
-impl FromStr for Method {
-    type Err = Error;
-
-    fn from_str(s: &str) -> Result<Self> {
-        parse_choice("integrator", s, &Self::ALL.map(|m| (m, m.as_str())))
+spelled_enum! {
+    /// Which integrator steps the simulation.
+    pub enum Method ("integrator") {
+        /// Classic fixed-step fourth-order Runge–Kutta.
+        #[default]
+        Rk4 = "rk4",
+        /// Adaptive Dormand–Prince 5(4).
+        Dopri5 = "dopri5",
     }
 }
 
@@ -97,20 +70,6 @@ fn add_scaled<const N: usize>(y: &[f64; N], h: f64, k: &[f64; N]) -> [f64; N] {
     out
 }
 
-/// `y + h * sum_j c_j k_j`
-#[inline(always)]
-fn combine<const N: usize, const K: usize>(y: &[f64; N], h: f64, terms: [(f64, &[f64; N]); K]) -> [f64; N] {
-    let mut out = *y;
-    for i in 0..N {
-        let mut acc = 0.0;
-        for (c, k) in &terms {
-            acc += c * k[i];
-        }
-        out[i] += h * acc;
-    }
-    out
-}
-
 /// The derivative with the controller closed around it.
 #[inline(always)]
 fn f<S: Model<N, M>, const N: usize, const M: usize>(
@@ -138,7 +97,45 @@ pub fn rk4_step<S: Model<N, M>, const N: usize, const M: usize>(
     let k2 = f(model, mode, ctrl, t + half, &add_scaled(y, half, &k1));
     let k3 = f(model, mode, ctrl, t + half, &add_scaled(y, half, &k2));
     let k4 = f(model, mode, ctrl, t + h, &add_scaled(y, h, &k3));
-    combine(y, h / 6.0, [(1.0, &k1), (2.0, &k2), (2.0, &k3), (1.0, &k4)])
+    weighted(y, h / 6.0, &[1.0, 2.0, 2.0, 1.0], &[k1, k2, k3, k4])
+}
+
+/// Dormand–Prince 5(4) (Hairer, Nørsett and Wanner, table 5.2): the nodes, the stage
+/// coefficients (row `s` weighs stages `0..s`), the fifth-order weights (which are also the last
+/// stage's row: "first same as last"), and the error weights (fifth minus embedded fourth order).
+const DP_C: [f64; 7] = [0.0, 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0, 1.0];
+const DP_A: [[f64; 6]; 6] = [
+    [0.0; 6],
+    [1.0 / 5.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+    [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
+    [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
+    [19372.0 / 6561.0, -25360.0 / 2187.0, 64448.0 / 6561.0, -212.0 / 729.0, 0.0, 0.0],
+    [9017.0 / 3168.0, -355.0 / 33.0, 46732.0 / 5247.0, 49.0 / 176.0, -5103.0 / 18656.0, 0.0],
+];
+const DP_B: [f64; 6] = [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0];
+const DP_E: [f64; 7] =
+    [71.0 / 57600.0, 0.0, -71.0 / 16695.0, 71.0 / 1920.0, -17253.0 / 339200.0, 22.0 / 525.0, -1.0 / 40.0];
+
+/// `y + h * sum_j weights_j k_j`, skipping zero weights (they are constants: the compiler drops
+/// them, and a zero times an infinite stage would be NaN).
+#[inline(always)]
+fn weighted<const N: usize, const K: usize>(
+    y: &[f64; N],
+    h: f64,
+    weights: &[f64],
+    k: &[[f64; N]; K],
+) -> [f64; N] {
+    let mut out = *y;
+    for i in 0..N {
+        let mut acc = 0.0;
+        for (w, kj) in weights.iter().zip(k) {
+            if *w != 0.0 {
+                acc += w * kj[i];
+            }
+        }
+        out[i] += h * acc;
+    }
+    out
 }
 
 /// One Dormand–Prince 5(4) step: the fifth-order solution and the error estimate
@@ -152,74 +149,15 @@ pub fn dopri5_step<S: Model<N, M>, const N: usize, const M: usize>(
     y: &[f64; N],
     h: f64,
 ) -> ([f64; N], [f64; N]) {
-    let k1 = f(model, mode, ctrl, t, y);
-    let k2 = f(model, mode, ctrl, t + h / 5.0, &combine(y, h, [(1.0 / 5.0, &k1)]));
-    let k3 = f(model, mode, ctrl, t + 0.3 * h, &combine(y, h, [(3.0 / 40.0, &k1), (9.0 / 40.0, &k2)]));
-    let k4 = f(
-        model,
-        mode,
-        ctrl,
-        t + 0.8 * h,
-        &combine(y, h, [(44.0 / 45.0, &k1), (-56.0 / 15.0, &k2), (32.0 / 9.0, &k3)]),
-    );
-    let k5 = f(
-        model,
-        mode,
-        ctrl,
-        t + 8.0 / 9.0 * h,
-        &combine(
-            y,
-            h,
-            [
-                (19372.0 / 6561.0, &k1),
-                (-25360.0 / 2187.0, &k2),
-                (64448.0 / 6561.0, &k3),
-                (-212.0 / 729.0, &k4),
-            ],
-        ),
-    );
-    let k6 = f(
-        model,
-        mode,
-        ctrl,
-        t + h,
-        &combine(
-            y,
-            h,
-            [
-                (9017.0 / 3168.0, &k1),
-                (-355.0 / 33.0, &k2),
-                (46732.0 / 5247.0, &k3),
-                (49.0 / 176.0, &k4),
-                (-5103.0 / 18656.0, &k5),
-            ],
-        ),
-    );
-    let y5 = combine(
-        y,
-        h,
-        [
-            (35.0 / 384.0, &k1),
-            (500.0 / 1113.0, &k3),
-            (125.0 / 192.0, &k4),
-            (-2187.0 / 6784.0, &k5),
-            (11.0 / 84.0, &k6),
-        ],
-    );
-    let k7 = f(model, mode, ctrl, t + h, &y5);
-    let zero = [0.0; N];
-    let err = combine(
-        &zero,
-        h,
-        [
-            (71.0 / 57600.0, &k1),
-            (-71.0 / 16695.0, &k3),
-            (71.0 / 1920.0, &k4),
-            (-17253.0 / 339200.0, &k5),
-            (22.0 / 525.0, &k6),
-            (-1.0 / 40.0, &k7),
-        ],
-    );
+    let mut k = [[0.0; N]; 7];
+    k[0] = f(model, mode, ctrl, t, y);
+    for s in 1..6 {
+        let stage = weighted(y, h, &DP_A[s][..s], &k);
+        k[s] = f(model, mode, ctrl, t + DP_C[s] * h, &stage);
+    }
+    let y5 = weighted(y, h, &DP_B, &k);
+    k[6] = f(model, mode, ctrl, t + h, &y5);
+    let err = weighted(&[0.0; N], h, &DP_E, &k);
     (y5, err)
 }
 

@@ -3,8 +3,6 @@
 //! scenario keys, UI sliders and error messages are all built from these lists; nothing
 //! downstream spells a name out again.
 
-use serde::Serialize;
-
 use super::error::{Error, Result};
 pub use super::format::{fmt_num, fmt_short};
 pub use super::quantity::{Quantity, QuantityKind, Range};
@@ -56,71 +54,6 @@ impl SystemSpec {
     }
 }
 
-/// `systems --format json`: the declaration itself.
-#[derive(Serialize)]
-pub struct SpecJson {
-    pub name: &'static str,
-    pub description: &'static str,
-    pub states: Vec<StateJson>,
-    pub inputs: Vec<InputJson>,
-    pub parameters: Vec<ParamJson>,
-    pub setpoints: Vec<ParamJson>,
-}
-
-#[derive(Serialize)]
-pub struct StateJson {
-    pub name: &'static str,
-    pub unit: &'static str,
-    pub default: f64,
-}
-
-#[derive(Serialize)]
-pub struct InputJson {
-    pub name: &'static str,
-    pub unit: &'static str,
-    pub min: f64,
-    pub max: f64,
-}
-
-#[derive(Serialize)]
-pub struct ParamJson {
-    pub name: &'static str,
-    pub unit: &'static str,
-    pub default: f64,
-    pub min: f64,
-    pub max: f64,
-    pub description: &'static str,
-}
-
-impl SpecJson {
-    pub fn new(spec: &SystemSpec, default_state: &[f64]) -> Self {
-        let param = |q: &Quantity| ParamJson {
-            name: q.name,
-            unit: q.unit,
-            default: q.default,
-            min: q.range.min,
-            max: q.range.max,
-            description: q.description,
-        };
-        Self {
-            name: spec.name,
-            description: spec.description,
-            states: spec
-                .states
-                .iter()
-                .zip(default_state)
-                .map(|(q, &d)| StateJson { name: q.name, unit: q.unit, default: d })
-                .collect(),
-            inputs: spec
-                .inputs
-                .iter()
-                .map(|q| InputJson { name: q.name, unit: q.unit, min: q.range.min, max: q.range.max })
-                .collect(),
-            parameters: spec.parameters.iter().map(param).collect(),
-            setpoints: spec.setpoints.iter().map(param).collect(),
-        }
-    }
-}
 /// Checks one value against its declaration.
 pub fn check_value(
     spec: &'static SystemSpec,
@@ -159,23 +92,18 @@ pub fn check_weights(spec: &'static SystemSpec, q: &[f64], r: &[f64]) -> Result<
             spec.name
         )));
     }
-    if q.len() != spec.states.len() {
-        return Err(Error::Weights(format!(
-            "Q needs {} weights for '{}' (one per state: {}), got {}",
-            spec.states.len(),
-            spec.name,
-            names(QuantityKind::State),
-            q.len()
-        )));
-    }
-    if r.len() != spec.inputs.len() {
-        return Err(Error::Weights(format!(
-            "R needs {} weights for '{}' (one per input: {}), got {}",
-            spec.inputs.len(),
-            spec.name,
-            names(QuantityKind::Input),
-            r.len()
-        )));
+    for (matrix, kind, weights) in [("Q", QuantityKind::State, q), ("R", QuantityKind::Input, r)] {
+        let declared = spec.list(kind);
+        if weights.len() != declared.len() {
+            return Err(Error::Weights(format!(
+                "{matrix} needs {} weights for '{}' (one per {}: {}), got {}",
+                declared.len(),
+                spec.name,
+                kind.noun(),
+                names(kind),
+                weights.len()
+            )));
+        }
     }
     let check =
         |matrix: &str, noun: &str, bound: &str, ok: fn(f64) -> bool, weights: &[f64], names: &[Quantity]| {
@@ -212,14 +140,14 @@ pub trait Parameters: Sized {
 /// declare_system! {
 ///     /// Parameters of the robot (SI units).
 ///     pub struct Robot { derived: Derived = Derived::of }
-///     name: "robot", description: "a two-wheeled self-balancing robot",
-///     parameters {
-///         m1 "m1": "kg" = 2.0, Range::positive(100.0), "wheel mass";
-///     }
+///     "robot": "a two-wheeled self-balancing robot";
 ///     states {
 ///         THETA1 "theta1": "rad" = 0.0, Range::any(), "wheel angle";
 ///     }
 ///     inputs { TAU "tau": "N m" = 0.0, Range::closed(-50.0, 50.0), "motor torque"; }
+///     parameters {
+///         m1 "m1": "kg" = 2.0, Range::positive(100.0), "wheel mass";
+///     }
 ///     setpoints [ Quantity::new("theta1", "rad", 0.0, Range::any(), "wheel angle to hold") ]
 ///     default_dt: 1e-3, default_q: &[1.0], default_r: &[1.0],
 /// }
@@ -231,15 +159,15 @@ macro_rules! declare_system {
     (
         $(#[$meta:meta])*
         pub struct $model:ident { $( $extra:ident : $extra_ty:ty = $extra_init:path ),* $(,)? }
-        name: $name:literal, description: $description:literal,
-        parameters {
-            $( $field:ident $pname:literal : $punit:literal = $pdefault:literal, $prange:expr, $pdesc:literal; )*
-        }
+        $name:literal: $description:literal;
         states {
             $( $sconst:ident $sname:literal : $sunit:literal = $sdefault:expr, $srange:expr, $sdesc:literal; )*
         }
         inputs {
             $( $iconst:ident $iname:literal : $iunit:literal = $idefault:expr, $irange:expr, $idesc:literal; )*
+        }
+        parameters {
+            $( $field:ident $pname:literal : $punit:literal = $pdefault:literal, $prange:expr, $pdesc:literal; )*
         }
         setpoints [ $( $setpoint:expr ),* $(,)? ]
         default_dt: $dt:expr, default_q: $q:expr, default_r: $r:expr $(,)?

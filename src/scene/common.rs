@@ -3,7 +3,7 @@
 use glam::Vec3;
 
 use crate::dynamics::SystemKind;
-use crate::render::Color;
+use crate::render::{Color, Ground};
 
 /// Everything a frame of a system needs beyond the renderer's own state.
 #[derive(Clone, Copy, Debug)]
@@ -35,4 +35,10 @@ pub(crate) fn heat(t: f32) -> Color {
     } else {
         [0.9 * (t - 1.0) + 0.05, 0.8 - 0.7 * (t - 1.0), 0.1, 1.0]
     }
+}
+
+/// The floor at height 0: a grid of `spacing` [m] with a major line every `major_every` cells,
+/// centred at `center`, fading out `extent` [m] from it.
+pub(crate) fn floor(center: [f32; 2], extent: f32, spacing: f32, major_every: f32) -> Ground {
+    Ground { height: 0.0, spacing, major_every, center, extent, color: GROUND }
 }

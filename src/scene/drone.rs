@@ -2,10 +2,10 @@
 
 use glam::{Quat, Vec3};
 
-use super::common::{ACCENT, DARK, GROUND, STEEL, View, heat};
+use super::common::{ACCENT, DARK, STEEL, View, floor, heat};
 use crate::dynamics::systems::Drone;
 use crate::dynamics::systems::drone::state::{OMEGA, X_M, X_P};
-use crate::render::{Ground, Scene};
+use crate::render::Scene;
 
 /// Drawn load thickness [m]; the link starts on its top face.
 const LOAD_THICKNESS: f32 = 0.025;
@@ -15,14 +15,7 @@ pub fn build(view: &View<'_>, scene: &mut Scene) {
     let Drone { kt, m, big_m, k, l, g, .. } = Drone::from_params(p);
     let x = view.state;
     let (omega, x_p, x_m) = (x[OMEGA], x[X_P] as f32, x[X_M] as f32);
-    scene.ground = Some(Ground {
-        height: 0.0,
-        spacing: 0.05,
-        major_every: 10.0,
-        center: [0.0, 0.0],
-        extent: 1.5,
-        color: GROUND,
-    });
+    scene.ground = Some(floor([0.0, 0.0], 1.5, 0.05, 10.0));
 
     let load_top = Vec3::new(0.0, 0.0, x_m + LOAD_THICKNESS);
     scene.cuboid(

@@ -2,10 +2,10 @@
 
 use glam::{Quat, Vec3};
 
-use super::common::{BLUE, DARK, GROUND, STEEL, View};
+use super::common::{BLUE, DARK, STEEL, View, floor};
 use crate::dynamics::systems::Pendulum;
 use crate::dynamics::systems::pendulum::state::{PHI, THETA};
-use crate::render::{Ground, Scene};
+use crate::render::Scene;
 
 fn pivot(l: f32) -> Vec3 {
     Vec3::new(0.0, 0.0, 1.25 * l)
@@ -24,14 +24,7 @@ pub fn build(view: &View<'_>, scene: &mut Scene) {
     let l = Pendulum::from_params(view.params).l as f32;
     let top = pivot(l);
     let b = bob(view.params, view.state);
-    scene.ground = Some(Ground {
-        height: 0.0,
-        spacing: 0.1 * l,
-        major_every: 5.0,
-        center: [0.0, 0.0],
-        extent: 3.0 * l,
-        color: GROUND,
-    });
+    scene.ground = Some(floor([0.0, 0.0], 3.0 * l, 0.1 * l, 5.0));
     scene.cuboid(
         top + Vec3::new(0.0, 0.0, 0.03 * l),
         Vec3::new(0.25 * l, 0.25 * l, 0.02 * l),

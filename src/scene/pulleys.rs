@@ -3,10 +3,10 @@
 
 use glam::{Quat, Vec3};
 
-use super::common::{ACCENT, DARK, GROUND, STEEL, View, heat};
+use super::common::{ACCENT, DARK, STEEL, View, floor, heat};
 use crate::dynamics::systems::Pulleys;
 use crate::dynamics::systems::pulleys::state::{THETA1, THETA2, X};
-use crate::render::{Ground, Scene};
+use crate::render::Scene;
 
 const HUB: Vec3 = Vec3::new(0.0, 0.0, 0.75);
 const SPAN: f32 = 0.45;
@@ -26,14 +26,7 @@ pub fn build(view: &View<'_>, scene: &mut Scene) {
     let (r1f, r2f) = (r1 as f32, r2 as f32);
     let c1 = HUB;
     let c2 = HUB + Vec3::new(SPAN, 0.0, r1f - r2f);
-    scene.ground = Some(Ground {
-        height: 0.0,
-        spacing: 0.1,
-        major_every: 10.0,
-        center: [0.2, 0.0],
-        extent: 3.0,
-        color: GROUND,
-    });
+    scene.ground = Some(floor([0.2, 0.0], 3.0, 0.1, 10.0));
 
     // Support: a beam above, posts to the axles.
     scene.cuboid(

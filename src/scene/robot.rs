@@ -3,10 +3,10 @@
 
 use glam::{Quat, Vec3};
 
-use super::common::{ACCENT, BLUE, DARK, GROUND, STEEL, View};
+use super::common::{ACCENT, BLUE, DARK, STEEL, View, floor};
 use crate::dynamics::systems::Robot;
 use crate::dynamics::systems::robot::state::{THETA1, THETA2};
-use crate::render::{Ground, Scene};
+use crate::render::Scene;
 
 const TRACK: f32 = 0.12;
 
@@ -19,14 +19,7 @@ pub fn build(view: &View<'_>, scene: &mut Scene) {
     let tau = view.input.first().copied().unwrap_or(0.0) as f32;
     let travel = r * theta1;
     let axle = Vec3::new(travel, 0.0, r);
-    scene.ground = Some(Ground {
-        height: 0.0,
-        spacing: 0.1,
-        major_every: 10.0,
-        center: [travel, 0.0],
-        extent: 4.0,
-        color: GROUND,
-    });
+    scene.ground = Some(floor([travel, 0.0], 4.0, 0.1, 10.0));
 
     // Wheels turn about +y: theta1 > 0 rolls toward +x.
     for side in [-1.0_f32, 1.0] {

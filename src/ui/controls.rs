@@ -164,7 +164,7 @@ fn signal_ui(ui: &mut Ui, q: &crate::dynamics::Quantity, s: &mut Signal, default
         egui::ComboBox::from_label(format!("{} waveform", label(q)))
             .selected_text(s.waveform.as_str())
             .show_ui(ui, |ui| {
-                for w in Waveform::ALL {
+                for &w in Waveform::ALL {
                     changed |= ui.selectable_value(&mut s.waveform, w, w.as_str()).changed();
                 }
             });

@@ -4,6 +4,7 @@
 //! them. What only the UI needs (the view's rect, a pending screenshot, the scenario editor,
 //! notices) lives in [`UiState`].
 
+mod app;
 mod controls;
 mod plots;
 mod shell;
@@ -11,5 +12,6 @@ mod style;
 mod view;
 pub mod widgets;
 
+pub use app::App;
 pub use shell::{UiState, register_renderer};
 pub use style::{ERROR_COLOR, install_fonts};

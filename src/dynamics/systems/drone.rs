@@ -19,8 +19,17 @@ use self::state::{OMEGA, X_M, X_M_DOT, X_P, X_P_DOT};
 declare_system! {
     /// Parameters of the drone (SI units).
     pub struct Drone {}
-    name: "drone",
-    description: "a DC motor and propeller on a platform, tied to a load by a spring-damper",
+    "drone": "a DC motor and propeller on a platform, tied to a load by a spring-damper";
+    states {
+        OMEGA "omega": "rad/s" = 0.0, Range::closed(-1e5, 1e5), "rotor speed";
+        X_P "x_p": "m" = 0.1 - 0.05 * 9.81 / 50.0, Range::closed(0.0, 1e4), "platform height";
+        X_P_DOT "x_p_dot": "m/s" = 0.0, Range::closed(-1e4, 1e4), "platform velocity";
+        X_M "x_m": "m" = 0.0, Range::closed(0.0, 1e4), "load height";
+        X_M_DOT "x_m_dot": "m/s" = 0.0, Range::closed(-1e4, 1e4), "load velocity";
+    }
+    inputs {
+        V "V": "V" = 0.0, Range::closed(-50.0, 50.0), "motor voltage";
+    }
     parameters {
         kv "kv": "V s/rad" = 0.01, Range::positive(1.0), "back-emf and torque constant";
         r "R": "ohm" = 0.2, Range::positive(100.0), "winding resistance";
@@ -34,16 +43,6 @@ declare_system! {
         c "c": "N s/m" = 0.5, Range::closed(0.0, 1e3), "link damping";
         l "l": "m" = 0.1, Range::closed(0.0, 10.0), "link rest length";
         g "g": "m/s^2" = 9.81, Range::positive(100.0), "gravity";
-    }
-    states {
-        OMEGA "omega": "rad/s" = 0.0, Range::closed(-1e5, 1e5), "rotor speed";
-        X_P "x_p": "m" = 0.1 - 0.05 * 9.81 / 50.0, Range::closed(0.0, 1e4), "platform height";
-        X_P_DOT "x_p_dot": "m/s" = 0.0, Range::closed(-1e4, 1e4), "platform velocity";
-        X_M "x_m": "m" = 0.0, Range::closed(0.0, 1e4), "load height";
-        X_M_DOT "x_m_dot": "m/s" = 0.0, Range::closed(-1e4, 1e4), "load velocity";
-    }
-    inputs {
-        V "V": "V" = 0.0, Range::closed(-50.0, 50.0), "motor voltage";
     }
     setpoints [Quantity::new("x_m", "m", 0.5, Range::positive(1e3), "load height to hover at")]
     default_dt: 5e-4,

@@ -6,32 +6,22 @@
 macro_rules! with_model {
     ($kind:expr, |$S:ident, $N:ident, $M:ident| $body:expr) => {{
         use $crate::dynamics::systems::SystemKind as K;
-        #[allow(non_upper_case_globals, unused)]
+        // One arm per system: its model type, state count and input count.
+        macro_rules! arm {
+            ($model:ident, $n:literal, $m:literal) => {{
+                type $S = $crate::dynamics::systems::$model;
+                #[allow(non_upper_case_globals, unused)]
+                const $N: usize = $n;
+                #[allow(non_upper_case_globals, unused)]
+                const $M: usize = $m;
+                $body
+            }};
+        }
         match $kind {
-            K::Pulleys => {
-                type $S = $crate::dynamics::systems::Pulleys;
-                const $N: usize = 6;
-                const $M: usize = 1;
-                $body
-            }
-            K::Pendulum => {
-                type $S = $crate::dynamics::systems::Pendulum;
-                const $N: usize = 6;
-                const $M: usize = 0;
-                $body
-            }
-            K::Drone => {
-                type $S = $crate::dynamics::systems::Drone;
-                const $N: usize = 5;
-                const $M: usize = 1;
-                $body
-            }
-            K::Robot => {
-                type $S = $crate::dynamics::systems::Robot;
-                const $N: usize = 4;
-                const $M: usize = 1;
-                $body
-            }
+            K::Pulleys => arm!(Pulleys, 6, 1),
+            K::Pendulum => arm!(Pendulum, 6, 0),
+            K::Drone => arm!(Drone, 5, 1),
+            K::Robot => arm!(Robot, 4, 1),
         }
     }};
 }
@@ -42,9 +32,6 @@ pub mod pendulum;
 pub mod pulleys;
 pub mod robot;
 
-use std::fmt;
-use std::str::FromStr;
-
 pub use drone::Drone;
 pub use pendulum::Pendulum;
 pub use pulleys::Pulleys;
@@ -52,7 +39,7 @@ pub use robot::Robot;
 
 use super::error::{Error, Result};
 use super::model::Model as _;
-use super::spec::{SpecJson, SystemSpec};
+use super::spec::SystemSpec;
 
 /// The four systems.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
@@ -100,25 +87,6 @@ impl SystemKind {
     /// The default input for parameters `params`.
     pub fn default_input(self, params: &[f64]) -> Vec<f64> {
         with_model!(self, |S, _N, _M| S::from_params(params).default_input().to_vec())
-    }
-
-    /// The declaration as `systems --format json` prints it.
-    pub fn spec_json(self) -> SpecJson {
-        SpecJson::new(self.spec(), &self.default_state(&self.spec().default_params()))
-    }
-}
-
-impl fmt::Display for SystemKind {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for SystemKind {
-    type Err = Error;
-
-    fn from_str(s: &str) -> Result<Self> {
-        Self::from_name(s)
     }
 }
 

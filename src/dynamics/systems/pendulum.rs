@@ -17,13 +17,7 @@ use crate::dynamics::spec::{Range, SystemSpec, declare_system};
 declare_system! {
     /// Parameters of the spherical pendulum (SI units).
     pub struct Pendulum {}
-    name: "pendulum",
-    description: "a spherical pendulum: a bob on a taut string, free to swing in 3D",
-    parameters {
-        m "m": "kg" = 1.0, Range::positive(100.0), "bob mass";
-        l "l": "m" = 1.0, Range::positive(100.0), "string length";
-        g "g": "m/s^2" = 9.81, Range::positive(100.0), "gravity";
-    }
+    "pendulum": "a spherical pendulum: a bob on a taut string, free to swing in 3D";
     states {
         THETA "theta": "rad" = 0.8, Range::closed(0.0, PI), "angle from the downward vertical";
         PHI "phi": "rad" = 0.0, Range::any(), "azimuth";
@@ -31,6 +25,11 @@ declare_system! {
         PHI_DOT "phi_dot": "rad/s" = 2.0, Range::any(), "rate of phi";
     }
     inputs {}
+    parameters {
+        m "m": "kg" = 1.0, Range::positive(100.0), "bob mass";
+        l "l": "m" = 1.0, Range::positive(100.0), "string length";
+        g "g": "m/s^2" = 9.81, Range::positive(100.0), "gravity";
+    }
     setpoints []
     default_dt: 1e-3,
     default_q: &[1.0, 1.0, 1.0, 1.0],

@@ -12,18 +12,7 @@ const G: f64 = 9.81;
 declare_system! {
     /// Parameters of the pulley system (SI units).
     pub struct Pulleys {}
-    name: "pulleys",
-    description: "a mass on a spring below pulley 1, tied by an elastic string to a driven pulley 2",
-    parameters {
-        m "m": "kg" = 1.0, Range::positive(100.0), "mass";
-        j1 "J1": "kg m^2" = 0.01, Range::positive(10.0), "inertia of pulley 1";
-        j2 "J2": "kg m^2" = 0.02, Range::positive(10.0), "inertia of pulley 2";
-        r1 "r1": "m" = 0.1, Range::positive(1.0), "radius of pulley 1";
-        r2 "r2": "m" = 0.05, Range::positive(1.0), "radius of pulley 2";
-        k1 "k1": "N/m" = 200.0, Range::positive(1e5), "stiffness of the spring below pulley 1";
-        k2 "k2": "N/m" = 500.0, Range::positive(1e5), "stiffness of the string between the pulleys";
-        g "g": "m/s^2" = 9.81, Range::positive(100.0), "gravity";
-    }
+    "pulleys": "a mass on a spring below pulley 1, tied by an elastic string to a driven pulley 2";
     states {
         X "x": "m" = 0.0, Range::any(), "mass height (up positive)";
         THETA1 "theta1": "rad" = 0.0, Range::any(), "angle of pulley 1";
@@ -34,6 +23,16 @@ declare_system! {
     }
     inputs {
         TAU "tau": "N m" = G * 0.05, Range::closed(-20.0, 20.0), "torque on pulley 2";
+    }
+    parameters {
+        m "m": "kg" = 1.0, Range::positive(100.0), "mass";
+        j1 "J1": "kg m^2" = 0.01, Range::positive(10.0), "inertia of pulley 1";
+        j2 "J2": "kg m^2" = 0.02, Range::positive(10.0), "inertia of pulley 2";
+        r1 "r1": "m" = 0.1, Range::positive(1.0), "radius of pulley 1";
+        r2 "r2": "m" = 0.05, Range::positive(1.0), "radius of pulley 2";
+        k1 "k1": "N/m" = 200.0, Range::positive(1e5), "stiffness of the spring below pulley 1";
+        k2 "k2": "N/m" = 500.0, Range::positive(1e5), "stiffness of the string between the pulleys";
+        g "g": "m/s^2" = 9.81, Range::positive(100.0), "gravity";
     }
     setpoints [Quantity::new("x", "m", 0.0, Range::closed(-100.0, 100.0), "mass height to hold")]
     default_dt: 1e-3,

@@ -17,8 +17,16 @@ use crate::dynamics::spec::{Quantity, Range, SystemSpec, declare_system};
 declare_system! {
     /// The robot: its parameters (SI units) and the constants derived from them.
     pub struct Robot { derived: Derived = Derived::of }
-    name: "robot",
-    description: "a two-wheeled self-balancing robot (wheel plus a body on a rod)",
+    "robot": "a two-wheeled self-balancing robot (wheel plus a body on a rod)";
+    states {
+        THETA1 "theta1": "rad" = 0.0, Range::any(), "wheel angle (travel x = r theta1)";
+        THETA2 "theta2": "rad" = 0.1, Range::closed(-PI, PI), "body angle from upright";
+        THETA1_DOT "theta1_dot": "rad/s" = 0.0, Range::closed(-1e4, 1e4), "wheel rate";
+        THETA2_DOT "theta2_dot": "rad/s" = 0.0, Range::closed(-1e4, 1e4), "body rate";
+    }
+    inputs {
+        TAU "tau": "N m" = 0.0, Range::closed(-50.0, 50.0), "motor torque on the wheel";
+    }
     parameters {
         m1 "m1": "kg" = 2.0, Range::positive(100.0), "wheel mass";
         m2 "m2": "kg" = 3.5, Range::positive(100.0), "body mass";
@@ -28,15 +36,6 @@ declare_system! {
         r "r": "m" = 0.061, Range::positive(10.0), "wheel radius";
         b "b": "N m s/rad" = 0.1, Range::closed(0.0, 100.0), "motor friction";
         g "g": "m/s^2" = 9.81, Range::positive(100.0), "gravity";
-    }
-    states {
-        THETA1 "theta1": "rad" = 0.0, Range::any(), "wheel angle (travel x = r theta1)";
-        THETA2 "theta2": "rad" = 0.1, Range::closed(-PI, PI), "body angle from upright";
-        THETA1_DOT "theta1_dot": "rad/s" = 0.0, Range::closed(-1e4, 1e4), "wheel rate";
-        THETA2_DOT "theta2_dot": "rad/s" = 0.0, Range::closed(-1e4, 1e4), "body rate";
-    }
-    inputs {
-        TAU "tau": "N m" = 0.0, Range::closed(-50.0, 50.0), "motor torque on the wheel";
     }
     setpoints [
         Quantity::new("theta1", "rad", 0.0, Range::any(), "wheel angle to hold"),
