@@ -50,6 +50,10 @@ fn io(e: std::io::Error) -> Failure {
     if e.kind() == std::io::ErrorKind::BrokenPipe { Failure::Closed } else { Failure::Runtime(e.to_string()) }
 }
 
+/// A group of declared quantities as `systems` lists them: its name, each quantity with its
+/// columns, and whether the descriptions go into the JSON.
+type Group<'a> = (&'static str, Vec<(&'a Quantity, Columns)>, bool);
+
 /// What `systems` shows of one quantity.
 #[derive(Clone, Copy)]
 struct Columns {
@@ -87,7 +91,7 @@ fn systems(format: SystemsFormat, out: &mut impl Write) -> Result<(), Failure> {
         let spec = kind.spec();
         let x0 = kind.default_state(&spec.default_params());
         let declared = |q: &Quantity| Columns { default: Some(q.default), range: true };
-        let groups: [(&str, Vec<(&Quantity, Columns)>, bool); 4] = [
+        let groups: [Group<'_>; 4] = [
             (
                 "states",
                 spec.states
