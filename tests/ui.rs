@@ -19,7 +19,9 @@ fn slider<'t>(h: &'t Harness<'static, App>, label: &'t str) -> egui_kittest::Nod
 fn harness(system: SystemKind) -> Harness<'static, App> {
     let (lab, _) = Lab::new(StartOptions { system, paused: true, ..StartOptions::default() });
     let app = App::new(lab, UiState::new(Backend::None, false));
-    let mut h = Harness::builder().with_size(egui::vec2(1280.0, 800.0)).build_ui_state(App::show, app);
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1280.0, 800.0))
+        .build_ui_state(|ui, app: &mut App| app.show(ui), app);
     h.run_steps(2);
     h
 }
