@@ -117,6 +117,10 @@ fn robot_jacobians() {
     check(&m, &x, &u);
     check(&m, &[1.0, 0.4, -2.0, 1.5], &[0.7]);
     check(&m, &[0.0, -1.2, 0.3, -0.8], &[-2.0]);
+    // Hanging exists where the body clears the floor, r >= L.
+    let mut p = Robot::default().params();
+    p[5] = 0.5; // r
+    let m = Robot::from_params(&p);
     let (x, u) = m.equilibrium(&[0.0, std::f64::consts::PI]).unwrap();
     check(&m, &x, &u);
 }

@@ -167,6 +167,16 @@ fn an_equilibrium_branch_is_a_choice_not_a_slider() {
     let mut h = harness(SystemKind::Robot);
     h.get_by_label("LQR").click();
     h.run_steps(2);
+    // With the default r < L, hanging would put the body inside the floor: refused, and why.
+    h.get_by_label("hanging").click();
+    h.run_steps(2);
+    assert_eq!(h.state().lab.session().setup().control.setpoint[1], 0.0);
+    assert!(h.query_by_label_contains("inside the floor").is_some(), "the reason is shown");
+    // With r >= L the body swings under the axle: hanging is an equilibrium.
+    let mut params = h.state().lab.session().setup().params.clone();
+    params[5] = 0.5; // r [m]
+    h.state_mut().lab.apply(Action::SetParams(params)).unwrap();
+    h.run_steps(2);
     h.get_by_label("hanging").click();
     h.run_steps(2);
     assert_eq!(h.state().lab.session().setup().control.setpoint[1], std::f64::consts::PI);

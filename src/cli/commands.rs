@@ -167,7 +167,10 @@ fn linearization_json(setup: &Setup, lin: &Linearization) -> Map<String, Value> 
     let spec = setup.spec();
     let mut m = Map::new();
     m.insert("system".into(), json!(spec.name));
-    m.insert("state_names".into(), json!(spec.names(crate::dynamics::QuantityKind::State)));
+    // The coordinates of A's rows: the states, or where those are singular at the equilibrium
+    // (the pendulum's bottom) the coordinates the model linearizes in instead.
+    let coordinates: Vec<&str> = lin.coordinates.iter().map(|q| q.name).collect();
+    m.insert("state_names".into(), json!(coordinates));
     m.insert("input_names".into(), json!(spec.names(crate::dynamics::QuantityKind::Input)));
     m.insert("x_eq".into(), named_states(setup, &lin.x_eq));
     m.insert("u_eq".into(), named_inputs(setup, &lin.u_eq));
@@ -180,6 +183,7 @@ fn linearization_json(setup: &Setup, lin: &Linearization) -> Map<String, Value> 
     m.insert("controllable".into(), json!(analysis.controllable));
     m.insert("stable".into(), json!(analysis.stable()));
     m.insert("stability".into(), json!(analysis.stability.describe()));
+    m.insert("stability_reason".into(), json!(analysis.stability_reason));
     m
 }
 
@@ -240,6 +244,7 @@ pub fn time_args(
 
 fn simulate(args: &SimulateArgs, out: &mut impl Write) -> Result<(), Failure> {
     let (setup, scenario) = args.run.setup()?;
+    setup.check_step()?;
     let (t_end, every) = time_args(&args.t_end, &args.every, scenario.as_ref(), setup.integrator.dt)?;
     let mut sim = setup.build()?;
     let spec = setup.spec();

@@ -33,6 +33,7 @@ fn size(image: &ImageArgs, default: (u32, u32)) -> Result<(u32, u32), Failure> {
 /// The session to render: setup from the flags and scenario, camera from the scenario.
 fn session(run: &RunArgs) -> Result<(Session, Option<Scenario>), Failure> {
     let (setup, scenario) = run.setup()?;
+    setup.check_step()?;
     let camera = scenario.as_ref().and_then(|s| s.camera);
     let session =
         Session::from_scenario(&Scenario { setup, camera, time: Default::default() }).map_err(bad)?;

@@ -78,6 +78,46 @@ impl Signal {
         self.waveform == Waveform::Constant || self.amplitude == 0.0
     }
 
+    /// The longest step an adaptive integrator may take without stepping over the signal's
+    /// shape [s]: a sixteenth of a sine's period, a square's half period (its edges are met
+    /// exactly, see [`Signal::next_edge`]); no limit where the value only jumps once or never.
+    /// The error estimate cannot see an input that the state has not felt yet.
+    pub fn time_scale(&self) -> f64 {
+        match self.waveform {
+            _ if self.is_constant() => f64::INFINITY,
+            Waveform::Sine => 1.0 / (16.0 * self.frequency),
+            Waveform::Square => 0.5 / self.frequency,
+            Waveform::Step | Waveform::Constant => f64::INFINITY,
+        }
+    }
+
+    /// The first time after `t` [s] at which the value jumps: the first time at which
+    /// [`Signal::at`] gives the new value (an integrator that ends its step there steps across
+    /// no jump).
+    pub fn next_edge(&self, t: f64) -> Option<f64> {
+        if self.is_constant() {
+            return None;
+        }
+        match self.waveform {
+            Waveform::Step => (self.delay > t).then_some(self.delay),
+            Waveform::Square => {
+                let two_f = 2.0 * self.frequency;
+                let mut k = libm::floor(two_f * t) + 1.0;
+                let mut edge = k / two_f;
+                if edge <= t {
+                    k += 1.0;
+                    edge = k / two_f;
+                }
+                // k / 2f can round to just before the switch of `floor(2 f t)`: move it onto it.
+                while libm::floor(two_f * edge) < k {
+                    edge = f64::from_bits(edge.to_bits() + 1);
+                }
+                Some(edge)
+            }
+            Waveform::Sine | Waveform::Constant => None,
+        }
+    }
+
     /// Checks the signal for input number `input` of `spec`: finite values of a sensible size.
     pub fn check(&self, spec: &'static SystemSpec, input: usize) -> Result<()> {
         let q = &spec.inputs[input];
@@ -164,6 +204,23 @@ impl<const N: usize, const M: usize> Controller<N, M> {
             }
         }
         u
+    }
+
+    /// The longest step an adaptive integrator may take without stepping over an input's shape
+    /// [s] (see [`Signal::time_scale`]); no limit under feedback.
+    pub fn time_scale(&self) -> f64 {
+        match &self.law {
+            Law::OpenLoop(signals) => signals.iter().map(Signal::time_scale).fold(f64::INFINITY, f64::min),
+            Law::Feedback(_) => f64::INFINITY,
+        }
+    }
+
+    /// The first time after `t` [s] at which an input jumps (see [`Signal::next_edge`]).
+    pub fn next_edge(&self, t: f64) -> Option<f64> {
+        match &self.law {
+            Law::OpenLoop(signals) => signals.iter().filter_map(|s| s.next_edge(t)).reduce(f64::min),
+            Law::Feedback(_) => None,
+        }
     }
 
     /// Whether the input stays constant along any trajectory (so energy is conserved where

@@ -63,8 +63,8 @@ pub fn linearize_model<S: Model<N, M>, const N: usize, const M: usize>(
 ) -> Result<Linearization> {
     check_values(S::SPEC, QuantityKind::Setpoint, setpoint)?;
     let (x_eq, u_eq) = model.equilibrium(setpoint)?;
-    let (a, b) = model.jacobians(&x_eq, &u_eq);
-    Ok(Linearization::new(x_eq, u_eq, a, b))
+    let (coordinates, origin, a, b) = model.linearize_at(&x_eq, &u_eq);
+    Ok(Linearization { coordinates, origin, x_eq, u_eq, a, b })
 }
 
 /// LQR design for a model about the equilibrium its setpoint picks.

@@ -60,8 +60,25 @@ pub enum Error {
     /// `position` is the line and column (from 1), where known, and `file` the file's path
     /// when it came from one.
     Scenario { key: String, position: Option<(usize, usize)>, file: Option<String>, message: String },
-    /// The state became non-finite; the simulation stopped at its last good state.
-    Diverged { system: &'static str, t: f64 },
+    /// The run left its model's domain (see [`Breakdown`]); the simulation stopped at its last
+    /// good state, at time `t` [s].
+    Diverged { system: &'static str, t: f64, reason: Breakdown },
+    /// The fixed step is beyond RK4's stability limit for the fastest pole of the
+    /// linearization: the run would blow up.
+    Stiff { system: &'static str, closed_loop: bool, pole: (f64, f64), dt: f64, dt_max: f64 },
+}
+
+/// Why a run stopped by itself.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Breakdown {
+    /// A state became infinite or NaN.
+    NonFinite,
+    /// A state value went far outside its declared range.
+    FarOutside { state: &'static str, value: f64, range: String },
+    /// The model's own check failed (a body below the ground, say).
+    Domain(String),
+    /// More than `count` mode switches within `window` seconds of simulated time.
+    Chatter { count: usize, window: f64 },
 }
 
 impl Error {
@@ -125,11 +142,44 @@ impl fmt::Display for Error {
                 }
             }
             Self::Weights(msg) | Self::Control(msg) | Self::Unsupported(msg) => f.write_str(msg),
-            Self::Diverged { system, t } => write!(
+            Self::Diverged { system, t, reason } => {
+                let t = fmt_num(*t);
+                match reason {
+                    Breakdown::NonFinite => write!(
+                        f,
+                        "the '{system}' simulation diverged at t = {t} s (state became non-finite)"
+                    )?,
+                    Breakdown::FarOutside { state, value, range } => write!(
+                        f,
+                        "the '{system}' simulation diverged at t = {t} s ({state} = {} is far outside {range})",
+                        fmt_num(*value)
+                    )?,
+                    Breakdown::Domain(what) => {
+                        write!(f, "the '{system}' simulation left the model's domain at t = {t} s ({what})")?
+                    }
+                    Breakdown::Chatter { count, window } => write!(
+                        f,
+                        "the '{system}' simulation stopped at t = {t} s: events chatter (more than {count} mode \
+                         switches within {} s)",
+                        fmt_num(*window)
+                    )?,
+                }
+                f.write_str(
+                    "; stopped at the last good state — try a smaller step or the adaptive integrator",
+                )
+            }
+            Self::Stiff { system, closed_loop, pole, dt, dt_max } => write!(
                 f,
-                "the '{system}' simulation diverged at t = {} s (state became non-finite); \
-                 stopped at the last good state — try a smaller step or the adaptive integrator",
-                fmt_num(*t)
+                "'{system}' is too stiff for this step: the fastest {} pole is {} /s, and RK4 needs \
+                 dt < {} there (dt is {}): lower dt or use dopri5",
+                if *closed_loop { "closed-loop" } else { "open-loop" },
+                if pole.1 == 0.0 {
+                    super::format::fmt_short(pole.0, 4)
+                } else {
+                    super::format::fmt_complex(pole.0, pole.1, 2)
+                },
+                super::format::fmt_duration(*dt_max),
+                super::format::fmt_duration(*dt)
             ),
         }
     }

@@ -56,3 +56,15 @@ pub fn fmt_complex(re: f64, im: f64, decimals: usize) -> String {
         format!("{} {sign} {}i", fmt_fixed(re, decimals), fmt_fixed(im.abs(), decimals))
     }
 }
+
+/// A duration the way a person reads it: `0.65 ms`, `12 µs`, `1.5 s`.
+pub fn fmt_duration(seconds: f64) -> String {
+    let (value, unit) = if seconds >= 1.0 {
+        (seconds, "s")
+    } else if seconds >= 1e-3 {
+        (seconds * 1e3, "ms")
+    } else {
+        (seconds * 1e6, "µs")
+    };
+    format!("{} {unit}", fmt_short(value, 3))
+}

@@ -70,34 +70,42 @@ fn add_scaled<const N: usize>(y: &[f64; N], h: f64, k: &[f64; N]) -> [f64; N] {
     out
 }
 
-/// The derivative with the controller closed around it.
-#[inline(always)]
-fn f<S: Model<N, M>, const N: usize, const M: usize>(
-    model: &S,
-    mode: S::Mode,
-    ctrl: &Controller<N, M>,
-    t: f64,
-    y: &[f64; N],
-) -> [f64; N] {
-    model.rhs(mode, y, &ctrl.eval(t, y))
+/// What the integrators step: a model in one mode with its controller closed around it. The
+/// input is evaluated at every stage, so feedback acts continuously, as the design assumed.
+pub struct ClosedLoop<'a, S: Model<N, M>, const N: usize, const M: usize> {
+    pub model: &'a S,
+    pub mode: S::Mode,
+    pub controller: &'a Controller<N, M>,
 }
+
+impl<S: Model<N, M>, const N: usize, const M: usize> ClosedLoop<'_, S, N, M> {
+    /// `dy/dt` at time `t` [s], and the power the inputs put in [W].
+    #[inline(always)]
+    pub fn derivative(&self, t: f64, y: &[f64; N]) -> ([f64; N], f64) {
+        let u = self.controller.eval(t, y);
+        (self.model.rhs(self.mode, y, &u), self.model.input_power(y, &u))
+    }
+}
+
+/// The result of one step: the new state and the work the inputs did over it [J] (integrated
+/// with the same stages, so `T + V - W_in` is as accurate as the state).
+pub type Step<const N: usize> = ([f64; N], f64);
 
 /// One classic RK4 step of size `h` from `(t, y)`.
 #[inline]
 pub fn rk4_step<S: Model<N, M>, const N: usize, const M: usize>(
-    model: &S,
-    mode: S::Mode,
-    ctrl: &Controller<N, M>,
+    f: &ClosedLoop<'_, S, N, M>,
     t: f64,
     y: &[f64; N],
     h: f64,
-) -> [f64; N] {
+) -> Step<N> {
     let half = 0.5 * h;
-    let k1 = f(model, mode, ctrl, t, y);
-    let k2 = f(model, mode, ctrl, t + half, &add_scaled(y, half, &k1));
-    let k3 = f(model, mode, ctrl, t + half, &add_scaled(y, half, &k2));
-    let k4 = f(model, mode, ctrl, t + h, &add_scaled(y, h, &k3));
-    weighted(y, h / 6.0, &[1.0, 2.0, 2.0, 1.0], &[k1, k2, k3, k4])
+    let (k1, p1) = f.derivative(t, y);
+    let (k2, p2) = f.derivative(t + half, &add_scaled(y, half, &k1));
+    let (k3, p3) = f.derivative(t + half, &add_scaled(y, half, &k2));
+    let (k4, p4) = f.derivative(t + h, &add_scaled(y, h, &k3));
+    let work = h / 6.0 * (p1 + 2.0 * p2 + 2.0 * p3 + p4);
+    (weighted(y, h / 6.0, &[1.0, 2.0, 2.0, 1.0], &[k1, k2, k3, k4]), work)
 }
 
 /// Dormand–Prince 5(4) (Hairer, Nørsett and Wanner, table 5.2): the nodes, the stage
@@ -138,27 +146,69 @@ fn weighted<const N: usize, const K: usize>(
     out
 }
 
-/// One Dormand–Prince 5(4) step: the fifth-order solution and the error estimate
-/// (fifth minus embedded fourth order), per component.
+/// One Dormand–Prince 5(4) step: the fifth-order solution with the inputs' work, and the error
+/// estimate (fifth minus embedded fourth order), per component.
 #[inline]
 pub fn dopri5_step<S: Model<N, M>, const N: usize, const M: usize>(
-    model: &S,
-    mode: S::Mode,
-    ctrl: &Controller<N, M>,
+    f: &ClosedLoop<'_, S, N, M>,
     t: f64,
     y: &[f64; N],
     h: f64,
-) -> ([f64; N], [f64; N]) {
+) -> (Step<N>, [f64; N]) {
     let mut k = [[0.0; N]; 7];
-    k[0] = f(model, mode, ctrl, t, y);
+    let mut power = [0.0; 6];
+    (k[0], power[0]) = f.derivative(t, y);
     for s in 1..6 {
         let stage = weighted(y, h, &DP_A[s][..s], &k);
-        k[s] = f(model, mode, ctrl, t + DP_C[s] * h, &stage);
+        (k[s], power[s]) = f.derivative(t + DP_C[s] * h, &stage);
     }
     let y5 = weighted(y, h, &DP_B, &k);
-    k[6] = f(model, mode, ctrl, t + h, &y5);
+    (k[6], _) = f.derivative(t + h, &y5);
     let err = weighted(&[0.0; N], h, &DP_E, &k);
-    (y5, err)
+    let work = weighted(&[0.0], h, &DP_B, &power.map(|p| [p]))[0];
+    ((y5, work), err)
+}
+
+/// The largest RK4 step `dt` [s] for which the step stays stable for the mode `exp(lambda t)`
+/// with `lambda = re + i im` (and for every shorter step): where `|R(lambda dt)| <= 1`, with
+/// `R(z) = 1 + z + z^2/2 + z^3/6 + z^4/24` RK4's stability function. About `2.785 / |lambda|` on
+/// the negative real axis and `2.828 / |lambda|` on the imaginary axis; infinite for
+/// `lambda = 0`. A growing mode (`re > 0`) grows for any step: the limit is infinite.
+pub fn rk4_step_limit(re: f64, im: f64) -> f64 {
+    let magnitude = libm::hypot(re, im);
+    if magnitude == 0.0 || re > 1e-9 * magnitude {
+        return f64::INFINITY;
+    }
+    // A real part of rounding size on an undamped mode is taken as zero.
+    let re = re.min(0.0);
+    let growth = |s: f64| {
+        let (x, y) = (re * s, im * s);
+        // R(z) by Horner: 1 + z (1 + z/2 (1 + z/3 (1 + z/4))).
+        let mut p = (1.0 + x / 4.0, y / 4.0);
+        for k in [3.0, 2.0, 1.0] {
+            let (zr, zi) = (x / k, y / k);
+            p = (1.0 + zr * p.0 - zi * p.1, zr * p.1 + zi * p.0);
+        }
+        libm::hypot(p.0, p.1)
+    };
+    // The region along this direction is an interval from 0; find its end on a grid, then bisect.
+    let outer = 4.0 / magnitude;
+    let grid = 256;
+    let mut lo = 0.0;
+    let mut hi = outer;
+    for k in 1..=grid {
+        let s = outer * k as f64 / grid as f64;
+        if growth(s) > 1.0 + 1e-12 {
+            hi = s;
+            break;
+        }
+        lo = s;
+    }
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if growth(mid) > 1.0 + 1e-12 { hi = mid } else { lo = mid }
+    }
+    lo
 }
 
 /// Root-mean-square of the error scaled by `atol + rtol * |y|`; a step is accepted at <= 1.

@@ -1,15 +1,19 @@
 //! Linearization about an equilibrium, in deviation coordinates, with eigenvalues,
-//! controllability and a stability verdict.
+//! controllability and a stability verdict that says why.
 
-use super::lqr::uncontrollable_modes;
 use nalgebra::{Complex, DMatrix};
+
+use super::format::{fmt_complex, fmt_short};
+use super::lqr::uncontrollable_modes;
+use super::quantity::Quantity;
 
 /// The verdict on `x_dot = A x` at an equilibrium.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Stability {
     /// Every eigenvalue has negative real part.
     Asymptotic,
-    /// Eigenvalues on the imaginary axis, each with a full set of eigenvectors (bounded motion).
+    /// Eigenvalues on the imaginary axis, each with a full set of eigenvectors, none to the
+    /// right: bounded motion that does not decay.
     Marginal,
     /// An eigenvalue with positive real part, or a defective one on the imaginary axis (drift).
     Unstable,
@@ -19,18 +23,25 @@ impl Stability {
     pub fn describe(self) -> &'static str {
         match self {
             Self::Asymptotic => "asymptotically stable",
-            Self::Marginal => "marginally stable (eigenvalues on the imaginary axis)",
+            Self::Marginal => "marginally stable",
             Self::Unstable => "unstable",
         }
     }
 }
 
-/// `x_dot ≈ A (x - x_eq) + B (u - u_eq)`, `y = C x + D u` with full-state measurement.
+/// `x_dot ≈ A (x - x_eq) + B (u - u_eq)`, `y = C x + D u` with full-state measurement, in the
+/// coordinates the model linearizes in (the public states, or the pendulum's bob position at
+/// the bottom, where `theta, phi` are singular).
 ///
 /// The analysis (eigenvalues, controllability, stability) is computed on request: an LQR
 /// redesign on every slider drag needs only `A` and `B`.
 #[derive(Clone, Debug)]
 pub struct Linearization {
+    /// The coordinates of `A`'s rows and columns.
+    pub coordinates: &'static [Quantity],
+    /// The equilibrium in those coordinates.
+    pub origin: Vec<f64>,
+    /// The equilibrium in the public states.
     pub x_eq: Vec<f64>,
     pub u_eq: Vec<f64>,
     pub a: DMatrix<f64>,
@@ -44,6 +55,8 @@ pub struct Analysis {
     /// PBH test: no eigenvalue whose mode the inputs cannot reach.
     pub controllable: bool,
     pub stability: Stability,
+    /// Why: which eigenvalue decides it.
+    pub stability_reason: String,
 }
 
 impl Analysis {
@@ -53,15 +66,11 @@ impl Analysis {
 }
 
 impl Linearization {
-    pub fn new(x_eq: Vec<f64>, u_eq: Vec<f64>, a: DMatrix<f64>, b: DMatrix<f64>) -> Self {
-        Self { x_eq, u_eq, a, b }
-    }
-
     pub fn analyze(&self) -> Analysis {
         let eigenvalues: Vec<Complex<f64>> = self.a.clone().complex_eigenvalues().iter().copied().collect();
         let controllable = self.b.ncols() > 0 && uncontrollable_modes(&self.a, &self.b, false).is_empty();
-        let stability = stability(&self.a, &eigenvalues);
-        Analysis { eigenvalues, controllable, stability }
+        let (stability, stability_reason) = classify(&self.a, &eigenvalues);
+        Analysis { eigenvalues, controllable, stability, stability_reason }
     }
 
     /// `C = I`.
@@ -75,22 +84,43 @@ impl Linearization {
     }
 }
 
-/// Classifies eigenvalues; those on the axis are checked for Jordan blocks (a defective zero
-/// eigenvalue means linear drift, as in the pulleys' free rotation).
-fn stability(a: &DMatrix<f64>, eigenvalues: &[Complex<f64>]) -> Stability {
+/// Classifies `x_dot = A x` by its eigenvalues, and says why. Eigenvalues on the imaginary axis
+/// are checked for Jordan blocks: a defective one means motion that drifts (grows like `t`),
+/// as in the pulleys' free rotation of the whole chain.
+pub fn classify(a: &DMatrix<f64>, eigenvalues: &[Complex<f64>]) -> (Stability, String) {
     let n = a.nrows();
     // Repeated eigenvalues of a defective matrix split by about sqrt(eps |A|) in floating point.
     let tol = 1e-6 * (1.0 + a.norm()).sqrt();
-    if eigenvalues.iter().any(|l| l.re > tol) {
-        return Stability::Unstable;
+    let text = |l: &Complex<f64>| fmt_complex(l.re, l.im, 4);
+    let rightmost = eigenvalues.iter().copied().max_by(|p, q| p.re.total_cmp(&q.re));
+    let Some(rightmost) = rightmost else {
+        return (Stability::Asymptotic, "no states".into());
+    };
+    if rightmost.re > tol {
+        return (
+            Stability::Unstable,
+            format!(
+                "eigenvalue {} has positive real part: that mode grows like exp({} t)",
+                text(&rightmost),
+                fmt_short(rightmost.re, 4)
+            ),
+        );
     }
     let on_axis: Vec<Complex<f64>> = eigenvalues.iter().copied().filter(|l| l.re.abs() <= tol).collect();
     if on_axis.is_empty() {
-        return Stability::Asymptotic;
+        return (
+            Stability::Asymptotic,
+            format!(
+                "every eigenvalue has negative real part; the slowest, {}, decays with time constant {} s",
+                text(&rightmost),
+                fmt_short(-1.0 / rightmost.re, 4)
+            ),
+        );
     }
     let mut seen: Vec<Complex<f64>> = Vec::new();
     for &l in &on_axis {
-        let l = Complex::new(0.0, l.im);
+        // On the axis; a split of a repeated zero (about sqrt(eps)) is the zero itself.
+        let l = Complex::new(0.0, if l.im.abs() <= 10.0 * tol { 0.0 } else { l.im });
         if seen.iter().any(|s| cabs(s - l) <= 10.0 * tol) {
             continue;
         }
@@ -104,10 +134,26 @@ fn stability(a: &DMatrix<f64>, eigenvalues: &[Complex<f64>]) -> Stability {
         let rank_tol = 1e-7 * (1.0 + a.norm());
         let geometric = sigma.iter().filter(|s| **s <= rank_tol).count();
         if geometric < algebraic {
-            return Stability::Unstable;
+            return (
+                Stability::Unstable,
+                format!(
+                    "eigenvalue {} on the imaginary axis appears {algebraic} times but has {geometric} \
+                     eigenvector{}: a Jordan block, along which the motion drifts (grows like t)",
+                    text(&l),
+                    if geometric == 1 { "" } else { "s" }
+                ),
+            );
         }
     }
-    Stability::Marginal
+    let list: Vec<String> = seen.iter().map(text).collect();
+    (
+        Stability::Marginal,
+        format!(
+            "eigenvalues on the imaginary axis ({}), each with a full set of eigenvectors, and none to \
+             the right: bounded motion that does not decay",
+            list.join(", ")
+        ),
+    )
 }
 
 /// |z| through libm (num-complex's `norm` needs std's platform `hypot`).

@@ -5,6 +5,7 @@ use nalgebra::DMatrix;
 use serde::Serialize;
 
 use super::error::Result;
+use super::quantity::Quantity;
 use super::spec::{Parameters, SystemSpec};
 
 /// What happened at a mode switch.
@@ -43,7 +44,22 @@ pub struct Event {
     pub kind: EventKind,
     /// Which body or part: `rotor`, `platform`, `load`, `body`.
     pub detail: &'static str,
+    /// Change of the energy ([`Model::energy`]) at the switch [J]: negative at a plastic impact,
+    /// 0 where the energy is continuous.
+    pub energy_change: f64,
 }
+
+impl Event {
+    /// An event with no energy change (the simulation fills in the change at impacts).
+    pub fn new(t: f64, kind: EventKind, detail: &'static str) -> Self {
+        Self { t, kind, detail, energy_change: 0.0 }
+    }
+}
+
+/// A linearization in the coordinates a model chooses for it: `(coordinates, x_eq, A, B)`.
+/// Usually the public states; where those are singular at the equilibrium (the pendulum's
+/// `theta, phi` at the bottom), coordinates that are regular there.
+pub type LinearModel = (&'static [Quantity], Vec<f64>, DMatrix<f64>, DMatrix<f64>);
 
 /// A system: data (its parameters) plus a pure derivative function.
 ///
@@ -83,7 +99,20 @@ pub trait Model<const N: usize, const M: usize>:
     fn describe_mode(&self, _mode: Self::Mode) -> String {
         String::new()
     }
-    /// The mode consistent with a state and input (used at the start and after edits).
+    /// The mode consistent with a state and input, with the state made consistent with it:
+    /// where a body rests on a contact, the velocity the contact forbids is removed (by the
+    /// system's impact law), and a body found inside a contact is put onto it. `previous` is
+    /// the mode before an edit of the parameters (a robot lying on the floor stays on it when
+    /// the floor angle moves). Used at the start and after every edit.
+    fn settle(&self, _previous: Option<Self::Mode>, y: &mut [f64; N], u: &[f64; M]) -> Self::Mode {
+        self.mode_at(y, u)
+    }
+    /// Why a state after a step lies outside the model's domain (a body below the ground),
+    /// if it does.
+    fn domain_violation(&self, _mode: Self::Mode, _y: &[f64; N]) -> Option<String> {
+        None
+    }
+    /// The mode consistent with a state and input.
     fn mode_at(&self, y: &[f64; N], u: &[f64; M]) -> Self::Mode;
     /// Time derivative of the integrated state in a mode.
     fn rhs(&self, mode: Self::Mode, y: &[f64; N], u: &[f64; M]) -> [f64; N];
@@ -112,11 +141,16 @@ pub trait Model<const N: usize, const M: usize>:
     /// Returns a state to its constraint manifold after a step (the pendulum's sphere).
     fn project(&self, _y: &mut [f64; N]) {}
 
-    /// Energy [J]: kinetic plus potential, plus the potential `-u q` of the input held constant
-    /// where the input is a generalized force on coordinate `q`. Constant while no input varies
-    /// and nothing dissipates.
-    fn energy(&self, y: &[f64; N], u: &[f64; M]) -> f64;
-    /// Whether [`Model::energy`] is conserved with these parameters under a constant input.
+    /// Mechanical energy [J]: kinetic plus potential, `T + V`.
+    fn energy(&self, y: &[f64; N]) -> f64;
+    /// The power the inputs put into the mechanics [W]: the generalized force times the rate
+    /// of its coordinate (`tau theta2_dot` on the pulleys). Its integral is the inputs' work
+    /// `W_in`, so that `T + V - W_in` is constant where nothing dissipates. 0 where the input
+    /// is not a mechanical force (the drone's voltage).
+    fn input_power(&self, _y: &[f64; N], _u: &[f64; M]) -> f64 {
+        0.0
+    }
+    /// Whether `T + V - W_in` is conserved with these parameters (nothing dissipates).
     fn conserves_energy(&self) -> bool;
     /// A second conserved quantity, where the system has one (`p_phi` for the pendulum).
     fn momentum(&self, _y: &[f64; N]) -> Option<(&'static str, &'static str, f64)> {
@@ -132,11 +166,17 @@ pub trait Model<const N: usize, const M: usize>:
         Ok(())
     }
 
-    /// The equations of SYSTEMS.md in public coordinates, smooth mode (no contact, rotor
+    /// The equations of `docs/physics.md` in public coordinates, smooth mode (no contact, rotor
     /// turning forward). Used for linearization checks and to test the integrated form.
     fn public_rhs(&self, x: &[f64], u: &[f64]) -> Vec<f64>;
     /// Analytic Jacobians `(df/dx, df/du)` of [`Model::public_rhs`].
     fn jacobians(&self, x: &[f64], u: &[f64]) -> (DMatrix<f64>, DMatrix<f64>);
     /// The equilibrium picked by setpoint values (`SPEC.setpoints` order): `(x_eq, u_eq)`.
     fn equilibrium(&self, setpoint: &[f64]) -> Result<(Vec<f64>, Vec<f64>)>;
+    /// The linearization about the equilibrium `(x_eq, u_eq)` (public coordinates), in
+    /// coordinates regular there: by default the public states and [`Model::jacobians`].
+    fn linearize_at(&self, x_eq: &[f64], u_eq: &[f64]) -> LinearModel {
+        let (a, b) = self.jacobians(x_eq, u_eq);
+        (Self::SPEC.states, x_eq.to_vec(), a, b)
+    }
 }

@@ -4,11 +4,12 @@
 //! the core: it imports from the layers below and nothing imports it but the sweep.
 
 use super::control::Signal;
+use super::design::ControlMode;
 use super::design::{ControlConfig, build_controller, design_lqr, linearize_model};
 use super::error::{Error, Result};
-use super::integrate::Integrator;
+use super::integrate::{Integrator, Method, rk4_step_limit};
 use super::linearize::Linearization;
-use super::lqr::LqrDesign;
+use super::lqr::{LqrDesign, eigenvalues};
 use super::model::Model as _;
 use super::sim::{Sim, Simulation};
 use super::spec::{QuantityKind, SystemSpec, check_value, check_values, lookup};
@@ -110,6 +111,39 @@ impl Setup {
             let controller = build_controller(&model, &self.control)?;
             Ok(Box::new(Sim::<S, N, M>::new(model, &x, controller, self.integrator)) as Box<dyn Simulation>)
         })
+    }
+
+    /// Whether RK4 at the configured step is stable for the fastest pole of the linearization
+    /// at the setpoint's equilibrium (closed loop under LQR): `Err(Error::Stiff)` with the
+    /// numbers where it is not. Dormand–Prince adapts its step and always passes; a setup whose
+    /// linearization or design fails passes too (that error is reported where it happens).
+    pub fn check_step(&self) -> Result<()> {
+        if self.integrator.method != Method::Rk4 {
+            return Ok(());
+        }
+        let (poles, closed_loop) = match self.control.mode {
+            ControlMode::Lqr if !self.spec().inputs.is_empty() => match self.lqr() {
+                Ok((_, design)) => (design.closed_loop, true),
+                Err(_) => return Ok(()),
+            },
+            _ => match self.linearize() {
+                Ok(lin) => (eigenvalues(&lin.a), false),
+                Err(_) => return Ok(()),
+            },
+        };
+        let dt = self.integrator.dt;
+        let limiting =
+            poles.iter().map(|l| (l, rk4_step_limit(l.re, l.im))).min_by(|a, b| a.1.total_cmp(&b.1));
+        match limiting {
+            Some((pole, dt_max)) if dt > dt_max => Err(Error::Stiff {
+                system: self.spec().name,
+                closed_loop,
+                pole: (pole.re, pole.im),
+                dt,
+                dt_max,
+            }),
+            _ => Ok(()),
+        }
     }
 
     /// Linearization at the setpoint's equilibrium.

@@ -1,11 +1,16 @@
 //! A running simulation: a model, its hybrid mode, a controller and an integrator, stepped with
 //! event location. [`Sim`] is generic and monomorphic in the hot loop; [`Simulation`] is the
 //! object-safe face the app, the CLI and the renderer use.
+//!
+//! A run never reports a wrong answer as a success: it stops with its last good state and the
+//! reason ([`Error::Diverged`]) when a state becomes non-finite or leaves its declared range by
+//! far, when the model finds the state outside its domain (a body below the ground), or when
+//! events chatter.
 
 use super::control::Controller;
 use super::design::{ControlConfig, build_controller};
-use super::error::{Error, Result};
-use super::integrate::{Integrator, Method, dopri5_step, error_norm, rk4_step};
+use super::error::{Breakdown, Error, Result};
+use super::integrate::{ClosedLoop, Integrator, Method, Step, dopri5_step, error_norm, rk4_step};
 use super::model::{Event, Model};
 use super::spec::{QuantityKind, SystemSpec, check_values};
 use super::systems::{Kind, SystemKind};
@@ -13,9 +18,36 @@ use super::systems::{Kind, SystemKind};
 /// Guard crossings are located to within this time [s].
 pub const EVENT_TIME_TOL: f64 = 5e-10;
 
-/// At most this many mode switches inside one step; a further one waits for the next step
-/// (protects against Zeno cascades).
+/// At most this many mode switches inside one step: the step then ends at the last of them,
+/// and the next one goes on from there (a Zeno cascade cannot hold a step forever).
 const MAX_SWITCHES_PER_STEP: usize = 16;
+
+/// More than this many mode switches within [`CHATTER_WINDOW`] of simulated time stop the run:
+/// the events chatter (a Zeno cascade, or a step too large for a contact).
+pub const CHATTER_EVENTS: usize = 200;
+/// The window over which chattering events are counted [s].
+pub const CHATTER_WINDOW: f64 = 0.1;
+
+/// A state value beyond this many times the larger bound of its declared range has left the
+/// model's domain (a blow-up caught before it overflows).
+const FAR_OUTSIDE: f64 = 1e3;
+
+/// Integrated values smaller than this are set to exactly zero after each step. A state that
+/// decays towards zero (a balanced robot) would otherwise become subnormal floats after some
+/// hundred seconds, where each operation costs ten to a hundred times more; wasm has no
+/// flush-to-zero mode, so it is done here, the same way everywhere. Nothing in these systems is
+/// meaningful at this scale, and products of three such values still stay normal.
+const FLUSH_BELOW: f64 = 1e-100;
+
+/// What a step that meets an event does with the rest of its interval.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum AfterEvent {
+    /// Integrate the rest in the new mode (fixed step).
+    Continue,
+    /// End the step at the event: the adaptive integrator chooses its next step with its error
+    /// control, in the new mode.
+    Stop,
+}
 
 /// Counters of work done.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -40,15 +72,30 @@ pub struct Sim<S: Model<N, M>, const N: usize, const M: usize> {
     h_next: f64,
     events: Vec<Event>,
     stats: Stats,
+    /// Work the inputs did on the mechanics since the start [J].
+    work: f64,
+    /// Per integrated value, the magnitude beyond which it has left its declared range by far.
+    far: [f64; N],
+    /// Start of the current chatter window [s] and the number of events before it.
+    chatter_since: f64,
+    chatter_base: usize,
 }
 
 impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
     /// Starts at public state `x` (validated by the caller) at `t = 0`.
     pub fn new(model: S, x: &[f64], controller: Controller<N, M>, integrator: Integrator) -> Self {
-        let y = model.to_internal(x);
+        let mut y = model.to_internal(x);
         let aux = model.initial_aux(x);
         let u = controller.eval(0.0, &y);
-        let mode = model.mode_at(&y, &u);
+        let mode = model.settle(None, &mut y, &u);
+        // The bounds apply where the integrated state is the public one (all but the pendulum,
+        // whose Cartesian state the sphere keeps bounded).
+        let mut far = [f64::INFINITY; N];
+        if S::SPEC.states.len() == N {
+            for (bound, q) in far.iter_mut().zip(S::SPEC.states) {
+                *bound = FAR_OUTSIDE * q.range.min.abs().max(q.range.max.abs());
+            }
+        }
         Self {
             model,
             t: 0.0,
@@ -60,6 +107,10 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
             integrator,
             events: Vec::new(),
             stats: Stats::default(),
+            work: 0.0,
+            far,
+            chatter_since: 0.0,
+            chatter_base: 0,
         }
     }
 
@@ -87,13 +138,15 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
         self.h_next = integrator.dt;
     }
 
-    /// Replaces the parameters, keeping the public state.
+    /// Replaces the parameters, keeping the public state; the state is made consistent with
+    /// the new parameters' contacts (a fallen robot lies on the new floor angle).
     pub fn set_model(&mut self, model: S) {
         let mut x = vec![0.0; S::SPEC.states.len()];
         self.model.to_public(&self.y, &self.aux, &mut x);
         self.y = model.to_internal(&x);
         self.model = model;
-        self.resync_mode();
+        let u = self.controller.eval(self.t, &self.y);
+        self.mode = self.model.settle(Some(self.mode), &mut self.y, &u);
     }
 
     /// Re-derives the mode after an edit, so a change of input or parameters takes effect
@@ -101,7 +154,7 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
     fn resync_mode(&mut self) {
         let u = self.controller.eval(self.t, &self.y);
         if self.model.guard(self.mode, &self.y, &u) < 0.0 {
-            self.mode = self.model.switch(self.mode, self.t, &mut self.y, &u, &mut self.events);
+            self.switch(&u);
         }
     }
 
@@ -109,8 +162,21 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
         self.controller.eval(self.t, &self.y)
     }
 
+    /// The energy balance [J]: mechanical energy less the work the inputs did, `T + V - W_in`.
+    /// Constant where nothing dissipates, whatever the inputs do (at a plastic impact it drops
+    /// by the loss, recorded with the event).
     pub fn energy(&self) -> f64 {
-        self.model.energy(&self.y, &self.input_now())
+        self.mechanical_energy() - self.work
+    }
+
+    /// Mechanical energy `T + V` [J].
+    pub fn mechanical_energy(&self) -> f64 {
+        self.model.energy(&self.y)
+    }
+
+    /// Work the inputs did on the mechanics since the start, `W_in` [J].
+    pub fn input_work(&self) -> f64 {
+        self.work
     }
 
     pub fn events(&self) -> &[Event] {
@@ -125,7 +191,11 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
         self.model.to_public(&self.y, &self.aux, x);
     }
 
-    /// Takes `n` RK4 steps of the configured `dt`. The hot loop of the app and benchmarks.
+    fn closed_loop(&self) -> ClosedLoop<'_, S, N, M> {
+        ClosedLoop { model: &self.model, mode: self.mode, controller: &self.controller }
+    }
+
+    /// Takes `n` RK4 steps of the configured `dt`. The hot loop of the benchmarks.
     pub fn rk4_steps(&mut self, n: usize) -> Result<()> {
         let h = self.integrator.dt;
         for _ in 0..n {
@@ -135,19 +205,24 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
     }
 
     /// Advances to time `t_end` [s] exactly. RK4 takes equal steps no longer than `dt`;
-    /// Dormand–Prince adapts its step to the tolerances. On divergence the state stays at the
-    /// last good step and an error says when.
+    /// Dormand–Prince adapts its step to the tolerances. When the run leaves its domain the
+    /// state stays at the last good step and the error says when and why.
     pub fn advance_to(&mut self, t_end: f64) -> Result<()> {
         if t_end.is_nan() || t_end <= self.t {
             return Ok(());
         }
         match self.integrator.method {
             Method::Rk4 => {
-                let span = t_end - self.t;
-                let steps = ((span / self.integrator.dt) * (1.0 - 1e-12)).ceil().max(1.0);
-                let h = span / steps;
-                for _ in 0..steps as u64 {
-                    self.rk4_step_with_events(h)?;
+                let t0 = self.t;
+                let span = t_end - t0;
+                let steps = ((span / self.integrator.dt) * (1.0 - 1e-12)).ceil().max(1.0) as u64;
+                let h = span / steps as f64;
+                for k in 1..=steps {
+                    let target = if k == steps { t_end } else { t0 + h * k as f64 };
+                    // One step, or more where a cascade of events ended one early.
+                    while target - self.t > EVENT_TIME_TOL {
+                        self.rk4_step_with_events(target - self.t)?;
+                    }
                 }
             }
             Method::Dopri5 => self.dopri5_to(t_end)?,
@@ -170,41 +245,67 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
 
     #[inline]
     fn rk4_step_with_events(&mut self, h: f64) -> Result<()> {
-        let y_new = rk4_step(&self.model, self.mode, &self.controller, self.t, &self.y, h);
+        let stepped = rk4_step(&self.closed_loop(), self.t, &self.y, h);
         if !S::HYBRID {
-            return self.accept(h, y_new);
+            return self.accept(h, stepped);
         }
-        self.finish_step_with_events(h, y_new, |sim, sub| {
-            rk4_step(&sim.model, sim.mode, &sim.controller, sim.t, &sim.y, sub)
+        self.finish_step_with_events(h, stepped, AfterEvent::Continue, |sim, sub| {
+            rk4_step(&sim.closed_loop(), sim.t, &sim.y, sub)
         })
+        .map(|_| ())
     }
 
     fn dopri5_to(&mut self, t_end: f64) -> Result<()> {
-        let Integrator { rtol, atol, .. } = self.integrator;
+        let Integrator { rtol, atol, dt, .. } = self.integrator;
         while t_end - self.t > 1e-14 * t_end.abs().max(1.0) {
             let remaining = t_end - self.t;
-            let truncated = self.h_next >= remaining;
-            let h = self.h_next.min(remaining);
-            let (y5, err) = dopri5_step(&self.model, self.mode, &self.controller, self.t, &self.y, h);
-            let norm = error_norm(&self.y, &y5, &err, rtol, atol);
-            // Step-size control with safety factor 0.9 and growth limited to [0.2, 5].
-            let factor = if norm == 0.0 { 5.0 } else { (0.9 * libm::pow(norm, -0.2)).clamp(0.2, 5.0) };
-            if norm <= 1.0 && y5.iter().all(|v| v.is_finite()) {
-                if !(truncated && factor >= 1.0) {
+            // The error estimate cannot see an input that the state has not felt yet: no step
+            // longer than the inputs' time scale, and none across a jump of a signal.
+            let longest = remaining.min(self.controller.time_scale());
+            let mut h = self.h_next.min(longest);
+            let truncated = h < self.h_next;
+            let edge = self.controller.next_edge(self.t).filter(|e| e - self.t <= h);
+            if let Some(e) = edge {
+                h = e - self.t;
+            }
+            let (stepped, err) = dopri5_step(&self.closed_loop(), self.t, &self.y, h);
+            let norm = error_norm(&self.y, &stepped.0, &err, rtol, atol);
+            // Step-size control with safety factor 0.9 and the factor bounded to [0.2, 5].
+            let factor = if norm == 0.0 {
+                5.0
+            } else if norm.is_finite() {
+                (0.9 * libm::pow(norm, -0.2)).clamp(0.2, 5.0)
+            } else {
+                0.2
+            };
+            if norm <= 1.0 && stepped.0.iter().all(|v| v.is_finite()) {
+                // A step cut short (by the end time or an input) says nothing about growing.
+                if !((truncated || edge.is_some()) && factor >= 1.0) {
                     self.h_next = h * factor;
                 }
-                if S::HYBRID {
-                    self.finish_step_with_events(h, y5, |sim, sub| {
-                        dopri5_step(&sim.model, sim.mode, &sim.controller, sim.t, &sim.y, sub).0
-                    })?;
+                let met_event = if S::HYBRID {
+                    self.finish_step_with_events(h, stepped, AfterEvent::Stop, |sim, sub| {
+                        dopri5_step(&sim.closed_loop(), sim.t, &sim.y, sub).0
+                    })?
                 } else {
-                    self.accept(h, y5)?;
+                    self.accept(h, stepped)?;
+                    false
+                };
+                if let Some(e) = edge
+                    && !met_event
+                {
+                    // Exactly onto the jump, so the next step starts with the new value.
+                    self.t = e;
+                }
+                if met_event || edge.is_some() {
+                    // After a jump of the dynamics, start again from a modest step.
+                    self.h_next = self.h_next.min(dt);
                 }
             } else {
                 self.stats.rejected += 1;
-                self.h_next = h * factor.min(0.5);
+                self.h_next = h * factor;
                 if self.h_next < 1e-14 * self.t.abs().max(1.0) {
-                    return Err(Error::Diverged { system: S::SPEC.name, t: self.t });
+                    return Err(self.breakdown(Breakdown::NonFinite));
                 }
             }
         }
@@ -213,69 +314,124 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
 
     /// Commits a step of size `h` ending at `y_new`, unless a guard fires inside it: then the
     /// crossing is bracketed by re-stepping from the step's start (`step(sim, sub)` gives the
-    /// state after `sub` seconds), bisected to [`EVENT_TIME_TOL`], the mode switches there,
-    /// and the rest of the step is integrated in the new mode.
+    /// state after `sub` seconds), bisected to [`EVENT_TIME_TOL`], the mode switches there, and
+    /// the rest of the step is integrated in the new mode ([`AfterEvent::Continue`]) or left to
+    /// the caller ([`AfterEvent::Stop`]). Returns whether an event happened.
     fn finish_step_with_events(
         &mut self,
         h: f64,
-        mut y_new: [f64; N],
-        step: impl Fn(&Self, f64) -> [f64; N],
-    ) -> Result<()> {
+        mut stepped: Step<N>,
+        after: AfterEvent,
+        step: impl Fn(&Self, f64) -> Step<N>,
+    ) -> Result<bool> {
         let mut remaining = h;
         for _ in 0..MAX_SWITCHES_PER_STEP {
             let u_new = if self.model.guard_reads_input(self.mode) {
-                self.controller.eval(self.t + remaining, &y_new)
+                self.controller.eval(self.t + remaining, &stepped.0)
             } else {
                 [0.0; M]
             };
-            if self.model.guard(self.mode, &y_new, &u_new) >= 0.0 {
-                return self.accept(remaining, y_new);
+            if self.model.guard(self.mode, &stepped.0, &u_new) >= 0.0 {
+                self.accept(remaining, stepped)?;
+                return Ok(remaining < h);
             }
-            let (mut lo, mut hi, mut y_hi) = (0.0, remaining, y_new);
+            let (mut lo, mut hi, mut at_hi) = (0.0, remaining, stepped);
             while hi - lo > EVENT_TIME_TOL {
                 let mid = 0.5 * (lo + hi);
-                let y_mid = step(self, mid);
-                let u_mid = self.controller.eval(self.t + mid, &y_mid);
-                if self.model.guard(self.mode, &y_mid, &u_mid) < 0.0 {
+                let at_mid = step(self, mid);
+                let u_mid = self.controller.eval(self.t + mid, &at_mid.0);
+                if self.model.guard(self.mode, &at_mid.0, &u_mid) < 0.0 {
                     hi = mid;
-                    y_hi = y_mid;
+                    at_hi = at_mid;
                 } else {
                     lo = mid;
                 }
             }
-            check_finite::<S, N, M>(&y_hi, self.t)?;
+            self.check(&at_hi.0)?;
             self.t += hi;
-            self.y = y_hi;
+            self.y = at_hi.0;
+            self.work += at_hi.1;
             self.model.project(&mut self.y);
             let u = self.controller.eval(self.t, &self.y);
-            self.mode = self.model.switch(self.mode, self.t, &mut self.y, &u, &mut self.events);
+            self.switch(&u);
             self.model.update_aux(&self.y, &mut self.aux);
+            self.check_chatter()?;
             remaining -= hi;
-            if remaining <= EVENT_TIME_TOL {
+            if remaining <= EVENT_TIME_TOL || after == AfterEvent::Stop {
                 self.stats.steps += 1;
-                return Ok(());
+                return Ok(true);
             }
-            y_new = step(self, remaining);
+            stepped = step(self, remaining);
         }
-        // Too many switches in one step: take the rest without further checks this step.
-        self.accept(remaining, y_new)
+        // Too many switches in one step: it ends at the last of them; the caller goes on.
+        self.stats.steps += 1;
+        Ok(true)
+    }
+
+    /// Switches the mode at the current state and records the energy the switch changed.
+    fn switch(&mut self, u: &[f64; M]) {
+        let before = self.events.len();
+        let energy = self.model.energy(&self.y);
+        self.mode = self.model.switch(self.mode, self.t, &mut self.y, u, &mut self.events);
+        if let Some(first) = self.events.get_mut(before) {
+            first.energy_change = self.model.energy(&self.y) - energy;
+        }
     }
 
     #[inline]
-    fn accept(&mut self, h: f64, mut y_new: [f64; N]) -> Result<()> {
-        check_finite::<S, N, M>(&y_new, self.t)?;
+    fn accept(&mut self, h: f64, (mut y_new, work): Step<N>) -> Result<()> {
+        self.check(&y_new)?;
         self.model.project(&mut y_new);
+        for v in &mut y_new {
+            if v.abs() < FLUSH_BELOW {
+                *v = 0.0;
+            }
+        }
         self.y = y_new;
         self.t += h;
+        self.work += work;
         self.model.update_aux(&self.y, &mut self.aux);
         self.stats.steps += 1;
         Ok(())
     }
-}
 
-#[inline]
-fn check_finite<S: Model<N, M>, const N: usize, const M: usize>(y: &[f64; N], t: f64) -> Result<()> {
-    if y.iter().all(|v| v.is_finite()) { Ok(()) } else { Err(Error::Diverged { system: S::SPEC.name, t }) }
+    /// Whether a state the integrator produced is still inside the model's domain; if not,
+    /// the error (the state stays the last good one).
+    #[inline]
+    fn check(&self, y: &[f64; N]) -> Result<()> {
+        for (i, (v, far)) in y.iter().zip(&self.far).enumerate() {
+            // NaN fails this comparison too.
+            let inside = v.abs() <= *far;
+            if !inside {
+                return Err(self.breakdown(match S::SPEC.states.get(i) {
+                    Some(q) if v.is_finite() => {
+                        Breakdown::FarOutside { state: q.name, value: *v, range: q.range_text() }
+                    }
+                    _ => Breakdown::NonFinite,
+                }));
+            }
+        }
+        match self.model.domain_violation(self.mode, y) {
+            Some(what) => Err(self.breakdown(Breakdown::Domain(what))),
+            None => Ok(()),
+        }
+    }
+
+    /// Counts events in the current window; too many stop the run.
+    fn check_chatter(&mut self) -> Result<()> {
+        if self.t - self.chatter_since > CHATTER_WINDOW {
+            self.chatter_since = self.t;
+            self.chatter_base = self.events.len().saturating_sub(1);
+        }
+        if self.events.len() - self.chatter_base > CHATTER_EVENTS {
+            return Err(self.breakdown(Breakdown::Chatter { count: CHATTER_EVENTS, window: CHATTER_WINDOW }));
+        }
+        Ok(())
+    }
+
+    fn breakdown(&self, reason: Breakdown) -> Error {
+        Error::Diverged { system: S::SPEC.name, t: self.t, reason }
+    }
 }
 
 /// The object-safe face of a running simulation.
@@ -292,9 +448,13 @@ pub trait Simulation: Send + Sync + std::fmt::Debug {
     fn input(&self) -> Vec<f64>;
     /// Parameter values in declaration order.
     fn params(&self) -> Vec<f64>;
-    /// Energy [J] (see [`Model::energy`]).
+    /// The energy balance `T + V - W_in` [J] (see [`Sim::energy`]).
     fn energy(&self) -> f64;
-    /// Whether energy is conserved under the current parameters and controller.
+    /// Mechanical energy `T + V` [J].
+    fn mechanical_energy(&self) -> f64;
+    /// Work the inputs did since the start, `W_in` [J].
+    fn input_work(&self) -> f64;
+    /// Whether the energy balance is conserved with these parameters (nothing dissipates).
     fn conserves_energy(&self) -> bool;
     /// A second conserved quantity `(name, unit, value)`, if the system has one.
     fn momentum(&self) -> Option<(&'static str, &'static str, f64)>;
@@ -356,8 +516,16 @@ where
         Sim::energy(self)
     }
 
+    fn mechanical_energy(&self) -> f64 {
+        Sim::mechanical_energy(self)
+    }
+
+    fn input_work(&self) -> f64 {
+        self.work
+    }
+
     fn conserves_energy(&self) -> bool {
-        self.model.conserves_energy() && self.controller.is_constant()
+        self.model.conserves_energy()
     }
 
     fn momentum(&self) -> Option<(&'static str, &'static str, f64)> {

@@ -4,6 +4,7 @@
 
 use std::collections::VecDeque;
 
+use crate::dynamics::format::fmt_short;
 use crate::dynamics::{ControlConfig, ControlMode, EventKind, Integrator, Setup, Simulation, SystemKind};
 use crate::render::{OrbitCamera, Scene};
 use crate::scenario::Scenario;
@@ -15,15 +16,31 @@ pub const HISTORY_SECONDS: f64 = 10.0;
 /// window, whatever the frame rate or speed (plot cost grows with points).
 const HISTORY_SPACING: f64 = HISTORY_SECONDS / 500.0;
 
-/// One sample of the plotted history.
+/// One sample of the plotted history. What is derived (the drifts) is computed when the sample
+/// is taken, so an edit later never rewrites the past.
 #[derive(Clone, Debug)]
 pub struct Sample {
     pub t: f64,
     pub x: Vec<f64>,
     pub u: Vec<f64>,
-    pub energy: f64,
-    /// The second conserved quantity, where there is one (`p_phi`).
-    pub momentum: Option<f64>,
+    /// Mechanical energy `T + V` [J].
+    pub mechanical: f64,
+    /// Work the inputs did since the start, `W_in` [J].
+    pub work: f64,
+    /// Drift of the energy balance `T + V - W_in` since the segment began [J], where it is
+    /// conserved; impact losses are not drift.
+    pub drift: Option<f64>,
+    /// Drift of the second conserved quantity (`p_phi`) since the segment began.
+    pub momentum_drift: Option<f64>,
+    /// Which stretch of the history: a new one begins at each edit that changes the energy.
+    pub segment: u32,
+}
+
+/// A moment worth a mark in the energy plot: an edit that began a new segment, or an impact.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Mark {
+    pub t: f64,
+    pub text: String,
 }
 
 /// The LQR gain and poles shown in the UI.
@@ -44,10 +61,17 @@ pub struct Session {
     follow: bool,
     history: VecDeque<Sample>,
     visuals: Visuals,
-    /// Energy at the last reset or change (for drift).
+    /// The energy balance the drift is measured from [J]: its value at the last reset or edit,
+    /// plus the energy changes of the impacts since.
     energy_reference: f64,
     /// `p_phi` at the last reset or change.
     momentum_reference: Option<f64>,
+    /// The current segment of the history, and the marks of the history shown.
+    segment: u32,
+    marks: VecDeque<Mark>,
+    /// Why the current setup will not run well (a step beyond RK4's stability limit), and a
+    /// step that would.
+    warning: Option<(String, f64)>,
     /// Why the last edit was rejected (shown inline; the previous value stays).
     error: Option<String>,
     /// Why the simulation stopped by itself (divergence).
@@ -71,6 +95,9 @@ impl Session {
             visuals: Visuals::default(),
             energy_reference: 0.0,
             momentum_reference: None,
+            segment: 0,
+            marks: VecDeque::new(),
+            warning: None,
             error: None,
             halted: None,
             lqr: None,
@@ -120,14 +147,14 @@ impl Session {
         &self.history
     }
 
-    /// Energy at the last reset or change [J].
-    pub fn energy_reference(&self) -> f64 {
-        self.energy_reference
+    /// Edits and impacts in the plotted window, oldest first.
+    pub fn marks(&self) -> &VecDeque<Mark> {
+        &self.marks
     }
 
-    /// The second conserved quantity at the last reset or change.
-    pub fn momentum_reference(&self) -> Option<f64> {
-        self.momentum_reference
+    /// Why the setup will not run well, and a fixed step that would [s].
+    pub fn warning(&self) -> Option<(&str, f64)> {
+        self.warning.as_ref().map(|(text, dt)| (text.as_str(), *dt))
     }
 
     /// Why the last edit was rejected.
@@ -193,6 +220,7 @@ impl Session {
                 self.events_seen = 0;
                 self.log.clear();
                 self.history.clear();
+                self.marks.clear();
                 self.visuals.clear();
                 self.after_change(true);
             }
@@ -200,9 +228,18 @@ impl Session {
         }
     }
 
+    /// After a reset or an edit: a new segment of the drift plot, the LQR summary, the step
+    /// check.
     fn after_change(&mut self, record: bool) {
         self.energy_reference = self.sim.energy();
         self.momentum_reference = self.sim.momentum().map(|(_, _, v)| v);
+        self.segment += 1;
+        self.warning = match self.setup.check_step() {
+            Err(e @ crate::dynamics::Error::Stiff { dt_max, .. }) => {
+                Some((e.to_string(), nice_step_below(dt_max)))
+            }
+            _ => None,
+        };
         self.lqr = match self.setup.control.mode {
             ControlMode::Lqr => self.setup.lqr().ok().map(|(lin, design)| LqrSummary {
                 k: (0..design.k.nrows()).map(|i| design.k.row(i).iter().copied().collect()).collect(),
@@ -223,9 +260,14 @@ impl Session {
                 self.setup.params = params;
                 self.error = None;
                 self.after_change(false);
+                self.mark("edit".into());
             }
             Err(e) => self.error = Some(e.to_string()),
         }
+    }
+
+    fn mark(&mut self, text: String) {
+        self.marks.push_back(Mark { t: self.sim.t(), text });
     }
 
     /// Applies a new controller configuration while the simulation runs.
@@ -259,6 +301,12 @@ impl Session {
             Ok(()) => {
                 self.sim.set_integrator(integrator);
                 self.error = None;
+                self.warning = match self.setup.check_step() {
+                    Err(e @ crate::dynamics::Error::Stiff { dt_max, .. }) => {
+                        Some((e.to_string(), nice_step_below(dt_max)))
+                    }
+                    _ => None,
+                };
             }
             Err(e) => self.error = Some(e.to_string()),
         }
@@ -323,20 +371,48 @@ impl Session {
         {
             self.camera.target = target;
         }
+        // Impacts change the energy by what they lose: that is not drift.
+        let events = self.sim.events();
+        for e in &events[self.events_seen.min(events.len())..] {
+            self.log.push(format!("t = {:.4} s  {} ({})", e.t, event_text(e.kind), e.detail));
+            if e.energy_change != 0.0 {
+                self.energy_reference += e.energy_change;
+                let text = format!("{} {} J", event_text(e.kind), fmt_short(e.energy_change, 3));
+                self.marks.push_back(Mark { t: e.t, text });
+            }
+        }
+        self.events_seen = events.len();
         let due = self.history.back().is_none_or(|last| t - last.t >= HISTORY_SPACING || t < last.t);
         if always || due {
-            let momentum = self.sim.momentum().map(|(_, _, v)| v);
-            self.history.push_back(Sample { t, x, u, energy: self.sim.energy(), momentum });
+            let conserved = self.sim.conserves_energy();
+            let momentum_drift = match (self.sim.momentum(), self.momentum_reference) {
+                (Some((_, _, p)), Some(reference)) => Some(p - reference),
+                _ => None,
+            };
+            self.history.push_back(Sample {
+                t,
+                x,
+                u,
+                mechanical: self.sim.mechanical_energy(),
+                work: self.sim.input_work(),
+                drift: conserved.then(|| self.sim.energy() - self.energy_reference),
+                momentum_drift,
+                segment: self.segment,
+            });
         }
         while self.history.front().is_some_and(|s| t - s.t > HISTORY_SECONDS) {
             self.history.pop_front();
         }
-        let events = self.sim.events();
-        for e in &events[self.events_seen.min(events.len())..] {
-            self.log.push(format!("t = {:.4} s  {} ({})", e.t, event_text(e.kind), e.detail));
+        while self.marks.front().is_some_and(|m| t - m.t > HISTORY_SECONDS) {
+            self.marks.pop_front();
         }
-        self.events_seen = events.len();
     }
+}
+
+/// A round step a little below `dt_max` [s]: 1, 2 or 5 times a power of ten.
+fn nice_step_below(dt_max: f64) -> f64 {
+    let decade = libm::pow(10.0, libm::floor(libm::log10(0.9 * dt_max)));
+    [5.0, 2.0, 1.0].into_iter().map(|m| m * decade).find(|&s| s <= 0.9 * dt_max).unwrap_or(decade)
 }
 
 fn event_text(kind: EventKind) -> &'static str {

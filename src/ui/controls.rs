@@ -3,9 +3,9 @@
 
 use egui::{CollapsingHeader, RichText, Ui};
 
-use super::style::ERROR_COLOR;
+use super::style::{ERROR_COLOR, WARNING_COLOR};
 use super::widgets::{label, log_slider, quantity_slider};
-use crate::dynamics::format::{fmt_complex, fmt_num};
+use crate::dynamics::format::{fmt_complex, fmt_duration, fmt_num};
 use crate::dynamics::{ControlMode, Integrator, Method, Signal, Waveform};
 use crate::lab::{Action, Session};
 
@@ -17,6 +17,13 @@ pub fn controls_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
     }
     if let Some(h) = session.halted() {
         ui.colored_label(ERROR_COLOR, format!("Stopped: {h}"));
+    }
+    if let Some((warning, dt)) = session.warning() {
+        ui.colored_label(WARNING_COLOR, warning);
+        let integrator = Integrator { dt, ..session.setup().integrator };
+        if super::widgets::button(ui, &format!("use dt = {}", fmt_duration(dt))).clicked() {
+            actions.push(Action::SetIntegrator(integrator));
+        }
     }
     let mode = session.sim().mode_text();
     if !mode.is_empty() {

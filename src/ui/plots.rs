@@ -55,12 +55,6 @@ pub fn plots_ui(session: &Session, ui: &mut Ui) {
                 },
             );
         }
-        let conserved = session.sim().conserves_energy();
-        let (title, offset) = if conserved {
-            ("E − E(0) [J]", session.energy_reference())
-        } else {
-            ("E [J], not conserved", 0.0)
-        };
         Plot::new("energy")
             .legend(legend())
             .width(plot_width)
@@ -68,21 +62,7 @@ pub fn plots_ui(session: &Session, ui: &mut Ui) {
             .x_axis_label("t [s]")
             // Drifts are tiny: short scientific labels instead of a row of zeros.
             .y_axis_formatter(|mark, _| crate::dynamics::spec::fmt_short(mark.value, 3))
-            .show(ui, |plot| {
-                let points: PlotPoints<'_> =
-                    session.history().iter().map(|s| [s.t, s.energy - offset]).collect();
-                plot.line(Line::new(title, points));
-                if let (Some((name, unit, _)), Some(reference)) =
-                    (session.sim().momentum(), session.momentum_reference())
-                {
-                    let points: PlotPoints<'_> = session
-                        .history()
-                        .iter()
-                        .filter_map(|s| Some([s.t, s.momentum? - reference]))
-                        .collect();
-                    plot.line(Line::new(format!("{name} − {name}(0) [{unit}]"), points));
-                }
-            });
+            .show(ui, |plot| energy_plot(session, plot));
         ui.vertical(|ui| {
             ui.set_width(log_width);
             ui.strong("Events");
@@ -100,4 +80,45 @@ pub fn plots_ui(session: &Session, ui: &mut Ui) {
                 });
         });
     });
+}
+
+/// The energy plot. Where the energy balance `T + V - W_in` is conserved, its drift, one line
+/// per segment (an edit starts a new one; the past is never redrawn); otherwise the mechanical
+/// energy and the inputs' work. Edits and impacts are marked.
+fn energy_plot(session: &Session, plot: &mut egui_plot::PlotUi<'_>) {
+    let history = session.history();
+    let segments = || history.iter().map(|s| s.segment).collect::<std::collections::BTreeSet<_>>();
+    let conserved = history.back().is_some_and(|s| s.drift.is_some());
+    let drift_color = egui::Color32::from_rgb(40, 110, 200);
+    let momentum_color = egui::Color32::from_rgb(200, 110, 40);
+    if conserved {
+        for segment in segments() {
+            let points: PlotPoints<'_> = history
+                .iter()
+                .filter(|s| s.segment == segment)
+                .filter_map(|s| Some([s.t, s.drift?]))
+                .collect();
+            plot.line(Line::new("drift of T + V − W_in [J]", points).color(drift_color));
+        }
+        if let Some((name, unit, _)) = session.sim().momentum() {
+            for segment in segments() {
+                let points: PlotPoints<'_> = history
+                    .iter()
+                    .filter(|s| s.segment == segment)
+                    .filter_map(|s| Some([s.t, s.momentum_drift?]))
+                    .collect();
+                plot.line(Line::new(format!("drift of {name} [{unit}]"), points).color(momentum_color));
+            }
+        }
+    } else {
+        let points: PlotPoints<'_> = history.iter().map(|s| [s.t, s.mechanical]).collect();
+        plot.line(Line::new("T + V [J]", points).color(drift_color));
+        if history.iter().any(|s| s.work != 0.0) {
+            let points: PlotPoints<'_> = history.iter().map(|s| [s.t, s.work]).collect();
+            plot.line(Line::new("W_in, the inputs' work [J]", points).color(momentum_color));
+        }
+    }
+    for mark in session.marks() {
+        plot.vline(egui_plot::VLine::new(mark.text.clone(), mark.t).color(egui::Color32::from_gray(130)));
+    }
 }

@@ -3,6 +3,9 @@
 /// Messages about rejected values and halted runs.
 pub const ERROR_COLOR: egui::Color32 = egui::Color32::from_rgb(200, 40, 30);
 
+/// Messages about a setup that runs but will not run well.
+pub const WARNING_COLOR: egui::Color32 = egui::Color32::from_rgb(190, 110, 0);
+
 /// The app's one font: a subset of egui's Ubuntu Light (Latin, Greek, punctuation, arrows and
 /// mathematical symbols; `fonts/subset.py` makes it, under the Ubuntu Font Licence in
 /// `fonts/UFL.txt`). A quarter of the size of the full font, the largest item in the web module.

@@ -10,7 +10,7 @@ use libm::sqrt;
 use nalgebra::DMatrix;
 
 use crate::dynamics::error::{Error, Result};
-use crate::dynamics::format::fmt_num;
+use crate::dynamics::format::{fmt_num, fmt_short};
 use crate::dynamics::model::{Event, EventKind, Model};
 use crate::dynamics::spec::{Quantity, Range, SystemSpec, declare_system};
 
@@ -47,7 +47,8 @@ declare_system! {
     setpoints [Quantity::new("x_m", "m", 0.5, Range::positive(1e3), "load height to hover at")]
     default_dt: 5e-4,
     default_q: &[1e-4, 10.0, 1.0, 1000.0, 10.0],
-    default_r: &[0.01],
+    // R = 1 keeps the command inside the declared +-50 V from the ground start (37 V at most).
+    default_r: &[1.0],
 }
 
 /// How the rotor moves: held by Coulomb friction, or turning one way.
@@ -152,6 +153,32 @@ impl Model<5, 1> for Drone {
         parts.join(", ")
     }
 
+    fn settle(&self, _previous: Option<DroneMode>, y: &mut [f64; 5], u: &[f64; 1]) -> DroneMode {
+        let mode = self.mode_at(y, u);
+        // A body resting on the ground does not move down through it.
+        if mode.platform_grounded {
+            y[X_P_DOT] = 0.0;
+        }
+        if mode.load_grounded {
+            y[X_M_DOT] = 0.0;
+        }
+        mode
+    }
+
+    fn domain_violation(&self, _mode: DroneMode, y: &[f64; 5]) -> Option<String> {
+        // Event location puts a landing body onto the ground to within a hair; more is a
+        // landing that was missed.
+        let below = |x: f64| x < -1e-6;
+        let body = if below(y[X_P]) {
+            Some(("platform", y[X_P]))
+        } else if below(y[X_M]) {
+            Some(("load", y[X_M]))
+        } else {
+            None
+        };
+        body.map(|(name, x)| format!("the {name} is {} m below the ground", fmt_short(-x, 3)))
+    }
+
     fn mode_at(&self, y: &[f64; 5], u: &[f64; 1]) -> DroneMode {
         let (f_p, f_m) = self.free_forces(y);
         DroneMode {
@@ -202,7 +229,7 @@ impl Model<5, 1> for Drone {
         events: &mut Vec<Event>,
     ) -> DroneMode {
         let mut next = mode;
-        let mut log = |kind, detail| events.push(Event { t, kind, detail });
+        let mut log = |kind, detail| events.push(Event::new(t, kind, detail));
 
         match mode.rotor {
             Rotor::Stuck if u[0].abs() > self.breakaway_voltage() => {
@@ -249,7 +276,7 @@ impl Model<5, 1> for Drone {
         next
     }
 
-    fn energy(&self, y: &[f64; 5], _u: &[f64; 1]) -> f64 {
+    fn energy(&self, y: &[f64; 5]) -> f64 {
         let stretch = y[X_P] - y[X_M] - self.l;
         0.5 * self.j * y[OMEGA] * y[OMEGA]
             + 0.5 * self.m * y[X_P_DOT] * y[X_P_DOT]

@@ -11,8 +11,8 @@ use libm::{atan2, cos, sin, sqrt};
 use nalgebra::DMatrix;
 
 use crate::dynamics::error::Result;
-use crate::dynamics::model::Model;
-use crate::dynamics::spec::{Range, SystemSpec, declare_system};
+use crate::dynamics::model::{LinearModel, Model};
+use crate::dynamics::spec::{Quantity, Range, SystemSpec, declare_system};
 
 declare_system! {
     /// Parameters of the spherical pendulum (SI units).
@@ -35,6 +35,15 @@ declare_system! {
     default_q: &[1.0, 1.0, 1.0, 1.0],
     default_r: &[],
 }
+
+/// The bob's horizontal position and velocity relative to the pivot: the coordinates of the
+/// linearization at the bottom, where `theta, phi` are singular.
+pub static BOB_COORDINATES: [Quantity; 4] = [
+    Quantity::new("bob_x", "m", 0.0, Range::any(), "horizontal position of the bob along x"),
+    Quantity::new("bob_y", "m", 0.0, Range::any(), "horizontal position of the bob along y"),
+    Quantity::new("bob_x_dot", "m/s", 0.0, Range::any(), "horizontal velocity of the bob along x"),
+    Quantity::new("bob_y_dot", "m/s", 0.0, Range::any(), "horizontal velocity of the bob along y"),
+];
 
 /// `phi` as last reported, so the next report can continue it without 2 pi jumps.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -91,9 +100,11 @@ impl Model<6, 0> for Pendulum {
         let rho = sqrt(rho_sq);
         let theta = atan2(rho, -rz);
         let (theta_dot, phi_dot) = if rho_sq <= pole_radius_sq(self.l) {
-            // At a pole phi is undefined; theta_dot is the outgoing rate, phi_dot is taken as 0.
+            // At a pole phi is undefined; theta_dot is the outgoing rate (theta grows away from
+            // the bottom and shrinks away from the top), phi_dot is taken as 0.
             let v_horizontal = sqrt(vx * vx + vy * vy);
-            (v_horizontal / sqrt(rho_sq + rz * rz), 0.0)
+            let rate = v_horizontal / sqrt(rho_sq + rz * rz);
+            (if rz > 0.0 { -rate } else { rate }, 0.0)
         } else {
             let rho_dot = (rx * vx + ry * vy) / rho;
             ((-rz * rho_dot + rho * vz) / (rho_sq + rz * rz), (rx * vy - ry * vx) / rho_sq)
@@ -136,7 +147,7 @@ impl Model<6, 0> for Pendulum {
         }
     }
 
-    fn energy(&self, y: &[f64; 6], _u: &[f64; 0]) -> f64 {
+    fn energy(&self, y: &[f64; 6]) -> f64 {
         let v_sq = y[3] * y[3] + y[4] * y[4] + y[5] * y[5];
         0.5 * self.m * v_sq + self.m * self.g * y[2]
     }
@@ -188,5 +199,22 @@ impl Model<6, 0> for Pendulum {
 
     fn equilibrium(&self, _setpoint: &[f64]) -> Result<(Vec<f64>, Vec<f64>)> {
         Ok((vec![0.0; 4], vec![]))
+    }
+
+    /// At the bottom, `theta, phi` are singular (their linearization has a defective double zero
+    /// that the motion does not have): linearize the bob's horizontal motion instead, two
+    /// undamped oscillators `x'' = -(g/l) x`, `y'' = -(g/l) y`.
+    fn linearize_at(&self, x_eq: &[f64], u_eq: &[f64]) -> LinearModel {
+        if x_eq[0].abs() > 1e-12 {
+            let (a, b) = self.jacobians(x_eq, u_eq);
+            return (SPEC.states, x_eq.to_vec(), a, b);
+        }
+        let w2 = self.g / self.l;
+        let mut a = DMatrix::zeros(4, 4);
+        a[(0, 2)] = 1.0;
+        a[(1, 3)] = 1.0;
+        a[(2, 0)] = -w2;
+        a[(3, 1)] = -w2;
+        (&BOB_COORDINATES, vec![0.0; 4], a, DMatrix::zeros(4, 0))
     }
 }

@@ -85,7 +85,7 @@ impl Model<6, 1> for Pulleys {
         ]
     }
 
-    fn energy(&self, y: &[f64; 6], u: &[f64; 1]) -> f64 {
+    fn energy(&self, y: &[f64; 6]) -> f64 {
         let [x, theta1, theta2, x_dot, theta1_dot, theta2_dot] = *y;
         let spring = x - self.r1 * theta1;
         let string = self.r1 * theta1 - self.r2 * theta2;
@@ -93,7 +93,11 @@ impl Model<6, 1> for Pulleys {
             + self.m * self.g * x
             + 0.5 * self.k1 * spring * spring
             + 0.5 * self.k2 * string * string
-            - u[0] * theta2
+    }
+
+    fn input_power(&self, y: &[f64; 6], u: &[f64; 1]) -> f64 {
+        // The torque turns pulley 2.
+        u[0] * y[5]
     }
 
     fn conserves_energy(&self) -> bool {

@@ -10,9 +10,11 @@ use libm::{acos, sincos};
 use nalgebra::DMatrix;
 
 use crate::dynamics::error::{Error, Result};
-use crate::dynamics::format::fmt_num;
+use crate::dynamics::format::{fmt_num, fmt_short};
 use crate::dynamics::model::{Event, EventKind, Model};
 use crate::dynamics::spec::{Quantity, Range, SystemSpec, declare_system};
+
+use self::state::{THETA1_DOT, THETA2, THETA2_DOT};
 
 declare_system! {
     /// The robot: its parameters (SI units) and the constants derived from them.
@@ -109,6 +111,25 @@ impl Robot {
     pub fn travel(&self, theta1: f64) -> f64 {
         self.r * theta1
     }
+
+    /// Wheel momentum `p1 = H1 theta1_dot + H3(theta2) theta2_dot` [kg m^2/s]: what the floor's
+    /// vertical impulse leaves unchanged when the body lands.
+    pub fn wheel_momentum(&self, y: &[f64; 4]) -> f64 {
+        let (_, c) = sincos(y[THETA2]);
+        self.derived.h1 * y[THETA1_DOT] + self.derived.m2_r_l * c * y[THETA2_DOT]
+    }
+
+    /// The plastic impact of the body on the floor at `theta2 = side * floor`: the body stops,
+    /// and the wheel keeps the momentum `p1`, so `theta1_dot+ = theta1_dot- + (H3 / H1)
+    /// theta2_dot-` with `H3 = m2 r L cos(floor) = -m2 r^2`.
+    fn land(&self, floor: f64, y: &mut [f64; 4]) {
+        let theta2 = floor.copysign(y[THETA2]);
+        let (_, c) = sincos(theta2);
+        let h3 = self.derived.m2_r_l * c;
+        y[THETA1_DOT] += h3 / self.derived.h1 * y[THETA2_DOT];
+        y[THETA2] = theta2;
+        y[THETA2_DOT] = 0.0;
+    }
 }
 
 impl Model<4, 1> for Robot {
@@ -131,6 +152,37 @@ impl Model<4, 1> for Robot {
             Posture::Fallen { forward: true } => "fallen forward: lying on the floor".into(),
             Posture::Fallen { forward: false } => "fallen backward: lying on the floor".into(),
         }
+    }
+
+    fn settle(&self, previous: Option<Posture>, y: &mut [f64; 4], u: &[f64; 1]) -> Posture {
+        if let Some(floor) = self.floor_angle() {
+            let at_floor = y[THETA2].abs() >= floor;
+            match previous {
+                // Lying on the floor, it stays there when the floor angle moves (`r` or `L` edited).
+                Some(Posture::Fallen { forward }) => {
+                    y[THETA2] = if forward { floor } else { -floor };
+                    y[THETA2_DOT] = 0.0;
+                }
+                // Inside the floor, or at it and moving into it: it lands.
+                _ if y[THETA2].abs() > floor || at_floor && y[THETA2] * y[THETA2_DOT] > 0.0 => {
+                    self.land(floor, y)
+                }
+                _ => {}
+            }
+        }
+        self.mode_at(y, u)
+    }
+
+    fn domain_violation(&self, _mode: Posture, y: &[f64; 4]) -> Option<String> {
+        let floor = self.floor_angle()?;
+        // Event location puts the body onto the floor to within a hair; more is a missed impact.
+        (y[THETA2].abs() > floor + 1e-6).then(|| {
+            format!(
+                "the body is past the floor (theta2 = {} rad beyond the floor angle {} rad)",
+                fmt_num(y[THETA2]),
+                fmt_num(floor.copysign(y[THETA2]))
+            )
+        })
     }
 
     fn mode_at(&self, y: &[f64; 4], u: &[f64; 1]) -> Posture {
@@ -183,28 +235,30 @@ impl Model<4, 1> for Robot {
     ) -> Posture {
         match (mode, self.floor_angle()) {
             (Posture::Free, Some(floor)) => {
-                // The body hits the floor: it stops there (plastic).
-                y[1] = floor.copysign(y[1]);
-                y[3] = 0.0;
-                events.push(Event { t, kind: EventKind::Fell, detail: "body" });
+                // The body hits the floor: it stops there (plastic), the wheel keeps p1.
+                self.land(floor, y);
+                events.push(Event::new(t, EventKind::Fell, "body"));
                 self.mode_at(y, u)
             }
             (Posture::Fallen { .. }, _) => {
-                events.push(Event { t, kind: EventKind::Liftoff, detail: "body" });
+                events.push(Event::new(t, EventKind::Liftoff, "body"));
                 Posture::Free
             }
             (Posture::Free, None) => mode,
         }
     }
 
-    fn energy(&self, y: &[f64; 4], u: &[f64; 1]) -> f64 {
-        let [theta1, theta2, w1, w2] = *y;
+    fn energy(&self, y: &[f64; 4]) -> f64 {
+        let [_, theta2, w1, w2] = *y;
         let (_, c) = sincos(theta2);
         let Derived { h1, h2, m2_r_l, .. } = self.derived;
         let h3 = m2_r_l * c;
-        // The motor torque acts on the relative angle theta1 - theta2.
         0.5 * h1 * w1 * w1 + h3 * w1 * w2 + 0.5 * h2 * w2 * w2 + self.m2 * self.g * self.l * c
-            - u[0] * (theta1 - theta2)
+    }
+
+    fn input_power(&self, y: &[f64; 4], u: &[f64; 1]) -> f64 {
+        // The motor torque acts on the relative angle theta1 - theta2.
+        u[0] * (y[THETA1_DOT] - y[THETA2_DOT])
     }
 
     fn conserves_energy(&self) -> bool {
@@ -285,6 +339,17 @@ impl Model<4, 1> for Robot {
         let theta2 = if branch.abs() < 1e-9 {
             0.0
         } else if (branch - PI).abs() < 1e-6 {
+            if let Some(floor) = self.floor_angle() {
+                return Err(Error::Control(format!(
+                    "the hanging equilibrium (theta2 = pi) puts the body {} m inside the floor: with \
+                     r = {} m < L = {} m it rests on the floor at |theta2| = acos(-r/L) = {} rad; \
+                     hanging needs r >= L",
+                    fmt_short(self.l - self.r, 3),
+                    fmt_num(self.r),
+                    fmt_num(self.l),
+                    fmt_short(floor, 4)
+                )));
+            }
             PI
         } else {
             return Err(Error::Control(format!(
