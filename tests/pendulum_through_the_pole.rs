@@ -5,7 +5,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use lagrange_lab::dynamics::systems::Pendulum;
-use lagrange_lab::dynamics::{Controller, Integrator, Sim};
+use lagrange_lab::dynamics::{Controller, Integrator, Sim, Simulation as _};
 
 #[test]
 fn planar_swing_through_the_pole_matches_the_planar_pendulum() {
@@ -77,4 +77,29 @@ fn near_planar_swing_passes_the_pole_with_finite_accurate_motion() {
     }
     assert!((sim.energy() - e0).abs() < 1e-9 * e0.abs());
     assert!((model.p_phi(sim.internal_state()) - p0).abs() < 1e-15, "p_phi {p0} drifted");
+}
+
+#[test]
+fn theta_dot_points_away_from_the_top_at_the_top() {
+    // Exactly at the top theta = pi is at its largest: moving away from it, theta decreases.
+    let model = Pendulum::default();
+    for rate in [0.5, 2.0] {
+        let sim = Sim::<Pendulum, 6, 0>::new(
+            model.clone(),
+            &[std::f64::consts::PI, 0.3, -rate, 0.0],
+            Controller::constant([]),
+            Integrator::rk4(1e-3),
+        );
+        let x = sim.state();
+        assert!((x[0] - std::f64::consts::PI).abs() < 1e-12, "theta {}", x[0]);
+        assert!((x[2] + rate).abs() < 1e-12, "theta_dot {} for a start at -{rate}", x[2]);
+    }
+    // And at the bottom, away from it theta grows.
+    let sim = Sim::<Pendulum, 6, 0>::new(
+        model,
+        &[0.0, 0.0, 1.5, 0.0],
+        Controller::constant([]),
+        Integrator::rk4(1e-3),
+    );
+    assert!((sim.state()[2] - 1.5).abs() < 1e-12);
 }

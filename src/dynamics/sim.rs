@@ -32,12 +32,42 @@ pub const CHATTER_WINDOW: f64 = 0.1;
 /// model's domain (a blow-up caught before it overflows).
 const FAR_OUTSIDE: f64 = 1e3;
 
-/// Integrated values smaller than this are set to exactly zero after each step. A state that
-/// decays towards zero (a balanced robot) would otherwise become subnormal floats after some
-/// hundred seconds, where each operation costs ten to a hundred times more; wasm has no
-/// flush-to-zero mode, so it is done here, the same way everywhere. Nothing in these systems is
-/// meaningful at this scale, and products of three such values still stay normal.
+/// Integrated values below [`NEAR_ZERO`] decay towards zero; once all of them are below
+/// `FLUSH_BELOW`, they are set to exactly zero together, after the step. A state that decays
+/// (a balanced robot) would otherwise become subnormal floats after some hundred seconds,
+/// where each operation costs ten to a hundred times more; wasm has no flush-to-zero mode, so
+/// it is done here, the same way everywhere. Nothing in these systems is meaningful at this
+/// scale, products of three such values stay normal, and since the decaying part vanishes as a
+/// whole, no flushed value is one that another tiny value would still have driven.
 const FLUSH_BELOW: f64 = 1e-100;
+const NEAR_ZERO: f64 = 1e-50;
+
+/// The adaptive step's next size relative to this one, from the error norm of this one (at most
+/// 1 accepts it): the fifth-order controller `0.9 norm^(-1/5)`, bounded to [0.2, 5], for
+/// rejected steps too (a step just over the tolerance shrinks by about a tenth, not a half).
+pub fn step_factor(norm: f64) -> f64 {
+    if norm == 0.0 {
+        5.0
+    } else if norm.is_finite() {
+        (0.9 * libm::pow(norm, -0.2)).clamp(0.2, 5.0)
+    } else {
+        0.2
+    }
+}
+
+/// Sets the decaying part of a state to exactly zero once all of it is negligible (see
+/// [`FLUSH_BELOW`]).
+#[inline]
+fn flush_tiny<const N: usize>(y: &mut [f64; N]) {
+    let largest = y.iter().map(|v| v.abs()).filter(|a| *a < NEAR_ZERO).fold(0.0, f64::max);
+    if largest != 0.0 && largest < FLUSH_BELOW {
+        for v in y.iter_mut() {
+            if v.abs() < NEAR_ZERO {
+                *v = 0.0;
+            }
+        }
+    }
+}
 
 /// What a step that meets an event does with the rest of its interval.
 #[derive(Clone, Copy, PartialEq, Eq)]
@@ -270,14 +300,7 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
             }
             let (stepped, err) = dopri5_step(&self.closed_loop(), self.t, &self.y, h);
             let norm = error_norm(&self.y, &stepped.0, &err, rtol, atol);
-            // Step-size control with safety factor 0.9 and the factor bounded to [0.2, 5].
-            let factor = if norm == 0.0 {
-                5.0
-            } else if norm.is_finite() {
-                (0.9 * libm::pow(norm, -0.2)).clamp(0.2, 5.0)
-            } else {
-                0.2
-            };
+            let factor = step_factor(norm);
             if norm <= 1.0 && stepped.0.iter().all(|v| v.is_finite()) {
                 // A step cut short (by the end time or an input) says nothing about growing.
                 if !((truncated || edge.is_some()) && factor >= 1.0) {
@@ -382,11 +405,7 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
     fn accept(&mut self, h: f64, (mut y_new, work): Step<N>) -> Result<()> {
         self.check(&y_new)?;
         self.model.project(&mut y_new);
-        for v in &mut y_new {
-            if v.abs() < FLUSH_BELOW {
-                *v = 0.0;
-            }
-        }
+        flush_tiny(&mut y_new);
         self.y = y_new;
         self.t += h;
         self.work += work;

@@ -5,7 +5,9 @@
 use std::collections::VecDeque;
 
 use crate::dynamics::format::fmt_short;
-use crate::dynamics::{ControlConfig, ControlMode, EventKind, Integrator, Setup, Simulation, SystemKind};
+use crate::dynamics::{
+    ControlConfig, ControlMode, EventKind, Integrator, Setup, Simulation, Stability, SystemKind,
+};
 use crate::render::{OrbitCamera, Scene};
 use crate::scenario::Scenario;
 use crate::scene::{View, Visuals};
@@ -72,6 +74,8 @@ pub struct Session {
     /// Why the current setup will not run well (a step beyond RK4's stability limit), and a
     /// step that would.
     warning: Option<(String, f64)>,
+    /// The stability verdict of the linearization at the setpoint's equilibrium, and why.
+    verdict: Option<(Stability, String)>,
     /// Why the last edit was rejected (shown inline; the previous value stays).
     error: Option<String>,
     /// Why the simulation stopped by itself (divergence).
@@ -98,6 +102,7 @@ impl Session {
             segment: 0,
             marks: VecDeque::new(),
             warning: None,
+            verdict: None,
             error: None,
             halted: None,
             lqr: None,
@@ -150,6 +155,12 @@ impl Session {
     /// Edits and impacts in the plotted window, oldest first.
     pub fn marks(&self) -> &VecDeque<Mark> {
         &self.marks
+    }
+
+    /// The stability verdict of the open-loop linearization at the setpoint's equilibrium,
+    /// and why.
+    pub fn verdict(&self) -> Option<(Stability, &str)> {
+        self.verdict.as_ref().map(|(s, why)| (*s, why.as_str()))
     }
 
     /// Why the setup will not run well, and a fixed step that would [s].
@@ -234,6 +245,10 @@ impl Session {
         self.energy_reference = self.sim.energy();
         self.momentum_reference = self.sim.momentum().map(|(_, _, v)| v);
         self.segment += 1;
+        self.verdict = self.setup.linearize().ok().map(|lin| {
+            let analysis = lin.analyze();
+            (analysis.stability, analysis.stability_reason)
+        });
         self.warning = match self.setup.check_step() {
             Err(e @ crate::dynamics::Error::Stiff { dt_max, .. }) => {
                 Some((e.to_string(), nice_step_below(dt_max)))

@@ -29,6 +29,11 @@ pub fn controls_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
     if !mode.is_empty() {
         ui.label(format!("mode: {mode}"));
     }
+    if let Some((stability, why)) = session.verdict() {
+        ui.label(format!("equilibrium, open loop: {}", stability.describe()))
+            .on_hover_text("the linearization at the setpoint's equilibrium");
+        ui.label(RichText::new(why).weak());
+    }
     CollapsingHeader::new("Parameters").default_open(true).show(ui, |ui| parameters_ui(session, ui, actions));
     CollapsingHeader::new("Initial state")
         .default_open(false)

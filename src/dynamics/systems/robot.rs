@@ -121,13 +121,12 @@ impl Robot {
 
     /// The plastic impact of the body on the floor at `theta2 = side * floor`: the body stops,
     /// and the wheel keeps the momentum `p1`, so `theta1_dot+ = theta1_dot- + (H3 / H1)
-    /// theta2_dot-` with `H3 = m2 r L cos(floor) = -m2 r^2`.
+    /// theta2_dot-` (with `H3` where the body meets the floor, `-m2 r^2` at the floor angle).
     fn land(&self, floor: f64, y: &mut [f64; 4]) {
-        let theta2 = floor.copysign(y[THETA2]);
-        let (_, c) = sincos(theta2);
+        let (_, c) = sincos(y[THETA2]);
         let h3 = self.derived.m2_r_l * c;
         y[THETA1_DOT] += h3 / self.derived.h1 * y[THETA2_DOT];
-        y[THETA2] = theta2;
+        y[THETA2] = floor.copysign(y[THETA2]);
         y[THETA2_DOT] = 0.0;
     }
 }
