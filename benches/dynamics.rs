@@ -7,6 +7,7 @@
 use std::hint::black_box;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use lagrange_lab::dynamics::design::build_controller;
 use lagrange_lab::dynamics::sweep::{Grid, sweep};
 use lagrange_lab::dynamics::systems::{Drone, Pendulum, Pulleys, Robot};
 use lagrange_lab::dynamics::{ControlMode, Controller, Integrator, Model, Setup, Sim, SystemKind};
@@ -17,10 +18,10 @@ fn rk4_steps(c: &mut Criterion) {
     let mut group = c.benchmark_group("rk4_steps");
     group.throughput(Throughput::Elements(STEPS as u64));
     macro_rules! bench {
-        ($name:literal, $S:ty, $N:literal, $M:literal, $u:expr) => {{
+        ($name:literal, $S:ty, $N:literal, $M:literal, $u:expr, $dt:expr) => {{
             let model = <$S>::default();
             let x0 = model.default_state();
-            let sim = Sim::<$S, $N, $M>::new(model, &x0, Controller::constant($u), Integrator::rk4(1e-4));
+            let sim = Sim::<$S, $N, $M>::new(model, &x0, Controller::constant($u), Integrator::rk4($dt));
             group.bench_function($name, |b| {
                 b.iter_batched_ref(
                     || sim.clone(),
@@ -30,18 +31,33 @@ fn rk4_steps(c: &mut Criterion) {
             });
         }};
     }
-    bench!("pulleys", Pulleys, 6, 1, [Pulleys::default().holding_torque()]);
-    bench!("pendulum", Pendulum, 6, 0, []);
-    bench!("drone", Drone, 5, 1, [14.0]);
-    bench!("robot", Robot, 4, 1, [0.0]);
-    // The robot under LQR: the controller is evaluated at every stage.
+    bench!("pulleys", Pulleys, 6, 1, [Pulleys::default().holding_torque()], 1e-4);
+    bench!("pendulum", Pendulum, 6, 0, [], 1e-4);
+    bench!("drone", Drone, 5, 1, [14.0], 1e-4);
+    // 10 000 steps of 10 µs: 0.1 s, while the body is still up (lying on the floor, a step
+    // costs less, and the comparison with LQR below would flatter open loop).
+    bench!("robot", Robot, 4, 1, [0.0], 1e-5);
+    // The robot under LQR: the controller is evaluated at every stage. The same loop as open
+    // loop above, so the difference is the controller's cost.
     let mut setup = Setup::new(SystemKind::Robot);
     setup.control.mode = ControlMode::Lqr;
-    setup.set_integrator(Integrator::rk4(1e-4)).unwrap();
-    let sim = setup.build().unwrap();
+    let model = Robot::default();
+    let controller = build_controller::<Robot, 4, 1>(&model, &setup.control).unwrap();
+    let x0 = model.default_state();
+    let sim = Sim::<Robot, 4, 1>::new(model, &x0, controller, Integrator::rk4(1e-5));
     group.bench_function("robot_lqr", |b| {
         b.iter_batched_ref(
             || sim.clone(),
+            |s| s.rk4_steps(black_box(STEPS)),
+            criterion::BatchSize::SmallInput,
+        )
+    });
+    // The same through the object-safe face, a step at a time (what the app's single step does).
+    setup.set_integrator(Integrator::rk4(1e-5)).unwrap();
+    let boxed = setup.build().unwrap();
+    group.bench_function("robot_lqr_dyn_step", |b| {
+        b.iter_batched_ref(
+            || boxed.clone(),
             |s| {
                 for _ in 0..STEPS {
                     s.step().unwrap();
@@ -50,6 +66,33 @@ fn rk4_steps(c: &mut Criterion) {
             criterion::BatchSize::SmallInput,
         )
     });
+    group.finish();
+}
+
+/// A robot balanced under LQR, started settled near zero (a deviation of 1e-90 rad), for 10 M
+/// steps: without the flush to zero its state turns subnormal and each step costs many times
+/// more. Beside it, a short run of the same loop from the default tilt.
+fn long_runs(c: &mut Criterion) {
+    let mut group = c.benchmark_group("robot_lqr_long");
+    group.sample_size(10);
+    let mut setup = Setup::new(SystemKind::Robot);
+    setup.control.mode = ControlMode::Lqr;
+    let model = Robot::default();
+    let controller = build_controller::<Robot, 4, 1>(&model, &setup.control).unwrap();
+    for (name, x0, steps) in [
+        ("short_10k_from_0.1_rad", [0.0, 0.1, 0.0, 0.0], 10_000),
+        ("long_10M_from_1e-90_rad", [0.0, 1e-90, 0.0, 0.0], 10_000_000),
+    ] {
+        let sim = Sim::<Robot, 4, 1>::new(model.clone(), &x0, controller, Integrator::rk4(1e-3));
+        group.throughput(Throughput::Elements(steps as u64));
+        group.bench_function(name, |b| {
+            b.iter_batched_ref(
+                || sim.clone(),
+                |s| s.rk4_steps(black_box(steps)),
+                criterion::BatchSize::SmallInput,
+            )
+        });
+    }
     group.finish();
 }
 
@@ -105,5 +148,5 @@ fn robot_sweep(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, rk4_steps, dopri5, lqr_design, robot_sweep);
+criterion_group!(benches, rk4_steps, long_runs, dopri5, lqr_design, robot_sweep);
 criterion_main!(benches);

@@ -107,8 +107,12 @@ pub trait Model<const N: usize, const M: usize>:
     fn settle(&self, _previous: Option<Self::Mode>, y: &mut [f64; N], u: &[f64; M]) -> Self::Mode {
         self.mode_at(y, u)
     }
-    /// Why a state after a step lies outside the model's domain (a body below the ground),
-    /// if it does.
+    /// Whether a state after a step lies inside the model's domain (no body below the ground).
+    /// Checked after every step: keep it cheap; [`Model::domain_violation`] says why not.
+    fn in_domain(&self, _mode: Self::Mode, _y: &[f64; N]) -> bool {
+        true
+    }
+    /// Why a state lies outside the model's domain, if it does.
     fn domain_violation(&self, _mode: Self::Mode, _y: &[f64; N]) -> Option<String> {
         None
     }

@@ -41,6 +41,9 @@ const FAR_OUTSIDE: f64 = 1e3;
 /// whole, no flushed value is one that another tiny value would still have driven.
 const FLUSH_BELOW: f64 = 1e-100;
 const NEAR_ZERO: f64 = 1e-50;
+/// The flush looks every this many accepted steps (the decay between looks is far too small to
+/// reach subnormal numbers from `FLUSH_BELOW`).
+const FLUSH_EVERY: u64 = 64;
 
 /// The adaptive step's next size relative to this one, from the error norm of this one (at most
 /// 1 accepts it): the fifth-order controller `0.9 norm^(-1/5)`, bounded to [0.2, 5], for
@@ -59,7 +62,13 @@ pub fn step_factor(norm: f64) -> f64 {
 /// [`FLUSH_BELOW`]).
 #[inline]
 fn flush_tiny<const N: usize>(y: &mut [f64; N]) {
-    let largest = y.iter().map(|v| v.abs()).filter(|a| *a < NEAR_ZERO).fold(0.0, f64::max);
+    let mut largest = 0.0;
+    for v in y.iter() {
+        let a = v.abs();
+        if a < NEAR_ZERO && a > largest {
+            largest = a;
+        }
+    }
     if largest != 0.0 && largest < FLUSH_BELOW {
         for v in y.iter_mut() {
             if v.abs() < NEAR_ZERO {
@@ -405,12 +414,15 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
     fn accept(&mut self, h: f64, (mut y_new, work): Step<N>) -> Result<()> {
         self.check(&y_new)?;
         self.model.project(&mut y_new);
-        flush_tiny(&mut y_new);
         self.y = y_new;
         self.t += h;
         self.work += work;
         self.model.update_aux(&self.y, &mut self.aux);
         self.stats.steps += 1;
+        // Values decay by little over a few dozen steps, so the flush need not look every step.
+        if self.stats.steps % FLUSH_EVERY == 0 {
+            flush_tiny(&mut self.y);
+        }
         Ok(())
     }
 
@@ -418,22 +430,31 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
     /// the error (the state stays the last good one).
     #[inline]
     fn check(&self, y: &[f64; N]) -> Result<()> {
-        for (i, (v, far)) in y.iter().zip(&self.far).enumerate() {
+        let mut inside = true;
+        for (v, far) in y.iter().zip(&self.far) {
             // NaN fails this comparison too.
+            inside &= v.abs() <= *far;
+        }
+        if inside && self.model.in_domain(self.mode, y) { Ok(()) } else { Err(self.outside(y)) }
+    }
+
+    /// Why a state that failed [`Sim::check`] is outside the domain.
+    #[cold]
+    #[inline(never)]
+    fn outside(&self, y: &[f64; N]) -> Error {
+        for (i, (v, far)) in y.iter().zip(&self.far).enumerate() {
             let inside = v.abs() <= *far;
             if !inside {
-                return Err(self.breakdown(match S::SPEC.states.get(i) {
+                return self.breakdown(match S::SPEC.states.get(i) {
                     Some(q) if v.is_finite() => {
                         Breakdown::FarOutside { state: q.name, value: *v, range: q.range_text() }
                     }
                     _ => Breakdown::NonFinite,
-                }));
+                });
             }
         }
-        match self.model.domain_violation(self.mode, y) {
-            Some(what) => Err(self.breakdown(Breakdown::Domain(what))),
-            None => Ok(()),
-        }
+        let what = self.model.domain_violation(self.mode, y);
+        self.breakdown(Breakdown::Domain(what.unwrap_or_else(|| "outside the model's domain".into())))
     }
 
     /// Counts events in the current window; too many stop the run.

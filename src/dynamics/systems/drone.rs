@@ -51,6 +51,9 @@ declare_system! {
     default_r: &[1.0],
 }
 
+/// How far below the ground a body may be found after a step [m] (see `in_domain`).
+const GROUND_TOLERANCE: f64 = 1e-6;
+
 /// How the rotor moves: held by Coulomb friction, or turning one way.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Rotor {
@@ -165,10 +168,15 @@ impl Model<5, 1> for Drone {
         mode
     }
 
-    fn domain_violation(&self, _mode: DroneMode, y: &[f64; 5]) -> Option<String> {
+    #[inline]
+    fn in_domain(&self, _mode: DroneMode, y: &[f64; 5]) -> bool {
         // Event location puts a landing body onto the ground to within a hair; more is a
         // landing that was missed.
-        let below = |x: f64| x < -1e-6;
+        y[X_P] >= -GROUND_TOLERANCE && y[X_M] >= -GROUND_TOLERANCE
+    }
+
+    fn domain_violation(&self, _mode: DroneMode, y: &[f64; 5]) -> Option<String> {
+        let below = |x: f64| x < -GROUND_TOLERANCE;
         let body = if below(y[X_P]) {
             Some(("platform", y[X_P]))
         } else if below(y[X_M]) {

@@ -49,6 +49,10 @@ declare_system! {
     default_r: &[1.0],
 }
 
+/// How far past the floor angle the body may be found after a step [rad]: event location puts
+/// it there to within a hair; more is an impact that was missed.
+const FLOOR_TOLERANCE: f64 = 1e-6;
+
 /// Constants of the equations of motion, derived once from the parameters (the step runs tens
 /// of millions of times a second).
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -172,10 +176,15 @@ impl Model<4, 1> for Robot {
         self.mode_at(y, u)
     }
 
-    fn domain_violation(&self, _mode: Posture, y: &[f64; 4]) -> Option<String> {
-        let floor = self.floor_angle()?;
+    #[inline]
+    fn in_domain(&self, _mode: Posture, y: &[f64; 4]) -> bool {
         // Event location puts the body onto the floor to within a hair; more is a missed impact.
-        (y[THETA2].abs() > floor + 1e-6).then(|| {
+        self.derived.floor.is_none_or(|floor| y[THETA2].abs() <= floor + FLOOR_TOLERANCE)
+    }
+
+    fn domain_violation(&self, mode: Posture, y: &[f64; 4]) -> Option<String> {
+        let floor = self.floor_angle()?;
+        (!self.in_domain(mode, y)).then(|| {
             format!(
                 "the body is past the floor (theta2 = {} rad beyond the floor angle {} rad)",
                 fmt_num(y[THETA2]),
