@@ -69,7 +69,7 @@ fn rk4_steps(c: &mut Criterion) {
     group.finish();
 }
 
-/// A robot balanced under LQR, started settled near zero (a deviation of 1e-90 rad), for 10 M
+/// A robot balanced under LQR, started settled near zero (a tilt of 1e-300 rad), for 10 M
 /// steps: without the flush to zero its state turns subnormal and each step costs many times
 /// more. Beside it, a short run of the same loop from the default tilt.
 fn long_runs(c: &mut Criterion) {
@@ -81,7 +81,7 @@ fn long_runs(c: &mut Criterion) {
     let controller = build_controller::<Robot, 4, 1>(&model, &setup.control).unwrap();
     for (name, x0, steps) in [
         ("short_10k_from_0.1_rad", [0.0, 0.1, 0.0, 0.0], 10_000),
-        ("long_10M_from_1e-90_rad", [0.0, 1e-90, 0.0, 0.0], 10_000_000),
+        ("long_10M_from_1e-300_rad", [0.0, 1e-300, 0.0, 0.0], 10_000_000),
     ] {
         let sim = Sim::<Robot, 4, 1>::new(model.clone(), &x0, controller, Integrator::rk4(1e-3));
         group.throughput(Throughput::Elements(steps as u64));

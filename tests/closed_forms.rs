@@ -68,7 +68,7 @@ fn holding_torque_is_m_g_r2_and_holds_the_mass() {
     let model = Pulleys::default();
     let (x_eq, u_eq) = model.equilibrium(&[0.3]).unwrap();
     assert!((u_eq[0] - model.m * model.g * model.r2).abs() < 1e-15);
-    // The spring and string stretches of SYSTEMS.md.
+    // The spring and string stretches of docs/physics.md.
     assert!(((x_eq[0] - model.r1 * x_eq[1]) + model.m * model.g / model.k1).abs() < 1e-12);
     assert!(((model.r1 * x_eq[1] - model.r2 * x_eq[2]) + model.m * model.g / model.k2).abs() < 1e-12);
     // Every derivative vanishes there.
@@ -92,7 +92,7 @@ fn hover_speed_and_voltage_match_the_formulas() {
     let voltage = d.kv * omega + d.r * d.i0 + d.r * d.kd * omega * omega / d.kv;
     assert!((d.hover_omega() - omega).abs() < 1e-9);
     assert!((d.hover_voltage() - voltage).abs() < 1e-12);
-    // SYSTEMS.md quotes about 1107 rad/s and 13.6 V for the defaults.
+    // docs/physics.md quotes about 1107 rad/s and 13.6 V for the defaults.
     assert!((omega - 1107.4).abs() < 0.1, "{omega}");
     assert!((voltage - 13.63).abs() < 0.01, "{voltage}");
     let (x_eq, u_eq) = d.equilibrium(&[2.0]).unwrap();

@@ -1,5 +1,5 @@
 //! Integrator accuracy against exact solutions: RK4's fourth order, Dormand–Prince meeting its
-//! tolerance, and the pendulum's Cartesian form against the spherical equations of SYSTEMS.md.
+//! tolerance, and the pendulum's Cartesian form against the spherical equations of docs/physics.md.
 
 // Tests unwrap freely: a failure is the report.
 #![allow(clippy::unwrap_used, clippy::expect_used)]

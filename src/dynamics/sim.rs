@@ -420,7 +420,7 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
         self.model.update_aux(&self.y, &mut self.aux);
         self.stats.steps += 1;
         // Values decay by little over a few dozen steps, so the flush need not look every step.
-        if self.stats.steps % FLUSH_EVERY == 0 {
+        if self.stats.steps.is_multiple_of(FLUSH_EVERY) {
             flush_tiny(&mut self.y);
         }
         Ok(())
