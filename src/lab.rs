@@ -12,9 +12,21 @@ pub use session::{HISTORY_SECONDS, LqrSummary, Sample, Session};
 use crate::dynamics::{ControlMode, Method, Setup, SystemKind};
 use crate::scenario::Scenario;
 
-/// Most simulated time one frame may advance at 1x [s]: a slow frame drops time rather than
-/// trying to catch up (no spiral of death).
-const MAX_SIM_TIME_PER_FRAME: f64 = 0.1;
+/// Most wall-clock time one frame may stand for [s]: a longer gap (a hidden tab, a debugger) is
+/// dropped rather than simulated. Software rendering draws 4–5 frames a second, so a frame of
+/// 0.2 s must still count in full.
+const MAX_FRAME_TIME: f64 = 0.25;
+
+/// Wall-clock time a frame may spend simulating [s]: beyond it, the rest of the frame's
+/// simulated time is dropped (the run goes slower than asked, and the UI says so), so a run
+/// that the CPU cannot carry in real time does not freeze the page.
+const SIMULATION_BUDGET: f64 = 0.012;
+
+/// Simulated time between checks of the budget [s].
+const BUDGET_PIECE: f64 = 0.004;
+
+/// How long the real-time factor's average remembers [s].
+const REALTIME_MEMORY: f64 = 1.0;
 
 /// Speeds the lab runs at (simulated seconds per wall-clock second).
 pub const SPEED_RANGE: std::ops::RangeInclusive<f64> = 0.1..=4.0;
@@ -40,6 +52,10 @@ pub struct Lab {
     speed: f64,
     /// Wall-clock time not yet simulated, at speed [s] (RK4 advances in whole steps).
     accumulator: f64,
+    /// Simulated and wall-clock seconds of the recent frames, exponentially weighted: their
+    /// ratio is the real-time factor.
+    simulated: f64,
+    elapsed: f64,
 }
 
 impl Lab {
@@ -60,6 +76,8 @@ impl Lab {
             running: !options.paused,
             speed: 1.0,
             accumulator: 0.0,
+            simulated: 0.0,
+            elapsed: 0.0,
         };
         let mut problem = None;
         if let Some(scenario) = options.scenario {
@@ -98,9 +116,17 @@ impl Lab {
         &mut self.sessions[self.current.index()]
     }
 
-    /// Whether simulated time runs.
+    /// Whether simulated time runs: playing, and the shown session not halted (the others
+    /// play on when shown).
     pub fn running(&self) -> bool {
-        self.running
+        self.running && self.session().halted().is_none()
+    }
+
+    /// Simulated seconds per wall-clock second over the last second or so, as the frames came:
+    /// below the asked speed where frames are slow or the simulation cannot keep up. `None`
+    /// before any frame ran.
+    pub fn realtime_factor(&self) -> Option<f64> {
+        (self.elapsed > 0.0).then(|| self.simulated / self.elapsed)
     }
 
     /// Simulated seconds per wall-clock second.
@@ -118,6 +144,8 @@ impl Lab {
     fn select(&mut self, system: SystemKind) {
         self.current = system;
         self.accumulator = 0.0;
+        self.simulated = 0.0;
+        self.elapsed = 0.0;
     }
 
     /// Carries out one action. An edit the core rejects leaves everything as it was and says
@@ -126,10 +154,14 @@ impl Lab {
         match action {
             Action::Select(system) => self.select(system),
             Action::TogglePlay => {
-                self.running = !self.running;
+                // Play on a halted run goes on from its last good state (which may stop again).
+                let playing = self.running();
+                self.running = !playing;
                 if self.running {
                     self.session_mut().resume();
                 }
+                self.simulated = 0.0;
+                self.elapsed = 0.0;
             }
             Action::Step => {
                 self.running = false;
@@ -159,29 +191,38 @@ impl Lab {
         Ok(())
     }
 
-    /// Steps the current simulation by the wall-clock time `frame_dt` [s] of one frame.
+    /// Steps the current simulation by the wall-clock time `frame_dt` [s] of one frame, at the
+    /// lab's speed, within the frame's simulation budget.
     pub fn tick(&mut self, frame_dt: f64) {
-        if !self.running {
+        if !self.running() {
             return;
         }
-        // A long gap (hidden tab, debugger) is not simulated: the clamp drops it.
-        let wanted = frame_dt.clamp(0.0, MAX_SIM_TIME_PER_FRAME) * self.speed;
+        let wall = frame_dt.clamp(0.0, MAX_FRAME_TIME);
+        let wanted = wall * self.speed;
         let integrator = self.session().sim().integrator();
-        match integrator.method {
+        let span = match integrator.method {
+            // Whole steps, so the trajectory is the same whatever the frame rate.
             Method::Rk4 => {
                 self.accumulator += wanted;
                 let steps = (self.accumulator / integrator.dt).floor();
-                if steps >= 1.0 {
-                    let span = steps * integrator.dt;
-                    self.accumulator -= span;
-                    self.session_mut().advance(span);
-                }
+                self.accumulator -= steps * integrator.dt;
+                steps * integrator.dt
             }
-            Method::Dopri5 => self.session_mut().advance(wanted),
+            Method::Dopri5 => wanted,
+        };
+        let piece = match integrator.method {
+            Method::Rk4 => (BUDGET_PIECE / integrator.dt).ceil() * integrator.dt,
+            Method::Dopri5 => BUDGET_PIECE,
+        };
+        let deadline = web_time::Instant::now() + web_time::Duration::from_secs_f64(SIMULATION_BUDGET);
+        let advanced = self.session_mut().advance_within(span, piece, Some(deadline));
+        if advanced < span * (1.0 - 1e-9) {
+            // Over budget: what was not simulated is dropped, not owed.
+            self.accumulator = 0.0;
         }
-        if self.session().halted().is_some() {
-            self.running = false;
-        }
+        let keep = libm::exp(-frame_dt.max(0.0) / REALTIME_MEMORY);
+        self.simulated = self.simulated * keep + advanced;
+        self.elapsed = self.elapsed * keep + frame_dt.max(0.0);
     }
 
     /// What the page's test hook reports of the lab (`window.lagrangeLab.state()`).

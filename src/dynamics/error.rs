@@ -66,7 +66,14 @@ pub enum Error {
     /// The fixed step is beyond RK4's stability limit for the fastest pole of the
     /// linearization: the run would blow up.
     Stiff { system: &'static str, closed_loop: bool, pole: (f64, f64), dt: f64, dt_max: f64 },
+    /// The fastest pole holds even the adaptive integrator to steps so short that a simulated
+    /// second takes more than [`MAX_STEPS_PER_SECOND`] of them: an explicit integrator is the
+    /// wrong tool for it, and the run would take minutes.
+    TooStiff { system: &'static str, closed_loop: bool, pole: (f64, f64), steps_per_second: f64 },
 }
+
+/// The most steps a simulated second may take before a setup counts as too stiff to run.
+pub const MAX_STEPS_PER_SECOND: f64 = 1e6;
 
 /// Why a run stopped by itself.
 #[derive(Clone, Debug, PartialEq)]
@@ -168,6 +175,19 @@ impl fmt::Display for Error {
                     "; stopped at the last good state — try a smaller step or the adaptive integrator",
                 )
             }
+            Self::TooStiff { system, closed_loop, pole, steps_per_second } => write!(
+                f,
+                "'{system}' is too stiff to simulate: the fastest {} pole is {} /s, which holds an \
+                 explicit integrator to about {} steps a simulated second; lower the gains (a larger R) \
+                 or change the parameters that make it so fast",
+                if *closed_loop { "closed-loop" } else { "open-loop" },
+                if pole.1 == 0.0 {
+                    super::format::fmt_short(pole.0, 4)
+                } else {
+                    super::format::fmt_complex(pole.0, pole.1, 2)
+                },
+                super::format::fmt_short(*steps_per_second, 2)
+            ),
             Self::Stiff { system, closed_loop, pole, dt, dt_max } => write!(
                 f,
                 "'{system}' is too stiff for this step: the fastest {} pole is {} /s, and RK4 needs \

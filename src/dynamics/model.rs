@@ -165,6 +165,11 @@ pub trait Model<const N: usize, const M: usize>:
     fn default_state(&self) -> Vec<f64>;
     /// The default input for these parameters.
     fn default_input(&self) -> [f64; M];
+    /// The values public state `state` can take with these parameters, where they differ from
+    /// its declared range (the robot's tilt reaches only the floor).
+    fn state_limits(&self, _state: usize) -> Option<(f64, f64)> {
+        None
+    }
     /// Rejects public states that no motion can reach, with the reason.
     fn check_state(&self, _x: &[f64]) -> Result<(), String> {
         Ok(())

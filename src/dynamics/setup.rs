@@ -6,7 +6,7 @@
 use super::control::Signal;
 use super::design::ControlMode;
 use super::design::{ControlConfig, build_controller, design_lqr, linearize_model};
-use super::error::{Error, Result};
+use super::error::{Error, MAX_STEPS_PER_SECOND, Result};
 use super::integrate::{Integrator, Method, rk4_step_limit};
 use super::linearize::Linearization;
 use super::lqr::{LqrDesign, eigenvalues};
@@ -113,14 +113,13 @@ impl Setup {
         })
     }
 
-    /// Whether RK4 at the configured step is stable for the fastest pole of the linearization
-    /// at the setpoint's equilibrium (closed loop under LQR): `Err(Error::Stiff)` with the
-    /// numbers where it is not. Dormand–Prince adapts its step and always passes; a setup whose
-    /// linearization or design fails passes too (that error is reported where it happens).
+    /// Whether the configured integrator can carry the fastest pole of the linearization at
+    /// the setpoint's equilibrium (closed loop under LQR): RK4 at its fixed step must be inside
+    /// its stability region (else `Err(Error::Stiff)`, with the largest stable step), and no
+    /// integrator may need more than [`MAX_STEPS_PER_SECOND`] steps a simulated second for
+    /// stability alone (else `Err(Error::TooStiff)`). A setup whose linearization or design
+    /// fails passes (that error is reported where it happens).
     pub fn check_step(&self) -> Result<()> {
-        if self.integrator.method != Method::Rk4 {
-            return Ok(());
-        }
         let (poles, closed_loop) = match self.control.mode {
             ControlMode::Lqr if !self.spec().inputs.is_empty() => match self.lqr() {
                 Ok((_, design)) => (design.closed_loop, true),
@@ -131,19 +130,22 @@ impl Setup {
                 Err(_) => return Ok(()),
             },
         };
-        let dt = self.integrator.dt;
         let limiting =
             poles.iter().map(|l| (l, rk4_step_limit(l.re, l.im))).min_by(|a, b| a.1.total_cmp(&b.1));
-        match limiting {
-            Some((pole, dt_max)) if dt > dt_max => Err(Error::Stiff {
-                system: self.spec().name,
-                closed_loop,
-                pole: (pole.re, pole.im),
-                dt,
-                dt_max,
-            }),
-            _ => Ok(()),
+        let Some((pole, dt_max)) = limiting else { return Ok(()) };
+        let system = self.spec().name;
+        let pole = (pole.re, pole.im);
+        // Explicit methods' stability regions reach about 3 |lambda| dt (RK4 2.8, Dormand–Prince
+        // 3.3): the step count follows from RK4's.
+        let steps_per_second = 1.0 / dt_max;
+        if steps_per_second > MAX_STEPS_PER_SECOND {
+            return Err(Error::TooStiff { system, closed_loop, pole, steps_per_second });
         }
+        let dt = self.integrator.dt;
+        if self.integrator.method == Method::Rk4 && dt > dt_max {
+            return Err(Error::Stiff { system, closed_loop, pole, dt, dt_max });
+        }
+        Ok(())
     }
 
     /// Linearization at the setpoint's equilibrium.

@@ -71,9 +71,9 @@ pub struct Session {
     /// The current segment of the history, and the marks of the history shown.
     segment: u32,
     marks: VecDeque<Mark>,
-    /// Why the current setup will not run well (a step beyond RK4's stability limit), and a
-    /// step that would.
-    warning: Option<(String, f64)>,
+    /// Why the current setup will not run well (a step beyond RK4's stability limit, poles
+    /// too fast for any explicit integrator), and a step that would, where one would.
+    warning: Option<(String, Option<f64>)>,
     /// The stability verdict of the linearization at the setpoint's equilibrium, and why.
     verdict: Option<(Stability, String)>,
     /// Why the last edit was rejected (shown inline; the previous value stays).
@@ -83,6 +83,8 @@ pub struct Session {
     lqr: Option<LqrSummary>,
     /// Events already written to the log.
     events_seen: usize,
+    /// Counts the resets: a new history each time (the plots start afresh with it).
+    generation: u32,
     log: Vec<String>,
 }
 
@@ -107,6 +109,7 @@ impl Session {
             halted: None,
             lqr: None,
             events_seen: 0,
+            generation: 0,
             log: Vec::new(),
         };
         session.after_change(true);
@@ -152,6 +155,11 @@ impl Session {
         &self.history
     }
 
+    /// How many times the session was reset (each reset starts a new history).
+    pub fn generation(&self) -> u32 {
+        self.generation
+    }
+
     /// Edits and impacts in the plotted window, oldest first.
     pub fn marks(&self) -> &VecDeque<Mark> {
         &self.marks
@@ -163,9 +171,19 @@ impl Session {
         self.verdict.as_ref().map(|(s, why)| (*s, why.as_str()))
     }
 
-    /// Why the setup will not run well, and a fixed step that would [s].
-    pub fn warning(&self) -> Option<(&str, f64)> {
+    /// Why the setup will not run well, and a fixed step that would [s], where one would.
+    pub fn warning(&self) -> Option<(&str, Option<f64>)> {
         self.warning.as_ref().map(|(text, dt)| (text.as_str(), *dt))
+    }
+
+    fn check_step(&mut self) {
+        self.warning = match self.setup.check_step() {
+            Err(e @ crate::dynamics::Error::Stiff { dt_max, .. }) => {
+                Some((e.to_string(), Some(nice_step_below(dt_max))))
+            }
+            Err(e) => Some((e.to_string(), None)),
+            Ok(()) => None,
+        };
     }
 
     /// Why the last edit was rejected.
@@ -229,6 +247,7 @@ impl Session {
                 self.sim = sim;
                 self.halted = None;
                 self.events_seen = 0;
+                self.generation += 1;
                 self.log.clear();
                 self.history.clear();
                 self.marks.clear();
@@ -249,12 +268,7 @@ impl Session {
             let analysis = lin.analyze();
             (analysis.stability, analysis.stability_reason)
         });
-        self.warning = match self.setup.check_step() {
-            Err(e @ crate::dynamics::Error::Stiff { dt_max, .. }) => {
-                Some((e.to_string(), nice_step_below(dt_max)))
-            }
-            _ => None,
-        };
+        self.check_step();
         self.lqr = match self.setup.control.mode {
             ControlMode::Lqr => self.setup.lqr().ok().map(|(lin, design)| LqrSummary {
                 k: (0..design.k.nrows()).map(|i| design.k.row(i).iter().copied().collect()).collect(),
@@ -316,12 +330,7 @@ impl Session {
             Ok(()) => {
                 self.sim.set_integrator(integrator);
                 self.error = None;
-                self.warning = match self.setup.check_step() {
-                    Err(e @ crate::dynamics::Error::Stiff { dt_max, .. }) => {
-                        Some((e.to_string(), nice_step_below(dt_max)))
-                    }
-                    _ => None,
-                };
+                self.check_step();
             }
             Err(e) => self.error = Some(e.to_string()),
         }
@@ -349,14 +358,31 @@ impl Session {
     /// Advances by `span` seconds of simulated time; on divergence halts with the last good
     /// state.
     pub fn advance(&mut self, span: f64) {
+        self.advance_within(span, span, None);
+    }
+
+    /// Advances by up to `span` seconds of simulated time in pieces of `piece` seconds, until
+    /// the wall clock passes `deadline` (a frame's budget: a run that simulates slower than real
+    /// time must not freeze the page); returns the simulated time advanced [s]. On divergence
+    /// halts with the last good state.
+    pub fn advance_within(&mut self, span: f64, piece: f64, deadline: Option<web_time::Instant>) -> f64 {
         if self.halted.is_some() || span <= 0.0 {
-            return;
+            return 0.0;
         }
-        let t_end = self.sim.t() + span;
-        if let Err(e) = self.sim.advance_to(t_end) {
-            self.halted = Some(e.to_string());
+        let (start, end) = (self.sim.t(), self.sim.t() + span);
+        let pieces = (span / piece.max(span * 1e-6)).round().max(1.0);
+        for k in 1..=pieces as u64 {
+            let t = if k == pieces as u64 { end } else { start + span * k as f64 / pieces };
+            if let Err(e) = self.sim.advance_to(t) {
+                self.halted = Some(e.to_string());
+                break;
+            }
+            if deadline.is_some_and(|d| web_time::Instant::now() >= d) {
+                break;
+            }
         }
         self.record(false);
+        self.sim.t() - start
     }
 
     /// One integrator step.

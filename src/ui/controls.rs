@@ -4,9 +4,11 @@
 use egui::{CollapsingHeader, RichText, Ui};
 
 use super::style::{ERROR_COLOR, WARNING_COLOR};
-use super::widgets::{label, log_slider, quantity_slider};
+use super::widgets::{label, log_slider, number_slider, quantity_slider};
+use crate::dynamics::control::check_u_max;
 use crate::dynamics::format::{fmt_complex, fmt_duration, fmt_num};
-use crate::dynamics::{ControlMode, Integrator, Method, Signal, Waveform};
+use crate::dynamics::spec::{check_value, check_weights};
+use crate::dynamics::{ControlMode, Integrator, Method, QuantityKind, Signal, SystemSpec, Waveform};
 use crate::lab::{Action, Session};
 
 pub fn controls_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
@@ -20,9 +22,11 @@ pub fn controls_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
     }
     if let Some((warning, dt)) = session.warning() {
         ui.colored_label(WARNING_COLOR, warning);
-        let integrator = Integrator { dt, ..session.setup().integrator };
-        if super::widgets::button(ui, &format!("use dt = {}", fmt_duration(dt))).clicked() {
-            actions.push(Action::SetIntegrator(integrator));
+        if let Some(dt) = dt {
+            let integrator = Integrator { dt, ..session.setup().integrator };
+            if super::widgets::button(ui, &format!("use dt = {}", fmt_duration(dt))).clicked() {
+                actions.push(Action::SetIntegrator(integrator));
+            }
         }
     }
     let mode = session.sim().mode_text();
@@ -62,7 +66,8 @@ fn parameters_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
     let mut changed = false;
     for (q, v) in spec.parameters.iter().zip(params.iter_mut()) {
         let range = q.slider_range();
-        changed |= quantity_slider(ui, q, v, range, q.is_positive_constant(), Some(q.default));
+        let check = |v: f64| check_value(spec, QuantityKind::Parameter, q, v).map_err(|e| e.to_string());
+        changed |= quantity_slider(ui, q, v, range, q.is_positive_constant(), Some(q.default), &check);
     }
     if changed {
         actions.push(Action::SetParams(params));
@@ -84,7 +89,13 @@ fn initial_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
             let span = if d.abs() > 0.0 { 10.0 * d.abs() } else { 10.0 };
             range = (q.range.clamp(d - span), q.range.clamp(d + span));
         }
-        if quantity_slider(ui, q, &mut values[i], range, false, Some(d)) {
+        // Where the model allows less or more than that for these parameters (the robot's tilt
+        // reaches the floor), the slider spans what it allows.
+        if let Some(limits) = setup.system.state_limits(&setup.params, i) {
+            range = limits;
+        }
+        let check = |v: f64| check_value(spec, QuantityKind::State, q, v).map_err(|e| e.to_string());
+        if quantity_slider(ui, q, &mut values[i], range, false, Some(d), &check) {
             init[i] = if values[i] == d { None } else { Some(values[i]) };
             changed = true;
         }
@@ -110,9 +121,9 @@ fn control_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
     match control.mode {
         ControlMode::OpenLoop => {
             let defaults = setup.system.default_input(&setup.params);
-            for (i, q) in spec.inputs.iter().enumerate() {
+            for i in 0..spec.inputs.len() {
                 let mut signal = control.signals[i].unwrap_or_else(|| Signal::constant(defaults[i]));
-                if signal_ui(ui, q, &mut signal, defaults[i]) {
+                if signal_ui(ui, spec, i, &mut signal, defaults[i]) {
                     control.signals[i] = Some(signal);
                     changed = true;
                 }
@@ -121,22 +132,30 @@ fn control_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
         ControlMode::Lqr => {
             ui.label("u = u_eq − K (x − x_ref)");
             for (i, q) in spec.setpoints.iter().enumerate() {
-                changed |= quantity_slider(
-                    ui,
-                    q,
-                    &mut control.setpoint[i],
-                    q.slider_range(),
-                    false,
-                    Some(q.default),
-                );
+                let check =
+                    |v: f64| check_value(spec, QuantityKind::Setpoint, q, v).map_err(|e| e.to_string());
+                let range = q.slider_range();
+                changed |=
+                    quantity_slider(ui, q, &mut control.setpoint[i], range, false, Some(q.default), &check);
             }
             ui.label("State weights Q (diagonal)");
-            for (q, w) in spec.states.iter().zip(control.q.iter_mut()) {
-                changed |= log_slider(ui, &format!("Q {}", q.name), w, 1e-6, 1e6);
+            let (q_now, r_now) = (control.q.clone(), control.r.clone());
+            for (j, q) in spec.states.iter().enumerate() {
+                let check = |v: f64| {
+                    let mut weights = q_now.clone();
+                    weights[j] = v;
+                    check_weights(spec, &weights, &r_now).map_err(|e| e.to_string())
+                };
+                changed |= log_slider(ui, &format!("Q {}", q.name), &mut control.q[j], 1e-6, 1e6, &check);
             }
             ui.label("Input weights R (diagonal)");
-            for (q, w) in spec.inputs.iter().zip(control.r.iter_mut()) {
-                changed |= log_slider(ui, &format!("R {}", q.name), w, 1e-6, 1e6);
+            for (j, q) in spec.inputs.iter().enumerate() {
+                let check = |v: f64| {
+                    let mut weights = r_now.clone();
+                    weights[j] = v;
+                    check_weights(spec, &q_now, &weights).map_err(|e| e.to_string())
+                };
+                changed |= log_slider(ui, &format!("R {}", q.name), &mut control.r[j], 1e-6, 1e6, &check);
             }
             if let Some(lqr) = session.lqr() {
                 for (q, row) in spec.inputs.iter().zip(&lqr.k) {
@@ -157,7 +176,8 @@ fn control_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
             changed = true;
         }
         if let Some(limit) = control.u_max.as_mut() {
-            changed |= log_slider(ui, "u_max", limit, 1e-3, 1e3);
+            let check = |v: f64| check_u_max(v).map_err(|e| e.to_string());
+            changed |= log_slider(ui, "u_max", limit, 1e-3, 1e3, &check);
         }
     });
     if changed {
@@ -169,8 +189,9 @@ fn pole_text(re: f64, im: f64) -> String {
     fmt_complex(re, im, 3)
 }
 
-/// The signal generator of one input. Returns whether it changed.
-fn signal_ui(ui: &mut Ui, q: &crate::dynamics::Quantity, s: &mut Signal, default: f64) -> bool {
+/// The signal generator of input `input`. Returns whether it changed.
+fn signal_ui(ui: &mut Ui, spec: &'static SystemSpec, input: usize, s: &mut Signal, default: f64) -> bool {
+    let q = &spec.inputs[input];
     let mut changed = false;
     ui.horizontal(|ui| {
         egui::ComboBox::from_label(format!("{} waveform", label(q)))
@@ -181,20 +202,39 @@ fn signal_ui(ui: &mut Ui, q: &crate::dynamics::Quantity, s: &mut Signal, default
                 }
             });
     });
+    // A waveform other than constant with no amplitude would do nothing: start it at a
+    // twentieth of the input's range.
+    if changed && s.waveform != Waveform::Constant && s.amplitude == 0.0 {
+        s.amplitude = 0.05 * q.range.max.abs().max(q.range.min.abs());
+    }
+    let now = *s;
+    // Each part checked as the signal would be with it.
+    let check_with = |set: fn(&mut Signal, f64)| {
+        move |v: f64| {
+            let mut candidate = now;
+            set(&mut candidate, v);
+            candidate.check(spec, input).map_err(|e| e.to_string())
+        }
+    };
     let range = (q.range.min, q.range.max);
     let offset_label = crate::dynamics::Quantity { name: "offset", ..*q };
-    changed |= quantity_slider(ui, &offset_label, &mut s.offset, range, false, Some(default));
+    let check = check_with(|s, v| s.offset = v);
+    changed |= quantity_slider(ui, &offset_label, &mut s.offset, range, false, Some(default), &check);
     if s.waveform != Waveform::Constant {
         let amplitude_label = crate::dynamics::Quantity { name: "amplitude", ..*q };
-        changed |=
-            quantity_slider(ui, &amplitude_label, &mut s.amplitude, (-range.1, range.1), false, Some(0.0));
+        let check = check_with(|s, v| s.amplitude = v);
+        let span = (-range.1, range.1);
+        changed |= quantity_slider(ui, &amplitude_label, &mut s.amplitude, span, false, Some(0.0), &check);
     }
     match s.waveform {
         Waveform::Sine | Waveform::Square => {
-            changed |= log_slider(ui, "frequency [Hz]", &mut s.frequency, 0.01, 50.0)
+            let check = check_with(|s, v| s.frequency = v);
+            changed |= log_slider(ui, "frequency [Hz]", &mut s.frequency, 0.01, 50.0, &check);
         }
         Waveform::Step => {
-            changed |= ui.add(egui::Slider::new(&mut s.delay, 0.0..=20.0).text("step time [s]")).changed();
+            let check = check_with(|s, v| s.delay = v);
+            changed |=
+                number_slider(ui, "step time [s]", &mut s.delay, (0.0, 20.0), false, None, None, &check);
         }
         Waveform::Constant => {}
     }
@@ -208,10 +248,18 @@ fn integrator_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
         changed |= ui.radio_value(&mut integrator.method, Method::Rk4, "RK4 (fixed step)").changed();
         changed |= ui.radio_value(&mut integrator.method, Method::Dopri5, "Dormand–Prince 5(4)").changed();
     });
-    changed |= log_slider(ui, "dt [s]", &mut integrator.dt, 1e-5, 1e-2);
+    let now = integrator;
+    let check_with = |set: fn(&mut Integrator, f64)| {
+        move |v: f64| {
+            let mut candidate = now;
+            set(&mut candidate, v);
+            candidate.check().map_err(|e| e.to_string())
+        }
+    };
+    changed |= log_slider(ui, "dt [s]", &mut integrator.dt, 1e-5, 1e-2, &check_with(|i, v| i.dt = v));
     if integrator.method == Method::Dopri5 {
-        changed |= log_slider(ui, "rtol", &mut integrator.rtol, 1e-12, 1e-2);
-        changed |= log_slider(ui, "atol", &mut integrator.atol, 1e-14, 1e-2);
+        changed |= log_slider(ui, "rtol", &mut integrator.rtol, 1e-12, 1e-2, &check_with(|i, v| i.rtol = v));
+        changed |= log_slider(ui, "atol", &mut integrator.atol, 1e-14, 1e-2, &check_with(|i, v| i.atol = v));
     }
     let stats = session.sim().stats();
     ui.label(format!(

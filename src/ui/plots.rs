@@ -1,10 +1,15 @@
 //! The bottom panel: positions, rates and inputs over a rolling window, energy and its drift,
 //! the event log.
+//!
+//! The plots always recover: only finite samples reach them, each session's reset gets plots of
+//! its own (egui_plot remembers bounds per plot), and a flat line never autoscales onto its
+//! rounding noise (each plot spans at least a thousandth of its values' size).
 
-use egui::Ui;
-use egui_plot::{Corner, Legend, Line, Plot, PlotPoints};
+use egui::{Color32, Id, Ui};
+use egui_plot::{Corner, GridInput, Legend, Line, Plot, PlotPoints, PlotUi, VLine};
 
-use crate::lab::Session;
+use crate::dynamics::format::fmt_short;
+use crate::lab::{Sample, Session};
 
 /// Widest the event log column gets [points].
 const LOG_WIDTH: f32 = 230.0;
@@ -17,52 +22,114 @@ fn legend() -> Legend {
         .follow_insertion_order(true)
 }
 
+/// The id of a plot: per system and per reset, so that bounds remembered from a run (even a
+/// wild one) never outlive it.
+fn plot_id(session: &Session, name: &str) -> Id {
+    Id::unique(("lagrange-lab plot", name, session.system().name(), session.generation()))
+}
+
+/// Time ticks: a labelled one every second or so over the 10 s window, not one every ten.
+fn time_grid(input: GridInput) -> Vec<egui_plot::GridMark> {
+    let span = (input.bounds.1 - input.bounds.0).abs();
+    let steps = if span <= 2.0 {
+        [0.1, 0.5, 1.0]
+    } else if span <= 20.0 {
+        [0.5, 1.0, 5.0]
+    } else {
+        [5.0, 10.0, 50.0]
+    };
+    egui_plot::uniform_grid_spacer(move |_| steps)(input)
+}
+
+/// The states in three groups: coordinates that have a rate among the states (`x` with
+/// `x_dot`), those rates, and the rest.
+fn state_groups(session: &Session) -> [Vec<usize>; 3] {
+    let states = session.setup().spec().states;
+    let has = |name: &str| states.iter().any(|q| q.name == name);
+    let mut groups = [Vec::new(), Vec::new(), Vec::new()];
+    for (i, q) in states.iter().enumerate() {
+        let group = match q.name.strip_suffix("_dot") {
+            Some(base) if has(base) => 1,
+            _ if has(&format!("{}_dot", q.name)) => 0,
+            _ => 2,
+        };
+        groups[group].push(i);
+    }
+    groups
+}
+
 pub fn plots_ui(session: &Session, ui: &mut Ui) {
     let spec = session.setup().spec();
     // Exactly the panel's height: the panel sizes itself to its content, so anything less would
     // shrink it frame after frame.
     let height = ui.available_height().max(120.0);
     let spacing = ui.spacing().item_spacing.x;
-    // Coordinates and their rates apart: one legend each stays small, and units are alike.
-    let (rates, coordinates): (Vec<usize>, Vec<usize>) =
-        (0..spec.states.len()).partition(|&i| spec.states[i].name.ends_with("_dot"));
-    let plots = if spec.inputs.is_empty() { 3.0 } else { 4.0 };
-    let log_width = LOG_WIDTH.min(0.2 * ui.available_width());
-    let plot_width = ((ui.available_width() - log_width - (plots + 1.0) * spacing) / plots).max(80.0);
-    let states_plot = |ui: &mut Ui, id: &str, indices: &[usize]| {
-        Plot::new(id).legend(legend()).width(plot_width).height(height).x_axis_label("t [s]").show(
-            ui,
-            |plot| {
-                for &i in indices {
-                    let points: PlotPoints<'_> = session.history().iter().map(|s| [s.t, s.x[i]]).collect();
-                    plot.line(Line::new(super::widgets::label(&spec.states[i]), points));
-                }
-            },
-        );
-    };
-    ui.horizontal(|ui| {
-        states_plot(ui, "coordinates", &coordinates);
-        states_plot(ui, "rates", &rates);
-        if !spec.inputs.is_empty() {
-            Plot::new("inputs").legend(legend()).width(plot_width).height(height).x_axis_label("t [s]").show(
-                ui,
-                |plot| {
-                    for (i, q) in spec.inputs.iter().enumerate() {
-                        let points: PlotPoints<'_> =
-                            session.history().iter().map(|s| [s.t, s.u[i]]).collect();
-                        plot.line(Line::new(super::widgets::label(q), points));
-                    }
-                },
-            );
+    let groups = state_groups(session);
+    let mut charts: Vec<(&str, Vec<usize>)> = Vec::new();
+    for (name, group) in ["coordinates", "rates", "other states"].into_iter().zip(groups) {
+        if !group.is_empty() {
+            charts.push((name, group));
         }
-        Plot::new("energy")
+    }
+    let count = charts.len() + usize::from(!spec.inputs.is_empty()) + 1;
+    let log_width = LOG_WIDTH.min(0.2 * ui.available_width());
+    let plot_width =
+        ((ui.available_width() - log_width - (count as f32 + 1.0) * spacing) / count as f32).max(80.0);
+    let plot = |name: &str| {
+        Plot::new(name)
+            .id(plot_id(session, name))
             .legend(legend())
             .width(plot_width)
             .height(height)
             .x_axis_label("t [s]")
+            .x_grid_spacer(time_grid)
+    };
+    ui.horizontal(|ui| {
+        for (name, indices) in &charts {
+            let mut p = plot(name);
+            let values = || session.history().iter().flat_map(|s| indices.iter().map(move |&i| s.x[i]));
+            for y in min_span(values(), 1e-6) {
+                p = p.include_y(y);
+            }
+            p.show(ui, |plot| {
+                for &i in indices {
+                    let q = &spec.states[i];
+                    // An angle that jumps by about pi between samples (the pendulum's azimuth at
+                    // the bottom of a planar swing) is drawn with a gap, not a wall.
+                    let jump = if q.unit == "rad" { 3.0 } else { f64::INFINITY };
+                    for points in pieces(session.history(), |s| s.x[i], jump) {
+                        plot.line(Line::new(super::widgets::label(q), points).color(color(i)));
+                    }
+                }
+            });
+        }
+        if !spec.inputs.is_empty() {
+            let mut p = plot("inputs");
+            let values = || session.history().iter().flat_map(|s| s.u.iter().copied());
+            for y in min_span(values(), 1e-6) {
+                p = p.include_y(y);
+            }
+            p.show(ui, |plot| {
+                for (i, q) in spec.inputs.iter().enumerate() {
+                    for points in pieces(session.history(), |s| s.u[i], f64::INFINITY) {
+                        plot.line(Line::new(super::widgets::label(q), points).color(color(i)));
+                    }
+                }
+            });
+        }
+        let mut p = plot("energy")
             // Drifts are tiny: short scientific labels instead of a row of zeros.
-            .y_axis_formatter(|mark, _| crate::dynamics::spec::fmt_short(mark.value, 3))
-            .show(ui, |plot| energy_plot(session, plot));
+            .y_axis_formatter(|mark, _| fmt_short(mark.value, 3));
+        let conserved = session.history().back().is_some_and(|s| s.drift.is_some());
+        let values: Vec<f64> = if conserved {
+            session.history().iter().flat_map(|s| [s.drift, s.momentum_drift]).flatten().collect()
+        } else {
+            session.history().iter().flat_map(|s| [s.mechanical, s.work]).collect()
+        };
+        for y in min_span(values.into_iter(), if conserved { 1e-12 } else { 1e-6 }) {
+            p = p.include_y(y);
+        }
+        p.show(ui, |plot| energy_plot(session, conserved, plot));
         ui.vertical(|ui| {
             ui.set_width(log_width);
             ui.strong("Events");
@@ -82,43 +149,99 @@ pub fn plots_ui(session: &Session, ui: &mut Ui) {
     });
 }
 
+/// A line's colour by its place in its plot (egui_plot's own choice would change with the
+/// number of pieces a line is drawn in).
+fn color(i: usize) -> Color32 {
+    const COLORS: [Color32; 6] = [
+        Color32::from_rgb(200, 60, 50),
+        Color32::from_rgb(40, 110, 200),
+        Color32::from_rgb(60, 150, 60),
+        Color32::from_rgb(200, 130, 20),
+        Color32::from_rgb(140, 70, 180),
+        Color32::from_rgb(30, 150, 160),
+    ];
+    COLORS[i % COLORS.len()]
+}
+
+/// The heights to include so that the plot spans at least a thousandth of its values' size
+/// (and at least `floor`): a value that is constant to rounding does not fill the plot with its
+/// noise. None where the data span enough already.
+fn min_span(values: impl Iterator<Item = f64>, floor: f64) -> Vec<f64> {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in values.filter(|v| v.is_finite()) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    let least = (1e-3 * lo.abs().max(hi.abs())).max(floor);
+    if lo > hi || hi - lo >= least {
+        return Vec::new();
+    }
+    let middle = 0.5 * (lo + hi);
+    vec![middle - 0.5 * least, middle + 0.5 * least]
+}
+
+/// The finite samples of one series, cut into pieces where it jumps by more than `jump` between
+/// neighbours (or where a sample is not finite).
+fn pieces<'a>(
+    history: &std::collections::VecDeque<Sample>,
+    value: impl Fn(&Sample) -> f64,
+    jump: f64,
+) -> Vec<PlotPoints<'a>> {
+    let mut out = Vec::new();
+    let mut current: Vec<[f64; 2]> = Vec::new();
+    for s in history {
+        let v = value(s);
+        let breaks = !v.is_finite() || current.last().is_some_and(|last| (v - last[1]).abs() > jump);
+        if breaks && !current.is_empty() {
+            out.push(PlotPoints::from(std::mem::take(&mut current)));
+        }
+        if v.is_finite() {
+            current.push([s.t, v]);
+        }
+    }
+    if !current.is_empty() {
+        out.push(PlotPoints::from(current));
+    }
+    out
+}
+
 /// The energy plot. Where the energy balance `T + V - W_in` is conserved, its drift, one line
 /// per segment (an edit starts a new one; the past is never redrawn); otherwise the mechanical
 /// energy and the inputs' work. Edits and impacts are marked.
-fn energy_plot(session: &Session, plot: &mut egui_plot::PlotUi<'_>) {
+fn energy_plot(session: &Session, conserved: bool, plot: &mut PlotUi<'_>) {
     let history = session.history();
     let segments = || history.iter().map(|s| s.segment).collect::<std::collections::BTreeSet<_>>();
-    let conserved = history.back().is_some_and(|s| s.drift.is_some());
-    let drift_color = egui::Color32::from_rgb(40, 110, 200);
-    let momentum_color = egui::Color32::from_rgb(200, 110, 40);
+    let (first, second) = (color(1), color(3));
     if conserved {
         for segment in segments() {
             let points: PlotPoints<'_> = history
                 .iter()
                 .filter(|s| s.segment == segment)
-                .filter_map(|s| Some([s.t, s.drift?]))
+                .filter_map(|s| Some([s.t, s.drift?]).filter(|p| p[1].is_finite()))
                 .collect();
-            plot.line(Line::new("drift of T + V − W_in [J]", points).color(drift_color));
+            plot.line(Line::new("drift of T + V − W_in [J]", points).color(first));
         }
         if let Some((name, unit, _)) = session.sim().momentum() {
             for segment in segments() {
                 let points: PlotPoints<'_> = history
                     .iter()
                     .filter(|s| s.segment == segment)
-                    .filter_map(|s| Some([s.t, s.momentum_drift?]))
+                    .filter_map(|s| Some([s.t, s.momentum_drift?]).filter(|p| p[1].is_finite()))
                     .collect();
-                plot.line(Line::new(format!("drift of {name} [{unit}]"), points).color(momentum_color));
+                plot.line(Line::new(format!("drift of {name} [{unit}]"), points).color(second));
             }
         }
     } else {
-        let points: PlotPoints<'_> = history.iter().map(|s| [s.t, s.mechanical]).collect();
-        plot.line(Line::new("T + V [J]", points).color(drift_color));
+        for points in pieces(history, |s| s.mechanical, f64::INFINITY) {
+            plot.line(Line::new("T + V [J]", points).color(first));
+        }
         if history.iter().any(|s| s.work != 0.0) {
-            let points: PlotPoints<'_> = history.iter().map(|s| [s.t, s.work]).collect();
-            plot.line(Line::new("W_in, the inputs' work [J]", points).color(momentum_color));
+            for points in pieces(history, |s| s.work, f64::INFINITY) {
+                plot.line(Line::new("W_in, the inputs' work [J]", points).color(second));
+            }
         }
     }
     for mark in session.marks() {
-        plot.vline(egui_plot::VLine::new(mark.text.clone(), mark.t).color(egui::Color32::from_gray(130)));
+        plot.vline(VLine::new(mark.text.clone(), mark.t).color(Color32::from_gray(130)));
     }
 }

@@ -17,6 +17,11 @@ struct ScenarioEditor {
     error: Option<String>,
 }
 
+/// Frames slower than this [s] (15 a second) render the 3D view at half resolution...
+const SLOW_FRAME: f64 = 1.0 / 15.0;
+/// ...until they are faster than this again (30 a second).
+const FAST_FRAME: f64 = 1.0 / 30.0;
+
 /// What only the UI keeps between frames.
 pub struct UiState {
     backend: Backend,
@@ -24,6 +29,12 @@ pub struct UiState {
     has_renderer: bool,
     /// CPU time of the last frame's simulation and UI [ms].
     frame_ms: f64,
+    /// Time between frames as they come, averaged over a few frames [s]: what the browser
+    /// delivers, drawing included.
+    frame_interval: f64,
+    /// Fraction of the view's pixels the 3D scene is rendered at (below 1 while frames are
+    /// slow: software rendering is bound by the pixels it fills).
+    render_scale: f32,
     show_frame_time: bool,
     editor: Option<ScenarioEditor>,
     view: ViewState,
@@ -51,6 +62,8 @@ impl UiState {
             backend,
             has_renderer,
             frame_ms: 0.0,
+            frame_interval: 0.0,
+            render_scale: 1.0,
             show_frame_time: false,
             editor: None,
             view: ViewState::default(),
@@ -87,6 +100,7 @@ impl UiState {
     pub fn show(&mut self, lab: &mut Lab, ui: &mut Ui) {
         let started = web_time::Instant::now();
         let frame_dt = ui.input(|i| f64::from(i.unstable_dt));
+        self.adapt_quality(frame_dt, lab.running());
         lab.tick(frame_dt);
 
         let mut actions = Vec::new();
@@ -104,7 +118,7 @@ impl UiState {
             .default_size(230.0)
             .show(ui, |ui| plots::plots_ui(lab.session(), ui));
         egui::CentralPanel::default().show(ui, |ui| {
-            self.view.show(lab.session(), self.has_renderer, ui, &mut actions);
+            self.view.show(lab.session(), self.has_renderer, self.render_scale, ui, &mut actions);
             self.notice_ui(ui);
         });
         if let Some(saved) = self.view.take_png(lab.session(), ui.ctx()) {
@@ -131,6 +145,22 @@ impl UiState {
         }
     }
 
+    /// Follows the time between frames; under slow frames (software rendering at a large size)
+    /// the 3D view is rendered at half resolution, so that simulated time need not be dropped.
+    fn adapt_quality(&mut self, frame_dt: f64, running: bool) {
+        // Paused, the app draws frames only on input: their gaps say nothing.
+        if !running || !(frame_dt > 0.0 && frame_dt < 1.0) {
+            return;
+        }
+        self.frame_interval =
+            if self.frame_interval == 0.0 { frame_dt } else { 0.8 * self.frame_interval + 0.2 * frame_dt };
+        if self.frame_interval > SLOW_FRAME {
+            self.render_scale = 0.5;
+        } else if self.frame_interval < FAST_FRAME {
+            self.render_scale = 1.0;
+        }
+    }
+
     /// The page's test hook: `window.lagrangeLab.state()`. `widgets` maps labels of sliders and
     /// buttons to their `[x, y, width, height]` in CSS pixels (points).
     pub fn state_json(&self, lab: &Lab, ctx: &egui::Context) -> String {
@@ -144,6 +174,10 @@ impl UiState {
         value["widgets"] = serde_json::Value::Object(widgets);
         value["backend"] = serde_json::json!(self.backend.as_str());
         value["frame_ms"] = serde_json::json!(self.frame_ms);
+        value["frame_interval_ms"] = serde_json::json!(self.frame_interval * 1e3);
+        value["render_scale"] = serde_json::json!(self.render_scale);
+        value["speed"] = serde_json::json!(lab.speed());
+        value["realtime_factor"] = serde_json::json!(lab.realtime_factor());
         value["notice"] = serde_json::json!(self.notice);
         value.to_string()
     }
@@ -177,14 +211,25 @@ impl UiState {
                 actions.push(Action::Reset);
             }
             let mut speed = lab.speed();
-            let response = ui.add(
-                egui::Slider::new(&mut speed, SPEED_RANGE)
-                    .logarithmic(true)
-                    .text("speed")
-                    .custom_formatter(|v, _| format!("{v:.2}x")),
-            );
-            if response.changed() {
+            let check = |v: f64| {
+                if SPEED_RANGE.contains(&v) {
+                    Ok(())
+                } else {
+                    Err(format!("speed must be in [{}, {}]", SPEED_RANGE.start(), SPEED_RANGE.end()))
+                }
+            };
+            let range = (*SPEED_RANGE.start(), *SPEED_RANGE.end());
+            if widgets::log_slider(ui, "speed", &mut speed, range.0, range.1, &check) {
                 actions.push(Action::SetSpeed(speed));
+            }
+            // Honest time: say so when the run goes slower (or faster) than asked.
+            if let Some(factor) = lab.realtime_factor().filter(|_| lab.running())
+                && (factor / lab.speed() - 1.0).abs() > 0.05
+            {
+                ui.colored_label(super::style::WARNING_COLOR, format!("runs at {factor:.2}x")).on_hover_text(
+                    "simulated seconds per second as the frames come: slower than asked when \
+                         frames are slow or the simulation cannot keep up",
+                );
             }
             ui.separator();
             if widgets::button(ui, "Save PNG").on_hover_text("download the 3D view").clicked() {
@@ -200,7 +245,14 @@ impl UiState {
             ui.label(format!("t = {:.2} s", lab.session().sim().t()));
             ui.checkbox(&mut self.show_frame_time, "frame time");
             if self.show_frame_time {
-                ui.label(format!("{:.2} ms/frame · {}", self.frame_ms, self.backend.as_str()));
+                let interval = self.frame_interval * 1e3;
+                let fps = if interval > 0.0 { 1e3 / interval } else { 0.0 };
+                let scale = if self.render_scale < 1.0 { " · 3D at half resolution" } else { "" };
+                ui.label(format!(
+                    "{interval:.0} ms/frame ({fps:.0} fps), {:.2} ms CPU · {}{scale}",
+                    self.frame_ms,
+                    self.backend.as_str()
+                ));
             }
         });
     }

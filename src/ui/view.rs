@@ -33,7 +33,15 @@ impl ViewState {
     }
 
     /// Draws the session's scene into the available space; drags orbit, scroll and pinch zoom.
-    pub fn show(&mut self, session: &Session, has_renderer: bool, ui: &mut Ui, actions: &mut Vec<Action>) {
+    /// `render_scale`: the fraction of the view's pixels the scene is rendered at.
+    pub fn show(
+        &mut self,
+        session: &Session,
+        has_renderer: bool,
+        render_scale: f32,
+        ui: &mut Ui,
+        actions: &mut Vec<Action>,
+    ) {
         let (rect, response) = ui.allocate_exact_size(ui.available_size(), Sense::click_and_drag());
         self.rect = Some(rect);
         if std::mem::take(&mut self.shot_wanted) {
@@ -54,7 +62,7 @@ impl ViewState {
             }
         }
         let mut scene = session.scene();
-        let ppp = ui.ctx().pixels_per_point();
+        let ppp = ui.ctx().pixels_per_point() * render_scale;
         let size_px =
             [((rect.width() * ppp).round() as u32).max(1), ((rect.height() * ppp).round() as u32).max(1)];
         let clip_from_world = scene.camera.clip_from_world(rect.width() / rect.height().max(1.0));

@@ -1,17 +1,25 @@
-//! Sliders built from a system's declarations: label, unit, range, log scale, reset.
+//! Sliders built from a system's declarations: label, unit, range, log scale, reset, and a
+//! text box whose typed value is applied when it is committed (Enter, or the box losing focus),
+//! not keystroke by keystroke, and only if the core's check accepts it; otherwise the reason is
+//! shown under the slider and the last good value stays.
 
-use egui::{Id, Rect, Response, Slider, Ui};
+use egui::{Id, Key, Rect, Response, Slider, TextEdit, Ui};
 
+use super::style::ERROR_COLOR;
 use crate::dynamics::Quantity;
-use crate::dynamics::spec::{fmt_num, fmt_short};
+use crate::dynamics::error::parse_number;
+use crate::dynamics::format::{fmt_num, fmt_short};
 
 /// The label every declared slider gets: `name [unit]`. UI tests find sliders by it.
 pub fn label(q: &Quantity) -> String {
     if q.unit.is_empty() { q.name.to_string() } else { format!("{} [{}]", q.name, q.unit) }
 }
 
+/// The check a typed value must pass: the core's own, so the message is the core's.
+pub type Check<'a> = &'a dyn Fn(f64) -> Result<(), String>;
+
 /// A slider for a declared quantity over `range`, with a reset button when `reset_to` is given.
-/// Returns whether the value changed (by drag, typing or reset).
+/// Returns whether the value changed (by drag, a committed typed value, or reset).
 pub fn quantity_slider(
     ui: &mut Ui,
     q: &Quantity,
@@ -19,10 +27,11 @@ pub fn quantity_slider(
     range: (f64, f64),
     logarithmic: bool,
     reset_to: Option<f64>,
+    check: Check<'_>,
 ) -> bool {
-    let mut changed = false;
-    ui.horizontal(|ui| {
-        if !q.choices.is_empty() {
+    if !q.choices.is_empty() {
+        let mut changed = false;
+        ui.horizontal(|ui| {
             ui.label(label(q));
             for (v, name) in q.choices {
                 if ui.radio((*value - v).abs() < 1e-9, *name).clicked() {
@@ -30,19 +39,50 @@ pub fn quantity_slider(
                     changed = true;
                 }
             }
-            return;
-        }
+        });
+        return changed;
+    }
+    let hover = format!("{} — allowed {}", q.description, q.range_text());
+    number_slider(ui, &label(q), value, range, logarithmic, reset_to, Some(&hover), check)
+}
+
+/// A slider for a weight, a tolerance or a step spanning decades (logarithmic).
+pub fn log_slider(ui: &mut Ui, text: &str, value: &mut f64, lo: f64, hi: f64, check: Check<'_>) -> bool {
+    number_slider(ui, text, value, (lo, hi), true, None, None, check)
+}
+
+/// A slider with its value box, a reset and a line for the reason a typed value was refused.
+#[allow(clippy::too_many_arguments)]
+pub fn number_slider(
+    ui: &mut Ui,
+    text: &str,
+    value: &mut f64,
+    range: (f64, f64),
+    logarithmic: bool,
+    reset_to: Option<f64>,
+    hover: Option<&str>,
+    check: Check<'_>,
+) -> bool {
+    let id = ui.scope_id().with(("number slider", text));
+    let mut changed = false;
+    ui.horizontal(|ui| {
+        // The value box first, so the boxes of a column of sliders line up.
+        changed |= typed_value(ui, id, value, text, check);
+        // The track reaches the value even where it lies outside the usual span.
         let (lo, hi) = (range.0.min(*value), range.1.max(*value));
-        let response: Response = ui.add(
-            Slider::new(value, lo..=hi)
-                .logarithmic(logarithmic)
-                .smallest_positive(lo.max(f64::MIN_POSITIVE))
-                .custom_formatter(|v, _| fmt_short(v, 6))
-                .text(label(q)),
-        );
-        let response = response.on_hover_text(format!("{} — allowed {}", q.description, q.range_text()));
-        track(ui, &label(q), &response);
-        changed |= response.changed();
+        let mut slider = Slider::new(value, lo..=hi).show_value(false).text(text);
+        if logarithmic {
+            slider = slider.logarithmic(true).smallest_positive(lo.max(f64::MIN_POSITIVE));
+        }
+        let mut response = ui.add(slider);
+        if let Some(hover) = hover {
+            response = response.on_hover_text(hover);
+        }
+        track(ui, text, &response);
+        if response.changed() {
+            changed = true;
+            set_refusal(ui, id, None);
+        }
         if let Some(default) = reset_to {
             let at_default = (*value - default).abs() <= 1e-12 * default.abs().max(1e-300);
             if ui
@@ -52,23 +92,65 @@ pub fn quantity_slider(
             {
                 *value = default;
                 changed = true;
+                set_refusal(ui, id, None);
             }
         }
     });
+    if let Some(refusal) = refusal(ui, id) {
+        ui.colored_label(ERROR_COLOR, refusal);
+    }
     changed
 }
 
-/// A slider for a weight or tolerance spanning decades.
-pub fn log_slider(ui: &mut Ui, text: &str, value: &mut f64, lo: f64, hi: f64) -> bool {
-    let response = ui.add(
-        Slider::new(value, lo..=hi)
-            .logarithmic(true)
-            .smallest_positive(lo)
-            .custom_formatter(|v, _| fmt_short(v, 6))
-            .text(text),
-    );
-    track(ui, text, &response);
-    response.changed()
+/// What a value box keeps while it is being edited.
+#[derive(Clone, Debug, Default)]
+struct Typing {
+    text: String,
+    /// The text when editing began: committing it unchanged changes nothing (the box shows
+    /// six digits; the value may have more).
+    shown: String,
+}
+
+fn refusal(ui: &Ui, id: Id) -> Option<String> {
+    ui.data(|d| d.get_temp::<Option<String>>(id.with("refusal"))).flatten()
+}
+
+fn set_refusal(ui: &Ui, id: Id, refusal: Option<String>) {
+    ui.data_mut(|d| d.insert_temp(id.with("refusal"), refusal));
+}
+
+/// The value box: shows the value; typed text is applied on Enter or when focus leaves, if it
+/// parses and `check` accepts it; Escape gives up the edit.
+fn typed_value(ui: &mut Ui, id: Id, value: &mut f64, name: &str, check: Check<'_>) -> bool {
+    let text_id = id.with("text");
+    let editing = ui.memory(|m| m.has_focus(text_id));
+    let current = fmt_short(*value, 6);
+    let mut typing: Typing = ui.data(|d| d.get_temp(text_id)).unwrap_or_default();
+    if !editing {
+        typing = Typing { text: current.clone(), shown: current.clone() };
+    }
+    let response = ui
+        .add(TextEdit::singleline(&mut typing.text).id(text_id).desired_width(68.0))
+        .accessible_name(format!("{name} value"));
+    track(ui, &format!("{name} value"), &response);
+    let mut changed = false;
+    if response.lost_focus() {
+        let escaped = ui.input(|i| i.key_pressed(Key::Escape));
+        if !escaped && typing.text.trim() != typing.shown.trim() {
+            let typed = parse_number(name, &typing.text).map_err(|e| e.to_string());
+            match typed.and_then(|v| check(v).map(|()| v)) {
+                Ok(v) => {
+                    changed = v != *value;
+                    *value = v;
+                    set_refusal(ui, id, None);
+                }
+                Err(reason) => set_refusal(ui, id, Some(format!("not applied: {reason}"))),
+            }
+        }
+        typing = Typing::default();
+    }
+    ui.data_mut(|d| d.insert_temp(text_id, typing));
+    changed
 }
 
 /// A button whose position the test hook reports.

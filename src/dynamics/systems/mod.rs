@@ -84,6 +84,12 @@ impl SystemKind {
         with_model!(self, |S, _N, _M| S::from_params(params).default_state())
     }
 
+    /// The values state `state` can take with parameters `params`, where they differ from its
+    /// declared range.
+    pub fn state_limits(self, params: &[f64], state: usize) -> Option<(f64, f64)> {
+        with_model!(self, |S, _N, _M| S::from_params(params).state_limits(state))
+    }
+
     /// The default input for parameters `params`.
     pub fn default_input(self, params: &[f64]) -> Vec<f64> {
         with_model!(self, |S, _N, _M| S::from_params(params).default_input().to_vec())

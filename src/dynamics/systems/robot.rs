@@ -281,6 +281,11 @@ impl Model<4, 1> for Robot {
         [0.0]
     }
 
+    fn state_limits(&self, state: usize) -> Option<(f64, f64)> {
+        let floor = self.floor_angle()?;
+        (state == THETA2).then_some((-floor, floor))
+    }
+
     fn check_state(&self, x: &[f64]) -> Result<(), String> {
         match self.floor_angle() {
             Some(floor) if x[1].abs() > floor => Err(format!(
