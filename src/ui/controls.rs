@@ -121,10 +121,10 @@ fn control_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
     match control.mode {
         ControlMode::OpenLoop => {
             let defaults = setup.system.default_input(&setup.params);
-            for i in 0..spec.inputs.len() {
-                let mut signal = control.signals[i].unwrap_or_else(|| Signal::constant(defaults[i]));
-                if signal_ui(ui, spec, i, &mut signal, defaults[i]) {
-                    control.signals[i] = Some(signal);
+            for (i, (slot, default)) in control.signals.iter_mut().zip(defaults).enumerate() {
+                let mut signal = slot.unwrap_or_else(|| Signal::constant(default));
+                if signal_ui(ui, spec, i, &mut signal, default) {
+                    *slot = Some(signal);
                     changed = true;
                 }
             }

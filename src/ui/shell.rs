@@ -149,7 +149,7 @@ impl UiState {
     /// the 3D view is rendered at half resolution, so that simulated time need not be dropped.
     fn adapt_quality(&mut self, frame_dt: f64, running: bool) {
         // Paused, the app draws frames only on input: their gaps say nothing.
-        if !running || !(frame_dt > 0.0 && frame_dt < 1.0) {
+        if !(running && frame_dt > 0.0 && frame_dt < 1.0) {
             return;
         }
         self.frame_interval =
