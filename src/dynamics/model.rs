@@ -112,6 +112,12 @@ pub trait Model<const N: usize, const M: usize>:
     fn in_domain(&self, _mode: Self::Mode, _y: &[f64; N]) -> bool {
         true
     }
+    /// What the model computes at this state but the physics it stands for would not do (a
+    /// rope that would go slack, a string that would have to push), in a sentence each. The
+    /// run goes on (the model is what it is); the app says what it means.
+    fn caveats(&self, _y: &[f64; N]) -> Vec<String> {
+        Vec::new()
+    }
     /// Why a state lies outside the model's domain, if it does.
     fn domain_violation(&self, _mode: Self::Mode, _y: &[f64; N]) -> Option<String> {
         None

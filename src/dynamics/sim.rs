@@ -502,6 +502,8 @@ pub trait Simulation: Send + Sync + std::fmt::Debug {
     fn events(&self) -> &[Event];
     /// The hybrid mode in words (`"rotor stuck, load on the ground"`), empty when smooth.
     fn mode_text(&self) -> String;
+    /// What the model computes now that its physics would not do (see [`Model::caveats`]).
+    fn caveats(&self) -> Vec<String>;
     fn stats(&self) -> Stats;
     fn integrator(&self) -> Integrator;
 
@@ -578,6 +580,10 @@ where
 
     fn mode_text(&self) -> String {
         self.model.describe_mode(self.mode)
+    }
+
+    fn caveats(&self) -> Vec<String> {
+        self.model.caveats(&self.y)
     }
 
     fn stats(&self) -> Stats {

@@ -226,6 +226,24 @@ impl Session {
         crate::scene::build(&view, self.camera)
     }
 
+    /// What the run shows now that its model does not describe, in a sentence each (a rope that
+    /// would be slack, the pulleys' mass through its pulley): the physics goes on, and this says
+    /// what it means.
+    pub fn caveats(&self) -> Vec<String> {
+        let mut out = self.sim.caveats();
+        let (x, u) = (self.sim.state(), self.sim.input());
+        let view = View {
+            system: self.setup.system,
+            params: &self.setup.params,
+            state: &x,
+            input: &u,
+            trail: &[],
+            propeller_angle: 0.0,
+        };
+        out.extend(crate::scene::caveats(&view));
+        out
+    }
+
     /// The current setup as a scenario (with this camera).
     pub fn scenario(&self) -> Scenario {
         Scenario { setup: self.setup.clone(), camera: Some(self.camera), time: Default::default() }

@@ -24,7 +24,9 @@ pub fn build(view: &View<'_>, scene: &mut Scene) {
         Quat::IDENTITY,
         [0.35, 0.36, 0.4, 1.0],
     );
-    let platform_bottom = Vec3::new(0.0, 0.0, x_p);
+    // The model is vertical and one-dimensional: the platform resting at the load's height sits
+    // on the load, so it is drawn a load's thickness up.
+    let platform_bottom = Vec3::new(0.0, 0.0, x_p + LOAD_THICKNESS);
     // Link: spring in the middle (coloured by its force relative to the load's weight), damper
     // beside it.
     let stretch = f64::from(x_p - x_m) - l;
@@ -72,4 +74,26 @@ pub fn build(view: &View<'_>, scene: &mut Scene) {
     if scale.abs() > 0.003 {
         scene.arrow(hub + Vec3::Z * 0.01, hub + Vec3::Z * (0.01 + scale), 0.004, [0.1, 0.6, 0.2, 1.0]);
     }
+}
+
+/// Height marks beside the drone, every 0.1 m (every metre when it is high up): the only
+/// reference for its altitude once the ground is out of view.
+pub fn labels(view: &View<'_>) -> Vec<(Vec3, String)> {
+    let (x_p, x_m) = (view.state[X_P], view.state[X_M]);
+    let step = if x_p > 5.0 { 1.0 } else { 0.1 };
+    let (lo, hi) = ((x_m - 0.3).max(0.0), x_p + 0.4);
+    let first = (lo / step).ceil() as i64;
+    let last = (hi / step).floor() as i64;
+    (first..=last)
+        .take(40)
+        .map(|k| {
+            let h = k as f64 * step;
+            (Vec3::new(-0.2, 0.0, h as f32), format!("{} m", crate::dynamics::format::fmt_short(h, 3)))
+        })
+        .collect()
+}
+
+/// The point the camera keeps in view: between the load and the platform.
+pub fn subject(state: &[f64]) -> Vec3 {
+    Vec3::new(0.0, 0.0, (state[X_M] + 0.5 * (state[X_P] - state[X_M])) as f32 + 0.05)
 }

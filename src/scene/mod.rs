@@ -15,7 +15,6 @@ pub use visuals::Visuals;
 use glam::Vec3;
 
 use crate::dynamics::SystemKind;
-use crate::dynamics::systems::drone::state::{X_M, X_P};
 use crate::dynamics::systems::robot::state::THETA1;
 use crate::dynamics::systems::{Pendulum, Robot};
 use crate::render::{OrbitCamera, Scene};
@@ -26,7 +25,10 @@ pub fn build(view: &View<'_>, camera: OrbitCamera) -> Scene {
     match view.system {
         SystemKind::Pulleys => pulleys::build(view, &mut scene),
         SystemKind::Pendulum => pendulum::build(view, &mut scene),
-        SystemKind::Drone => drone::build(view, &mut scene),
+        SystemKind::Drone => {
+            drone::build(view, &mut scene);
+            scene.labels = drone::labels(view);
+        }
         SystemKind::Robot => {
             robot::build(view, &mut scene);
             scene.labels = robot::labels(view);
@@ -38,7 +40,11 @@ pub fn build(view: &View<'_>, camera: OrbitCamera) -> Scene {
 /// The view a system opens with.
 pub fn default_camera(system: SystemKind, params: &[f64]) -> OrbitCamera {
     let (yaw, pitch, distance, target) = match system {
-        SystemKind::Pulleys => (0.0, 0.12, 1.7, Vec3::new(0.15, 0.0, 0.4)),
+        SystemKind::Pulleys => {
+            // As tall as the hold makes it (a soft spring hangs the mass far down).
+            let subject = pulleys::subject(params, &SystemKind::Pulleys.default_state(params));
+            (0.0, 0.12, 1.7 * (subject.z / 0.44).max(1.0), subject)
+        }
         SystemKind::Pendulum => {
             let l = Pendulum::from_params(params).l as f32;
             (0.6, 0.3, 3.2 * l, Vec3::new(0.0, 0.0, 0.6 * l))
@@ -50,16 +56,24 @@ pub fn default_camera(system: SystemKind, params: &[f64]) -> OrbitCamera {
 }
 
 /// Where the camera target should be for a moving subject (the robot travels, the drone
-/// climbs); `None` when the subject stays put.
+/// climbs, the pulleys' mass can fly off); `None` when the subject stays put.
 pub fn follow_target(system: SystemKind, params: &[f64], state: &[f64]) -> Option<Vec3> {
     match system {
         SystemKind::Robot => {
             Some(Vec3::new(Robot::from_params(params).travel(state[THETA1]) as f32, 0.0, 0.25))
         }
-        SystemKind::Drone => {
-            Some(Vec3::new(0.0, 0.0, (state[X_M] + 0.5 * (state[X_P] - state[X_M])) as f32 + 0.05))
-        }
-        _ => None,
+        SystemKind::Drone => Some(drone::subject(state)),
+        SystemKind::Pulleys => Some(pulleys::subject(params, state)),
+        SystemKind::Pendulum => None,
+    }
+}
+
+/// What the drawing shows that the model does not stop (the pulleys' mass through its pulley),
+/// in a sentence each.
+pub fn caveats(view: &View<'_>) -> Vec<String> {
+    match view.system {
+        SystemKind::Pulleys => pulleys::caveats(view),
+        _ => Vec::new(),
     }
 }
 

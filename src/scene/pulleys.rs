@@ -8,35 +8,62 @@ use crate::dynamics::systems::Pulleys;
 use crate::dynamics::systems::pulleys::state::{THETA1, THETA2, X};
 use crate::render::Scene;
 
-const HUB: Vec3 = Vec3::new(0.0, 0.0, 0.75);
 const SPAN: f32 = 0.45;
-/// Drawn spring length at the hold [m].
-const SPRING_AT_HOLD: f32 = 0.22;
+/// Drawn natural length of the spring [m]; at the hold it is longer by its stretch `m g / k1`.
+const SPRING_REST: f32 = 0.1;
+/// Height of the mass's top face at `x = 0` [m].
+const MASS_AT_ZERO: f32 = 0.2;
+/// The mass's block [m].
+const BLOCK: Vec3 = Vec3::new(0.12, 0.12, 0.09);
+
+/// Where the drawing puts things [m]. The mass is drawn at its height (`MASS_AT_ZERO + x`) and
+/// the spring at its length (`SPRING_REST` plus its stretch), so pulley 1 sits as high above the
+/// floor as the hold needs: a soft spring hangs the mass far below it.
+struct Geometry {
+    /// Centres of pulleys 1 and 2.
+    c1: Vec3,
+    c2: Vec3,
+    /// Where the rope leaves pulley 1, and its end at the spring.
+    rope_top: Vec3,
+    rope_end: Vec3,
+    /// The middle of the mass's top face.
+    mass_top: Vec3,
+}
+
+impl Geometry {
+    fn new(p: &Pulleys, state: &[f64]) -> Self {
+        let (r1, r2) = (p.r1 as f32, p.r2 as f32);
+        let stretch_at_hold = (p.m * p.g / p.k1) as f32;
+        let c1 = Vec3::new(0.0, 0.0, MASS_AT_ZERO + SPRING_REST + stretch_at_hold + 0.33);
+        let c2 = c1 + Vec3::new(SPAN, 0.0, r1 - r2);
+        // The rope end rises by r1 theta1 (theta1's zero is where the spring has its natural
+        // length with the mass at x = 0).
+        let rope_end = Vec3::new(-r1, 0.0, MASS_AT_ZERO + SPRING_REST + (p.r1 * state[THETA1]) as f32);
+        let mass_top = Vec3::new(-r1, 0.0, MASS_AT_ZERO + state[X] as f32);
+        Self { c1, c2, rope_top: c1 + Vec3::new(-r1, 0.0, 0.0), rope_end, mass_top }
+    }
+}
 
 pub fn build(view: &View<'_>, scene: &mut Scene) {
-    let p = view.params;
-    let Pulleys { m, r1, r2, k1, k2, g, .. } = Pulleys::from_params(p);
+    let p = Pulleys::from_params(view.params);
+    let Pulleys { m, r1, r2, k1, k2, g, .. } = p;
     let x = view.state;
     let (x_mass, theta1, theta2) = (x[X], x[THETA1], x[THETA2]);
     let tau = view.input.first().copied().unwrap_or(0.0);
     let weight = m * g;
-    // Angles of the hold at x = 0, so the drawing is the same at any hold.
-    let theta1_hold = (weight / k1) / r1;
-
+    let Geometry { c1, c2, rope_top, rope_end, mass_top } = Geometry::new(&p, x);
     let (r1f, r2f) = (r1 as f32, r2 as f32);
-    let c1 = HUB;
-    let c2 = HUB + Vec3::new(SPAN, 0.0, r1f - r2f);
-    scene.ground = Some(floor([0.2, 0.0], 3.0, 0.1, 10.0));
+    scene.ground = Some(floor([0.2, 0.0], 3.0_f32.max(c1.z * 2.0), 0.1, 10.0));
 
     // Support: a beam above, posts to the axles.
     scene.cuboid(
-        HUB + Vec3::new(SPAN / 2.0, 0.08, 0.32),
+        c1 + Vec3::new(SPAN / 2.0, 0.08, 0.32),
         Vec3::new(SPAN + 0.35, 0.04, 0.03),
         Quat::IDENTITY,
         STEEL,
     );
     for c in [c1, c2] {
-        scene.rod(c + Vec3::new(0.0, 0.08, 0.0), Vec3::new(c.x, 0.08, HUB.z + 0.32), 0.008, STEEL);
+        scene.rod(c + Vec3::new(0.0, 0.08, 0.0), Vec3::new(c.x, 0.08, c1.z + 0.32), 0.008, STEEL);
         scene.rod(c, c + Vec3::new(0.0, 0.09, 0.0), 0.006, DARK);
     }
     pulley(scene, c1, r1f, theta1 as f32, [0.75, 0.75, 0.78, 1.0]);
@@ -51,18 +78,11 @@ pub fn build(view: &View<'_>, scene: &mut Scene) {
         heat((string_tension / weight) as f32),
     );
 
-    // Rope down the left of pulley 1 to the spring; its end rises by r1 theta1.
-    let rope_top = c1 + Vec3::new(-r1f, 0.0, 0.0);
-    let rope_end = Vec3::new(-r1f, 0.0, 0.42 + (r1 * (theta1 - theta1_hold)) as f32);
+    // Rope down the left of pulley 1 to the spring, the spring to the mass.
     scene.rod(rope_top, rope_end, 0.003, DARK);
-    // The mass sits at its height x (top face 0.2 m above the floor at x = 0); the spring spans
-    // the rest, SPRING_AT_HOLD long at the hold.
-    let mass_top =
-        Vec3::new(-r1f, 0.0, rope_end.z - SPRING_AT_HOLD + (x_mass - r1 * (theta1 - theta1_hold)) as f32);
     let spring_tension = k1 * (r1 * theta1 - x_mass);
     scene.spring(rope_end, mass_top, 0.025, 10, 0.003, heat((spring_tension / weight) as f32));
-    let block = Vec3::new(0.12, 0.12, 0.09);
-    scene.cuboid(mass_top - Vec3::new(0.0, 0.0, block.z / 2.0), block, Quat::IDENTITY, [0.2, 0.45, 0.7, 1.0]);
+    scene.cuboid(mass_top - Vec3::new(0.0, 0.0, BLOCK.z / 2.0), BLOCK, Quat::IDENTITY, [0.2, 0.45, 0.7, 1.0]);
 
     // Torque on pulley 2: an arc whose length shows tau relative to the holding torque.
     let relative = (tau / (weight * r2)) as f32;
@@ -74,6 +94,27 @@ pub fn build(view: &View<'_>, scene: &mut Scene) {
         0.004,
         ACCENT,
     );
+}
+
+/// What the drawing shows that the model does not stop: the mass through pulley 1, or below
+/// the floor (the model has neither).
+pub fn caveats(view: &View<'_>) -> Vec<String> {
+    let p = Pulleys::from_params(view.params);
+    let g = Geometry::new(&p, view.state);
+    let mut out = Vec::new();
+    if g.mass_top.z > g.c1.z - p.r1 as f32 {
+        out.push("the mass has risen to pulley 1: the model has no pulley to stop it".to_string());
+    }
+    if g.mass_top.z - BLOCK.z < 0.0 {
+        out.push("the mass is below the floor: the model has no floor".to_string());
+    }
+    out
+}
+
+/// The point the camera keeps in view: between pulley 1 and the mass.
+pub fn subject(params: &[f64], state: &[f64]) -> Vec3 {
+    let g = Geometry::new(&Pulleys::from_params(params), state);
+    Vec3::new(0.15, 0.0, 0.5 * (g.c1.z + g.mass_top.z))
 }
 
 /// A disc with spokes, turned by `angle` about +y.

@@ -33,6 +33,9 @@ pub fn controls_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
     if !mode.is_empty() {
         ui.label(format!("mode: {mode}"));
     }
+    for caveat in session.caveats() {
+        ui.colored_label(WARNING_COLOR, caveat);
+    }
     if let Some((stability, why)) = session.verdict() {
         ui.label(format!("equilibrium, open loop: {}", stability.describe()))
             .on_hover_text("the linearization at the setpoint's equilibrium");
@@ -57,6 +60,7 @@ pub fn controls_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
             actions.push(Action::ResetCamera);
         }
         ui.label("drag to orbit, scroll or pinch to zoom");
+        ui.label("keys: Space plays and pauses, . takes one step, R resets, 1–4 pick the system");
     });
 }
 
@@ -244,7 +248,7 @@ fn signal_ui(ui: &mut Ui, spec: &'static SystemSpec, input: usize, s: &mut Signa
 fn integrator_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
     let mut integrator: Integrator = session.setup().integrator;
     let mut changed = false;
-    ui.horizontal(|ui| {
+    ui.horizontal_wrapped(|ui| {
         changed |= ui.radio_value(&mut integrator.method, Method::Rk4, "RK4 (fixed step)").changed();
         changed |= ui.radio_value(&mut integrator.method, Method::Dopri5, "Dormand–Prince 5(4)").changed();
     });

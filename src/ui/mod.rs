@@ -13,5 +13,6 @@ mod view;
 pub mod widgets;
 
 pub use app::App;
+pub use plots::{PLOTS, plot_id};
 pub use shell::{UiState, register_renderer};
 pub use style::{ERROR_COLOR, install_fonts};

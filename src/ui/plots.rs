@@ -22,9 +22,13 @@ fn legend() -> Legend {
         .follow_insertion_order(true)
 }
 
+/// The names of the plots a session may show (those it has: its state groups, its inputs, the
+/// energy).
+pub const PLOTS: [&str; 5] = ["coordinates", "rates", "other states", "inputs", "energy"];
+
 /// The id of a plot: per system and per reset, so that bounds remembered from a run (even a
 /// wild one) never outlive it.
-fn plot_id(session: &Session, name: &str) -> Id {
+pub fn plot_id(session: &Session, name: &str) -> Id {
     Id::unique(("lagrange-lab plot", name, session.system().name(), session.generation()))
 }
 

@@ -17,6 +17,9 @@ struct ScenarioEditor {
     error: Option<String>,
 }
 
+/// How long a notice stays over the view [s] (unless dismissed earlier).
+const NOTICE_SECONDS: f64 = 8.0;
+
 /// Frames slower than this [s] (15 a second) render the 3D view at half resolution...
 const SLOW_FRAME: f64 = 1.0 / 15.0;
 /// ...until they are faster than this again (30 a second).
@@ -38,8 +41,10 @@ pub struct UiState {
     show_frame_time: bool,
     editor: Option<ScenarioEditor>,
     view: ViewState,
-    /// A message over the 3D view (saves, links that could not be read), until dismissed.
+    /// A message over the 3D view (saves, links that could not be read), until dismissed or
+    /// [`NOTICE_SECONDS`] after it was first shown (egui's time then).
     notice: Option<String>,
+    notice_since: Option<f64>,
 }
 
 /// Registers the 3D renderer with egui-wgpu (when there is a GPU) and says which backend draws.
@@ -68,6 +73,7 @@ impl UiState {
             editor: None,
             view: ViewState::default(),
             notice: None,
+            notice_since: None,
         }
     }
 
@@ -76,9 +82,10 @@ impl UiState {
         self.notice.as_deref()
     }
 
-    /// Shows a message over the 3D view.
+    /// Shows a message over the 3D view (for a while).
     pub fn set_notice(&mut self, notice: Option<String>) {
         self.notice = notice;
+        self.notice_since = None;
     }
 
     /// The text of the scenario window, while it is open.
@@ -109,7 +116,7 @@ impl UiState {
         // Panels can leave a sliver uncovered at the edges; never show the raw framebuffer there.
         ui.painter().rect_filled(ui.max_rect(), 0.0, ui.visuals().panel_fill);
         egui::Panel::top("top").show(ui, |ui| self.top_bar(lab, ui, &mut actions));
-        egui::Panel::left("controls").resizable(true).default_size(340.0).show(ui, |ui| {
+        egui::Panel::left("controls").resizable(false).exact_size(350.0).show(ui, |ui| {
             egui::ScrollArea::vertical()
                 .show(ui, |ui| controls::controls_ui(lab.session(), ui, &mut actions));
         });
@@ -122,13 +129,13 @@ impl UiState {
             self.notice_ui(ui);
         });
         if let Some(saved) = self.view.take_png(lab.session(), ui.ctx()) {
-            self.notice = Some(saved);
+            self.set_notice(Some(saved));
         }
         let load = self.scenario_window(ui.ctx());
         for action in actions {
             // Edits that the core rejects say why in the session; only speed can fail here.
             if let Err(e) = lab.apply(action) {
-                self.notice = Some(e);
+                self.set_notice(Some(e));
             }
         }
         if let Some(scenario) = load {
@@ -136,7 +143,7 @@ impl UiState {
             match (result, self.editor.as_mut()) {
                 (Ok(()), _) => self.editor = None,
                 (Err(e), Some(editor)) => editor.error = Some(e),
-                (Err(e), None) => self.notice = Some(e),
+                (Err(e), None) => self.set_notice(Some(e)),
             }
         }
         self.frame_ms = started.elapsed().as_secs_f64() * 1e3;
@@ -243,6 +250,8 @@ impl UiState {
             }
             ui.separator();
             ui.label(format!("t = {:.2} s", lab.session().sim().t()));
+            ui.weak("keys")
+                .on_hover_text("Space plays and pauses · . takes one step · R resets · 1–4 pick the system");
             ui.checkbox(&mut self.show_frame_time, "frame time");
             if self.show_frame_time {
                 let interval = self.frame_interval * 1e3;
@@ -261,6 +270,14 @@ impl UiState {
     /// PNG).
     fn notice_ui(&mut self, ui: &Ui) {
         let (Some(rect), Some(text)) = (self.view.rect(), self.notice.clone()) else { return };
+        let now = ui.input(|i| i.time);
+        let since = *self.notice_since.get_or_insert(now);
+        let left = NOTICE_SECONDS - (now - since);
+        if left <= 0.0 {
+            self.set_notice(None);
+            return;
+        }
+        ui.ctx().request_repaint_after(std::time::Duration::from_secs_f64(left));
         if self.view.shot_pending() {
             return;
         }
@@ -320,7 +337,7 @@ impl UiState {
             None
         };
         if copied.is_some() {
-            self.notice = copied;
+            self.set_notice(copied);
         }
         if !open {
             self.editor = None;

@@ -67,6 +67,18 @@ impl ViewState {
             [((rect.width() * ppp).round() as u32).max(1), ((rect.height() * ppp).round() as u32).max(1)];
         let clip_from_world = scene.camera.clip_from_world(rect.width() / rect.height().max(1.0));
         let labels = std::mem::take(&mut scene.labels);
+        let mut caveats = session.caveats();
+        let setup = session.setup();
+        let x = session.sim().state();
+        if !session.follow()
+            && let Some(subject) = crate::scene::follow_target(setup.system, &setup.params, &x)
+        {
+            let clip = clip_from_world * subject.extend(1.0);
+            let inside = clip.w > 0.0 && (clip.truncate() / clip.w).truncate().abs().max_element() <= 1.0;
+            if !inside {
+                caveats.push("out of view: turn on \"follow the subject\" (View) or reset the view".into());
+            }
+        }
         if has_renderer {
             ui.painter().add(egui_wgpu::Callback::new_paint_callback(rect, SceneCallback { scene, size_px }));
         } else {
@@ -93,6 +105,22 @@ impl ViewState {
                 egui::FontId::proportional(12.0),
                 egui::Color32::from_gray(30),
             );
+        }
+        // What the model does not describe, over the view's top right (not in a panel: the
+        // layout must not move, and not in a saved picture).
+        if !caveats.is_empty() && !self.shot_pending() {
+            egui::Area::new(egui::Id::unique("lagrange-lab caveats"))
+                .pivot(egui::Align2::RIGHT_TOP)
+                .fixed_pos(rect.right_top() + egui::vec2(-8.0, 8.0))
+                .order(egui::Order::Foreground)
+                .show(ui.ctx(), |ui| {
+                    egui::Frame::popup(ui.style()).show(ui, |ui| {
+                        ui.set_max_width(0.45 * rect.width());
+                        for caveat in &caveats {
+                            ui.colored_label(super::style::WARNING_COLOR, caveat.as_str());
+                        }
+                    });
+                });
         }
     }
 

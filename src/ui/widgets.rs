@@ -68,6 +68,14 @@ pub fn number_slider(
     ui.horizontal(|ui| {
         // The value box first, so the boxes of a column of sliders line up.
         changed |= typed_value(ui, id, value, text, check);
+        // The track takes what the row leaves (the panel must not grow to fit a long label:
+        // the 3D view beside it would change width).
+        let spacing = ui.spacing().item_spacing.x;
+        let font = egui::TextStyle::Body.resolve(ui.style());
+        let label_width = ui.painter().layout_no_wrap(text.to_string(), font, egui::Color32::WHITE).size().x;
+        let reset_width = if reset_to.is_some() { 56.0 + spacing } else { 0.0 };
+        let track_width = ui.available_width() - label_width - reset_width - 3.0 * spacing - 4.0;
+        ui.spacing_mut().slider_width = track_width.clamp(20.0, 160.0);
         // The track reaches the value even where it lies outside the usual span.
         let (lo, hi) = (range.0.min(*value), range.1.max(*value));
         let mut slider = Slider::new(value, lo..=hi).show_value(false).text(text);

@@ -168,6 +168,14 @@ impl Model<5, 1> for Drone {
         mode
     }
 
+    fn caveats(&self, y: &[f64; 5]) -> Vec<String> {
+        if y[X_P] < y[X_M] {
+            vec!["the platform is below the load: the model has no contact between the two".into()]
+        } else {
+            Vec::new()
+        }
+    }
+
     #[inline]
     fn in_domain(&self, _mode: DroneMode, y: &[f64; 5]) -> bool {
         // Event location puts a landing body onto the ground to within a hair; more is a

@@ -135,6 +135,21 @@ impl Model<6, 0> for Pendulum {
         [vx, vy, vz, lambda * rx, lambda * ry, lambda * rz - self.g]
     }
 
+    fn caveats(&self, y: &[f64; 6]) -> Vec<String> {
+        let [rx, ry, rz, vx, vy, vz] = *y;
+        // The string pulls the bob towards the pivot while lambda < 0; a positive lambda would
+        // need a rod that pushes.
+        let lambda = -(vx * vx + vy * vy + vz * vz - self.g * rz) / (rx * rx + ry * ry + rz * rz);
+        if lambda > 0.0 {
+            vec![
+                "the string would be slack here (too slow over the top): the model keeps it taut like a rod"
+                    .into(),
+            ]
+        } else {
+            Vec::new()
+        }
+    }
+
     fn project(&self, y: &mut [f64; 6]) {
         let r = sqrt(y[0] * y[0] + y[1] * y[1] + y[2] * y[2]);
         let scale = self.l / r;

@@ -95,6 +95,26 @@ impl Model<6, 1> for Pulleys {
             + 0.5 * self.k2 * string * string
     }
 
+    fn caveats(&self, y: &[f64; 6]) -> Vec<String> {
+        let [x, theta1, theta2, ..] = *y;
+        let mut out = Vec::new();
+        // Tensions: the rope to the spring carries k1 (r1 theta1 - x), the string between the
+        // pulleys k2 (r2 theta2 - r1 theta1); m g each at the hold.
+        if self.k1 * (self.r1 * theta1 - x) < 0.0 {
+            out.push(
+                "the rope to the spring would be slack: the spring pushes it up, which a rope cannot carry"
+                    .into(),
+            );
+        }
+        if self.k2 * (self.r2 * theta2 - self.r1 * theta1) < 0.0 {
+            out.push(
+                "the string between the pulleys would be slack: the model lets it push, a string cannot"
+                    .into(),
+            );
+        }
+        out
+    }
+
     fn input_power(&self, y: &[f64; 6], u: &[f64; 1]) -> f64 {
         // The torque turns pulley 2.
         u[0] * y[5]

@@ -1,0 +1,344 @@
+//! The app as a student explores it: sliders dragged to their ends, junk typed into the boxes,
+//! systems switched mid-run, slow frames. Nothing may break, freeze, or mislead. Driven through
+//! the real widgets with egui_kittest.
+
+// Tests unwrap freely: a failure is the report.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use egui::accesskit::Role;
+use egui_kittest::Harness;
+use egui_kittest::kittest::{NodeT as _, Queryable as _};
+use lagrange_lab::dynamics::{ControlMode, Integrator, SystemKind};
+use lagrange_lab::lab::{Action, Lab, StartOptions};
+use lagrange_lab::render::Backend;
+use lagrange_lab::ui::{App, PLOTS, UiState, plot_id};
+
+fn harness(system: SystemKind, paused: bool) -> Harness<'static, App> {
+    let (lab, _) = Lab::new(StartOptions { system, paused, ..StartOptions::default() });
+    let app = App::new(lab, UiState::new(Backend::None, false));
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1280.0, 800.0))
+        .build_ui_state(|ui, app: &mut App| app.show(ui), app);
+    h.run_steps(2);
+    h
+}
+
+/// The value box of a slider, by its accessible name (`"l [m] value"`).
+fn text_box<'t>(h: &'t Harness<'static, App>, name: &'t str) -> egui_kittest::Node<'t> {
+    h.get_by_role_and_label(Role::TextInput, name)
+}
+
+/// Types `text` into the value box of the slider labelled `label`, keystroke by keystroke,
+/// running a frame after each, and returns the parameter values seen while typing.
+fn type_into(h: &mut Harness<'static, App>, label: &str, text: &str, index: usize) -> Vec<f64> {
+    let name = format!("{label} value");
+    text_box(h, &name).focus();
+    h.run_steps(1);
+    text_box(h, &name).set_text_value_accesskit("");
+    h.run_steps(1);
+    let mut seen = Vec::new();
+    for c in text.chars() {
+        text_box(h, &name).type_text(&c.to_string());
+        h.run_steps(1);
+        seen.push(h.state().lab.session().setup().params[index]);
+    }
+    seen
+}
+
+/// Every plot the current session shows has finite, non-empty bounds (its axes and ticks draw).
+fn plots_have_axes(h: &Harness<'static, App>) -> Result<(), String> {
+    let session = h.state().lab.session();
+    for name in PLOTS {
+        if let Some(memory) = egui_plot::PlotMemory::load(&h.ctx, plot_id(session, name)) {
+            let b = memory.bounds();
+            let (min, max) = (b.min(), b.max());
+            let sane = min.iter().chain(&max).all(|v| v.is_finite()) && max[0] > min[0] && max[1] > min[1];
+            if !sane {
+                return Err(format!(
+                    "plot '{name}' of {} has bounds {min:?} to {max:?}",
+                    session.system().name()
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+#[test]
+fn a_typed_value_applies_on_enter_not_per_keystroke() {
+    let mut h = harness(SystemKind::Pendulum, true);
+    // Over "1": typing "0.6" must not apply 0, then 0., then 0.6 on the way.
+    let seen = type_into(&mut h, "l [m]", "0.6", 1);
+    assert!(seen.iter().all(|v| *v == 1.0), "applied while typing: {seen:?}");
+    h.key_press(egui::Key::Enter);
+    h.run_steps(2);
+    assert_eq!(h.state().lab.session().setup().params[1], 0.6);
+}
+
+#[test]
+fn junk_and_out_of_range_values_are_refused_inline_and_the_last_good_value_stays() {
+    let mut h = harness(SystemKind::Drone, true);
+    for (junk, needle) in [
+        ("-5", "(0, 100] kg"),
+        ("0", "(0, 100] kg"),
+        ("NaN", "finite number"),
+        ("abc", "expected a number"),
+        ("1e300", "(0, 100] kg"),
+    ] {
+        type_into(&mut h, "m [kg]", junk, 6);
+        h.key_press(egui::Key::Enter);
+        h.run_steps(2);
+        assert_eq!(h.state().lab.session().setup().params[6], 0.05, "{junk} changed m");
+        assert!(
+            h.query_by_label_contains(needle).is_some(),
+            "{junk}: no inline message mentioning {needle:?}"
+        );
+    }
+    // A good value clears the message.
+    type_into(&mut h, "m [kg]", "0.07", 6);
+    h.key_press(egui::Key::Enter);
+    h.run_steps(2);
+    assert_eq!(h.state().lab.session().setup().params[6], 0.07);
+    assert!(h.query_by_label_contains("not applied").is_none());
+}
+
+#[test]
+fn the_robot_tilt_slider_reaches_the_floor() {
+    let mut h = harness(SystemKind::Robot, true);
+    h.get_by_label("Initial state").click();
+    h.run_steps(2);
+    let slider = h.get_by_role_and_label(Role::Slider, "theta2 [rad]");
+    let max = slider.accesskit_node().max_numeric_value().unwrap();
+    let floor = (-0.061_f64 / 0.4).acos();
+    assert!((max - floor).abs() < 1e-9, "the slider stops at {max}, the floor is at {floor}");
+}
+
+#[test]
+fn plots_recover_after_a_divergence_through_reset_and_switches() {
+    let mut h = harness(SystemKind::Robot, false);
+    // Stiff gains at a coarse step: the app warns, runs, and the run blows up.
+    let lab = &mut h.state_mut().lab;
+    let mut control = lab.session().setup().control.clone();
+    control.mode = ControlMode::Lqr;
+    control.r = vec![3e-6];
+    lab.apply(Action::SetControl(control)).unwrap();
+    assert!(lab.session().warning().is_some(), "the step is beyond RK4's limit: say so");
+    for _ in 0..200 {
+        h.state_mut().lab.tick(0.05);
+        h.run_steps(1);
+        if h.state().lab.session().halted().is_some() {
+            break;
+        }
+    }
+    assert!(h.state().lab.session().halted().is_some(), "it diverged");
+    assert!(h.state().lab.session().sim().state().iter().all(|v| v.is_finite()));
+    h.run_steps(2);
+    plots_have_axes(&h).unwrap();
+    // Reset and every other system: axes everywhere.
+    h.get_by_label("Reset").click();
+    h.run_steps(3);
+    plots_have_axes(&h).unwrap();
+    for name in ["Pulleys", "Pendulum", "Drone"] {
+        h.get_by_label(name).click();
+        h.run_steps(3);
+        h.state_mut().lab.tick(0.05);
+        h.run_steps(2);
+        plots_have_axes(&h).unwrap();
+    }
+}
+
+#[test]
+fn a_halted_run_does_not_pause_the_others_and_runs_again_after_reset() {
+    let mut h = harness(SystemKind::Pulleys, false);
+    let lab = &mut h.state_mut().lab;
+    let mut params = lab.session().setup().params.clone();
+    params[5] = 1e5; // k1
+    params[6] = 1e5; // k2
+    lab.apply(Action::SetParams(params)).unwrap();
+    lab.apply(Action::SetIntegrator(Integrator::rk4(0.05))).unwrap();
+    for _ in 0..400 {
+        h.state_mut().lab.tick(0.1);
+        if h.state().lab.session().halted().is_some() {
+            break;
+        }
+    }
+    assert!(h.state().lab.session().halted().is_some());
+    assert!(!h.state().lab.running(), "the halted run stands still");
+    // The pendulum plays on.
+    h.get_by_label("Pendulum").click();
+    h.run_steps(2);
+    assert!(h.state().lab.running(), "switching to another system: it runs");
+    let t = h.state().lab.session().sim().t();
+    h.state_mut().lab.tick(0.05);
+    assert!(h.state().lab.session().sim().t() > t);
+    // Back to the pulleys, with a step that carries them: Reset runs them again from the start.
+    h.get_by_label("Pulleys").click();
+    h.run_steps(2);
+    h.state_mut().lab.apply(Action::SetIntegrator(Integrator::rk4(1e-4))).unwrap();
+    h.get_by_label("Reset").click();
+    h.run_steps(2);
+    assert!(h.state().lab.running());
+    h.state_mut().lab.tick(0.05);
+    assert!(h.state().lab.session().sim().t() > 0.0);
+}
+
+#[test]
+fn an_edit_starts_a_new_segment_and_never_rewrites_the_past() {
+    let (mut lab, _) = Lab::new(StartOptions { system: SystemKind::Pulleys, ..StartOptions::default() });
+    for _ in 0..50 {
+        lab.tick(0.02);
+    }
+    let before: Vec<(f64, Option<f64>, u32)> =
+        lab.session().history().iter().map(|s| (s.t, s.drift, s.segment)).collect();
+    let mut params = lab.session().setup().params.clone();
+    params[5] = 150.0; // k1
+    lab.apply(Action::SetParams(params)).unwrap();
+    for _ in 0..50 {
+        lab.tick(0.02);
+    }
+    let after: Vec<(f64, Option<f64>, u32)> =
+        lab.session().history().iter().map(|s| (s.t, s.drift, s.segment)).collect();
+    assert_eq!(&after[..before.len()], &before[..], "the history before the edit is unchanged");
+    let new = after[before.len()..].iter().map(|s| s.2).collect::<Vec<_>>();
+    assert!(new.iter().all(|&s| s > before.last().unwrap().2), "new samples are in a new segment");
+    // The new segment's drift starts from its own reference (the energy changed with k1).
+    let first_new = after[before.len()].1.unwrap();
+    assert!(first_new.abs() < 1e-6, "drift {first_new} J at the start of the new segment");
+    assert_eq!(lab.session().marks().back().unwrap().text, "edit");
+}
+
+#[test]
+fn a_varying_input_is_not_energy_drift() {
+    // A sine torque on the pulleys: T + V swings with the input's work, T + V - W_in does not.
+    let mut setup = lagrange_lab::dynamics::Setup::new(SystemKind::Pulleys);
+    setup.control.signals[0] = Some(lagrange_lab::dynamics::Signal {
+        waveform: lagrange_lab::dynamics::Waveform::Sine,
+        offset: 0.4905,
+        amplitude: 0.5,
+        frequency: 2.0,
+        ..Default::default()
+    });
+    let mut sim = setup.build().unwrap();
+    let (e0, m0) = (sim.energy(), sim.mechanical_energy());
+    let (mut drift, mut swing) = (0.0_f64, 0.0_f64);
+    for k in 1..=300 {
+        sim.advance_to(k as f64 * 0.01).unwrap();
+        drift = drift.max((sim.energy() - e0).abs());
+        swing = swing.max((sim.mechanical_energy() - m0).abs());
+    }
+    assert!(swing > 0.01, "the input does work: T + V changes by {swing} J");
+    assert!(drift < 1e-8, "the balance drifts by {drift} J");
+}
+
+#[test]
+fn time_runs_at_the_asked_speed_under_slow_frames_or_says_it_does_not() {
+    // Software rendering at 1280 x 800: five frames a second. Each must count in full.
+    let (mut lab, _) = Lab::new(StartOptions { system: SystemKind::Pendulum, ..StartOptions::default() });
+    for _ in 0..25 {
+        lab.tick(0.2);
+    }
+    assert!(
+        (lab.session().sim().t() - 5.0).abs() < 1e-9,
+        "simulated {} s in 5 s of 0.2 s frames",
+        lab.session().sim().t()
+    );
+    let factor = lab.realtime_factor().unwrap();
+    assert!((factor - 1.0).abs() < 0.01, "real-time factor {factor}");
+    // At 4x too.
+    lab.apply(Action::SetSpeed(4.0)).unwrap();
+    let t = lab.session().sim().t();
+    for _ in 0..10 {
+        lab.tick(0.2);
+    }
+    assert!((lab.session().sim().t() - t - 8.0).abs() < 1e-9, "4x: {} s in 2 s", lab.session().sim().t() - t);
+    // A gap (a hidden tab) is dropped, and the factor says so.
+    lab.apply(Action::SetSpeed(1.0)).unwrap();
+    for _ in 0..5 {
+        lab.tick(2.0);
+    }
+    let factor = lab.realtime_factor().unwrap();
+    assert!(factor < 0.5, "after long gaps the factor is {factor}");
+    // The UI shows it beside the speed.
+    let app = App::new(lab, UiState::new(Backend::None, false));
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1280.0, 800.0))
+        .build_ui_state(|ui, app: &mut App| app.show(ui), app);
+    h.run_steps(1);
+    assert!(h.query_by_label_contains("runs at 0.").is_some(), "the real factor is shown");
+}
+
+#[test]
+fn a_model_driven_past_its_validity_says_so() {
+    // A torque three times the holding torque lifts the mass through pulley 1.
+    let mut h = harness(SystemKind::Pulleys, false);
+    let lab = &mut h.state_mut().lab;
+    let mut control = lab.session().setup().control.clone();
+    control.signals[0] = Some(lagrange_lab::dynamics::Signal::constant(1.5));
+    lab.apply(Action::SetControl(control)).unwrap();
+    for _ in 0..60 {
+        h.state_mut().lab.tick(0.05);
+    }
+    h.run_steps(2);
+    let shows =
+        |h: &Harness<'static, App>, needle: &str| h.query_all_by_label_contains(needle).next().is_some();
+    assert!(shows(&h, "risen to pulley 1"), "the drawing's limit is named");
+    // And the camera follows the mass.
+    let camera = h.state().lab.session().camera();
+    let at_start =
+        lagrange_lab::scene::default_camera(SystemKind::Pulleys, &h.state().lab.session().setup().params);
+    assert!(camera.target.z > at_start.target.z + 0.1, "the camera stayed at {:?}", camera.target);
+    // Lifted 10 cm above the hold, the spring pushes the rope up: a rope cannot push.
+    let lab = &mut h.state_mut().lab;
+    let mut init = lab.session().setup().init.clone();
+    init[0] = Some(0.1);
+    lab.apply(Action::SetInit(init)).unwrap();
+    h.run_steps(2);
+    assert!(shows(&h, "slack"), "the slack string is named");
+}
+
+#[test]
+fn a_new_waveform_starts_with_an_amplitude() {
+    let mut h = harness(SystemKind::Robot, true);
+    h.get_by_label("tau [N m] waveform").click();
+    h.run_steps(2);
+    h.get_by_label("sine").click();
+    h.run_steps(2);
+    let signal = h.state().lab.session().setup().control.signals[0].unwrap();
+    assert_eq!(signal.waveform, lagrange_lab::dynamics::Waveform::Sine);
+    assert!(signal.amplitude > 0.0, "a sine of amplitude 0 does nothing");
+}
+
+#[test]
+fn the_view_keeps_its_width_as_sections_open() {
+    for system in SystemKind::ALL {
+        let mut h = harness(system, true);
+        let width = h.state().ui.view_rect().unwrap().width();
+        for name in ["Initial state", "Integrator", "View"] {
+            h.get_by_label(name).click();
+            h.run_steps(3);
+        }
+        if system != SystemKind::Pendulum {
+            h.get_by_label("LQR").click();
+            h.run_steps(3);
+        }
+        let now = h.state().ui.view_rect().unwrap().width();
+        assert_eq!(now, width, "{}: the 3D view went from {width} to {now} points wide", system.name());
+    }
+}
+
+#[test]
+fn notices_fade_and_the_keys_are_shown() {
+    let mut h = harness(SystemKind::Drone, true);
+    h.state_mut().ui.set_notice(Some("hello".into()));
+    h.run_steps(2);
+    assert!(h.query_by_label("hello").is_some());
+    // Well past the notice's time (egui's clock advances a frame at a time here).
+    for _ in 0..600 {
+        h.step();
+    }
+    h.run_steps(1);
+    assert!(h.state().ui.notice().is_none(), "the notice faded");
+    h.get_by_label("View").click();
+    h.run_steps(2);
+    assert!(h.query_by_label_contains("Space plays and pauses").is_some());
+}
