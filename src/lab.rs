@@ -119,7 +119,7 @@ impl Lab {
     /// Whether simulated time runs: playing, and the shown session not halted (the others
     /// play on when shown).
     pub fn running(&self) -> bool {
-        self.running && self.session().halted().is_none()
+        self.running && self.session().can_run()
     }
 
     /// Simulated seconds per wall-clock second over the last second or so, as the frames came:
@@ -210,8 +210,9 @@ impl Lab {
             }
             Method::Dopri5 => wanted,
         };
+        // Pieces of a few milliseconds of simulated time, and of at most a thousand steps.
         let piece = match integrator.method {
-            Method::Rk4 => (BUDGET_PIECE / integrator.dt).ceil() * integrator.dt,
+            Method::Rk4 => (BUDGET_PIECE / integrator.dt).ceil().min(1000.0) * integrator.dt,
             Method::Dopri5 => BUDGET_PIECE,
         };
         let deadline = web_time::Instant::now() + web_time::Duration::from_secs_f64(SIMULATION_BUDGET);

@@ -64,6 +64,14 @@ pub fn linearize_model<S: Model<N, M>, const N: usize, const M: usize>(
     check_values(S::SPEC, QuantityKind::Setpoint, setpoint)?;
     let (x_eq, u_eq) = model.equilibrium(setpoint)?;
     let (coordinates, origin, a, b) = model.linearize_at(&x_eq, &u_eq);
+    let finite = |values: &[f64]| values.iter().all(|v| v.is_finite());
+    if !(finite(a.as_slice()) && finite(b.as_slice()) && finite(&x_eq) && finite(&u_eq)) {
+        return Err(Error::Control(format!(
+            "the linearization of '{}' at this equilibrium is not finite: a parameter is too extreme \
+             for the model's numbers",
+            S::SPEC.name
+        )));
+    }
     Ok(Linearization { coordinates, origin, x_eq, u_eq, a, b })
 }
 

@@ -6,6 +6,7 @@ use nalgebra::{Complex, DMatrix};
 use super::format::{fmt_complex, fmt_short};
 use super::lqr::uncontrollable_modes;
 use super::quantity::Quantity;
+use super::spectrum::{eigenvalues, singular_values};
 
 /// The verdict on `x_dot = A x` at an equilibrium.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -67,7 +68,15 @@ impl Analysis {
 
 impl Linearization {
     pub fn analyze(&self) -> Analysis {
-        let eigenvalues: Vec<Complex<f64>> = self.a.clone().complex_eigenvalues().iter().copied().collect();
+        let Some(eigenvalues) = eigenvalues(&self.a) else {
+            // Only for a matrix the eigenvalue iteration does not converge on: say so.
+            return Analysis {
+                eigenvalues: Vec::new(),
+                controllable: false,
+                stability: Stability::Unstable,
+                stability_reason: "the eigenvalues of A could not be computed".into(),
+            };
+        };
         let controllable = self.b.ncols() > 0 && uncontrollable_modes(&self.a, &self.b, false).is_empty();
         let (stability, stability_reason) = classify(&self.a, &eigenvalues);
         Analysis { eigenvalues, controllable, stability, stability_reason }
@@ -130,7 +139,7 @@ pub fn classify(a: &DMatrix<f64>, eigenvalues: &[Complex<f64>]) -> (Stability, S
         for i in 0..n {
             shifted[(i, i)] -= l;
         }
-        let sigma = shifted.singular_values();
+        let Some(sigma) = singular_values(&shifted) else { continue };
         let rank_tol = 1e-7 * (1.0 + a.norm());
         let geometric = sigma.iter().filter(|s| **s <= rank_tol).count();
         if geometric < algebraic {

@@ -11,6 +11,7 @@ use nalgebra::{Complex, Const, DMatrix, DVector, DimMin, SMatrix};
 
 use super::error::{Error, Result};
 use super::format::fmt_complex;
+use super::spectrum::{eigenvalues, singular_values};
 
 /// An LQR design.
 #[derive(Clone, Debug)]
@@ -190,29 +191,11 @@ pub fn lqr(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &[f64], r: &[f64]) -> Result<L
     }
 
     let k = &r_inv * b.transpose() * &p;
-    let closed_loop = eigenvalues(&(a - b * &k));
-    if closed_loop.iter().any(|l| l.re.is_nan() || l.re >= 0.0) || residual.is_nan() || residual > 1e-6 {
+    let Some(closed_loop) = eigenvalues(&(a - b * &k)) else { return Err(no_solution()) };
+    if closed_loop.iter().any(|l| l.re >= 0.0) || residual.is_nan() || residual > 1e-6 {
         return Err(no_solution());
     }
     Ok(LqrDesign { k, p, closed_loop, residual })
-}
-
-/// Eigenvalues of a square matrix, in fixed-size arithmetic up to six states.
-pub fn eigenvalues(m: &DMatrix<f64>) -> Vec<Complex<f64>> {
-    macro_rules! fixed {
-        ($n:literal) => {
-            SMatrix::<f64, $n, $n>::from_fn(|i, j| m[(i, j)]).complex_eigenvalues().iter().copied().collect()
-        };
-    }
-    match m.nrows() {
-        1 => fixed!(1),
-        2 => fixed!(2),
-        3 => fixed!(3),
-        4 => fixed!(4),
-        5 => fixed!(5),
-        6 => fixed!(6),
-        _ => m.clone().complex_eigenvalues().iter().copied().collect(),
-    }
 }
 
 /// Explains why no stabilizing Riccati solution exists.
@@ -241,7 +224,8 @@ pub fn uncontrollable_modes(a: &DMatrix<f64>, b: &DMatrix<f64>, only_unstable: b
     let m = b.ncols();
     let scale = a.norm() + b.norm() + 1.0;
     let mut out = Vec::new();
-    for &l in a.clone().complex_eigenvalues().iter() {
+    // Modes that cannot be computed cannot be named either.
+    for l in eigenvalues(a).unwrap_or_default() {
         if only_unstable && l.re < -1e-9 * scale {
             continue;
         }
@@ -255,7 +239,7 @@ pub fn uncontrollable_modes(a: &DMatrix<f64>, b: &DMatrix<f64>, only_unstable: b
                 pbh[(i, n + j)] = Complex::new(b[(i, j)], 0.0);
             }
         }
-        let sigma = pbh.singular_values();
+        let Some(sigma) = singular_values(&pbh) else { continue };
         let smallest = sigma.iter().copied().fold(f64::INFINITY, f64::min);
         if smallest <= 1e-10 * (scale + libm::hypot(l.re, l.im)) {
             out.push(l);

@@ -3,7 +3,7 @@
 //!
 //! Layers, each importing only from those above it in this list: `format`, `quantity`,
 //! `error`, `spec` (declarations and their checks), `model` (the trait systems implement),
-//! `control`, `integrate`, `lqr`, `linearize`, `systems` (the four systems and their registry),
+//! `control`, `integrate`, `spectrum`, `lqr`, `linearize`, `systems` (the four systems and their registry),
 //! `design` (controllers from configurations), `sim` (stepping with events), `setup` (a whole
 //! validated run), `sweep`.
 
@@ -19,6 +19,7 @@ pub mod quantity;
 pub mod setup;
 pub mod sim;
 pub mod spec;
+pub mod spectrum;
 pub mod sweep;
 pub mod systems;
 

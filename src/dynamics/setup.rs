@@ -9,10 +9,11 @@ use super::design::{ControlConfig, build_controller, design_lqr, linearize_model
 use super::error::{Error, MAX_STEPS_PER_SECOND, Result};
 use super::integrate::{Integrator, Method, rk4_step_limit};
 use super::linearize::Linearization;
-use super::lqr::{LqrDesign, eigenvalues};
+use super::lqr::LqrDesign;
 use super::model::Model as _;
 use super::sim::{Sim, Simulation};
 use super::spec::{QuantityKind, SystemSpec, check_value, check_values, lookup};
+use super::spectrum::eigenvalues;
 use super::systems::{SystemKind, with_model};
 
 /// A full run description, every value validated where it is set.
@@ -125,9 +126,9 @@ impl Setup {
                 Ok((_, design)) => (design.closed_loop, true),
                 Err(_) => return Ok(()),
             },
-            _ => match self.linearize() {
-                Ok(lin) => (eigenvalues(&lin.a), false),
-                Err(_) => return Ok(()),
+            _ => match self.linearize().ok().and_then(|lin| eigenvalues(&lin.a)) {
+                Some(poles) => (poles, false),
+                None => return Ok(()),
             },
         };
         let limiting =

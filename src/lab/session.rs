@@ -76,6 +76,8 @@ pub struct Session {
     warning: Option<(String, Option<f64>)>,
     /// The stability verdict of the linearization at the setpoint's equilibrium, and why.
     verdict: Option<(Stability, String)>,
+    /// The setup is too stiff to simulate (see the warning): the run waits for an edit.
+    blocked: bool,
     /// Why the last edit was rejected (shown inline; the previous value stays).
     error: Option<String>,
     /// Why the simulation stopped by itself (divergence).
@@ -105,6 +107,7 @@ impl Session {
             marks: VecDeque::new(),
             warning: None,
             verdict: None,
+            blocked: false,
             error: None,
             halted: None,
             lqr: None,
@@ -177,13 +180,22 @@ impl Session {
     }
 
     fn check_step(&mut self) {
-        self.warning = match self.setup.check_step() {
+        let check = self.setup.check_step();
+        // Too stiff for any explicit integrator: a frame would take seconds, so it waits for
+        // an edit instead (RK4 beyond its limit runs, and stops when it blows up).
+        self.blocked = matches!(check, Err(crate::dynamics::Error::TooStiff { .. }));
+        self.warning = match check {
             Err(e @ crate::dynamics::Error::Stiff { dt_max, .. }) => {
                 Some((e.to_string(), Some(nice_step_below(dt_max))))
             }
             Err(e) => Some((e.to_string(), None)),
             Ok(()) => None,
         };
+    }
+
+    /// Whether the run can go on: not halted, and not too stiff to simulate.
+    pub fn can_run(&self) -> bool {
+        self.halted.is_none() && !self.blocked
     }
 
     /// Why the last edit was rejected.
@@ -252,7 +264,7 @@ impl Session {
     /// Advances to simulated time `t` in frames of at most `1 / fps` seconds, as the app would
     /// show it (the trail and the propeller are updated every frame).
     pub fn run_to(&mut self, t: f64, fps: f64) {
-        while self.halted.is_none() && t - self.sim.t() > 1e-12 {
+        while self.can_run() && t - self.sim.t() > 1e-12 {
             let span = (t - self.sim.t()).min(1.0 / fps);
             self.advance(span);
         }
@@ -384,7 +396,7 @@ impl Session {
     /// time must not freeze the page); returns the simulated time advanced [s]. On divergence
     /// halts with the last good state.
     pub fn advance_within(&mut self, span: f64, piece: f64, deadline: Option<web_time::Instant>) -> f64 {
-        if self.halted.is_some() || span <= 0.0 {
+        if !self.can_run() || span <= 0.0 {
             return 0.0;
         }
         let (start, end) = (self.sim.t(), self.sim.t() + span);
@@ -405,7 +417,7 @@ impl Session {
 
     /// One integrator step.
     pub fn single_step(&mut self) {
-        if self.halted.is_none() {
+        if self.can_run() {
             if let Err(e) = self.sim.step() {
                 self.halted = Some(e.to_string());
             }

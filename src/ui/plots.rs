@@ -1,7 +1,7 @@
 //! The bottom panel: positions, rates and inputs over a rolling window, energy and its drift,
 //! the event log.
 //!
-//! The plots always recover: only finite samples reach them, each session's reset gets plots of
+//! The plots always recover: only finite samples of a sane size reach them, each session's reset gets plots of
 //! its own (egui_plot remembers bounds per plot), and a flat line never autoscales onto its
 //! rounding noise (each plot spans at least a thousandth of its values' size).
 
@@ -35,6 +35,11 @@ pub fn plot_id(session: &Session, name: &str) -> Id {
 /// Time ticks: a labelled one every second or so over the 10 s window, not one every ten.
 fn time_grid(input: GridInput) -> Vec<egui_plot::GridMark> {
     let span = (input.bounds.1 - input.bounds.0).abs();
+    if !(span.is_finite() && span < 1e6) {
+        // Bounds egui_plot could not make sense of (a frame before it recovers): no ticks
+        // rather than a tick for every second of an astronomical span.
+        return Vec::new();
+    }
     let steps = if span <= 2.0 {
         [0.1, 0.5, 1.0]
     } else if span <= 20.0 {
@@ -172,7 +177,7 @@ fn color(i: usize) -> Color32 {
 /// noise. None where the data span enough already.
 fn min_span(values: impl Iterator<Item = f64>, floor: f64) -> Vec<f64> {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for v in values.filter(|v| v.is_finite()) {
+    for v in values.filter(|v| plottable(*v)) {
         lo = lo.min(v);
         hi = hi.max(v);
     }
@@ -184,8 +189,16 @@ fn min_span(values: impl Iterator<Item = f64>, floor: f64) -> Vec<f64> {
     vec![middle - 0.5 * least, middle + 0.5 * least]
 }
 
-/// The finite samples of one series, cut into pieces where it jumps by more than `jump` between
-/// neighbours (or where a sample is not finite).
+/// The largest magnitude a plot shows: beyond it the plot's own arithmetic (spans, ticks)
+/// overflows. A run's values there are blow-ups that the run stops on anyway.
+const PLOTTABLE: f64 = 1e100;
+
+fn plottable(v: f64) -> bool {
+    v.abs() <= PLOTTABLE
+}
+
+/// The plottable samples of one series, cut into pieces where it jumps by more than `jump`
+/// between neighbours (or where a sample cannot be shown).
 fn pieces<'a>(
     history: &std::collections::VecDeque<Sample>,
     value: impl Fn(&Sample) -> f64,
@@ -195,11 +208,11 @@ fn pieces<'a>(
     let mut current: Vec<[f64; 2]> = Vec::new();
     for s in history {
         let v = value(s);
-        let breaks = !v.is_finite() || current.last().is_some_and(|last| (v - last[1]).abs() > jump);
+        let breaks = !plottable(v) || current.last().is_some_and(|last| (v - last[1]).abs() > jump);
         if breaks && !current.is_empty() {
             out.push(PlotPoints::from(std::mem::take(&mut current)));
         }
-        if v.is_finite() {
+        if plottable(v) {
             current.push([s.t, v]);
         }
     }
@@ -221,7 +234,7 @@ fn energy_plot(session: &Session, conserved: bool, plot: &mut PlotUi<'_>) {
             let points: PlotPoints<'_> = history
                 .iter()
                 .filter(|s| s.segment == segment)
-                .filter_map(|s| Some([s.t, s.drift?]).filter(|p| p[1].is_finite()))
+                .filter_map(|s| Some([s.t, s.drift?]).filter(|p| plottable(p[1])))
                 .collect();
             plot.line(Line::new("drift of T + V − W_in [J]", points).color(first));
         }
@@ -230,7 +243,7 @@ fn energy_plot(session: &Session, conserved: bool, plot: &mut PlotUi<'_>) {
                 let points: PlotPoints<'_> = history
                     .iter()
                     .filter(|s| s.segment == segment)
-                    .filter_map(|s| Some([s.t, s.momentum_drift?]).filter(|p| p[1].is_finite()))
+                    .filter_map(|s| Some([s.t, s.momentum_drift?]).filter(|p| plottable(p[1])))
                     .collect();
                 plot.line(Line::new(format!("drift of {name} [{unit}]"), points).color(second));
             }
