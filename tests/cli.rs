@@ -134,7 +134,7 @@ fn equilibrium_linearize_and_lqr() {
 fn bad_input_exits_2_with_one_line_naming_it() {
     rejects(
         &["simulate", "drone", "--set", "m=-1", "--t-end", "1"],
-        "parameter 'm' of 'drone' must be in (0, 100] kg, got -1",
+        "parameter 'm' of 'drone' must be in [1e-10, 100] kg, got -1",
     );
     rejects(
         &["simulate", "rocket", "--t-end", "1"],

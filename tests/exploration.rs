@@ -79,11 +79,12 @@ fn a_typed_value_applies_on_enter_not_per_keystroke() {
 fn junk_and_out_of_range_values_are_refused_inline_and_the_last_good_value_stays() {
     let mut h = harness(SystemKind::Drone, true);
     for (junk, needle) in [
-        ("-5", "(0, 100] kg"),
-        ("0", "(0, 100] kg"),
+        ("-5", "[1e-10, 100] kg"),
+        ("0", "[1e-10, 100] kg"),
         ("NaN", "finite number"),
         ("abc", "expected a number"),
-        ("1e300", "(0, 100] kg"),
+        ("1e300", "[1e-10, 100] kg"),
+        ("1e-320", "[1e-10, 100] kg"),
     ] {
         type_into(&mut h, "m [kg]", junk, 6);
         h.key_press(egui::Key::Enter);

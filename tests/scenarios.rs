@@ -186,7 +186,7 @@ fn bad_scenarios_name_the_key_and_what_is_allowed() {
         ("system = 3", &["'system'", "expected a string"]),
         ("system = \"drone\"\ncolour = 1", &["'colour'", "allowed here", "parameters"]),
         ("system = \"drone\"\n[parameters]\nmass = 1", &["'parameters.mass'", "kv, R"]),
-        ("system = \"drone\"\n[parameters]\nm = -1", &["'parameters.m'", "(0, 100]", "-1"]),
+        ("system = \"drone\"\n[parameters]\nm = -1", &["'parameters.m'", "[1e-10, 100]", "-1"]),
         ("system = \"drone\"\n[parameters]\nm = nan", &["'parameters.m'", "NaN"]),
         (
             "system = \"drone\"\n[parameters]\nm = \"heavy\"",

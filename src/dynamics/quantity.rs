@@ -5,6 +5,9 @@ use std::fmt;
 
 use super::format::fmt_num;
 
+/// The smallest positive constant, relative to the largest its range allows.
+pub const POSITIVE_FLOOR: f64 = 1e-12;
+
 /// A closed, open or half-open interval of allowed values.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Range {
@@ -20,9 +23,19 @@ impl Range {
         Self { min, max, min_inclusive: true, max_inclusive: true }
     }
 
-    /// `(min, max]`, the usual range of a positive physical constant.
+    /// `[max * 1e-12, max]`, the usual range of a positive physical constant.
+    ///
+    /// The floor is not physics but arithmetic: twelve orders of magnitude below the largest
+    /// value a constant is a numerical zero, whose squares and products underflow (a pendulum
+    /// string of 1e-300 m puts its bob at 0/0), so such values are refused by name rather than
+    /// turning the run into NaN.
     pub const fn positive(max: f64) -> Self {
-        Self { min: 0.0, max, min_inclusive: false, max_inclusive: true }
+        Self { min: max * POSITIVE_FLOOR, max, min_inclusive: true, max_inclusive: true }
+    }
+
+    /// Whether this is a [`Range::positive`] range.
+    pub fn is_positive(&self) -> bool {
+        self.min_inclusive && self.max_inclusive && self.min > 0.0 && self.min == self.max * POSITIVE_FLOOR
     }
 
     /// Any finite number.
@@ -104,10 +117,10 @@ impl Quantity {
         if self.unit.is_empty() { self.range.to_string() } else { format!("{} {}", self.range, self.unit) }
     }
 
-    /// Whether the quantity is a positive physical constant (an open lower bound at 0), whose
+    /// Whether the quantity is a positive physical constant ([`Range::positive`]), whose
     /// slider is logarithmic.
     pub fn is_positive_constant(&self) -> bool {
-        self.range.min == 0.0 && !self.range.min_inclusive
+        self.range.is_positive()
     }
 
     /// The range a slider spans. Positive constants: three decades either side of the default,
