@@ -25,8 +25,9 @@ const SIMULATION_BUDGET: f64 = 0.012;
 /// Simulated time between checks of the budget [s].
 const BUDGET_PIECE: f64 = 0.004;
 
-/// How long the real-time factor's average remembers [s].
-const REALTIME_MEMORY: f64 = 1.0;
+/// How long the real-time factor's average remembers [s]: long enough to hold steady at four
+/// frames a second (software rendering), short enough to follow a change of speed.
+const REALTIME_MEMORY: f64 = 3.0;
 
 /// Speeds the lab runs at (simulated seconds per wall-clock second).
 pub const SPEED_RANGE: std::ops::RangeInclusive<f64> = 0.1..=4.0;
@@ -122,7 +123,7 @@ impl Lab {
         self.running && self.session().can_run()
     }
 
-    /// Simulated seconds per wall-clock second over the last second or so, as the frames came:
+    /// Simulated seconds per wall-clock second over the last few seconds, as the frames came:
     /// below the asked speed where frames are slow or the simulation cannot keep up. `None`
     /// before any frame ran.
     pub fn realtime_factor(&self) -> Option<f64> {

@@ -169,7 +169,7 @@ impl UiState {
     }
 
     /// The page's test hook: `window.lagrangeLab.state()`. `widgets` maps labels of sliders and
-    /// buttons to their `[x, y, width, height]` in CSS pixels (points).
+    /// buttons to their `[x, y, width, height]` in CSS pixels (points); `frame` counts frames.
     pub fn state_json(&self, lab: &Lab, ctx: &egui::Context) -> String {
         let mut value = lab.state_json();
         let rects = widgets::rects(ctx);
@@ -180,6 +180,7 @@ impl UiState {
             .collect();
         value["widgets"] = serde_json::Value::Object(widgets);
         value["backend"] = serde_json::json!(self.backend.as_str());
+        value["frame"] = serde_json::json!(ctx.cumulative_frame_nr());
         value["frame_ms"] = serde_json::json!(self.frame_ms);
         value["frame_interval_ms"] = serde_json::json!(self.frame_interval * 1e3);
         value["render_scale"] = serde_json::json!(self.render_scale);
@@ -233,10 +234,13 @@ impl UiState {
             if let Some(factor) = lab.realtime_factor().filter(|_| lab.running())
                 && (factor / lab.speed() - 1.0).abs() > 0.05
             {
-                ui.colored_label(super::style::WARNING_COLOR, format!("runs at {factor:.2}x")).on_hover_text(
-                    "simulated seconds per second as the frames come: slower than asked when \
+                let response = ui
+                    .colored_label(super::style::WARNING_COLOR, format!("runs at {factor:.2}x"))
+                    .on_hover_text(
+                        "simulated seconds per second as the frames come: slower than asked when \
                          frames are slow or the simulation cannot keep up",
-                );
+                    );
+                widgets::track(ui, "runs at", &response);
             }
             ui.separator();
             if widgets::button(ui, "Save PNG").on_hover_text("download the 3D view").clicked() {

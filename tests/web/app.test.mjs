@@ -26,8 +26,8 @@ const PATHS = {
 };
 const SYSTEMS = ['pulleys', 'pendulum', 'drone', 'robot'];
 
-async function open(browser, query, { running = true } = {}) {
-  const page = await browser.newPage({ viewport: { width: 1280, height: 800 } });
+async function open(browser, query, { running = true, viewport = { width: 1280, height: 800 } } = {}) {
+  const page = await browser.newPage({ viewport });
   const errors = [];
   page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
   page.on('pageerror', (e) => errors.push(String(e)));
@@ -211,6 +211,124 @@ for (const [path, args] of Object.entries(PATHS)) {
       await page.waitForFunction(() => !window.lagrangeLab.state().running, null, { timeout: 10_000 });
       await page.keyboard.press('2');
       await page.waitForFunction(() => window.lagrangeLab.state().system === 'pendulum', null, { timeout: 10_000 });
+      await page.close();
+    });
+
+    test('time is honest: 1x runs at real time or the page says how fast it runs', async () => {
+      const { page, errors } = await open(browser, '?system=pendulum');
+      await page.waitForTimeout(2000);
+      // Simulated time against the page's clock, and the frames as the browser delivers them.
+      const measured = await page.evaluate(async () => {
+        const hook = window.lagrangeLab;
+        let frames = 0;
+        let counting = true;
+        const count = () => { frames++; if (counting) requestAnimationFrame(count); };
+        requestAnimationFrame(count);
+        const t0 = hook.state().t, w0 = performance.now();
+        await new Promise((r) => setTimeout(r, 6000));
+        counting = false;
+        const s = hook.state();
+        const wall = (performance.now() - w0) / 1e3;
+        return { factor: (s.t - t0) / wall, frameMs: (wall * 1e3) / frames, state: s };
+      });
+      const s = measured.state;
+      console.log(`# ${path}: ${measured.factor.toFixed(2)}x real time at 1x, frames every ${measured.frameMs.toFixed(0)} ms ` +
+        `(the page says ${s.frame_interval_ms.toFixed(0)} ms, factor ${s.realtime_factor?.toFixed(2)}, 3D scale ${s.render_scale})`);
+      assert.equal(s.speed, 1);
+      assert.equal(s.halted, null);
+      // The frame time shown is the whole frame's, not the CPU's share of it.
+      assert.ok(s.frame_interval_ms > 0.5 * measured.frameMs && s.frame_interval_ms < 2 * measured.frameMs,
+        `the page reports frames every ${s.frame_interval_ms} ms; they came every ${measured.frameMs} ms`);
+      if (measured.factor < 0.9) {
+        assert.ok('runs at' in s.widgets, `the run goes at ${measured.factor.toFixed(2)}x and the page does not say so`);
+        assert.ok(Math.abs(s.realtime_factor / measured.factor - 1) < 0.15,
+          `the page says ${s.realtime_factor}x, the run goes at ${measured.factor}x`);
+      } else {
+        assert.ok(measured.factor < 1.1, `1x runs at ${measured.factor}x`);
+      }
+      assert.deepEqual(errors, []);
+      await page.close();
+    });
+
+    test('a monkey cannot break the page', async () => {
+      const seed = Number(process.env.LAGRANGE_MONKEY_SEED ?? 7) + (path === 'webgpu' ? 1 : 0);
+      const count = Number(process.env.LAGRANGE_MONKEY_ACTIONS ?? 150);
+      // Smaller than the other tests' page: software WebGL2 draws it three times as fast.
+      const size = { width: 900, height: 640 };
+      const { page, errors } = await open(browser, '', { viewport: size });
+      // mulberry32: a small seeded generator, so a failure replays from its seed.
+      let a = seed >>> 0;
+      const random = () => {
+        a = (a + 0x6d2b79f5) >>> 0;
+        let t = Math.imul(a ^ (a >>> 15), 1 | a);
+        t = (t + Math.imul(t ^ (t >>> 7), 61 | t)) ^ t;
+        return ((t ^ (t >>> 14)) >>> 0) / 4294967296;
+      };
+      const pick = (list) => list[Math.floor(random() * list.length)];
+      const junk = ['0', '-5', 'NaN', 'inf', '-0', '1e308', '-1e308', '1e-320', 'pi', '', 'abc', '2,5', '3', '0.6', '1e3'];
+      const keys = ['Space', 'Period', 'r', '1', '2', '3', '4'];
+      const done = [];
+      const report = () => `seed ${seed} (LAGRANGE_MONKEY_SEED), actions:\n  ${done.join('\n  ')}`;
+      const started = Date.now();
+      for (let i = 0; i < count; i++) {
+        if (i > 0) done[done.length - 1] += ` (${((Date.now() - started) / 1e3).toFixed(1)} s)`;
+        const s = await state(page);
+        assert.ok(s, `the page stopped answering after ${report()}`);
+        // Only what is on screen can be touched (panels may scroll).
+        const widgets = Object.entries(s.widgets)
+          .filter(([, [x, y, w, h]]) => w > 0 && h > 0 && x >= 0 && y >= 0 && x + w <= size.width && y + h <= size.height);
+        const roll = random();
+        if (roll < 0.1) {
+          const view = s.widgets['3D view'];
+          const key = pick(keys);
+          if (view) await page.mouse.click(view[0] + view[2] / 2, view[1] + view[3] / 2);
+          await page.keyboard.press(key);
+          done.push(`key ${key}`);
+        } else if (widgets.length > 0) {
+          const [label, [x, y, w, h]] = pick(widgets);
+          if (label.endsWith(' value')) {
+            const text = random() < 0.5 ? pick(junk) : String((random() - 0.3) * 10 ** Math.floor(random() * 8 - 4));
+            await page.mouse.click(x + w / 2, y + h / 2);
+            await page.keyboard.press('Control+A');
+            // One input event for the whole text: software WebGL2 takes a frame per key.
+            await page.keyboard.insertText(text);
+            await page.keyboard.press(random() < 0.9 ? 'Enter' : 'Escape');
+            done.push(`type ${JSON.stringify(text)} into "${label}"`);
+          } else if (`${label} value` in s.widgets) {
+            const track = Math.min(w, 160);
+            const to = random() < 0.3 ? (random() < 0.5 ? -20 : track + 20) : random() * track;
+            await page.mouse.move(x + track / 2, y + h / 2);
+            await page.mouse.down();
+            await page.mouse.move(x + to, y + h / 2, { steps: 2 });
+            await page.mouse.up();
+            done.push(`slider "${label}" to ${to.toFixed(0)} px of ${track.toFixed(0)}`);
+          } else {
+            // Save PNG would only download; a click on the view is one more input.
+            const target = label === 'Save PNG' ? s.widgets['3D view'] ?? [x, y, w, h] : [x, y, w, h];
+            await page.mouse.click(target[0] + target[2] / 2, target[1] + target[3] / 2);
+            done.push(`click "${label}"`);
+          }
+        }
+        if (random() < 0.2) {
+          const ms = Math.floor(random() * 600);
+          await page.waitForTimeout(ms);
+          done.push(`wait ${ms} ms`);
+        }
+        // Wait for a frame after the action (any input draws one, even paused), then check
+        // what it left.
+        const frame = s.frame;
+        await page.waitForFunction((f) => window.lagrangeLab.state()?.frame !== f, frame, { timeout: 20_000, polling: 20 })
+          .catch(() => assert.fail(`no new frame within 20 s after ${report()}`));
+        const after = await state(page);
+        const values = [after.t, ...Object.values(after.x)];
+        assert.ok(values.every(Number.isFinite), `a non-finite state ${JSON.stringify(after.x)} after ${report()}`);
+        // A halt is its reason.
+        assert.ok(after.halted === null || (typeof after.halted === 'string' && after.halted.length > 0),
+          `halted without a reason after ${report()}`);
+        assert.deepEqual(errors, [], `console errors after ${report()}`);
+      }
+      console.log(`# ${path}: ${count} monkey actions, seed ${seed}, in ${((Date.now() - started) / 1e3).toFixed(0)} s`);
+      if (process.env.LAGRANGE_MONKEY_LOG) console.log(report());
       await page.close();
     });
   });
