@@ -253,6 +253,8 @@ impl Lab {
             "halted": s.halted(),
             "error": s.error(),
             "events": events,
+            "history": s.history().len(),
+            "camera": { "yaw": s.camera().yaw, "pitch": s.camera().pitch, "distance": s.camera().distance },
         })
     }
 }

@@ -40,15 +40,30 @@ pub fn percent_decode(text: &str) -> Option<String> {
     String::from_utf8(out).ok()
 }
 
+/// Where the native app's links point unless `LAGRANGE_LAB_URL` or the Scenario window says
+/// otherwise: the address `cargo xtask serve` prints.
+pub const DEFAULT_LINK_BASE: &str = "http://127.0.0.1:8080/";
+
+/// A link that opens `toml` (a scenario file) in the page at `base`.
+pub fn scenario_link(base: &str, toml: &str) -> String {
+    format!("{base}?scenario={}", percent_encode(toml))
+}
+
 #[cfg(not(target_arch = "wasm32"))]
 mod imp {
-    use super::*;
 
     /// Natively there is no page to read the state.
     pub fn publish_state(_ctx: &egui::Context, _state: impl FnOnce() -> String) {}
 
-    pub fn scenario_link(toml: &str) -> String {
-        format!("http://127.0.0.1:8080/?scenario={}", percent_encode(toml))
+    /// Natively there is no page: links take their base from the user's setting.
+    pub fn page_address() -> Option<String> {
+        None
+    }
+
+    /// Writes a text file (an export) into the working directory.
+    pub fn save_text(name: &str, text: &str, _mime: &str) -> Result<String, String> {
+        std::fs::write(name, text).map_err(|e| e.to_string())?;
+        Ok(name.to_string())
     }
 
     pub fn save_png(name: &str, image: &egui::ColorImage) -> Result<String, String> {
@@ -65,8 +80,6 @@ mod imp {
     use std::cell::{Cell, RefCell};
 
     use wasm_bindgen::JsCast as _;
-
-    use super::*;
 
     thread_local! {
         static STATE: RefCell<String> = const { RefCell::new(String::new()) };
@@ -106,12 +119,22 @@ mod imp {
         STATE.with(|s| s.borrow().clone())
     }
 
-    pub fn scenario_link(toml: &str) -> String {
-        let location = web_sys::window().map(|w| w.location());
-        let base = location
-            .and_then(|l| Some(format!("{}{}", l.origin().ok()?, l.pathname().ok()?)))
-            .unwrap_or_default();
-        format!("{base}?scenario={}", percent_encode(toml))
+    /// The page's own address without its query (`https://host/path/`).
+    pub fn page_address() -> Option<String> {
+        let location = web_sys::window()?.location();
+        Some(format!("{}{}", location.origin().ok()?, location.pathname().ok()?))
+    }
+
+    /// Downloads a text file (an export) through a data URL.
+    pub fn save_text(name: &str, text: &str, mime: &str) -> Result<String, String> {
+        let js = |e: wasm_bindgen::JsValue| format!("{e:?}");
+        let document = web_sys::window().and_then(|w| w.document()).ok_or("no document")?;
+        let a: web_sys::HtmlAnchorElement =
+            document.create_element("a").map_err(js)?.dyn_into().map_err(|_| "no anchor")?;
+        a.set_href(&format!("data:{mime};charset=utf-8,{}", super::percent_encode(text)));
+        a.set_download(name);
+        a.click();
+        Ok(format!("{name} (download)"))
     }
 
     pub fn save_png(name: &str, image: &egui::ColorImage) -> Result<String, String> {

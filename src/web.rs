@@ -8,21 +8,168 @@ use crate::dynamics::{ControlMode, SystemKind};
 use crate::lab::{Lab, StartOptions};
 use crate::ui::{App, UiState};
 
-/// The app in the page, with the test hook's state published after each frame.
-struct Page(App);
+/// The app in the page, with the test hook's state published after each frame and the
+/// address bar following the setup.
+struct Page {
+    app: App,
+    address: Address,
+}
 
 impl eframe::App for Page {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
-        self.0.show(ui);
-        crate::platform::publish_state(ui.ctx(), || self.0.state_json(ui.ctx()));
+        self.app.show(ui);
+        self.address.follow(&mut self.app, ui.ctx());
+        crate::platform::publish_state(ui.ctx(), || self.app.state_json(ui.ctx()));
     }
 }
 
-/// Shows a message in the page's error box (the canvas may be unusable).
-fn show_error(message: &str) {
-    if let Some(el) = web_sys::window().and_then(|w| w.document()).and_then(|d| d.get_element_by_id("error"))
-    {
-        el.set_text_content(Some(message));
+/// How often the setup is compared with the address [ms].
+const ADDRESS_CHECK_MS: f64 = 250.0;
+/// How long a changed setup must stay unchanged before the address follows it [ms]: a drag
+/// writes the address once, when it ends.
+const ADDRESS_SETTLE_MS: f64 = 400.0;
+/// Changes further apart than this [ms] make separate history entries (back and forward step
+/// through them); closer ones replace the entry they follow.
+const ADDRESS_ENTRY_MS: f64 = 2000.0;
+
+/// The address bar as a record of the setup: a moment after each change the scenario (as
+/// "Copy link" writes it) goes into the address, and back and forward load the setups of
+/// earlier entries.
+struct Address {
+    /// The scenario file the current entry stands for.
+    written: String,
+    /// A setup that differs from `written`, and when it was first seen [ms].
+    pending: Option<(String, f64)>,
+    last_check: f64,
+    last_write: f64,
+    /// The query string of an entry that back or forward went to, until the next frame loads it.
+    popped: std::rc::Rc<std::cell::RefCell<Option<String>>>,
+}
+
+/// The setup the address holds: a camera that follows the subject moves every frame, so it is
+/// left out (a page opened from the address follows again); a camera the user placed is kept.
+fn setup_text(app: &App) -> String {
+    let session = app.lab.session();
+    let mut scenario = session.scenario();
+    if session.follow() {
+        scenario.camera = None;
+    }
+    scenario.to_toml()
+}
+
+fn now_ms() -> f64 {
+    web_sys::window().and_then(|w| w.performance()).map_or(0.0, |p| p.now())
+}
+
+impl Address {
+    fn new(app: &App, ctx: &egui::Context) -> Self {
+        let popped = std::rc::Rc::new(std::cell::RefCell::new(None));
+        if let Some(window) = web_sys::window() {
+            let sink = popped.clone();
+            let ctx = ctx.clone();
+            let on_pop = Closure::<dyn FnMut()>::new(move || {
+                let search = web_sys::window().and_then(|w| w.location().search().ok()).unwrap_or_default();
+                *sink.borrow_mut() = Some(search);
+                ctx.request_repaint();
+            });
+            let _ = window.add_event_listener_with_callback("popstate", on_pop.as_ref().unchecked_ref());
+            // The listener lives as long as the page.
+            on_pop.forget();
+        }
+        Self {
+            written: setup_text(app),
+            pending: None,
+            last_check: 0.0,
+            last_write: f64::NEG_INFINITY,
+            popped,
+        }
+    }
+
+    fn follow(&mut self, app: &mut App, ctx: &egui::Context) {
+        let now = now_ms();
+        let popped = self.popped.borrow_mut().take();
+        if let Some(search) = popped {
+            self.restore(app, &search);
+            return;
+        }
+        if now - self.last_check >= ADDRESS_CHECK_MS {
+            self.last_check = now;
+            let toml = setup_text(app);
+            if toml == self.written {
+                self.pending = None;
+            } else if self.pending.as_ref().is_none_or(|(p, _)| *p != toml) {
+                self.pending = Some((toml, now));
+            }
+        }
+        match &self.pending {
+            Some((toml, since)) if now - since >= ADDRESS_SETTLE_MS => {
+                let toml = toml.clone();
+                self.write(&toml, now - self.last_write > ADDRESS_ENTRY_MS);
+                self.written = toml;
+                self.pending = None;
+                self.last_write = now;
+            }
+            // Come back to look once the change has settled, even if nothing else draws.
+            Some(_) => ctx.request_repaint_after(std::time::Duration::from_millis(ADDRESS_CHECK_MS as u64)),
+            None => {}
+        }
+    }
+
+    /// Writes the setup into the address: a new history entry or in place of the current one.
+    fn write(&self, toml: &str, new_entry: bool) {
+        let Some(window) = web_sys::window() else { return };
+        let Some(base) = crate::platform::page_address() else { return };
+        // What the address says besides the setup (the renderer) stays.
+        let search = window.location().search().unwrap_or_default();
+        let mut query: Vec<String> = search
+            .trim_start_matches('?')
+            .split('&')
+            .filter(|p| p.starts_with("renderer="))
+            .map(str::to_string)
+            .collect();
+        query.push(format!("scenario={}", crate::platform::percent_encode(toml)));
+        let url = format!("{base}?{}", query.join("&"));
+        let Ok(history) = window.history() else { return };
+        let _ = if new_entry {
+            history.push_state_with_url(&JsValue::NULL, "", Some(&url))
+        } else {
+            history.replace_state_with_url(&JsValue::NULL, "", Some(&url))
+        };
+    }
+
+    /// Back or forward: loads the setup of the entry (its scenario, or the system and control
+    /// it names), leaving the other systems as they are.
+    fn restore(&mut self, app: &mut App, search: &str) {
+        let (options, _, problems) = start_options(search);
+        let scenario = match options.scenario {
+            Some(scenario) => scenario,
+            None => {
+                let (fresh, _) = Lab::new(StartOptions { paused: true, ..options });
+                fresh.session().scenario()
+            }
+        };
+        let mut notices = problems;
+        if let Err(e) = app.lab.apply(crate::lab::Action::LoadScenario(Box::new(scenario))) {
+            notices.push(format!("this entry's setup was not loaded: {e}"));
+        }
+        if !notices.is_empty() {
+            app.ui.set_notice(Some(notices.join("; ")));
+        }
+        self.written = setup_text(app);
+        self.pending = None;
+    }
+}
+
+/// Fills the page's error box (see `web/index.html`) and shows it over the canvas, which may be
+/// unusable.
+fn show_error(title: &str, text: &str, detail: &str) {
+    let Some(document) = web_sys::window().and_then(|w| w.document()) else { return };
+    for (id, content) in [("error-title", title), ("error-text", text), ("error-detail", detail)] {
+        if let Some(el) = document.get_element_by_id(id) {
+            el.set_text_content(Some(content));
+        }
+    }
+    if let Some(el) = document.get_element_by_id("error") {
         let _ = el.set_attribute("style", "display:block");
     }
 }
@@ -75,7 +222,12 @@ pub async fn start(canvas_id: String) -> Result<(), JsValue> {
     let previous = std::panic::take_hook();
     std::panic::set_hook(Box::new(move |info| {
         previous(info);
-        show_error(&format!("lagrange-lab stopped: {info}. Reload the page to start again."));
+        show_error(
+            "lagrange-lab stopped",
+            "An internal error stopped the app. Reload the page to start again: the address keeps \
+             the setup. If it happens again, the details below say where.",
+            &info.to_string(),
+        );
     }));
     let window = web_sys::window().ok_or("no window")?;
     let document = window.document().ok_or("no document")?;
@@ -87,7 +239,13 @@ pub async fn start(canvas_id: String) -> Result<(), JsValue> {
     let search = window.location().search().unwrap_or_default();
     let (options, force_webgl, problems) = start_options(&search);
 
-    let mut web_options = eframe::WebOptions::default();
+    // eframe listens to touchmove on the document, where browsers make listeners passive: a
+    // preventDefault there only logs a warning on every move. The canvas's `touch-action: none`
+    // (web/index.html) already keeps the browser from scrolling or zooming the page.
+    let mut web_options = eframe::WebOptions {
+        should_prevent_default: Box::new(|event| !matches!(event, egui::Event::PointerMoved(_))),
+        ..Default::default()
+    };
     if force_webgl && let egui_wgpu::WgpuSetup::CreateNew(create) = &mut web_options.wgpu_options.wgpu_setup {
         create.instance_descriptor.backends = wgpu::Backends::GL;
     }
@@ -108,14 +266,16 @@ pub async fn start(canvas_id: String) -> Result<(), JsValue> {
                 if !notices.is_empty() {
                     ui.set_notice(Some(notices.join("; ")));
                 }
-                Ok(Box::new(Page(App::new(lab, ui))))
+                let app = App::new(lab, ui);
+                let address = Address::new(&app, &cc.egui_ctx);
+                Ok(Box::new(Page { app, address }))
             }),
         )
         .await;
-    if let Err(e) = &result {
-        show_error(&format!("lagrange-lab could not start: {e:?}"));
-    }
-    if let Some(loading) = document.get_element_by_id("loading") {
+    // A failure goes back to the page, which explains it (and may load the WebGL2 build).
+    if result.is_ok()
+        && let Some(loading) = document.get_element_by_id("loading")
+    {
         loading.remove();
     }
     result

@@ -98,11 +98,55 @@ fn simulate_csv_and_sets() {
     ]);
     assert_eq!(code, 0, "{err}");
     let mut lines = out.lines();
-    assert_eq!(lines.next().unwrap(), "t,theta,phi,theta_dot,phi_dot");
-    let first: Vec<f64> = lines.next().unwrap().split(',').map(|v| v.parse().unwrap()).collect();
+    assert_eq!(lines.next().unwrap(), "t [s],theta [rad],phi [rad],theta_dot [rad/s],phi_dot [rad/s],events");
+    let first: Vec<f64> =
+        lines.next().unwrap().split(',').filter(|v| !v.is_empty()).map(|v| v.parse().unwrap()).collect();
     assert_eq!(first[0], 0.0);
     assert!((first[1] - 0.3).abs() < 1e-15);
     assert_eq!(out.lines().count(), 52);
+}
+
+/// The CSV and the JSON of one run hold the same numbers, bit for bit, and `--energy` is the
+/// pendulum's `T + V` computed here from the printed state.
+#[test]
+fn csv_and_json_agree_and_the_energy_column_is_the_energy() {
+    let args = [
+        "simulate",
+        "pendulum",
+        "--init",
+        "theta=1",
+        "--init",
+        "phi_dot=1",
+        "--t-end",
+        "1",
+        "--every",
+        "0.1",
+    ];
+    let (code, csv, err) = run(&[&args[..], &["--format", "csv", "--energy"]].concat());
+    assert_eq!(code, 0, "{err}");
+    let doc = json(&[&args[..], &["--energy"]].concat());
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(header[5..], ["T+V [J]", "W_in [J]", "events"]);
+    let samples = doc["samples"].as_array().unwrap();
+    let (m, g, l) = (1.0, 9.81, 1.0);
+    let mut rows = 0;
+    for (line, sample) in lines.zip(samples) {
+        let row: Vec<f64> = line.split(',').take(7).map(|v| v.parse().unwrap()).collect();
+        assert_eq!(row[0], sample["t"].as_f64().unwrap());
+        for i in 0..4 {
+            assert_eq!(row[1 + i], sample["x"][i].as_f64().unwrap(), "{line}");
+        }
+        assert_eq!(row[5], sample["T+V"].as_f64().unwrap());
+        let (theta, theta_dot, phi_dot) = (row[1], row[3], row[4]);
+        let energy =
+            0.5 * m * l * l * (theta_dot.powi(2) + (theta.sin() * phi_dot).powi(2)) - m * g * l * theta.cos();
+        assert!((row[5] - energy).abs() < 1e-9, "T+V {} against {energy} at t = {}", row[5], row[0]);
+        assert_eq!(row[6], 0.0, "the pendulum has no input");
+        rows += 1;
+    }
+    assert_eq!(rows, samples.len());
+    assert_eq!(rows, 11);
 }
 
 #[test]

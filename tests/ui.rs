@@ -260,3 +260,37 @@ fn keyboard_shortcuts_play_step_reset_and_switch() {
     assert_eq!(h.state().lab.session().system(), SystemKind::Robot);
     assert!(!h.state().lab.running());
 }
+
+#[test]
+fn on_a_phone_the_view_takes_the_width_and_the_panels_are_tabs() {
+    let (lab, _) =
+        Lab::new(StartOptions { system: SystemKind::Robot, paused: true, ..StartOptions::default() });
+    let app = App::new(lab, UiState::new(Backend::None, false));
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(390.0, 844.0))
+        .build_ui_state(|ui, app: &mut App| app.show(ui), app);
+    h.run_steps(2);
+    let view = h.state().ui.view_rect().unwrap();
+    // egui_kittest puts an 8-point margin around the app; the page has none.
+    assert!(
+        view.width() >= 390.0 - 16.0 - 0.5,
+        "the view is {} points wide on a 390-point screen",
+        view.width()
+    );
+    assert!(view.height() >= 0.6 * (844.0 - 16.0), "the view is {} points high of 844", view.height());
+    // The controls are one tab; the plots another; the run settings a third.
+    assert!(h.query_by_role_and_label(egui::accesskit::Role::Slider, "m1 [kg]").is_some());
+    h.get_by_label("Plots").click();
+    h.run_steps(2);
+    assert!(h.query_by_role_and_label(egui::accesskit::Role::Slider, "m1 [kg]").is_none());
+    h.get_by_label("Run").click();
+    h.run_steps(2);
+    assert!(h.query_by_role_and_label(egui::accesskit::Role::Slider, "speed").is_some());
+    // The run buttons stay on top, whatever the tab.
+    h.get_by_label("Play").click();
+    h.run_steps(1);
+    assert!(h.state().lab.running());
+    // A wide window has no tabs.
+    let wide = harness(SystemKind::Robot);
+    assert!(wide.query_by_label("Plots").is_none());
+}

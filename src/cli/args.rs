@@ -151,6 +151,9 @@ pub struct SimulateArgs {
     pub every: Option<String>,
     #[arg(long, value_enum, default_value_t = SimulateFormat::Json)]
     pub format: SimulateFormat,
+    /// Add the mechanical energy `T+V` and the inputs' work `W_in` [J] to each sample.
+    #[arg(long)]
+    pub energy: bool,
 }
 
 #[derive(Args, Debug, Clone)]

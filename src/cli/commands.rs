@@ -256,7 +256,7 @@ fn simulate(args: &SimulateArgs, out: &mut impl Write) -> Result<(), Failure> {
             failure = Some(e);
             break;
         }
-        samples.push((sim.t(), sim.state(), sim.input()));
+        samples.push((sim.t(), sim.state(), sim.input(), [sim.mechanical_energy(), sim.input_work()]));
     }
 
     match args.format {
@@ -269,7 +269,19 @@ fn simulate(args: &SimulateArgs, out: &mut impl Write) -> Result<(), Failure> {
             doc.insert("input_names".into(), json!(spec.names(crate::dynamics::QuantityKind::Input)));
             doc.insert(
                 "samples".into(),
-                Value::Array(samples.iter().map(|(t, x, u)| json!({ "t": t, "x": x, "u": u })).collect()),
+                Value::Array(
+                    samples
+                        .iter()
+                        .map(|(t, x, u, e)| {
+                            let mut sample = json!({ "t": t, "x": x, "u": u });
+                            if args.energy {
+                                sample["T+V"] = json!(e[0]);
+                                sample["W_in"] = json!(e[1]);
+                            }
+                            sample
+                        })
+                        .collect(),
+                ),
             );
             doc.insert(
                 "final".into(),
@@ -288,15 +300,13 @@ fn simulate(args: &SimulateArgs, out: &mut impl Write) -> Result<(), Failure> {
             writeln!(out, "{text}").map_err(io)?;
         }
         SimulateFormat::Csv => {
-            let mut header = vec!["t"];
-            header.extend(spec.states.iter().map(|q| q.name));
-            header.extend(spec.inputs.iter().map(|q| q.name));
-            writeln!(out, "{}", header.join(",")).map_err(io)?;
-            for (t, x, u) in &samples {
-                let mut row = vec![t.to_string()];
-                row.extend(x.iter().chain(u).map(|v| v.to_string()));
-                writeln!(out, "{}", row.join(",")).map_err(io)?;
+            // The same table the app's Export writes.
+            let mut table = crate::dynamics::Table::new(spec, args.energy);
+            for (t, x, u, e) in &samples {
+                table.push(*t, x, u, *e);
             }
+            table.events = sim.events().to_vec();
+            write!(out, "{}", table.to_csv()).map_err(io)?;
         }
     }
     match failure {

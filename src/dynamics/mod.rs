@@ -5,7 +5,7 @@
 //! `error`, `spec` (declarations and their checks), `model` (the trait systems implement),
 //! `control`, `integrate`, `spectrum`, `lqr`, `linearize`, `systems` (the four systems and their registry),
 //! `design` (controllers from configurations), `sim` (stepping with events), `setup` (a whole
-//! validated run), `sweep`.
+//! validated run), `sweep`, `table` (a recorded run as CSV or JSON).
 
 pub mod control;
 pub mod design;
@@ -22,6 +22,7 @@ pub mod spec;
 pub mod spectrum;
 pub mod sweep;
 pub mod systems;
+pub mod table;
 
 pub use control::{Controller, Signal, Waveform};
 pub use design::{ControlConfig, ControlMode};
@@ -35,3 +36,4 @@ pub use setup::Setup;
 pub use sim::{Sim, Simulation, Stats};
 pub use spec::{Parameters, SystemSpec};
 pub use systems::SystemKind;
+pub use table::{Column, Table};

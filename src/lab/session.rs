@@ -256,6 +256,21 @@ impl Session {
         out
     }
 
+    /// The plotted history as a table (time, states, inputs, `T+V`, `W_in`, and the events
+    /// within it), as "Export" writes it.
+    pub fn history_table(&self) -> crate::dynamics::Table {
+        let mut table = crate::dynamics::Table::new(self.setup.spec(), true);
+        for sample in &self.history {
+            table.push(sample.t, &sample.x, &sample.u, [sample.mechanical, sample.work]);
+        }
+        let span = match (self.history.front(), self.history.back()) {
+            (Some(first), Some(last)) => first.t..=last.t,
+            _ => 0.0..=-1.0,
+        };
+        table.events = self.sim.events().iter().filter(|e| span.contains(&e.t)).cloned().collect();
+        table
+    }
+
     /// The current setup as a scenario (with this camera).
     pub fn scenario(&self) -> Scenario {
         Scenario { setup: self.setup.clone(), camera: Some(self.camera), time: Default::default() }

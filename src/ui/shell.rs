@@ -25,6 +25,20 @@ const SLOW_FRAME: f64 = 1.0 / 15.0;
 /// ...until they are faster than this again (30 a second).
 const FAST_FRAME: f64 = 1.0 / 30.0;
 
+/// Below this width [points] the layout is the phone's: the view across the width, the panels
+/// in tabs under it.
+const COMPACT_WIDTH: f32 = 700.0;
+/// The share of the height the tabbed sheet takes in the narrow layout (the view keeps over 60 %).
+const COMPACT_SHEET: f32 = 0.3;
+
+/// The tab shown under the view in the narrow layout.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Sheet {
+    Controls,
+    Plots,
+    Run,
+}
+
 /// What only the UI keeps between frames.
 pub struct UiState {
     backend: Backend,
@@ -45,6 +59,10 @@ pub struct UiState {
     /// [`NOTICE_SECONDS`] after it was first shown (egui's time then).
     notice: Option<String>,
     notice_since: Option<f64>,
+    /// The page links point to natively (in the page: the page itself).
+    link_base: String,
+    /// The narrow layout's tab.
+    sheet: Sheet,
 }
 
 /// Registers the 3D renderer with egui-wgpu (when there is a GPU) and says which backend draws.
@@ -74,6 +92,9 @@ impl UiState {
             view: ViewState::default(),
             notice: None,
             notice_since: None,
+            sheet: Sheet::Controls,
+            link_base: std::env::var("LAGRANGE_LAB_URL")
+                .unwrap_or_else(|_| crate::platform::DEFAULT_LINK_BASE.to_string()),
         }
     }
 
@@ -115,16 +136,26 @@ impl UiState {
         shortcuts(ui.ctx(), lab, &mut actions);
         // Panels can leave a sliver uncovered at the edges; never show the raw framebuffer there.
         ui.painter().rect_filled(ui.max_rect(), 0.0, ui.visuals().panel_fill);
-        egui::Panel::top("top").show(ui, |ui| self.top_bar(lab, ui, &mut actions));
-        egui::Panel::left("controls").resizable(false).exact_size(350.0).show(ui, |ui| {
-            egui::ScrollArea::vertical()
-                .show(ui, |ui| controls::controls_ui(lab.session(), ui, &mut actions));
-        });
-        egui::Panel::bottom("plots")
-            .resizable(true)
-            .default_size(230.0)
-            .show(ui, |ui| plots::plots_ui(lab.session(), ui));
-        egui::CentralPanel::default().show(ui, |ui| {
+        let compact = ui.max_rect().width() < COMPACT_WIDTH;
+        if compact {
+            self.compact_layout(lab, ui, &mut actions);
+        } else {
+            egui::Panel::top("top").show(ui, |ui| self.top_bar(lab, ui, &mut actions));
+            egui::Panel::left("controls").resizable(false).exact_size(350.0).show(ui, |ui| {
+                egui::ScrollArea::vertical()
+                    .show(ui, |ui| controls::controls_ui(lab.session(), ui, &mut actions));
+            });
+            egui::Panel::bottom("plots")
+                .resizable(true)
+                .default_size(230.0)
+                .show(ui, |ui| plots::plots_ui(lab.session(), ui));
+        }
+        // On a phone the view goes edge to edge: every point of width counts.
+        let mut frame = egui::Frame::central_panel(ui.style());
+        if compact {
+            frame = frame.inner_margin(0.0);
+        }
+        egui::CentralPanel::default().frame(frame).show(ui, |ui| {
             self.view.show(lab.session(), self.has_renderer, self.render_scale, ui, &mut actions);
             self.notice_ui(ui);
         });
@@ -190,82 +221,138 @@ impl UiState {
         value.to_string()
     }
 
+    /// The wide layout's top bar: everything about the run in one (wrapped) row.
     fn top_bar(&mut self, lab: &Lab, ui: &mut Ui, actions: &mut Vec<Action>) {
         ui.horizontal_wrapped(|ui| {
             ui.heading("lagrange-lab");
             ui.separator();
-            for (i, kind) in SystemKind::ALL.into_iter().enumerate() {
-                let name = kind.name();
-                let mut label = String::with_capacity(name.len());
-                label.extend(name.chars().next().map(|c| c.to_ascii_uppercase()));
-                label.push_str(&name[1..]);
-                let response = ui
-                    .selectable_label(lab.session().system() == kind, &label)
-                    .on_hover_text(format!("{} ({})", kind.spec().description, i + 1));
-                widgets::track(ui, &label, &response);
-                if response.clicked() {
-                    actions.push(Action::Select(kind));
+            system_tabs(lab, ui, actions);
+            ui.separator();
+            run_buttons(lab, ui, actions);
+            self.run_settings(lab, ui, actions);
+        });
+    }
+
+    /// The speed, its honest factor, saving, the scenario window, time and the frame time.
+    fn run_settings(&mut self, lab: &Lab, ui: &mut Ui, actions: &mut Vec<Action>) {
+        let mut speed = lab.speed();
+        let check = |v: f64| {
+            if SPEED_RANGE.contains(&v) {
+                Ok(())
+            } else {
+                Err(format!("speed must be in [{}, {}]", SPEED_RANGE.start(), SPEED_RANGE.end()))
+            }
+        };
+        let range = (*SPEED_RANGE.start(), *SPEED_RANGE.end());
+        // A short track: the top bar must hold in one row at 1280 points.
+        let changed = ui
+            .scope(|ui| {
+                ui.set_max_width(240.0);
+                widgets::log_slider(ui, "speed", &mut speed, range.0, range.1, &check)
+            })
+            .inner;
+        if changed {
+            actions.push(Action::SetSpeed(speed));
+        }
+        // Honest time: say so when the run goes slower (or faster) than asked.
+        if let Some(factor) = lab.realtime_factor().filter(|_| lab.running())
+            && (factor / lab.speed() - 1.0).abs() > 0.05
+        {
+            let response =
+                ui.colored_label(super::style::WARNING_COLOR, format!("runs at {factor:.2}x")).on_hover_text(
+                    "simulated seconds per second as the frames come: slower than asked when \
+                     frames are slow or the simulation cannot keep up",
+                );
+            widgets::track(ui, "runs at", &response);
+        }
+        ui.separator();
+        if widgets::button(ui, "Save PNG").on_hover_text("download the 3D view").clicked() {
+            self.view.request_png(ui.ctx());
+        }
+        let export = ui.menu_button("Export", |ui| {
+            for (label, ext, mime) in [("CSV", "csv", "text/csv"), ("JSON", "json", "application/json")] {
+                if widgets::button(ui, label).clicked() {
+                    self.export(lab, label, ext, mime);
+                    ui.close();
                 }
             }
-            ui.separator();
-            let play = if lab.running() { "Pause" } else { "Play" };
-            if widgets::button(ui, play).on_hover_text("Space").clicked() {
-                actions.push(Action::TogglePlay);
-            }
-            if widgets::button(ui, "Step").on_hover_text("one integrator step (.)").clicked() {
-                actions.push(Action::Step);
-            }
-            if widgets::button(ui, "Reset").on_hover_text("back to the initial state (R)").clicked() {
-                actions.push(Action::Reset);
-            }
-            let mut speed = lab.speed();
-            let check = |v: f64| {
-                if SPEED_RANGE.contains(&v) {
-                    Ok(())
-                } else {
-                    Err(format!("speed must be in [{}, {}]", SPEED_RANGE.start(), SPEED_RANGE.end()))
+        });
+        let export = export.response.on_hover_text(
+            "download the plotted history (states, inputs, energy, events, with units) as CSV or JSON",
+        );
+        widgets::track(ui, "Export", &export);
+        if widgets::button(ui, "Scenario…")
+            .on_hover_text("copy this setup as a scenario file, or load one")
+            .clicked()
+        {
+            self.editor = Some(ScenarioEditor { text: lab.session().scenario().to_toml(), error: None });
+        }
+        ui.separator();
+        ui.label(format!("t = {:.2} s", lab.session().sim().t()));
+        ui.weak("keys")
+            .on_hover_text("Space plays and pauses · . takes one step · R resets · 1–4 pick the system");
+        ui.checkbox(&mut self.show_frame_time, "frame time");
+        if self.show_frame_time {
+            let interval = self.frame_interval * 1e3;
+            let fps = if interval > 0.0 { 1e3 / interval } else { 0.0 };
+            let scale = if self.render_scale < 1.0 { " · 3D at half resolution" } else { "" };
+            ui.label(format!(
+                "{interval:.0} ms/frame ({fps:.0} fps), {:.2} ms CPU · {}{scale}",
+                self.frame_ms,
+                self.backend.as_str()
+            ));
+        }
+    }
+
+    /// Downloads (or natively writes) the plotted history as `ext`.
+    fn export(&mut self, lab: &Lab, label: &str, ext: &str, mime: &str) {
+        let session = lab.session();
+        let table = session.history_table();
+        let text = if ext == "csv" { table.to_csv() } else { format!("{:#}", table.to_json()) };
+        let name = format!("lagrange-lab-{}-t{:.2}.{ext}", session.setup().spec().name, session.sim().t());
+        let said = match crate::platform::save_text(&name, &text, mime) {
+            Ok(where_) => format!("saved {where_}"),
+            Err(e) => format!("{label} not saved: {e}"),
+        };
+        self.set_notice(Some(said));
+    }
+
+    /// The narrow layout (phones): the systems and the run buttons on top, the 3D view across
+    /// the whole width, and below it a sheet with tabs for the controls, the plots and the rest.
+    fn compact_layout(&mut self, lab: &Lab, ui: &mut Ui, actions: &mut Vec<Action>) {
+        egui::Panel::top("top").show(ui, |ui| {
+            ui.horizontal_wrapped(|ui| {
+                system_tabs(lab, ui, actions);
+                ui.separator();
+                run_buttons(lab, ui, actions);
+                ui.label(format!("t = {:.2} s", lab.session().sim().t()));
+            });
+        });
+        let height = ui.max_rect().height() * COMPACT_SHEET;
+        egui::Panel::bottom("sheet").resizable(false).exact_size(height).show(ui, |ui| {
+            ui.horizontal(|ui| {
+                for (sheet, label) in
+                    [(Sheet::Controls, "Controls"), (Sheet::Plots, "Plots"), (Sheet::Run, "Run")]
+                {
+                    let response = ui.selectable_label(self.sheet == sheet, label);
+                    widgets::track(ui, &format!("tab {label}"), &response);
+                    if response.clicked() {
+                        self.sheet = sheet;
+                    }
                 }
-            };
-            let range = (*SPEED_RANGE.start(), *SPEED_RANGE.end());
-            if widgets::log_slider(ui, "speed", &mut speed, range.0, range.1, &check) {
-                actions.push(Action::SetSpeed(speed));
-            }
-            // Honest time: say so when the run goes slower (or faster) than asked.
-            if let Some(factor) = lab.realtime_factor().filter(|_| lab.running())
-                && (factor / lab.speed() - 1.0).abs() > 0.05
-            {
-                let response = ui
-                    .colored_label(super::style::WARNING_COLOR, format!("runs at {factor:.2}x"))
-                    .on_hover_text(
-                        "simulated seconds per second as the frames come: slower than asked when \
-                         frames are slow or the simulation cannot keep up",
-                    );
-                widgets::track(ui, "runs at", &response);
-            }
+            });
             ui.separator();
-            if widgets::button(ui, "Save PNG").on_hover_text("download the 3D view").clicked() {
-                self.view.request_png(ui.ctx());
-            }
-            if widgets::button(ui, "Scenario…")
-                .on_hover_text("copy this setup as a scenario file, or load one")
-                .clicked()
-            {
-                self.editor = Some(ScenarioEditor { text: lab.session().scenario().to_toml(), error: None });
-            }
-            ui.separator();
-            ui.label(format!("t = {:.2} s", lab.session().sim().t()));
-            ui.weak("keys")
-                .on_hover_text("Space plays and pauses · . takes one step · R resets · 1–4 pick the system");
-            ui.checkbox(&mut self.show_frame_time, "frame time");
-            if self.show_frame_time {
-                let interval = self.frame_interval * 1e3;
-                let fps = if interval > 0.0 { 1e3 / interval } else { 0.0 };
-                let scale = if self.render_scale < 1.0 { " · 3D at half resolution" } else { "" };
-                ui.label(format!(
-                    "{interval:.0} ms/frame ({fps:.0} fps), {:.2} ms CPU · {}{scale}",
-                    self.frame_ms,
-                    self.backend.as_str()
-                ));
+            match self.sheet {
+                Sheet::Controls => {
+                    egui::ScrollArea::vertical()
+                        .show(ui, |ui| controls::controls_ui(lab.session(), ui, actions));
+                }
+                Sheet::Plots => plots::plots_ui(lab.session(), ui),
+                Sheet::Run => {
+                    egui::ScrollArea::vertical().show(ui, |ui| {
+                        ui.horizontal_wrapped(|ui| self.run_settings(lab, ui, actions));
+                    });
+                }
             }
         });
     }
@@ -314,12 +401,22 @@ impl UiState {
                     copied = Some("scenario copied to the clipboard".to_string());
                 }
                 if ui.button("Copy link").on_hover_text("a URL that opens this setup").clicked() {
-                    let link = crate::platform::scenario_link(&editor.text);
+                    let base = crate::platform::page_address().unwrap_or_else(|| self.link_base.clone());
+                    let link = crate::platform::scenario_link(&base, &editor.text);
                     copied = Some(format!("link copied to the clipboard ({} characters)", link.len()));
                     ui.ctx().copy_text(link);
                 }
                 load = ui.button("Load").clicked();
             });
+            if crate::platform::page_address().is_none() {
+                ui.horizontal(|ui| {
+                    ui.label("links open");
+                    ui.add(egui::TextEdit::singleline(&mut self.link_base).desired_width(260.0))
+                        .on_hover_text(
+                            "the address of the page that links open: where `cargo xtask serve` serves it",
+                        );
+                });
+            }
             if let Some(e) = &editor.error {
                 ui.colored_label(ERROR_COLOR, e);
             }
@@ -373,4 +470,37 @@ fn shortcuts(ctx: &egui::Context, _lab: &Lab, actions: &mut Vec<Action>) {
             actions.push(Action::Select(SystemKind::ALL[kind]));
         }
     });
+}
+
+/// One tab per system.
+fn system_tabs(lab: &Lab, ui: &mut Ui, actions: &mut Vec<Action>) {
+    for (i, kind) in SystemKind::ALL.into_iter().enumerate() {
+        let name = kind.name();
+        let mut label = String::with_capacity(name.len());
+        label.extend(name.chars().next().map(|c| c.to_ascii_uppercase()));
+        label.push_str(&name[1..]);
+        let response = ui.selectable_label(lab.session().system() == kind, &label).on_hover_text(format!(
+            "{} ({})",
+            kind.spec().description,
+            i + 1
+        ));
+        widgets::track(ui, &label, &response);
+        if response.clicked() {
+            actions.push(Action::Select(kind));
+        }
+    }
+}
+
+/// Play or Pause, Step and Reset.
+fn run_buttons(lab: &Lab, ui: &mut Ui, actions: &mut Vec<Action>) {
+    let play = if lab.running() { "Pause" } else { "Play" };
+    if widgets::button(ui, play).on_hover_text("Space").clicked() {
+        actions.push(Action::TogglePlay);
+    }
+    if widgets::button(ui, "Step").on_hover_text("one integrator step (.)").clicked() {
+        actions.push(Action::Step);
+    }
+    if widgets::button(ui, "Reset").on_hover_text("back to the initial state (R)").clicked() {
+        actions.push(Action::Reset);
+    }
 }

@@ -214,6 +214,118 @@ for (const [path, args] of Object.entries(PATHS)) {
       await page.close();
     });
 
+    test('the start-up shows the download as it goes', async () => {
+      const { page, errors } = await open(browser, '?paused=1', { running: false });
+      const startup = await page.evaluate(() => window.lagrangeLab.startup);
+      assert.equal(startup.error, null);
+      const p = startup.progress;
+      assert.ok(p.length >= 2, `${p.length} progress updates`);
+      for (let i = 1; i < p.length; i++) assert.ok(p[i].loaded > p[i - 1].loaded, 'the bytes only grow');
+      const last = p.at(-1);
+      assert.ok(last.total > 1e6 && last.loaded === last.total, `ended at ${last.loaded} of ${last.total} bytes`);
+      assert.equal(await page.locator('#loading').count(), 0, 'the progress bar is gone once the app runs');
+      assert.deepEqual(errors, []);
+      await page.close();
+    });
+
+    test('a phone: the view takes the width, the panels are tabs, touch orbits and pinches', async () => {
+      const context = await browser.newContext({ viewport: { width: 390, height: 844 }, hasTouch: true, isMobile: true });
+      const page = await context.newPage();
+      const messages = [];
+      page.on('console', (m) => { if (m.type() === 'error' || m.type() === 'warning') messages.push(m.text()); });
+      page.on('pageerror', (e) => messages.push(String(e)));
+      await page.goto(URL_BASE + '?system=pendulum&paused=1');
+      await page.waitForFunction(() => window.lagrangeLab?.state()?.widgets?.['3D view'] != null, null, { timeout: 60_000 });
+      let s = await state(page);
+      const [vx, vy, vw, vh] = s.widgets['3D view'];
+      assert.ok(vw >= 389 && vh >= 0.6 * 844, `the view is ${vw} x ${vh} on a 390 x 844 screen`);
+      writeFileSync(join(ARTIFACTS, `${path}-phone.png`), await page.screenshot());
+      const tap = async (label) => {
+        const [x, y, w, h] = (await state(page)).widgets[label];
+        await page.touchscreen.tap(x + w / 2, y + h / 2);
+      };
+      assert.ok('l [m]' in s.widgets, 'the controls tab is open first');
+      await tap('tab Plots');
+      await page.waitForFunction(() => !('l [m]' in window.lagrangeLab.state().widgets), null, { timeout: 10_000 });
+      await tap('tab Controls');
+      await page.waitForFunction(() => 'l [m]' in window.lagrangeLab.state().widgets, null, { timeout: 10_000 });
+      // One finger orbits, two fingers pinch (through the DevTools protocol: Playwright has no pinch).
+      const cdp = await context.newCDPSession(page);
+      const touch = async (type, points) => cdp.send('Input.dispatchTouchEvent', { type, touchPoints: points });
+      const cx = vx + vw / 2, cy = vy + vh / 2;
+      const before = (await state(page)).camera;
+      await touch('touchStart', [{ x: cx, y: cy }]);
+      for (let i = 1; i <= 6; i++) await touch('touchMove', [{ x: cx + 15 * i, y: cy }]);
+      await touch('touchEnd', []);
+      await page.waitForFunction((yaw) => window.lagrangeLab.state().camera.yaw !== yaw, before.yaw, { timeout: 10_000 });
+      const orbited = (await state(page)).camera;
+      await touch('touchStart', [{ x: cx - 20, y: cy, id: 1 }, { x: cx + 20, y: cy, id: 2 }]);
+      for (let i = 1; i <= 8; i++) await touch('touchMove', [{ x: cx - 20 - 10 * i, y: cy, id: 1 }, { x: cx + 20 + 10 * i, y: cy, id: 2 }]);
+      await touch('touchEnd', []);
+      await page.waitForFunction((d) => window.lagrangeLab.state().camera.distance < d, orbited.distance, { timeout: 10_000 });
+      assert.deepEqual(messages, [], 'console warnings or errors on touch');
+      await context.close();
+    });
+
+    test('the address follows the setup, and back and forward restore it', async () => {
+      const { page, errors } = await open(browser, '?system=pendulum&paused=1', { running: false });
+      const search = () => page.evaluate(() => decodeURIComponent(location.search));
+      const [x, y, w, h] = (await state(page)).widgets['l [m]'];
+      const track = Math.min(w, 140);
+      await page.mouse.move(x + track * 0.5, y + h / 2);
+      await page.mouse.down();
+      await page.mouse.move(x + track * 0.9, y + h / 2, { steps: 4 });
+      await page.mouse.up();
+      const l = (await state(page)).params.l;
+      assert.notEqual(l, 1);
+      await page.waitForFunction(() => location.search.includes('scenario='), null, { timeout: 10_000 });
+      assert.match(await search(), /system = "pendulum"/);
+      // A later change (after a pause) is a new entry.
+      await page.waitForTimeout(2500);
+      const drone = (await state(page)).widgets['Drone'];
+      await page.mouse.click(drone[0] + drone[2] / 2, drone[1] + drone[3] / 2);
+      await page.waitForFunction(() => decodeURIComponent(location.search).includes('system = "drone"'), null, { timeout: 10_000 });
+      await page.evaluate(() => history.back());
+      await page.waitForFunction(() => window.lagrangeLab.state().system === 'pendulum', null, { timeout: 10_000 });
+      assert.equal((await state(page)).params.l, l, 'back: the pendulum with the dragged length');
+      await page.evaluate(() => history.forward());
+      await page.waitForFunction(() => window.lagrangeLab.state().system === 'drone', null, { timeout: 10_000 });
+      // The address opens what it says in a new page.
+      const again = await open(browser, await page.evaluate(() => location.search), { running: false });
+      assert.equal((await state(again.page)).system, 'drone');
+      await again.page.close();
+      assert.deepEqual(errors, []);
+      await page.close();
+    });
+
+    test('Export CSV downloads the plotted history, number for number', async () => {
+      const { page, errors } = await open(browser, '?system=robot&control=lqr');
+      await waitForSimTime(page, 1);
+      const click = async (label) => {
+        await page.waitForFunction((l) => l in window.lagrangeLab.state().widgets, label, { timeout: 10_000 });
+        const [x, y, w, h] = (await state(page)).widgets[label];
+        await page.mouse.click(x + w / 2, y + h / 2);
+      };
+      // Step: pauses, and the last sample is the state now.
+      await click('Step');
+      await page.waitForFunction(() => !window.lagrangeLab.state().running, null, { timeout: 10_000 });
+      const s = await state(page);
+      await click('Export');
+      const [download] = await Promise.all([page.waitForEvent('download', { timeout: 20_000 }), click('CSV')]);
+      assert.match(download.suggestedFilename(), /^lagrange-lab-robot-t[0-9.]+\.csv$/);
+      const file = join(ARTIFACTS, `${path}-export.csv`);
+      await download.saveAs(file);
+      const lines = readFileSync(file, 'utf8').trimEnd().split('\n');
+      assert.equal(lines[0], 't [s],theta1 [rad],theta2 [rad],theta1_dot [rad/s],theta2_dot [rad/s],tau [N m],T+V [J],W_in [J],events');
+      assert.equal(lines.length - 1, s.history, 'one row per plotted sample');
+      const last = lines.at(-1).split(',');
+      assert.equal(Number(last[0]), s.t);
+      assert.deepEqual(last.slice(1, 5).map(Number), Object.values(s.x), 'the last row is the state shown');
+      assert.equal(Number(last[5]), s.u.tau);
+      assert.deepEqual(errors, []);
+      await page.close();
+    });
+
     test('time is honest: 1x runs at real time or the page says how fast it runs', async () => {
       const { page, errors } = await open(browser, '?system=pendulum');
       await page.waitForTimeout(2000);
@@ -247,6 +359,27 @@ for (const [path, args] of Object.entries(PATHS)) {
         assert.ok(measured.factor < 1.1, `1x runs at ${measured.factor}x`);
       }
       assert.deepEqual(errors, []);
+      await page.close();
+    });
+
+    test('when WebGPU has an adapter but its device fails, the page starts on WebGL2', async (t) => {
+      if (path !== 'webgpu') {
+        t.skip('the WebGL2 path never tries WebGPU');
+        return;
+      }
+      const page = await browser.newPage({ viewport: { width: 1280, height: 800 } });
+      await page.addInitScript(() => {
+        GPUAdapter.prototype.requestDevice = () => Promise.reject(new Error('simulated device failure'));
+      });
+      await page.goto(URL_BASE + '?system=drone');
+      await page.waitForFunction(() => window.lagrangeLab?.state()?.t > 0, null, { timeout: 60_000 });
+      const s = await state(page);
+      assert.equal(s.backend, 'webgl2');
+      assert.equal(s.system, 'drone', 'the reload keeps the setup');
+      assert.equal(await page.evaluate(() => window.lagrangeLab.module), 'lagrange_lab');
+      assert.match(await page.evaluate(() => window.lagrangeLab.startup.fallback), /simulated device failure/);
+      assert.match(await page.locator('#banner').textContent(), /WebGPU did not start here/);
+      assert.equal(await page.locator('#error').isVisible(), false, 'no error page');
       await page.close();
     });
 

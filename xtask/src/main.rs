@@ -1,4 +1,5 @@
-//! `cargo xtask serve [--port N]`: build the web app and serve it on 127.0.0.1.
+//! `cargo xtask serve [--port N] [--host ADDR]`: build the web app and serve it (on 127.0.0.1
+//! unless `--host` says otherwise).
 //! `cargo xtask dist [DIR]`: build the same site into a folder (default `dist/`).
 //! `cargo xtask test`: every test: formatting, `cargo test` (core, CLI, UI, images), and the
 //! browser tests against the served site. Installs what a fresh machine lacks where it can.
@@ -11,35 +12,62 @@
 //! npm's `binaryen` package strips the module when `npm ci` has installed it.
 
 use std::io::{BufRead as _, BufReader, Read as _, Write as _};
-use std::net::{TcpListener, TcpStream};
+use std::net::{IpAddr, Ipv4Addr, TcpListener, TcpStream};
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
+
+use clap::{Parser, Subcommand};
 
 const TARGET: &str = "wasm32-unknown-unknown";
 const PROFILE: &str = "wasm-release";
 
+/// Builds, serves and tests lagrange-lab.
+#[derive(Parser)]
+#[command(name = "xtask", bin_name = "cargo xtask", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    task: Task,
+}
+
+#[derive(Subcommand)]
+enum Task {
+    /// Build the web app and serve it (prints the URL).
+    Serve {
+        /// The TCP port.
+        #[arg(long, default_value_t = 8080)]
+        port: u16,
+        /// The address to listen on: 127.0.0.1 serves this machine only; 0.0.0.0 (or this
+        /// machine's LAN address) lets a phone on the same network open the page.
+        #[arg(long, default_value_t = IpAddr::V4(Ipv4Addr::LOCALHOST))]
+        host: IpAddr,
+    },
+    /// Build the site into a folder without serving it.
+    Dist {
+        /// Where to write the site [default: dist/ in the repository].
+        dir: Option<PathBuf>,
+    },
+    /// Every test: formatting, the Rust tests (core, CLI, UI, images) and the browser tests.
+    Test,
+    /// `test` plus clippy with `-D warnings`, natively and for wasm32.
+    Check,
+    /// Regenerate docs/images/ from docs/scenarios/.
+    Docs,
+}
+
 fn main() -> ExitCode {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let result = match args.first().map(String::as_str) {
-        Some("dist") => {
-            let dir = args.get(1).map_or_else(|| root().join("dist"), PathBuf::from);
+    let cli = Cli::parse();
+    let result = match cli.task {
+        Task::Dist { dir } => {
+            let dir = dir.unwrap_or_else(|| root().join("dist"));
             dist(&dir).map(|_| ())
         }
-        Some("test") => test(),
-        Some("docs") => docs(),
-        Some("check") => check(),
-        Some("serve") => {
-            let port = match args.iter().position(|a| a == "--port") {
-                Some(i) => match args.get(i + 1).and_then(|p| p.parse::<u16>().ok()) {
-                    Some(p) => p,
-                    None => return usage("--port needs a number in 1..65535"),
-                },
-                None => 8080,
-            };
+        Task::Test => test(),
+        Task::Docs => docs(),
+        Task::Check => check(),
+        Task::Serve { port, host } => {
             let dir = root().join("dist");
-            dist(&dir).and_then(|_| serve(&dir, port))
+            dist(&dir).and_then(|_| serve(&dir, host, port))
         }
-        _ => return usage("expected a command"),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -48,11 +76,6 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
-}
-
-fn usage(problem: &str) -> ExitCode {
-    eprintln!("xtask: {problem}\nusage: cargo xtask serve [--port N] | dist [DIR] | test | check | docs");
-    ExitCode::from(2)
 }
 
 fn root() -> PathBuf {
@@ -139,10 +162,15 @@ fn dist(dir: &Path) -> Result<PathBuf, String> {
     full.ok_or_else(|| "no build".to_string())
 }
 
-fn serve(dir: &Path, port: u16) -> Result<(), String> {
-    let listener = TcpListener::bind(("127.0.0.1", port))
-        .map_err(|e| format!("cannot listen on 127.0.0.1:{port}: {e}"))?;
-    println!("lagrange-lab: serving on http://127.0.0.1:{port}/  (Ctrl-C to stop)");
+fn serve(dir: &Path, host: IpAddr, port: u16) -> Result<(), String> {
+    let listener =
+        TcpListener::bind((host, port)).map_err(|e| format!("cannot listen on {host}:{port}: {e}"))?;
+    let shown = if host.is_unspecified() { "<this machine's address>".to_string() } else { host.to_string() };
+    let shown = if host.is_ipv6() && !host.is_unspecified() { format!("[{shown}]") } else { shown };
+    println!("lagrange-lab: serving on http://{shown}:{port}/  (Ctrl-C to stop)");
+    if !host.is_loopback() {
+        println!("lagrange-lab: reachable from other machines on the network; nothing else is served");
+    }
     let _ = std::io::stdout().flush();
     accept(listener, dir);
     Ok(())
@@ -328,8 +356,11 @@ fn respond(mut stream: TcpStream, dir: &Path) -> std::io::Result<()> {
     let path = request_line.split_whitespace().nth(1).unwrap_or("/");
     let path = path.split('?').next().unwrap_or("/");
     let relative = path.trim_start_matches('/');
-    let relative = if relative.is_empty() { "index.html" } else { relative };
-    let file = dir.join(relative);
+    let mut file = dir.join(relative);
+    // A directory is its index.html.
+    if file.is_dir() {
+        file = file.join("index.html");
+    }
     // Only files inside the site.
     let inside = !relative.split('/').any(|p| p == "..");
     let (status, body, kind) = match std::fs::File::open(&file) {
