@@ -182,7 +182,7 @@ fn bad_input_exits_2_with_one_line_naming_it() {
     );
     rejects(
         &["simulate", "rocket", "--t-end", "1"],
-        "unknown system 'rocket'; expected one of: pulleys, pendulum, drone, robot",
+        "invalid value 'rocket' for '[SYSTEM]' [possible values: pulleys, pendulum, drone, robot]",
     );
     rejects(&["simulate", "drone", "--set", "mass=1", "--t-end", "1"], "unknown parameter 'mass' of 'drone'");
     rejects(&["simulate", "drone", "--set", "m=abc", "--t-end", "1"], "'abc'");

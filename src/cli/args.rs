@@ -18,11 +18,24 @@ where
     PossibleValuesParser::new(names.into_iter().collect::<Vec<_>>()).try_map(|s| s.parse::<T>())
 }
 
+const EXAMPLES: &str = "\
+Systems: pulleys, pendulum, drone, robot (`lagrange-lab systems` lists their quantities and units).
+
+Examples:
+  lagrange-lab simulate robot --control lqr --t-end 5 --every 0.1
+  lagrange-lab simulate drone --input V=14 --t-end 2 --format csv --energy
+  lagrange-lab simulate pendulum --set l=2 --init theta=0.3 --integrator dopri5 --t-end 10
+  lagrange-lab equilibrium drone --setpoint x_m=2
+  lagrange-lab lqr robot --q 1,100,1,10 --r 1
+  lagrange-lab snapshot robot --control lqr --t 1.5 --out robot.png
+  lagrange-lab record pendulum --duration 4 --fps 25 --out pendulum.gif";
+
 #[derive(Parser, Debug)]
 #[command(
     name = "lagrange-lab",
     version,
-    about = "Four Lagrangian-mechanics systems: simulate, analyse, control, render.\nWith no command, opens the interactive window."
+    about = "Four Lagrangian-mechanics systems: simulate, analyse, control, render.\nWith no command, opens the interactive window.",
+    after_help = EXAMPLES
 )]
 pub struct Cli {
     #[command(subcommand)]
@@ -65,7 +78,8 @@ pub enum SimulateFormat {
 /// The system and its parameters, as every command takes them.
 #[derive(Args, Debug, Clone)]
 pub struct SystemArgs {
-    /// pulleys, pendulum, drone or robot (optional with --scenario).
+    /// The system: pulleys, pendulum, drone or robot (optional with --scenario).
+    #[arg(value_name = "SYSTEM", value_parser = PossibleValuesParser::new(SystemKind::ALL.map(SystemKind::name)))]
     pub system: Option<String>,
     /// A scenario file (TOML); flags override it.
     #[arg(long, value_name = "FILE", allow_hyphen_values = true)]

@@ -247,23 +247,31 @@ impl UiState {
         // A short track: the top bar must hold in one row at 1280 points.
         let changed = ui
             .scope(|ui| {
-                ui.set_max_width(240.0);
+                ui.set_max_width(190.0);
                 widgets::log_slider(ui, "speed", &mut speed, range.0, range.1, &check)
             })
             .inner;
         if changed {
             actions.push(Action::SetSpeed(speed));
         }
-        // Honest time: say so when the run goes slower (or faster) than asked.
-        if let Some(factor) = lab.realtime_factor().filter(|_| lab.running())
-            && (factor / lab.speed() - 1.0).abs() > 0.05
-        {
-            let response =
-                ui.colored_label(super::style::WARNING_COLOR, format!("runs at {factor:.2}x")).on_hover_text(
+        // Honest time: say so when the run goes slower (or faster) than asked, in a slot of its
+        // own width, so that nothing moves when it comes and goes.
+        let factor = lab.realtime_factor().filter(|f| lab.running() && (f / lab.speed() - 1.0).abs() > 0.05);
+        let slot = egui::vec2(80.0, ui.spacing().interact_size.y);
+        match factor {
+            Some(factor) => {
+                let label = egui::Label::new(
+                    egui::RichText::new(format!("runs at {factor:.2}x")).color(super::style::WARNING_COLOR),
+                );
+                let response = ui.add_sized(slot, label).on_hover_text(
                     "simulated seconds per second as the frames come: slower than asked when \
                      frames are slow or the simulation cannot keep up",
                 );
-            widgets::track(ui, "runs at", &response);
+                widgets::track(ui, "runs at", &response);
+            }
+            None => {
+                ui.allocate_space(slot);
+            }
         }
         ui.separator();
         if widgets::button(ui, "Save PNG").on_hover_text("download the 3D view").clicked() {

@@ -232,7 +232,11 @@ for (const [path, args] of Object.entries(PATHS)) {
       const context = await browser.newContext({ viewport: { width: 390, height: 844 }, hasTouch: true, isMobile: true });
       const page = await context.newPage();
       const messages = [];
-      page.on('console', (m) => { if (m.type() === 'error' || m.type() === 'warning') messages.push(m.text()); });
+      // What touch handling could log (a preventDefault in a passive listener, or an error);
+      // not the browser's notes on adapters and GL stalls.
+      page.on('console', (m) => {
+        if (m.type() === 'error' || /preventDefault|passive/i.test(m.text())) messages.push(m.text());
+      });
       page.on('pageerror', (e) => messages.push(String(e)));
       await page.goto(URL_BASE + '?system=pendulum&paused=1');
       await page.waitForFunction(() => window.lagrangeLab?.state()?.widgets?.['3D view'] != null, null, { timeout: 60_000 });
@@ -302,6 +306,9 @@ for (const [path, args] of Object.entries(PATHS)) {
       const { page, errors } = await open(browser, '?system=robot&control=lqr');
       await waitForSimTime(page, 1);
       const click = async (label) => {
+        // A fresh frame first (a move draws one, even paused), so the rectangle is today's.
+        await page.mouse.move(640, 790);
+        await page.waitForTimeout(400);
         await page.waitForFunction((l) => l in window.lagrangeLab.state().widgets, label, { timeout: 10_000 });
         const [x, y, w, h] = (await state(page)).widgets[label];
         await page.mouse.click(x + w / 2, y + h / 2);
