@@ -228,6 +228,18 @@ for (const [path, args] of Object.entries(PATHS)) {
       await page.close();
     });
 
+    test('a start-up that fails says what failed and what to try', async () => {
+      const page = await browser.newPage({ viewport: { width: 1280, height: 800 } });
+      await page.route('**/*_bg.wasm', (route) => route.fulfill({ status: 404, body: 'not found' }));
+      await page.goto(URL_BASE);
+      await page.waitForSelector('#error', { state: 'visible', timeout: 30_000 });
+      assert.equal(await page.locator('#error-title').textContent(), 'The app could not be downloaded');
+      assert.match(await page.locator('#error-text').textContent(), /answered 404/);
+      assert.match(await page.locator('#error-tries').textContent(), /reload the page/);
+      writeFileSync(join(ARTIFACTS, `${path}-start-failed.png`), await page.screenshot());
+      await page.close();
+    });
+
     test('a phone: the view takes the width, the panels are tabs, touch orbits and pinches', async () => {
       const context = await browser.newContext({ viewport: { width: 390, height: 844 }, hasTouch: true, isMobile: true });
       const page = await context.newPage();
