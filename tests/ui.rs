@@ -294,3 +294,21 @@ fn on_a_phone_the_view_takes_the_width_and_the_panels_are_tabs() {
     let wide = harness(SystemKind::Robot);
     assert!(wide.query_by_label("Plots").is_none());
 }
+
+#[test]
+fn the_linear_model_panel_shows_the_matrices_modes_and_controllability() {
+    let mut h = harness(SystemKind::Robot);
+    h.get_by_label("Linear model").click();
+    h.run_steps(2);
+    assert!(h.query_by_label("controllable: the inputs reach every mode").is_some());
+    assert!(h.query_by_label("grows").is_some(), "the upright robot's unstable mode");
+    // Rows named by the states, in A and in B.
+    assert_eq!(h.query_all_by_label("dtheta2_dot/dt").count(), 2);
+    h.get_by_label("NumPy").click();
+    h.run_steps(1);
+    // The pendulum has no inputs: nothing to control.
+    let mut p = harness(SystemKind::Pendulum);
+    p.get_by_label("Linear model").click();
+    p.run_steps(2);
+    assert!(p.query_by_label("no inputs: nothing to control").is_some());
+}

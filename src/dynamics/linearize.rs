@@ -169,3 +169,124 @@ pub fn classify(a: &DMatrix<f64>, eigenvalues: &[Complex<f64>]) -> (Stability, S
 fn cabs(z: Complex<f64>) -> f64 {
     libm::hypot(z.re, z.im)
 }
+
+/// One mode of `x_dot = A x`: an eigenvalue and what it means in time.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Mode {
+    pub eigenvalue: Complex<f64>,
+    /// Damping ratio `zeta = -Re(lambda) / |lambda|` (`None` for `lambda = 0`).
+    pub damping: Option<f64>,
+    /// Natural frequency `omega_n = |lambda|` [rad/s].
+    pub natural_frequency: f64,
+    /// Time constant `tau = -1 / Re(lambda)` [s] of a decaying mode (`None` unless `Re < 0`).
+    pub time_constant: Option<f64>,
+}
+
+impl Mode {
+    /// The mode of an eigenvalue. A real part within rounding of zero (`1e-9 max(1, |lambda|)`:
+    /// eigenvalue iterations leave ~1e-15 where the exact value is 0) counts as on the axis:
+    /// undamped, with no time constant, rather than decaying over 1e15 s.
+    pub fn of(eigenvalue: Complex<f64>) -> Self {
+        let magnitude = libm::hypot(eigenvalue.re, eigenvalue.im);
+        let re = if eigenvalue.re.abs() <= 1e-9 * magnitude.max(1.0) { 0.0 } else { eigenvalue.re };
+        Self {
+            eigenvalue,
+            damping: (magnitude > 0.0).then(|| -re / magnitude),
+            natural_frequency: magnitude,
+            time_constant: (re < 0.0).then(|| -1.0 / re),
+        }
+    }
+
+    /// Whether the mode grows (a real part clearly above zero).
+    pub fn grows(&self) -> bool {
+        self.eigenvalue.re > 1e-9 * self.natural_frequency.max(1.0)
+    }
+}
+
+/// How the matrices of a linear model are written for other tools.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MatrixFormat {
+    Matlab,
+    NumPy,
+    Latex,
+}
+
+/// The linear model at an equilibrium as the app's panel shows it: the matrices, the modes,
+/// and what the inputs can reach.
+#[derive(Clone, Debug)]
+pub struct LinearModel {
+    pub linearization: Linearization,
+    pub analysis: Analysis,
+    /// The modes, in the order of `analysis.eigenvalues`.
+    pub modes: Vec<Mode>,
+    /// Eigenvalues whose modes the inputs cannot move (PBH test), e.g. the pulleys' free rotation.
+    pub uncontrollable: Vec<Complex<f64>>,
+    /// Whether every uncontrollable mode decays by itself (an LQR design exists).
+    pub stabilizable: bool,
+}
+
+impl LinearModel {
+    pub fn new(linearization: Linearization) -> Self {
+        let analysis = linearization.analyze();
+        let modes = analysis.eigenvalues.iter().copied().map(Mode::of).collect();
+        let (a, b) = (&linearization.a, &linearization.b);
+        let uncontrollable =
+            if b.ncols() > 0 { uncontrollable_modes(a, b, false) } else { analysis.eigenvalues.clone() };
+        let stabilizable = b.ncols() > 0 && uncontrollable_modes(a, b, true).is_empty();
+        Self { linearization, analysis, modes, uncontrollable, stabilizable }
+    }
+
+    /// `A`, `B`, `C = I`, `D = 0` as MATLAB, NumPy or LaTeX source, with the state and input
+    /// names (`inputs`) in a comment. MATLAB and NumPy get every digit (shortest round-trip
+    /// form); LaTeX six significant digits.
+    pub fn matrices_text(&self, inputs: &[Quantity], format: MatrixFormat) -> String {
+        let lin = &self.linearization;
+        let names = |qs: &[Quantity]| qs.iter().map(|q| q.name).collect::<Vec<_>>().join(", ");
+        let (states, inputs) = (names(lin.coordinates), names(inputs));
+        let (n, m) = (lin.a.nrows(), lin.b.ncols());
+        let rows = |mat: &DMatrix<f64>, num: &dyn Fn(f64) -> String, sep: &str| -> Vec<String> {
+            (0..mat.nrows())
+                .map(|i| (0..mat.ncols()).map(|j| num(mat[(i, j)])).collect::<Vec<_>>().join(sep))
+                .collect()
+        };
+        let exact = |v: f64| format!("{v:?}");
+        match format {
+            MatrixFormat::Matlab => {
+                let mat = |name: &str, mat: &DMatrix<f64>| {
+                    format!("{name} = [{}];\n", rows(mat, &exact, ", ").join("; "))
+                };
+                format!(
+                    "% x = [{states}], u = [{inputs}], deviations from the equilibrium\n{}{}C = eye({n});\nD = zeros({n}, {m});\n",
+                    mat("A", &lin.a),
+                    mat("B", &lin.b)
+                )
+            }
+            MatrixFormat::NumPy => {
+                let mat = |name: &str, mat: &DMatrix<f64>| {
+                    let rows: Vec<String> =
+                        rows(mat, &exact, ", ").into_iter().map(|r| format!("[{r}]")).collect();
+                    format!("{name} = np.array([{}])\n", rows.join(", "))
+                };
+                format!(
+                    "import numpy as np\n# x = [{states}], u = [{inputs}], deviations from the equilibrium\n{}{}C = np.eye({n})\nD = np.zeros(({n}, {m}))\n",
+                    mat("A", &lin.a),
+                    mat("B", &lin.b)
+                )
+            }
+            MatrixFormat::Latex => {
+                let short = |v: f64| fmt_short(v, 6);
+                let mat = |name: &str, mat: &DMatrix<f64>| {
+                    format!(
+                        "{name} = \\begin{{bmatrix}} {} \\end{{bmatrix}}",
+                        rows(mat, &short, " & ").join(" \\\\ ")
+                    )
+                };
+                format!(
+                    "% x = ({states}), u = ({inputs})\n{},\\quad\n{},\\quad C = I_{{{n}}},\\quad D = 0\n",
+                    mat("A", &lin.a),
+                    mat("B", &lin.b)
+                )
+            }
+        }
+    }
+}

@@ -28,7 +28,7 @@ pub use control::{Controller, Signal, Waveform};
 pub use design::{ControlConfig, ControlMode};
 pub use error::{Error, Field, Result};
 pub use integrate::{Integrator, Method};
-pub use linearize::{Analysis, Linearization, Stability};
+pub use linearize::{Analysis, LinearModel, Linearization, MatrixFormat, Mode, Stability};
 pub use lqr::LqrDesign;
 pub use model::{Event, EventKind, Model};
 pub use quantity::{Quantity, QuantityKind, Range};

@@ -76,6 +76,8 @@ pub struct Session {
     warning: Option<(String, Option<f64>)>,
     /// The stability verdict of the linearization at the setpoint's equilibrium, and why.
     verdict: Option<(Stability, String)>,
+    /// The linear model at that equilibrium (`None` where it cannot be computed).
+    linear: Option<crate::dynamics::LinearModel>,
     /// The setup is too stiff to simulate (see the warning): the run waits for an edit.
     blocked: bool,
     /// Why the last edit was rejected (shown inline; the previous value stays).
@@ -107,6 +109,7 @@ impl Session {
             marks: VecDeque::new(),
             warning: None,
             verdict: None,
+            linear: None,
             blocked: false,
             error: None,
             halted: None,
@@ -166,6 +169,12 @@ impl Session {
     /// Edits and impacts in the plotted window, oldest first.
     pub fn marks(&self) -> &VecDeque<Mark> {
         &self.marks
+    }
+
+    /// The stability verdict of the open-loop linearization at the setpoint's equilibrium,
+    /// and why.
+    pub fn linear_model(&self) -> Option<&crate::dynamics::LinearModel> {
+        self.linear.as_ref()
     }
 
     /// The stability verdict of the open-loop linearization at the setpoint's equilibrium,
@@ -309,10 +318,9 @@ impl Session {
         self.energy_reference = self.sim.energy();
         self.momentum_reference = self.sim.momentum().map(|(_, _, v)| v);
         self.segment += 1;
-        self.verdict = self.setup.linearize().ok().map(|lin| {
-            let analysis = lin.analyze();
-            (analysis.stability, analysis.stability_reason)
-        });
+        self.linear = self.setup.linearize().ok().map(crate::dynamics::LinearModel::new);
+        self.verdict =
+            self.linear.as_ref().map(|m| (m.analysis.stability, m.analysis.stability_reason.clone()));
         self.check_step();
         self.lqr = match self.setup.control.mode {
             ControlMode::Lqr => self.setup.lqr().ok().map(|(lin, design)| LqrSummary {

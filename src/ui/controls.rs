@@ -6,7 +6,7 @@ use egui::{CollapsingHeader, RichText, Ui};
 use super::style::{ERROR_COLOR, WARNING_COLOR};
 use super::widgets::{label, log_slider, number_slider, quantity_slider};
 use crate::dynamics::control::check_u_max;
-use crate::dynamics::format::{fmt_complex, fmt_duration, fmt_num};
+use crate::dynamics::format::{fmt_complex, fmt_duration, fmt_num, fmt_short};
 use crate::dynamics::spec::{check_value, check_weights};
 use crate::dynamics::{ControlMode, Integrator, Method, QuantityKind, Signal, SystemSpec, Waveform};
 use crate::lab::{Action, Session};
@@ -40,6 +40,11 @@ pub fn controls_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
         ui.label(format!("equilibrium, open loop: {}", stability.describe()))
             .on_hover_text("the linearization at the setpoint's equilibrium");
         ui.label(RichText::new(why).weak());
+    }
+    if let Some(model) = session.linear_model() {
+        CollapsingHeader::new("Linear model")
+            .default_open(false)
+            .show(ui, |ui| linear_model_ui(session, model, ui));
     }
     CollapsingHeader::new("Parameters").default_open(true).show(ui, |ui| parameters_ui(session, ui, actions));
     CollapsingHeader::new("Initial state")
@@ -275,4 +280,84 @@ fn integrator_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
     if changed {
         actions.push(Action::SetIntegrator(integrator));
     }
+}
+
+/// The linearization at the setpoint's equilibrium: `A` and `B` with named rows and columns, the
+/// modes, what the inputs reach, and the matrices to copy into other tools.
+fn linear_model_ui(session: &Session, model: &crate::dynamics::LinearModel, ui: &mut Ui) {
+    use crate::dynamics::MatrixFormat;
+    let spec = session.setup().spec();
+    let lin = &model.linearization;
+    ui.label(
+        RichText::new("x_dot = A x + B u, y = x (C = I, D = 0), in deviations from the equilibrium").weak(),
+    );
+    let matrix = |ui: &mut Ui,
+                  id: &str,
+                  name: &str,
+                  mat: &nalgebra::DMatrix<f64>,
+                  columns: &[crate::dynamics::Quantity]| {
+        ui.label(name);
+        egui::ScrollArea::horizontal().id_salt(id).show(ui, |ui| {
+            egui::Grid::new(id).striped(true).show(ui, |ui| {
+                ui.label("");
+                for q in columns {
+                    ui.label(RichText::new(q.name).weak());
+                }
+                ui.end_row();
+                for (i, row_name) in lin.coordinates.iter().enumerate() {
+                    ui.label(RichText::new(format!("d{}/dt", row_name.name)).weak());
+                    for j in 0..mat.ncols() {
+                        let v = mat[(i, j)];
+                        ui.label(fmt_short(v, 4)).on_hover_text(format!("{v:?}"));
+                    }
+                    ui.end_row();
+                }
+            });
+        });
+    };
+    matrix(ui, "linear model A", "A", &lin.a, lin.coordinates);
+    if lin.b.ncols() > 0 {
+        matrix(ui, "linear model B", "B", &lin.b, spec.inputs);
+    }
+    ui.label("modes");
+    egui::Grid::new("linear model modes").striped(true).show(ui, |ui| {
+        for head in ["eigenvalue", "zeta", "omega_n [rad/s]", "tau [s]"] {
+            ui.label(RichText::new(head).weak());
+        }
+        ui.end_row();
+        for mode in &model.modes {
+            let l = mode.eigenvalue;
+            ui.label(fmt_complex(l.re, l.im, 4));
+            ui.label(mode.damping.map_or("-".into(), |z| fmt_short(z, 3)));
+            ui.label(fmt_short(mode.natural_frequency, 4));
+            ui.label(match mode.time_constant {
+                Some(tau) => fmt_short(tau, 3),
+                None if mode.grows() => "grows".into(),
+                None => "none".into(),
+            });
+            ui.end_row();
+        }
+    });
+    if spec.inputs.is_empty() {
+        ui.label("no inputs: nothing to control");
+    } else if model.uncontrollable.is_empty() {
+        ui.label("controllable: the inputs reach every mode");
+    } else {
+        let modes: Vec<String> = model.uncontrollable.iter().map(|l| fmt_complex(l.re, l.im, 4)).collect();
+        let verdict = if model.stabilizable { "stabilizable" } else { "not stabilizable" };
+        ui.colored_label(
+            WARNING_COLOR,
+            format!("not controllable ({verdict}): the inputs cannot move the modes at {}", modes.join(", ")),
+        );
+    }
+    ui.horizontal(|ui| {
+        ui.label("copy as");
+        for (label, format) in
+            [("MATLAB", MatrixFormat::Matlab), ("NumPy", MatrixFormat::NumPy), ("LaTeX", MatrixFormat::Latex)]
+        {
+            if ui.button(label).on_hover_text("A, B, C, D to the clipboard").clicked() {
+                ui.ctx().copy_text(model.matrices_text(spec.inputs, format));
+            }
+        }
+    });
 }

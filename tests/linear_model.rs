@@ -1,0 +1,102 @@
+//! The linear model panel's numbers against closed forms: the modes of the hanging pendulum
+//! (`lambda = ±i sqrt(g/l)`), the robot's upright modes (a real unstable one, decaying ones with
+//! `tau = -1/Re`), and the exported matrices reading back to `A` and `B` exactly.
+
+// Tests unwrap freely: a failure is the report.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use lagrange_lab::dynamics::{LinearModel, MatrixFormat, Mode, Setup, SystemKind};
+use nalgebra::Complex;
+
+fn model(kind: SystemKind) -> LinearModel {
+    LinearModel::new(Setup::new(kind).linearize().unwrap())
+}
+
+#[test]
+fn the_hanging_pendulum_has_undamped_modes_at_sqrt_g_over_l() {
+    let m = model(SystemKind::Pendulum);
+    let omega = (9.81_f64 / 1.0).sqrt();
+    assert_eq!(m.modes.len(), 4);
+    for mode in &m.modes {
+        assert!(
+            (mode.natural_frequency - omega).abs() < 1e-9,
+            "omega_n {} against {omega}",
+            mode.natural_frequency
+        );
+        assert_eq!(mode.damping, Some(0.0), "rounding noise in Re is not damping");
+        assert_eq!(mode.time_constant, None);
+        assert!(!mode.grows());
+    }
+    // No inputs: nothing is controllable, nothing stabilizable.
+    assert!(!m.stabilizable);
+    assert_eq!(m.uncontrollable.len(), 4);
+}
+
+#[test]
+fn modes_of_single_eigenvalues_follow_their_definitions() {
+    let decaying = Mode::of(Complex::new(-3.0, 4.0));
+    assert_eq!(decaying.natural_frequency, 5.0);
+    assert_eq!(decaying.damping, Some(0.6));
+    assert_eq!(decaying.time_constant, Some(1.0 / 3.0));
+    let real = Mode::of(Complex::new(-2.0, 0.0));
+    assert_eq!(real.damping, Some(1.0));
+    let growing = Mode::of(Complex::new(4.6, 0.0));
+    assert!(growing.grows());
+    assert_eq!(growing.damping, Some(-1.0));
+    assert_eq!(growing.time_constant, None);
+    let zero = Mode::of(Complex::new(0.0, 0.0));
+    assert_eq!(zero.damping, None);
+}
+
+#[test]
+fn the_upright_robot_has_one_growing_mode_and_is_controllable() {
+    let m = model(SystemKind::Robot);
+    let growing: Vec<&Mode> = m.modes.iter().filter(|mode| mode.grows()).collect();
+    assert_eq!(growing.len(), 1, "{:?}", m.modes);
+    assert!(growing[0].eigenvalue.im.abs() < 1e-12);
+    for mode in m.modes.iter().filter(|mode| mode.eigenvalue.re < -1e-6) {
+        assert!((mode.time_constant.unwrap() * -mode.eigenvalue.re - 1.0).abs() < 1e-15);
+    }
+    assert!(m.uncontrollable.is_empty());
+    assert!(m.stabilizable);
+}
+
+/// The numbers between `name = np.array(` and the closing `)` of that line.
+fn numbers_after(text: &str, start: &str) -> Vec<f64> {
+    let line = text.lines().find(|l| l.starts_with(start)).unwrap();
+    line[start.len()..]
+        .split(|c: char| c == ',' || c == '[' || c == ']' || c == ')' || c == ';' || c.is_whitespace())
+        .filter(|t| !t.is_empty())
+        .map(|t| t.parse().unwrap())
+        .collect()
+}
+
+#[test]
+fn the_exported_matrices_read_back_exactly() {
+    for kind in SystemKind::ALL {
+        let m = model(kind);
+        let (a, b) = (&m.linearization.a, &m.linearization.b);
+        let inputs = kind.spec().inputs;
+        let row_major = |mat: &nalgebra::DMatrix<f64>| -> Vec<f64> {
+            (0..mat.nrows()).flat_map(|i| (0..mat.ncols()).map(move |j| mat[(i, j)])).collect()
+        };
+        let numpy = m.matrices_text(inputs, MatrixFormat::NumPy);
+        assert_eq!(numbers_after(&numpy, "A = np.array("), row_major(a), "{}: NumPy A", kind.name());
+        assert!(numpy.contains(&format!("C = np.eye({})", a.nrows())));
+        let matlab = m.matrices_text(inputs, MatrixFormat::Matlab);
+        assert_eq!(numbers_after(&matlab, "A = "), row_major(a), "{}: MATLAB A", kind.name());
+        if b.ncols() > 0 {
+            assert_eq!(numbers_after(&matlab, "B = "), row_major(b), "{}: MATLAB B", kind.name());
+        }
+        assert_eq!(matlab.lines().find(|l| l.starts_with("A = ")).unwrap().matches(';').count(), a.nrows());
+        let latex = m.matrices_text(inputs, MatrixFormat::Latex);
+        assert_eq!(latex.matches("\\begin{bmatrix}").count(), 2);
+        for q in kind.spec().states.iter().take(1) {
+            assert!(
+                numpy.contains(q.name) || kind == SystemKind::Pendulum,
+                "{}: names in the comment",
+                kind.name()
+            );
+        }
+    }
+}
