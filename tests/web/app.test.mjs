@@ -329,8 +329,14 @@ for (const [path, args] of Object.entries(PATHS)) {
       await click('Step');
       await page.waitForFunction(() => !window.lagrangeLab.state().running, null, { timeout: 10_000 });
       const s = await state(page);
-      await click('Export');
-      const [download] = await Promise.all([page.waitForEvent('download', { timeout: 20_000 }), click('CSV')]);
+      // The menu, then its entry; on software rendering a frame can come between the two that
+      // closes or moves the menu, so the pair is tried again (the download is the check).
+      let download = null;
+      for (let attempt = 0; attempt < 3 && !download; attempt++) {
+        if (!('CSV' in (await state(page)).widgets)) await click('Export');
+        [download] = await Promise.all([page.waitForEvent('download', { timeout: 8_000 }).catch(() => null), click('CSV')]);
+      }
+      assert.ok(download, 'no download after three tries of Export > CSV');
       assert.match(download.suggestedFilename(), /^lagrange-lab-robot-t[0-9.]+\.csv$/);
       const file = join(ARTIFACTS, `${path}-export.csv`);
       await download.saveAs(file);
