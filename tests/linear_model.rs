@@ -100,3 +100,23 @@ fn the_exported_matrices_read_back_exactly() {
         }
     }
 }
+
+/// The CLI prints the same modes as the panel.
+#[test]
+fn linearize_prints_the_modes() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_lagrange-lab"))
+        .args(["linearize", "robot"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let modes = v["modes"].as_array().unwrap();
+    assert_eq!(modes.len(), 4);
+    assert_eq!(modes.iter().filter(|m| m["grows"] == true).count(), 1);
+    for m in modes.iter().filter(|m| m["re"].as_f64().unwrap() < -1e-6) {
+        let (re, tau) = (m["re"].as_f64().unwrap(), m["time_constant"].as_f64().unwrap());
+        assert!((tau * -re - 1.0).abs() < 1e-12);
+    }
+    assert_eq!(v["stabilizable"], true);
+    assert_eq!(v["uncontrollable_modes"].as_array().unwrap().len(), 0);
+}

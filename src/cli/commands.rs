@@ -184,6 +184,25 @@ fn linearization_json(setup: &Setup, lin: &Linearization) -> Map<String, Value> 
     m.insert("stable".into(), json!(analysis.stable()));
     m.insert("stability".into(), json!(analysis.stability.describe()));
     m.insert("stability_reason".into(), json!(analysis.stability_reason));
+    // What the app's linear model panel shows of each mode, and what the inputs cannot reach.
+    let model = crate::dynamics::LinearModel::new(lin.clone());
+    let modes: Vec<Value> = model
+        .modes
+        .iter()
+        .map(|mode| {
+            json!({
+                "re": mode.eigenvalue.re,
+                "im": mode.eigenvalue.im,
+                "damping_ratio": mode.damping,
+                "natural_frequency": mode.natural_frequency,
+                "time_constant": mode.time_constant,
+                "grows": mode.grows(),
+            })
+        })
+        .collect();
+    m.insert("modes".into(), Value::Array(modes));
+    m.insert("uncontrollable_modes".into(), complex_list(&model.uncontrollable));
+    m.insert("stabilizable".into(), json!(model.stabilizable));
     m
 }
 
