@@ -145,7 +145,10 @@ impl Address {
             Some(scenario) => scenario,
             None => {
                 let (fresh, _) = Lab::new(StartOptions { paused: true, ..options });
-                fresh.session().scenario()
+                // The entry named no camera: the restored one follows the subject, as at the start.
+                let mut scenario = fresh.session().scenario();
+                scenario.camera = None;
+                scenario
             }
         };
         let mut notices = problems;
