@@ -7,7 +7,7 @@ use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
 use crate::dynamics::error::parse_number;
-use crate::dynamics::{ControlMode, Error, Method, Result, Setup, SystemKind};
+use crate::dynamics::{ControlMode, Error, Method, ModelKind, Result, Setup, SystemKind};
 
 /// A flag that takes one of an enum's spellings: `--help` lists them, and the enum's own
 /// `FromStr` (the one scenario files and the page use) reads them.
@@ -27,6 +27,10 @@ Examples:
   lagrange-lab simulate pendulum --set l=2 --init theta=0.3 --integrator dopri5 --t-end 10
   lagrange-lab equilibrium drone --setpoint x_m=2
   lagrange-lab lqr robot --q 1,100,1,10 --r 1
+  lagrange-lab lqr robot --locus q2=1:10000:41
+  lagrange-lab linearize robot --format matlab
+  lagrange-lab simulate robot --control lqr --init theta2=0.3 --u-max 5 --model linear --t-end 3
+  lagrange-lab response robot --control lqr --init theta1=-1 --init theta2=0 --t-end 20
   lagrange-lab snapshot robot --control lqr --t 1.5 --out robot.png
   lagrange-lab record pendulum --duration 4 --fps 25 --out pendulum.gif";
 
@@ -54,9 +58,12 @@ pub enum Command {
     /// Print the equilibrium picked by the setpoint.
     Equilibrium(AnalysisArgs),
     /// Print the linearization (A, B, C, D, eigenvalues) about the equilibrium.
-    Linearize(AnalysisArgs),
+    Linearize(LinearizeArgs),
     /// Design an LQR controller about the equilibrium.
     Lqr(LqrArgs),
+    /// Step-response metrics of the setpoint's state, for the nonlinear model and its
+    /// linearization: rise time, overshoot, settling time, peak input.
+    Response(ResponseArgs),
     /// Simulate to a time and render that frame to a PNG, offscreen.
     Snapshot(SnapshotArgs),
     /// Simulate and render an animation (GIF, APNG or a numbered PNG sequence), offscreen.
@@ -101,6 +108,27 @@ pub struct AnalysisArgs {
     pub format: String,
 }
 
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum LinearizeFormat {
+    /// Everything: matrices, equilibrium, modes, verdicts.
+    Json,
+    /// `A = [...]; B = [...]; C = eye(n); D = zeros(n, m);`
+    Matlab,
+    /// `A = np.array([...])`, ...
+    Numpy,
+    /// `A = \begin{bmatrix} ... \end{bmatrix}`, ...
+    Latex,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct LinearizeArgs {
+    #[command(flatten)]
+    pub system: SystemArgs,
+    /// Output format: JSON, or the matrices as MATLAB, NumPy or LaTeX source.
+    #[arg(long, value_enum, default_value_t = LinearizeFormat::Json)]
+    pub format: LinearizeFormat,
+}
+
 #[derive(Args, Debug, Clone)]
 pub struct LqrArgs {
     #[command(flatten)]
@@ -111,6 +139,10 @@ pub struct LqrArgs {
     /// Diagonal input weights, in input order (default: the system's).
     #[arg(long, value_name = "W,...", allow_hyphen_values = true)]
     pub r: Option<String>,
+    /// Root locus: sweep one weight (q1..qn, r1..rm) over N log-spaced values from MIN to MAX
+    /// and print the closed-loop eigenvalues at each.
+    #[arg(long, value_name = "WEIGHT=MIN:MAX:N", allow_hyphen_values = true)]
+    pub locus: Option<String>,
     /// Output format (JSON is the one there is).
     #[arg(long, value_parser = ["json"], default_value = "json")]
     pub format: String,
@@ -168,6 +200,25 @@ pub struct SimulateArgs {
     /// Add the mechanical energy `T+V` and the inputs' work `W_in` [J] to each sample.
     #[arg(long)]
     pub energy: bool,
+    /// The equations of motion (nonlinear) or their linearization about the setpoint's
+    /// equilibrium (linear), with the same controller and integrator.
+    #[arg(long, value_name = "MODEL", value_parser = choice::<ModelKind>(ModelKind::ALL.iter().map(|m| m.as_str())))]
+    pub model: Option<ModelKind>,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct ResponseArgs {
+    #[command(flatten)]
+    pub run: RunArgs,
+    /// End time [s].
+    #[arg(long = "t-end", value_name = "S", allow_hyphen_values = true)]
+    pub t_end: Option<String>,
+    /// Sample interval the metrics are read from [s] (default: the RK4 step, or 1 ms).
+    #[arg(long, value_name = "S", allow_hyphen_values = true)]
+    pub every: Option<String>,
+    /// Output format (JSON is the one there is).
+    #[arg(long, value_parser = ["json"], default_value = "json")]
+    pub format: String,
 }
 
 #[derive(Args, Debug, Clone)]

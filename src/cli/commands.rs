@@ -4,10 +4,17 @@ use std::io::Write;
 
 use serde_json::{Map, Value, json};
 
-use super::args::{Command, SimulateArgs, SimulateFormat, SystemsFormat, parse_list, parse_opt};
+use super::args::{
+    Command, LinearizeFormat, ResponseArgs, SimulateArgs, SimulateFormat, SystemsFormat, parse_list,
+    parse_opt,
+};
 use super::failure::Failure;
+use crate::dynamics::design::{Weight, log_space, lqr_locus};
 use crate::dynamics::format::{fmt_num, fmt_short};
-use crate::dynamics::{Error, Linearization, LqrDesign, Quantity, Setup, SystemKind};
+use crate::dynamics::{
+    Error, LinearModel, Linearization, LqrDesign, MatrixFormat, Quantity, Setup, StepMetrics, SystemKind,
+    SystemSpec,
+};
 
 pub fn dispatch(command: Command, out: &mut impl Write) -> Result<(), Failure> {
     let write_json = |out: &mut dyn Write, v: &Value| -> Result<(), Failure> {
@@ -28,7 +35,17 @@ pub fn dispatch(command: Command, out: &mut impl Write) -> Result<(), Failure> {
         Command::Linearize(args) => {
             let (setup, _) = args.system.setup()?;
             let lin = setup.linearize()?;
-            write_json(out, &Value::Object(linearization_json(&setup, &lin)))
+            let format = match args.format {
+                LinearizeFormat::Json => {
+                    return write_json(out, &Value::Object(linearization_json(&setup, &lin)));
+                }
+                LinearizeFormat::Matlab => MatrixFormat::Matlab,
+                LinearizeFormat::Numpy => MatrixFormat::NumPy,
+                LinearizeFormat::Latex => MatrixFormat::Latex,
+            };
+            // The same text the app's "Copy as" buttons copy.
+            let model = LinearModel::new(lin);
+            write!(out, "{}", model.matrices_text(setup.spec().inputs, format)).map_err(io)
         }
         Command::Lqr(args) => {
             let (mut setup, _) = args.system.setup()?;
@@ -38,9 +55,21 @@ pub fn dispatch(command: Command, out: &mut impl Write) -> Result<(), Failure> {
             if let Some(r) = &args.r {
                 setup.control.r = parse_list("--r", r)?;
             }
+            let locus = args.locus.as_deref().map(|text| parse_locus(setup.spec(), text)).transpose()?;
             let (lin, design) = setup.lqr()?;
-            write_json(out, &Value::Object(lqr_json(&setup, &lin, &design)))
+            let mut doc = lqr_json(&setup, &lin, &design);
+            if let Some((weight, values)) = locus {
+                let points = lqr_locus(&lin, &setup.control, weight, &values);
+                let points: Vec<Value> = points
+                    .iter()
+                    .map(|p| json!({ "value": p.value, "closed_loop_eigenvalues": complex_list(&p.closed_loop) }))
+                    .collect();
+                doc.insert("locus_weight".into(), json!(weight.name()));
+                doc.insert("locus".into(), Value::Array(points));
+            }
+            write_json(out, &Value::Object(doc))
         }
+        Command::Response(args) => response(&args, out),
         Command::Snapshot(args) => super::render::snapshot(&args),
         Command::Record(args) => super::render::record(&args),
     }
@@ -185,25 +214,57 @@ fn linearization_json(setup: &Setup, lin: &Linearization) -> Map<String, Value> 
     m.insert("stability".into(), json!(analysis.stability.describe()));
     m.insert("stability_reason".into(), json!(analysis.stability_reason));
     // What the app's linear model panel shows of each mode, and what the inputs cannot reach.
-    let model = crate::dynamics::LinearModel::new(lin.clone());
-    let modes: Vec<Value> = model
-        .modes
-        .iter()
-        .map(|mode| {
-            json!({
-                "re": mode.eigenvalue.re,
-                "im": mode.eigenvalue.im,
-                "damping_ratio": mode.damping,
-                "natural_frequency": mode.natural_frequency,
-                "time_constant": mode.time_constant,
-                "grows": mode.grows(),
-            })
-        })
-        .collect();
-    m.insert("modes".into(), Value::Array(modes));
+    let model = LinearModel::new(lin.clone());
+    m.insert("modes".into(), modes_json(&model.analysis.eigenvalues));
     m.insert("uncontrollable_modes".into(), complex_list(&model.uncontrollable));
     m.insert("stabilizable".into(), json!(model.stabilizable));
     m
+}
+
+/// Each eigenvalue as a mode: `{re, im, damping_ratio, natural_frequency, time_constant, grows}`.
+fn modes_json(eigenvalues: &[nalgebra::Complex<f64>]) -> Value {
+    let modes = eigenvalues.iter().map(|&l| {
+        let mode = crate::dynamics::Mode::of(l);
+        json!({
+            "re": l.re,
+            "im": l.im,
+            "damping_ratio": mode.damping,
+            "natural_frequency": mode.natural_frequency,
+            "time_constant": mode.time_constant,
+            "grows": mode.grows(),
+        })
+    });
+    Value::Array(modes.collect())
+}
+
+/// `WEIGHT=MIN:MAX:N` into the weight and its log-spaced values.
+fn parse_locus(spec: &SystemSpec, text: &str) -> Result<(Weight, Vec<f64>), Failure> {
+    let malformed = || Error::Malformed {
+        what: "--locus".into(),
+        text: text.to_string(),
+        expected: "WEIGHT=MIN:MAX:N, e.g. q2=1:10000:41".into(),
+    };
+    let (name, range) = text.split_once('=').ok_or_else(malformed)?;
+    let weight = Weight::parse(spec, name)?;
+    let parts: Vec<&str> = range.split(':').collect();
+    let [min, max, n] = parts[..] else { return Err(malformed().into()) };
+    let min = crate::dynamics::error::parse_number("--locus MIN", min)?;
+    let max = crate::dynamics::error::parse_number("--locus MAX", max)?;
+    let n: usize = n.trim().parse().map_err(|_| {
+        Failure::BadInput(format!("--locus N must be a whole number from 1 to 10000, got '{}'", n.trim()))
+    })?;
+    if !(1..=10_000).contains(&n) {
+        return Err(Failure::BadInput(format!("--locus N must be from 1 to 10000, got {n}")));
+    }
+    let positive = |v: f64| v.is_finite() && v > 0.0 && v <= 1e12;
+    if !(positive(min) && positive(max) && min <= max) {
+        return Err(Failure::BadInput(format!(
+            "--locus needs 0 < MIN <= MAX <= 1e12 (a weight is positive), got {}:{}",
+            fmt_num(min),
+            fmt_num(max)
+        )));
+    }
+    Ok((weight, log_space(min, max, n)))
 }
 
 fn lqr_json(setup: &Setup, lin: &Linearization, design: &LqrDesign) -> Map<String, Value> {
@@ -213,6 +274,7 @@ fn lqr_json(setup: &Setup, lin: &Linearization, design: &LqrDesign) -> Map<Strin
     m.insert("K".into(), rows(&design.k));
     m.insert("P".into(), rows(&design.p));
     m.insert("closed_loop_eigenvalues".into(), complex_list(&design.closed_loop));
+    m.insert("closed_loop_modes".into(), modes_json(&design.closed_loop));
     m.insert("riccati_residual".into(), json!(design.residual));
     m
 }
@@ -265,7 +327,8 @@ fn simulate(args: &SimulateArgs, out: &mut impl Write) -> Result<(), Failure> {
     let (setup, scenario) = args.run.setup()?;
     setup.check_step()?;
     let (t_end, every) = time_args(&args.t_end, &args.every, scenario.as_ref(), setup.integrator.dt)?;
-    let mut sim = setup.build()?;
+    let model = args.model.unwrap_or_default();
+    let mut sim = setup.build_model(model)?;
     let spec = setup.spec();
 
     let mut samples = Vec::new();
@@ -283,6 +346,7 @@ fn simulate(args: &SimulateArgs, out: &mut impl Write) -> Result<(), Failure> {
             let params = named(spec.parameters.iter().map(|q| q.name), &setup.params);
             let mut doc = Map::new();
             doc.insert("system".into(), json!(spec.name));
+            doc.insert("model".into(), json!(model.as_str()));
             doc.insert("params".into(), params);
             doc.insert("state_names".into(), json!(spec.names(crate::dynamics::QuantityKind::State)));
             doc.insert("input_names".into(), json!(spec.names(crate::dynamics::QuantityKind::Input)));
@@ -333,4 +397,48 @@ fn simulate(args: &SimulateArgs, out: &mut impl Write) -> Result<(), Failure> {
         Some(e) => Err(e.into()),
         None => Ok(()),
     }
+}
+
+fn metrics_json(metrics: &StepMetrics) -> Value {
+    json!({
+        "rise_time": metrics.rise_time,
+        "overshoot": metrics.overshoot,
+        "settling_time": metrics.settling_time,
+        "peak_input": metrics.peak_input,
+    })
+}
+
+fn response(args: &ResponseArgs, out: &mut impl Write) -> Result<(), Failure> {
+    let (setup, scenario) = args.run.setup()?;
+    setup.check_step()?;
+    let default_every = match setup.integrator.method {
+        crate::dynamics::Method::Rk4 => setup.integrator.dt,
+        crate::dynamics::Method::Dopri5 => 1e-3,
+    };
+    let every = args.every.clone().or_else(|| Some(default_every.to_string()));
+    let (t_end, every) = time_args(&args.t_end, &every, scenario.as_ref(), setup.integrator.dt)?;
+    let response = setup.step_response(t_end, every)?;
+    let spec = setup.spec();
+    let part = |run: &crate::dynamics::RunResponse| {
+        let mut v = metrics_json(&run.metrics);
+        v["t_end"] = json!(run.t_end);
+        if let Some(e) = &run.error {
+            v["error"] = json!(e.to_string());
+        }
+        v
+    };
+    let state = &spec.states[response.output];
+    let doc = json!({
+        "system": spec.name,
+        "output": state.name,
+        "unit": state.unit,
+        "initial": response.initial,
+        "target": response.target,
+        "definitions": "rise time 10-90 % of the step, overshoot past the target in % of the step, \
+                        settling time into 2 % of the step for good, peak |u|; null: not reached by t_end",
+        "nonlinear": part(&response.nonlinear),
+        "linear": part(&response.linear),
+    });
+    let text = serde_json::to_string_pretty(&doc).map_err(|e| Failure::Runtime(e.to_string()))?;
+    writeln!(out, "{text}").map_err(io)
 }

@@ -125,3 +125,111 @@ pub fn build_controller<S: Model<N, M>, const N: usize, const M: usize>(
     };
     Ok(Controller { law, u_max: control.u_max })
 }
+
+/// One diagonal weight of an LQR design, as a root locus sweeps it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Weight {
+    /// `Q[i][i]` (0-based state index).
+    Q(usize),
+    /// `R[i][i]` (0-based input index).
+    R(usize),
+}
+
+impl Weight {
+    /// Reads `q1`..`qn` or `r1`..`rm` (1-based, as `--locus` takes them) for a system.
+    pub fn parse(spec: &SystemSpec, text: &str) -> Result<Self> {
+        let text = text.trim();
+        let (n, m) = (spec.states.len(), spec.inputs.len());
+        let allowed = || {
+            let mut names: Vec<String> = (1..=n).map(|i| format!("q{i}")).collect();
+            names.extend((1..=m).map(|i| format!("r{i}")));
+            names.join(", ")
+        };
+        let bad = || {
+            Error::Unsupported(format!(
+                "unknown weight '{text}' for '{}': expected one of {}",
+                spec.name,
+                allowed()
+            ))
+        };
+        let (kind, index) = text.split_at_checked(1).ok_or_else(bad)?;
+        let index: usize = index.parse().map_err(|_| bad())?;
+        match kind {
+            "q" | "Q" if (1..=n).contains(&index) => Ok(Self::Q(index - 1)),
+            "r" | "R" if (1..=m).contains(&index) => Ok(Self::R(index - 1)),
+            _ => Err(bad()),
+        }
+    }
+
+    /// `q1`, `r1`, ... (1-based).
+    pub fn name(self) -> String {
+        match self {
+            Self::Q(i) => format!("q{}", i + 1),
+            Self::R(i) => format!("r{}", i + 1),
+        }
+    }
+
+    /// The weight's value in a configuration (`None` if out of range).
+    pub fn get(self, control: &ControlConfig) -> Option<f64> {
+        match self {
+            Self::Q(i) => control.q.get(i).copied(),
+            Self::R(i) => control.r.get(i).copied(),
+        }
+    }
+
+    /// Sets the weight in a configuration (nothing if out of range).
+    pub fn set(self, control: &mut ControlConfig, value: f64) {
+        let slot = match self {
+            Self::Q(i) => control.q.get_mut(i),
+            Self::R(i) => control.r.get_mut(i),
+        };
+        if let Some(w) = slot {
+            *w = value;
+        }
+    }
+}
+
+/// `n` values from `min` to `max`, evenly spaced in the logarithm (both ends exact).
+pub fn log_space(min: f64, max: f64, n: usize) -> Vec<f64> {
+    match n {
+        0 => Vec::new(),
+        1 => vec![min],
+        _ => {
+            let (a, b) = (libm::log(min), libm::log(max));
+            (0..n)
+                .map(|k| match k {
+                    0 => min,
+                    k if k == n - 1 => max,
+                    k => libm::exp(a + (b - a) * k as f64 / (n - 1) as f64),
+                })
+                .collect()
+        }
+    }
+}
+
+/// One point of an LQR root locus: the weight's value and the closed-loop eigenvalues there.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LocusPoint {
+    pub value: f64,
+    pub closed_loop: Vec<nalgebra::Complex<f64>>,
+}
+
+/// The closed-loop eigenvalues of the LQR design as one weight takes each of `values`
+/// (the others as configured), about the same linearization. A value the design fails at
+/// (a weight that makes it uncontrollable in effect) is left out.
+pub fn lqr_locus(
+    lin: &Linearization,
+    control: &ControlConfig,
+    weight: Weight,
+    values: &[f64],
+) -> Vec<LocusPoint> {
+    values
+        .iter()
+        .filter_map(|&value| {
+            let mut c = control.clone();
+            weight.set(&mut c, value);
+            let design = lqr(&lin.a, &lin.b, &c.q, &c.r).ok()?;
+            Some(LocusPoint { value, closed_loop: design.closed_loop })
+        })
+        .collect()
+}

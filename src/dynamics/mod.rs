@@ -4,18 +4,21 @@
 //! Layers, each importing only from those above it in this list: `format`, `quantity`,
 //! `error`, `spec` (declarations and their checks), `model` (the trait systems implement),
 //! `control`, `integrate`, `spectrum`, `lqr`, `linearize`, `systems` (the four systems and their registry),
-//! `design` (controllers from configurations), `sim` (stepping with events), `setup` (a whole
-//! validated run), `sweep`, `table` (a recorded run as CSV or JSON).
+//! `design` (controllers from configurations), `sim` (stepping with events), `linear_sim`
+//! (the linearization stepped like the model), `setup` (a whole
+//! validated run), `sweep`, `table`, `response` (step metrics) (a recorded run as CSV or JSON).
 
 pub mod control;
 pub mod design;
 pub mod error;
 pub mod format;
 pub mod integrate;
+pub mod linear_sim;
 pub mod linearize;
 pub mod lqr;
 pub mod model;
 pub mod quantity;
+pub mod response;
 pub mod setup;
 pub mod sim;
 pub mod spec;
@@ -32,7 +35,8 @@ pub use linearize::{Analysis, LinearModel, Linearization, MatrixFormat, Mode, St
 pub use lqr::LqrDesign;
 pub use model::{Event, EventKind, Model};
 pub use quantity::{Quantity, QuantityKind, Range};
-pub use setup::Setup;
+pub use response::{StepMetrics, StepTracker};
+pub use setup::{ModelKind, RunResponse, Setup, StepResponse};
 pub use sim::{Sim, Simulation, Stats};
 pub use spec::{Parameters, SystemSpec};
 pub use systems::SystemKind;

@@ -194,4 +194,10 @@ pub trait Model<const N: usize, const M: usize>:
         let (a, b) = self.jacobians(x_eq, u_eq);
         (Self::SPEC.states, x_eq.to_vec(), a, b)
     }
+    /// Where each coordinate of a linearization from [`Model::linearize_at`] sits in the
+    /// integrated state, so that the linear model can be stepped in it (the linear ghost);
+    /// `None` where it cannot. Default: the integrated state is the public one.
+    fn linear_slots(&self, coordinates: &[Quantity]) -> Option<Vec<usize>> {
+        (coordinates.len() == N).then(|| (0..N).collect())
+    }
 }

@@ -6,15 +6,49 @@
 use super::control::Signal;
 use super::design::ControlMode;
 use super::design::{ControlConfig, build_controller, design_lqr, linearize_model};
-use super::error::{Error, MAX_STEPS_PER_SECOND, Result};
+use super::error::{Error, MAX_STEPS_PER_SECOND, Result, spelled_enum};
 use super::integrate::{Integrator, Method, rk4_step_limit};
+use super::linear_sim::LinearSim;
 use super::linearize::Linearization;
 use super::lqr::LqrDesign;
 use super::model::Model as _;
+use super::response::{StepMetrics, StepTracker};
 use super::sim::{Sim, Simulation};
 use super::spec::{QuantityKind, SystemSpec, check_value, check_values, lookup};
 use super::spectrum::eigenvalues;
 use super::systems::{SystemKind, with_model};
+
+spelled_enum! {
+    /// Which model a run integrates.
+    pub enum ModelKind ("model") {
+        /// The equations of motion as they are.
+        #[default]
+        Nonlinear = "nonlinear",
+        /// Their linearization about the setpoint's equilibrium.
+        Linear = "linear",
+    }
+}
+
+/// A step response of the setpoint's state ([`Setup::step_response`]).
+#[derive(Debug)]
+pub struct StepResponse {
+    /// The state's index (public order).
+    pub output: usize,
+    pub initial: f64,
+    pub target: f64,
+    pub nonlinear: RunResponse,
+    pub linear: RunResponse,
+}
+
+/// One model's part of a [`StepResponse`].
+#[derive(Debug)]
+pub struct RunResponse {
+    pub metrics: StepMetrics,
+    /// How far the run got [s].
+    pub t_end: f64,
+    /// Why it stopped early (the robot fell, say): the metrics are those up to there.
+    pub error: Option<Error>,
+}
 
 /// A full run description, every value validated where it is set.
 #[derive(Clone, Debug, PartialEq)]
@@ -111,6 +145,82 @@ impl Setup {
                 .map_err(|reason| Error::ImpossibleState { system: self.spec().name, reason })?;
             let controller = build_controller(&model, &self.control)?;
             Ok(Box::new(Sim::<S, N, M>::new(model, &x, controller, self.integrator)) as Box<dyn Simulation>)
+        })
+    }
+
+    /// The linear model about the setpoint's equilibrium, started from the same initial state
+    /// with the same controller and integrator (the app's linear ghost; `simulate --model
+    /// linear`).
+    pub fn build_linear(&self) -> Result<Box<dyn Simulation>> {
+        check_values(self.spec(), QuantityKind::Parameter, &self.params)?;
+        let x = self.initial_state();
+        check_values(self.spec(), QuantityKind::State, &x)?;
+        with_model!(self.system, |S, N, M| {
+            let model = S::from_params(&self.params);
+            model
+                .check_state(&x)
+                .map_err(|reason| Error::ImpossibleState { system: self.spec().name, reason })?;
+            let sim = LinearSim::<S, N, M>::new(model, &x, &self.control, self.integrator)?;
+            Ok(Box::new(sim) as Box<dyn Simulation>)
+        })
+    }
+
+    /// The nonlinear model ([`Setup::build`]) or its linearization ([`Setup::build_linear`]).
+    pub fn build_model(&self, model: ModelKind) -> Result<Box<dyn Simulation>> {
+        match model {
+            ModelKind::Nonlinear => self.build(),
+            ModelKind::Linear => self.build_linear(),
+        }
+    }
+
+    /// The state the setpoint holds (its first setpoint: pulleys `x`, drone `x_m`, robot
+    /// `theta1`), whose step response the metrics describe; `None` for the pendulum.
+    pub fn setpoint_output(&self) -> Option<usize> {
+        let spec = self.spec();
+        let name = spec.setpoints.first()?.name;
+        spec.states.iter().position(|q| q.name == name)
+    }
+
+    /// The step response of the setpoint's state from the initial state to the equilibrium
+    /// the setpoint picks, for the nonlinear model and for its linearization, over `t_end`
+    /// seconds sampled every `every` seconds.
+    pub fn step_response(&self, t_end: f64, every: f64) -> Result<StepResponse> {
+        let output = self.setpoint_output().ok_or_else(|| {
+            Error::Unsupported(format!("'{}' has no setpoint, so no step response", self.spec().name))
+        })?;
+        let lin = self.linearize()?;
+        let initial = self.initial_state()[output];
+        let target = lin.x_eq[output];
+        let zero_step = || {
+            Error::Unsupported(format!(
+                "the step of '{}' is zero: it starts at its target {}; give another --init or --setpoint",
+                self.spec().states[output].name,
+                crate::dynamics::format::fmt_num(target)
+            ))
+        };
+        StepTracker::new(0.0, initial, target).ok_or_else(zero_step)?;
+        let run = |mut sim: Box<dyn Simulation>| -> RunResponse {
+            let mut tracker = StepTracker::new(0.0, initial, target);
+            let mut error = None;
+            let n = (t_end / every * (1.0 + 1e-12)).ceil() as u64;
+            for k in 0..=n {
+                let t = (k as f64 * every).min(t_end);
+                if let Err(e) = sim.advance_to(t) {
+                    error = Some(e);
+                    break;
+                }
+                if let Some(tr) = tracker.as_mut() {
+                    tr.push(sim.t(), sim.state()[output], &sim.input());
+                }
+            }
+            RunResponse { metrics: tracker.map(|t| t.metrics()).unwrap_or_default(), t_end: sim.t(), error }
+        };
+        Ok(StepResponse {
+            output,
+            initial,
+            target,
+            nonlinear: run(self.build()?),
+            linear: run(self.build_linear()?),
         })
     }
 

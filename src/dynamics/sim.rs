@@ -177,6 +177,26 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
         self.h_next = integrator.dt;
     }
 
+    /// Replaces the model keeping the integrated state as it is (the linear ghost, whose
+    /// integrated state is its own coordinates, when it is re-linearized).
+    pub fn set_model_keeping_internal(&mut self, model: S) {
+        self.model = model;
+        let u = self.controller.eval(self.t, &self.y);
+        self.mode = self.model.settle(Some(self.mode), &mut self.y, &u);
+    }
+
+    pub fn model(&self) -> &S {
+        &self.model
+    }
+
+    pub fn controller(&self) -> &Controller<N, M> {
+        &self.controller
+    }
+
+    pub fn integrator(&self) -> Integrator {
+        self.integrator
+    }
+
     /// Replaces the parameters, keeping the public state; the state is made consistent with
     /// the new parameters' contacts (a fallen robot lies on the new floor angle).
     pub fn set_model(&mut self, model: S) {

@@ -232,4 +232,10 @@ impl Model<6, 0> for Pendulum {
         a[(3, 1)] = -w2;
         (&BOB_COORDINATES, vec![0.0; 4], a, DMatrix::zeros(4, 0))
     }
+
+    /// The bob coordinates are the integrated `rx, ry, vx, vy`.
+    fn linear_slots(&self, coordinates: &[Quantity]) -> Option<Vec<usize>> {
+        let bob = coordinates.iter().map(|q| q.name).eq(BOB_COORDINATES.iter().map(|q| q.name));
+        bob.then(|| vec![0, 1, 3, 4])
+    }
 }
