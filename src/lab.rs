@@ -7,7 +7,7 @@ mod action;
 mod session;
 
 pub use action::Action;
-pub use session::{HISTORY_SECONDS, LqrSummary, Sample, Session};
+pub use session::{Ghost, HISTORY_SECONDS, LOCUS_POINTS, LqrSummary, Sample, Session, StepWatch};
 
 use crate::dynamics::{ControlMode, Method, Setup, SystemKind};
 use crate::scenario::Scenario;
@@ -187,6 +187,8 @@ impl Lab {
             Action::ResetCamera => self.session_mut().reset_camera(),
             Action::Orbit { yaw, pitch } => self.session_mut().orbit(yaw, pitch),
             Action::Zoom(factor) => self.session_mut().zoom(factor),
+            Action::SetGhost(on) => self.session_mut().set_ghost(on),
+            Action::SetLocus(weight) => self.session_mut().set_locus(weight),
             Action::LoadScenario(scenario) => self.install(Session::from_scenario(&scenario)?),
         }
         Ok(())
@@ -254,7 +256,48 @@ impl Lab {
             "error": s.error(),
             "events": events,
             "history": s.history().len(),
+            "analysis": analysis_json(s),
             "camera": { "yaw": s.camera().yaw, "pitch": s.camera().pitch, "distance": s.camera().distance },
         })
     }
+}
+
+/// What the analysis panel shows, for the page's test hook: the pole map's points, the
+/// verdict, the root locus, the ghost's distance from the run and the step metrics.
+fn analysis_json(s: &Session) -> serde_json::Value {
+    use serde_json::json;
+    let complex = |v: &[(f64, f64)]| v.iter().map(|(re, im)| json!({"re": re, "im": im})).collect::<Vec<_>>();
+    let (open, closed) = s.poles();
+    let metrics = |m: crate::dynamics::StepMetrics| {
+        json!({
+            "rise_time": m.rise_time,
+            "overshoot": m.overshoot,
+            "settling_time": m.settling_time,
+            "peak_input": m.peak_input,
+        })
+    };
+    let spec = s.setup().spec();
+    json!({
+        "open_loop_poles": complex(&open),
+        "closed_loop_poles": complex(&closed),
+        "stability": s.verdict().map(|(v, _)| v.describe()),
+        "locus": {
+            "weight": s.locus_weight().map(|w| w.name()),
+            "points": s.locus().len(),
+        },
+        "ghost": s.ghost().map(|g| json!({
+            "t": g.sim().t(),
+            "x": g.sim().state(),
+            "halted": g.halted,
+            "gap": spec.states.iter().zip(&g.gap).map(|(q, (d, _))| (q.name.to_string(), json!(d))).collect::<serde_json::Map<_, _>>(),
+        })),
+        "step": s.step_watch().map(|w| json!({
+            "output": spec.states[w.output].name,
+            "t0": w.nonlinear.t0,
+            "initial": w.nonlinear.initial,
+            "target": w.nonlinear.target,
+            "nonlinear": metrics(w.nonlinear.metrics()),
+            "linear": w.linear.as_ref().map(|t| metrics(t.metrics())),
+        })),
+    })
 }

@@ -312,3 +312,87 @@ fn the_linear_model_panel_shows_the_matrices_modes_and_controllability() {
     p.run_steps(2);
     assert!(p.query_by_label("no inputs: nothing to control").is_some());
 }
+
+/// The text the last frame put on the clipboard.
+fn copied(h: &Harness<'static, App>) -> Option<String> {
+    h.output().platform_output.commands.iter().find_map(|c| match c {
+        egui::OutputCommand::CopyText(text) => Some(text.clone()),
+        _ => None,
+    })
+}
+
+#[test]
+fn the_copy_buttons_copy_the_matrices_in_each_format() {
+    let mut h = harness(SystemKind::Robot);
+    h.get_by_label("Linear model").click();
+    h.run_steps(2);
+    let model = h.state().lab.session().linear_model().unwrap().clone();
+    let inputs = SystemKind::Robot.spec().inputs;
+    for (label, format) in [
+        ("MATLAB", lagrange_lab::dynamics::MatrixFormat::Matlab),
+        ("NumPy", lagrange_lab::dynamics::MatrixFormat::NumPy),
+        ("LaTeX", lagrange_lab::dynamics::MatrixFormat::Latex),
+    ] {
+        h.get_by_label(label).click();
+        h.step();
+        let text = copied(&h).unwrap_or_else(|| panic!("{label} copied nothing"));
+        assert_eq!(text, model.matrices_text(inputs, format), "{label}");
+    }
+}
+
+#[test]
+fn the_analysis_panel_shows_the_pole_map_the_locus_the_ghost_and_the_step() {
+    let mut h = harness(SystemKind::Robot);
+    h.get_by_label("Analysis").click();
+    h.run_steps(2);
+    assert!(h.query_by_label("Pole map").is_some());
+    assert!(h.query_by_label("run the linear model beside it").is_some());
+    // Open loop: only the open-loop poles, and a word on where the rest comes from.
+    assert!(h.query_by_label_contains("come with LQR").is_some());
+    h.get_by_label("LQR").click();
+    h.run_steps(2);
+    let (open, closed) = h.state().lab.session().poles();
+    assert_eq!(open.len(), 4);
+    assert_eq!(closed, h.state().lab.session().lqr().unwrap().poles);
+    // The step of theta1 under LQR: from 0 to 0 is no step; the step control makes one.
+    assert!(h.query_by_label_contains("no step").is_some());
+    h.get_by_label("step").click();
+    h.run_steps(2);
+    let setpoint = h.state().lab.session().setup().control.setpoint[0];
+    assert_eq!(setpoint, 1.0, "stepped to the proposed target");
+    assert!(h.query_by_label_contains("theta1 from 0 to 1 rad").is_some());
+    // The root locus over four decades of Q theta2.
+    h.state_mut().lab.apply(Action::SetLocus(Some(lagrange_lab::dynamics::design::Weight::Q(1)))).unwrap();
+    h.run_steps(2);
+    assert_eq!(h.state().lab.session().locus().len(), lagrange_lab::lab::LOCUS_POINTS);
+    assert!(h.query_by_label_contains("the circles").is_some());
+    // The ghost: on, it runs beside the model and the difference is shown per state.
+    h.get_by_label("run the linear model beside it").click();
+    h.run_steps(2);
+    assert!(h.state().lab.session().ghost().is_some());
+    h.state_mut().lab.apply(Action::TogglePlay).unwrap();
+    for _ in 0..20 {
+        h.state_mut().lab.tick(0.05);
+    }
+    h.run_steps(2);
+    assert!(h.query_by_label("largest difference so far").is_some());
+    let ghost = h.state().lab.session().ghost().unwrap();
+    assert!((ghost.sim().t() - h.state().lab.session().sim().t()).abs() < 1e-12, "in step");
+    let watch = h.state().lab.session().step_watch().unwrap();
+    assert!(watch.linear.is_some(), "the ghost's step is measured too");
+    assert!(h.query_by_label("rise time (10–90 %)").is_some());
+    // A refused target says why and changes nothing.
+    let before = h.state().lab.session().setup().control.clone();
+    let target = h.get_by_role_and_label(egui::accesskit::Role::TextInput, "step theta1 to");
+    target.focus();
+    target.type_text("2 rad");
+    h.run_steps(1);
+    h.key_press(egui::Key::Enter);
+    h.run_steps(2);
+    assert!(h.query_by_label_contains("Not applied: ").is_some(), "the junk is refused inline");
+    assert_eq!(h.state().lab.session().setup().control, before);
+    h.state_mut().lab.apply(Action::SetGhost(false)).unwrap();
+    h.run_steps(1);
+    assert!(h.state().lab.session().ghost().is_none());
+    assert_eq!(h.state().lab.session().setup().control, before);
+}

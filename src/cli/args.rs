@@ -232,6 +232,15 @@ pub struct ImageArgs {
     /// Include the egui panels as the page shows them.
     #[arg(long)]
     pub ui: bool,
+    /// Draw the linear ghost: the linearization run beside the model from the same start.
+    #[arg(long)]
+    pub ghost: bool,
+    /// With --ui: open the analysis panel (pole map, ghost, step metrics).
+    #[arg(long)]
+    pub analysis: bool,
+    /// With --analysis: the LQR weight whose root locus the pole map draws (q1..qn, r1..rm).
+    #[arg(long, value_name = "WEIGHT", allow_hyphen_values = true)]
+    pub locus: Option<String>,
 }
 
 #[derive(Args, Debug, Clone)]

@@ -4,6 +4,7 @@ use std::path::{Path, PathBuf};
 
 use super::args::{ImageArgs, RecordArgs, RunArgs, SnapshotArgs, parse_opt};
 use super::failure::Failure;
+use crate::dynamics::design::Weight;
 use crate::dynamics::format::fmt_num;
 use crate::lab::{Lab, Session};
 use crate::offscreen::{Frame, Gpu, Offscreen};
@@ -30,13 +31,31 @@ fn size(image: &ImageArgs, default: (u32, u32)) -> Result<(u32, u32), Failure> {
     Ok((read("--width", &image.width, default.0)?, read("--height", &image.height, default.1)?))
 }
 
-/// The session to render: setup from the flags and scenario, camera from the scenario.
-fn session(run: &RunArgs) -> Result<(Session, Option<Scenario>), Failure> {
+/// The session to render: setup from the flags and scenario, camera from the scenario, the
+/// ghost and the locus as asked.
+fn session(run: &RunArgs, image: &ImageArgs) -> Result<(Session, Option<Scenario>), Failure> {
     let (setup, scenario) = run.setup()?;
     setup.check_step()?;
+    if image.analysis && !image.ui {
+        return Err(bad("--analysis shows a panel of the app: it needs --ui"));
+    }
+    if image.locus.is_some() && !image.analysis {
+        return Err(bad("--locus draws on the analysis panel's pole map: it needs --ui --analysis"));
+    }
+    let locus = image.locus.as_deref().map(|w| Weight::parse(setup.spec(), w)).transpose()?;
+    if locus.is_some() && setup.control.mode != crate::dynamics::ControlMode::Lqr {
+        return Err(bad("--locus sweeps an LQR weight: it needs --control lqr"));
+    }
     let camera = scenario.as_ref().and_then(|s| s.camera);
-    let session =
+    let mut session =
         Session::from_scenario(&Scenario { setup, camera, time: Default::default() }).map_err(bad)?;
+    if image.ghost {
+        session.set_ghost(true);
+        if let Some(e) = session.error() {
+            return Err(bad(e.to_string()));
+        }
+    }
+    session.set_locus(locus);
     Ok((session, scenario))
 }
 
@@ -59,18 +78,24 @@ impl AppPicture {
         ctx.set_theme(egui::Theme::Light);
         Self { ctx, app: App::new(Lab::showing(session.clone()), UiState::new(backend, true)) }
     }
+
+    fn with_analysis(mut self, analysis: bool) -> Self {
+        self.app.ui.set_analysis(analysis);
+        self
+    }
 }
 
 /// Renders the session's current state, with or without the app's panels.
 fn render(
     off: &mut Offscreen,
     session: &Session,
-    ui: bool,
+    image: &ImageArgs,
     picture: &mut Option<AppPicture>,
 ) -> Result<Frame, Failure> {
-    if ui {
+    if image.ui {
         let backend = off.gpu.backend();
-        let AppPicture { ctx, app } = picture.get_or_insert_with(|| AppPicture::new(backend, session));
+        let AppPicture { ctx, app } =
+            picture.get_or_insert_with(|| AppPicture::new(backend, session).with_analysis(image.analysis));
         app.lab = Lab::showing(session.clone());
         return off.render_ui(ctx, |ui| app.show(ui)).map_err(Failure::Runtime);
     }
@@ -93,7 +118,7 @@ pub fn snapshot(args: &SnapshotArgs) -> Result<(), Failure> {
     if !has_extension(&args.out, &["png"]) {
         return Err(bad(format!("--out must name a .png file, got '{}'", args.out.display())));
     }
-    let (mut session, scenario) = session(&args.run)?;
+    let (mut session, scenario) = session(&args.run, &args.image)?;
     let t = parse_opt("--t", &args.t)?
         .or(scenario.as_ref().and_then(|s| s.time.t))
         .ok_or_else(|| bad("--t SECONDS is required (the simulated time of the frame)"))?;
@@ -104,7 +129,7 @@ pub fn snapshot(args: &SnapshotArgs) -> Result<(), Failure> {
     session.run_to(t, VISUAL_FPS);
     check_halted(&session)?;
     let mut off = offscreen(w, h)?;
-    let frame = render(&mut off, &session, args.image.ui, &mut None)?;
+    let frame = render(&mut off, &session, &args.image, &mut None)?;
     write_png(&args.out, &frame)?;
     eprintln!("wrote {} ({w} x {h}, t = {} s, {})", args.out.display(), fmt_num(t), off.gpu.describe());
     Ok(())
@@ -153,7 +178,7 @@ fn sink(out: &Path) -> Result<Sink, Failure> {
 
 pub fn record(args: &RecordArgs) -> Result<(), Failure> {
     let out = sink(&args.out)?;
-    let (mut session, scenario) = session(&args.run)?;
+    let (mut session, scenario) = session(&args.run, &args.image)?;
     let duration = parse_opt("--duration", &args.duration)?
         .or(scenario.as_ref().and_then(|s| s.time.duration))
         .ok_or_else(|| bad("--duration S is required"))?;
@@ -197,7 +222,7 @@ pub fn record(args: &RecordArgs) -> Result<(), Failure> {
     for i in 0..frames {
         session.run_to(i as f64 / fps, VISUAL_FPS.max(fps));
         check_halted(&session)?;
-        let frame = render(&mut off, &session, args.image.ui, &mut picture)?;
+        let frame = render(&mut off, &session, &args.image, &mut picture)?;
         match &out {
             Sink::Sequence(path) => write_png(&path(i), &frame)?,
             _ => rendered.push(frame),

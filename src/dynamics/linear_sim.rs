@@ -191,12 +191,20 @@ pub struct LinearSim<S: Model<N, M>, const N: usize, const M: usize> {
 }
 
 impl<S: Model<N, M>, const N: usize, const M: usize> LinearSim<S, N, M> {
-    /// Starts at public state `x` (validated by the caller) with the controller `control`
-    /// designs for the nominal model.
-    pub fn new(nominal: S, x: &[f64], control: &ControlConfig, integrator: Integrator) -> Result<Self> {
+    /// Starts at public state `x` (validated by the caller) at time `t0` [s] with the
+    /// controller `control` designs for the nominal model.
+    pub fn new(
+        nominal: S,
+        x: &[f64],
+        t0: f64,
+        control: &ControlConfig,
+        integrator: Integrator,
+    ) -> Result<Self> {
         let controller: Controller<N, M> = build_controller(&nominal, control)?;
         let linear = Linear::new(nominal, &control.setpoint)?;
-        Ok(Self { sim: Sim::new(linear, x, controller, integrator) })
+        let mut sim = Sim::new(linear, x, controller, integrator);
+        sim.start_at(t0);
+        Ok(Self { sim })
     }
 }
 

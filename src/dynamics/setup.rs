@@ -152,15 +152,20 @@ impl Setup {
     /// with the same controller and integrator (the app's linear ghost; `simulate --model
     /// linear`).
     pub fn build_linear(&self) -> Result<Box<dyn Simulation>> {
+        self.build_linear_from(0.0, &self.initial_state())
+    }
+
+    /// The linear model started at public state `x` at time `t0` [s] (the ghost switched on
+    /// while a run goes).
+    pub fn build_linear_from(&self, t0: f64, x: &[f64]) -> Result<Box<dyn Simulation>> {
         check_values(self.spec(), QuantityKind::Parameter, &self.params)?;
-        let x = self.initial_state();
-        check_values(self.spec(), QuantityKind::State, &x)?;
+        check_values(self.spec(), QuantityKind::State, x)?;
         with_model!(self.system, |S, N, M| {
             let model = S::from_params(&self.params);
             model
-                .check_state(&x)
+                .check_state(x)
                 .map_err(|reason| Error::ImpossibleState { system: self.spec().name, reason })?;
-            let sim = LinearSim::<S, N, M>::new(model, &x, &self.control, self.integrator)?;
+            let sim = LinearSim::<S, N, M>::new(model, x, t0, &self.control, self.integrator)?;
             Ok(Box::new(sim) as Box<dyn Simulation>)
         })
     }

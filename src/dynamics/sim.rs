@@ -185,6 +185,12 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
         self.mode = self.model.settle(Some(self.mode), &mut self.y, &u);
     }
 
+    /// Moves the start to time `t` [s] (a run begun where another one is).
+    pub fn start_at(&mut self, t: f64) {
+        self.t = t;
+        self.chatter_since = t;
+    }
+
     pub fn model(&self) -> &S {
         &self.model
     }

@@ -2,6 +2,7 @@
 //! these (egui's demo app calls them commands), and [`crate::lab::Lab::apply`] carries them out:
 //! nothing else changes the lab's state.
 
+use crate::dynamics::design::Weight;
 use crate::dynamics::{ControlConfig, Integrator, SystemKind};
 use crate::scenario::Scenario;
 
@@ -33,6 +34,10 @@ pub enum Action {
     Orbit { yaw: f32, pitch: f32 },
     /// Zoom by a factor (below 1 moves closer).
     Zoom(f32),
+    /// Run the linear model beside the nonlinear one (from where the run is) or stop it.
+    SetGhost(bool),
+    /// Which LQR weight the pole map's root locus sweeps (`None`: no locus).
+    SetLocus(Option<Weight>),
     /// Load a scenario into its system's session and switch to it.
     LoadScenario(Box<Scenario>),
 }

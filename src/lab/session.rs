@@ -4,9 +4,10 @@
 
 use std::collections::VecDeque;
 
+use crate::dynamics::design::{LocusPoint, Weight, log_space, lqr_locus};
 use crate::dynamics::format::fmt_short;
 use crate::dynamics::{
-    ControlConfig, ControlMode, EventKind, Integrator, Setup, Simulation, Stability, SystemKind,
+    ControlConfig, ControlMode, EventKind, Integrator, Setup, Simulation, Stability, StepTracker, SystemKind,
 };
 use crate::render::{OrbitCamera, Scene};
 use crate::scenario::Scenario;
@@ -36,6 +37,8 @@ pub struct Sample {
     pub momentum_drift: Option<f64>,
     /// Which stretch of the history: a new one begins at each edit that changes the energy.
     pub segment: u32,
+    /// The linear ghost's state and inputs at the same time, while it runs.
+    pub ghost: Option<(Vec<f64>, Vec<f64>)>,
 }
 
 /// A moment worth a mark in the energy plot: an edit that began a new segment, or an impact.
@@ -51,6 +54,35 @@ pub struct LqrSummary {
     pub k: Vec<Vec<f64>>,
     pub poles: Vec<(f64, f64)>,
     pub open_loop: Vec<(f64, f64)>,
+}
+
+/// The linear model run beside the nonlinear one from the same start ("the ghost"): the
+/// linearization about the setpoint's equilibrium with the same controller, saturation
+/// included.
+#[derive(Clone, Debug)]
+pub struct Ghost {
+    sim: Box<dyn Simulation>,
+    /// Why it stopped (it grew out of every range: a linear model has no floor).
+    pub halted: Option<String>,
+    /// The largest `|x - x_ghost|` of each state since the start, and when it was reached [s].
+    pub gap: Vec<(f64, f64)>,
+}
+
+impl Ghost {
+    /// The ghost's simulation.
+    pub fn sim(&self) -> &dyn Simulation {
+        self.sim.as_ref()
+    }
+}
+
+/// Step metrics of the setpoint's state since the last step (a reset or a setpoint change,
+/// under LQR), for the nonlinear run and the ghost.
+#[derive(Clone, Debug)]
+pub struct StepWatch {
+    /// The state measured (public order).
+    pub output: usize,
+    pub nonlinear: StepTracker,
+    pub linear: Option<StepTracker>,
 }
 
 #[derive(Clone)]
@@ -90,7 +122,24 @@ pub struct Session {
     /// Counts the resets: a new history each time (the plots start afresh with it).
     generation: u32,
     log: Vec<String>,
+    /// Whether the linear ghost runs, and the ghost itself.
+    ghost_on: bool,
+    ghost: Option<Ghost>,
+    /// The step being measured (`None` in open loop, without a setpoint, or for a zero step).
+    step: Option<StepWatch>,
+    /// The weight the root locus sweeps, and the locus about the current design.
+    locus_weight: Option<Weight>,
+    locus: Vec<LocusPoint>,
 }
+
+/// The pole map's points `(re, im)`: open loop, closed loop.
+pub type PoleMap = (Vec<(f64, f64)>, Vec<(f64, f64)>);
+
+/// The linear ghost in the 3D view: translucent pale blue (linear RGBA).
+const GHOST_COLOR: crate::render::Color = [0.15, 0.4, 1.0, 0.45];
+
+/// How many points the root locus has over its four decades.
+pub const LOCUS_POINTS: usize = 81;
 
 impl Session {
     pub fn new(setup: Setup) -> Result<Self, String> {
@@ -117,8 +166,15 @@ impl Session {
             events_seen: 0,
             generation: 0,
             log: Vec::new(),
+            ghost_on: false,
+            ghost: None,
+            step: None,
+            locus_weight: None,
+            locus: Vec::new(),
         };
-        session.after_change(true);
+        session.after_change();
+        session.restart_step();
+        session.record(true);
         Ok(session)
     }
 
@@ -227,6 +283,137 @@ impl Session {
         &self.log
     }
 
+    /// The pole map's points: the open-loop poles (eigenvalues of `A` at the setpoint's
+    /// equilibrium) and, under LQR, the closed-loop ones (of `A - B K`), as `(re, im)`.
+    pub fn poles(&self) -> PoleMap {
+        let open = self
+            .linear
+            .as_ref()
+            .map(|m| m.analysis.eigenvalues.iter().map(|l| (l.re, l.im)).collect())
+            .unwrap_or_default();
+        let closed = self.lqr.as_ref().map(|l| l.poles.clone()).unwrap_or_default();
+        (open, closed)
+    }
+
+    /// Whether the linear ghost is switched on.
+    pub fn ghost_on(&self) -> bool {
+        self.ghost_on
+    }
+
+    /// The linear ghost, while it is on (and could be built).
+    pub fn ghost(&self) -> Option<&Ghost> {
+        self.ghost.as_ref()
+    }
+
+    /// The step being measured.
+    pub fn step_watch(&self) -> Option<&StepWatch> {
+        self.step.as_ref()
+    }
+
+    /// The weight the root locus sweeps.
+    pub fn locus_weight(&self) -> Option<Weight> {
+        self.locus_weight
+    }
+
+    /// The root locus: the closed-loop poles as the weight takes values over four decades
+    /// around its current one (empty without a weight or outside LQR).
+    pub fn locus(&self) -> &[LocusPoint] {
+        &self.locus
+    }
+
+    /// Switches the linear ghost on (from the current state, at the current time) or off.
+    pub fn set_ghost(&mut self, on: bool) {
+        self.ghost_on = on;
+        self.ghost = None;
+        if on {
+            self.start_ghost();
+            self.restart_step();
+        }
+    }
+
+    /// Starts the ghost from the nonlinear run's state now.
+    fn start_ghost(&mut self) {
+        // Where the run is, time included, so that the two stay in step.
+        let t = self.sim.t();
+        self.ghost = match self.setup.build_linear_from(t, &self.sim.state()) {
+            Ok(sim) => {
+                let n = self.setup.spec().states.len();
+                Some(Ghost { sim, halted: None, gap: vec![(0.0, t); n] })
+            }
+            Err(e) => {
+                self.error = Some(format!("no linear ghost: {e}"));
+                None
+            }
+        };
+    }
+
+    /// Chooses the weight the root locus sweeps.
+    pub fn set_locus(&mut self, weight: Option<Weight>) {
+        self.locus_weight = weight;
+        self.update_locus();
+    }
+
+    fn update_locus(&mut self) {
+        self.locus.clear();
+        let Some(weight) = self.locus_weight else { return };
+        if self.setup.control.mode != ControlMode::Lqr {
+            return;
+        }
+        let (Some(value), Ok(lin)) = (weight.get(&self.setup.control), self.setup.linearize()) else {
+            return;
+        };
+        let values = log_space(value / 100.0, value * 100.0, LOCUS_POINTS);
+        self.locus = lqr_locus(&lin, &self.setup.control, weight, &values);
+    }
+
+    /// Begins measuring a step of the setpoint's state from where it is now (under LQR).
+    fn restart_step(&mut self) {
+        self.step = None;
+        if self.setup.control.mode != ControlMode::Lqr {
+            return;
+        }
+        let (Some(output), Some(model)) = (self.setup.setpoint_output(), self.linear.as_ref()) else {
+            return;
+        };
+        let target = model.linearization.x_eq[output];
+        let t = self.sim.t();
+        let Some(nonlinear) = StepTracker::new(t, self.sim.state()[output], target) else { return };
+        let linear = self.ghost.as_ref().and_then(|g| StepTracker::new(t, g.sim.state()[output], target));
+        self.step = Some(StepWatch { output, nonlinear, linear });
+        self.push_step();
+    }
+
+    /// Feeds the step metrics the current moment.
+    fn push_step(&mut self) {
+        let Some(watch) = self.step.as_mut() else { return };
+        let (t, x, u) = (self.sim.t(), self.sim.state(), self.sim.input());
+        watch.nonlinear.push(t, x[watch.output], &u);
+        if let (Some(tracker), Some(ghost)) = (watch.linear.as_mut(), self.ghost.as_ref())
+            && ghost.halted.is_none()
+        {
+            tracker.push(ghost.sim.t(), ghost.sim.state()[watch.output], &ghost.sim.input());
+        }
+    }
+
+    /// Brings the ghost to the run's time and measures how far apart they are.
+    fn advance_ghost(&mut self) {
+        let Some(ghost) = self.ghost.as_mut() else { return };
+        if ghost.halted.is_some() {
+            return;
+        }
+        let t = self.sim.t();
+        if let Err(e) = ghost.sim.advance_to(t) {
+            ghost.halted = Some(e.to_string());
+            return;
+        }
+        for ((gap, a), b) in ghost.gap.iter_mut().zip(self.sim.state()).zip(ghost.sim.state()) {
+            let d = (a - b).abs();
+            if d > gap.0 {
+                *gap = (d, t);
+            }
+        }
+    }
+
     /// The 3D scene of this moment, seen from the session's camera.
     pub fn scene(&self) -> Scene {
         let x = self.sim.state();
@@ -244,7 +431,29 @@ impl Session {
             trail: &trail,
             propeller_angle: self.visuals.propeller_angle,
         };
-        crate::scene::build(&view, self.camera)
+        let mut scene = crate::scene::build(&view, self.camera);
+        if let Some(ghost) = self.ghost.as_ref().filter(|g| g.halted.is_none()) {
+            let (gx, gu) = (ghost.sim.state(), ghost.sim.input());
+            let view = View { state: &gx, input: &gu, trail: &[], ..view };
+            let ghost_scene = crate::scene::build(&view, self.camera);
+            // Only what moved: the fixed parts would be drawn twice in the same place.
+            let moved: Vec<_> = ghost_scene
+                .instances
+                .into_iter()
+                .filter(|g| {
+                    !scene
+                        .instances
+                        .iter()
+                        .any(|i| i.shape == g.shape && i.world_from_local == g.world_from_local)
+                })
+                .map(|mut g| {
+                    g.color = GHOST_COLOR;
+                    g
+                })
+                .collect();
+            scene.instances.extend(moved);
+        }
+        scene
     }
 
     /// What the run shows now that its model does not describe, in a sentence each (a rope that
@@ -306,7 +515,12 @@ impl Session {
                 self.history.clear();
                 self.marks.clear();
                 self.visuals.clear();
-                self.after_change(true);
+                self.after_change();
+                if self.ghost_on {
+                    self.start_ghost();
+                }
+                self.restart_step();
+                self.record(true);
             }
             Err(e) => self.error = Some(e.to_string()),
         }
@@ -314,7 +528,7 @@ impl Session {
 
     /// After a reset or an edit: a new segment of the drift plot, the LQR summary, the step
     /// check.
-    fn after_change(&mut self, record: bool) {
+    fn after_change(&mut self) {
         self.energy_reference = self.sim.energy();
         self.momentum_reference = self.sim.momentum().map(|(_, _, v)| v);
         self.segment += 1;
@@ -330,9 +544,7 @@ impl Session {
             }),
             ControlMode::OpenLoop => None,
         };
-        if record {
-            self.record(true);
-        }
+        self.update_locus();
     }
 
     /// Applies new parameter values; on error keeps the old ones and says why.
@@ -341,7 +553,14 @@ impl Session {
             Ok(()) => {
                 self.setup.params = params;
                 self.error = None;
-                self.after_change(false);
+                if let Some(ghost) = self.ghost.as_mut()
+                    && let Err(e) = ghost.sim.set_params(&self.setup.params, &self.setup.control)
+                {
+                    ghost.halted = Some(e.to_string());
+                }
+                self.after_change();
+                // The equilibrium may have moved: a new step from here.
+                self.restart_step();
                 self.mark("edit".into());
             }
             Err(e) => self.error = Some(e.to_string()),
@@ -356,9 +575,19 @@ impl Session {
     pub fn set_control(&mut self, control: ControlConfig) {
         match self.sim.set_control(&control) {
             Ok(()) => {
+                let restep = control.setpoint != self.setup.control.setpoint
+                    || control.mode != self.setup.control.mode;
                 self.setup.control = control;
                 self.error = None;
-                self.after_change(false);
+                if let Some(ghost) = self.ghost.as_mut()
+                    && let Err(e) = ghost.sim.set_control(&self.setup.control)
+                {
+                    ghost.halted = Some(e.to_string());
+                }
+                self.after_change();
+                if restep {
+                    self.restart_step();
+                }
             }
             Err(e) => self.error = Some(e.to_string()),
         }
@@ -382,6 +611,9 @@ impl Session {
         match self.setup.set_integrator(integrator) {
             Ok(()) => {
                 self.sim.set_integrator(integrator);
+                if let Some(ghost) = self.ghost.as_mut() {
+                    ghost.sim.set_integrator(integrator);
+                }
                 self.error = None;
                 self.check_step();
             }
@@ -430,6 +662,10 @@ impl Session {
                 self.halted = Some(e.to_string());
                 break;
             }
+            // The ghost and the step metrics follow every piece (a few ms of simulated
+            // time), so the metrics do not depend on the frame rate.
+            self.advance_ghost();
+            self.push_step();
             if deadline.is_some_and(|d| web_time::Instant::now() >= d) {
                 break;
             }
@@ -444,6 +680,8 @@ impl Session {
             if let Err(e) = self.sim.step() {
                 self.halted = Some(e.to_string());
             }
+            self.advance_ghost();
+            self.push_step();
             self.record(true);
         }
     }
@@ -492,6 +730,11 @@ impl Session {
                 drift: conserved.then(|| self.sim.energy() - self.energy_reference),
                 momentum_drift,
                 segment: self.segment,
+                ghost: self
+                    .ghost
+                    .as_ref()
+                    .filter(|g| g.halted.is_none())
+                    .map(|g| (g.sim.state(), g.sim.input())),
             });
         }
         while self.history.front().is_some_and(|s| t - s.t > HISTORY_SECONDS) {

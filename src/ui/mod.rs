@@ -4,6 +4,7 @@
 //! them. What only the UI needs (the view's rect, a pending screenshot, the scenario editor,
 //! notices) lives in [`UiState`].
 
+mod analysis;
 mod app;
 mod controls;
 mod plots;

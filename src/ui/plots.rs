@@ -6,7 +6,7 @@
 //! rounding noise (each plot spans at least a thousandth of its values' size).
 
 use egui::{Color32, Id, Ui};
-use egui_plot::{Corner, GridInput, Legend, Line, Plot, PlotPoints, PlotUi, VLine};
+use egui_plot::{Corner, GridInput, Legend, Line, LineStyle, Plot, PlotPoints, PlotUi, VLine};
 
 use crate::dynamics::format::fmt_short;
 use crate::lab::{Sample, Session};
@@ -109,6 +109,7 @@ pub fn plots_ui(session: &Session, ui: &mut Ui) {
                     for points in pieces(session.history(), |s| s.x[i], jump) {
                         plot.line(Line::new(super::widgets::label(q), points).color(color(i)));
                     }
+                    ghost_lines(plot, session, |g| g.0[i], jump, color(i));
                 }
             });
         }
@@ -123,6 +124,7 @@ pub fn plots_ui(session: &Session, ui: &mut Ui) {
                     for points in pieces(session.history(), |s| s.u[i], f64::INFINITY) {
                         plot.line(Line::new(super::widgets::label(q), points).color(color(i)));
                     }
+                    ghost_lines(plot, session, |g| g.1[i], f64::INFINITY, color(i));
                 }
             });
         }
@@ -156,6 +158,24 @@ pub fn plots_ui(session: &Session, ui: &mut Ui) {
                 });
         });
     });
+}
+
+/// The linear ghost's series, dashed in the colour of the state it shadows (one legend entry
+/// for all of them).
+fn ghost_lines(
+    plot: &mut PlotUi<'_>,
+    session: &Session,
+    value: impl Fn(&(Vec<f64>, Vec<f64>)) -> f64,
+    jump: f64,
+    color: Color32,
+) {
+    if session.ghost().is_none() {
+        return;
+    }
+    let series = |s: &Sample| s.ghost.as_ref().map_or(f64::NAN, &value);
+    for points in pieces(session.history(), series, jump) {
+        plot.line(Line::new("linear model (dashed)", points).color(color).style(LineStyle::dashed_dense()));
+    }
 }
 
 /// A line's colour by its place in its plot (egui_plot's own choice would change with the

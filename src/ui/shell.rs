@@ -5,7 +5,7 @@ use egui::Ui;
 
 use super::style::ERROR_COLOR;
 use super::view::ViewState;
-use super::{controls, plots, widgets};
+use super::{analysis, controls, plots, widgets};
 use crate::dynamics::SystemKind;
 use crate::lab::{Action, Lab, SPEED_RANGE};
 use crate::render::Backend;
@@ -35,6 +35,7 @@ const COMPACT_SHEET: f32 = 0.3;
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Sheet {
     Controls,
+    Analysis,
     Plots,
     Run,
 }
@@ -63,7 +64,12 @@ pub struct UiState {
     link_base: String,
     /// The narrow layout's tab.
     sheet: Sheet,
+    /// Whether the wide layout shows the analysis panel (pole map, ghost, step metrics).
+    analysis: bool,
 }
+
+/// Width of the analysis panel in the wide layout [points].
+const ANALYSIS_WIDTH: f32 = 330.0;
 
 /// Registers the 3D renderer with egui-wgpu (when there is a GPU) and says which backend draws.
 pub fn register_renderer(render_state: Option<&egui_wgpu::RenderState>) -> Backend {
@@ -93,6 +99,7 @@ impl UiState {
             notice: None,
             notice_since: None,
             sheet: Sheet::Controls,
+            analysis: false,
             link_base: std::env::var("LAGRANGE_LAB_URL")
                 .unwrap_or_else(|_| crate::platform::DEFAULT_LINK_BASE.to_string()),
         }
@@ -117,6 +124,11 @@ impl UiState {
     /// Why the scenario window's last load failed.
     pub fn scenario_error(&self) -> Option<&str> {
         self.editor.as_ref().and_then(|e| e.error.as_deref())
+    }
+
+    /// Opens or closes the analysis panel of the wide layout.
+    pub fn set_analysis(&mut self, open: bool) {
+        self.analysis = open;
     }
 
     /// Where the 3D view was last drawn [points].
@@ -149,6 +161,13 @@ impl UiState {
                 .resizable(true)
                 .default_size(230.0)
                 .show(ui, |ui| plots::plots_ui(lab.session(), ui));
+            if self.analysis {
+                egui::Panel::right("analysis").resizable(false).exact_size(ANALYSIS_WIDTH).show(ui, |ui| {
+                    egui::ScrollArea::vertical()
+                        .id_salt("analysis scroll")
+                        .show(ui, |ui| analysis::analysis_ui(lab.session(), ui, &mut actions));
+                });
+            }
         }
         // On a phone the view goes edge to edge: every point of width counts.
         let mut frame = egui::Frame::central_panel(ui.style());
@@ -229,6 +248,13 @@ impl UiState {
             system_tabs(lab, ui, actions);
             ui.separator();
             run_buttons(lab, ui, actions);
+            let toggle = ui
+                .selectable_label(self.analysis, "Analysis")
+                .on_hover_text("the pole map with the LQR root locus, the linear ghost, step metrics");
+            widgets::track(ui, "Analysis", &toggle);
+            if toggle.clicked() {
+                self.analysis = !self.analysis;
+            }
             self.run_settings(lab, ui, actions);
         });
     }
@@ -297,9 +323,14 @@ impl UiState {
         }
         ui.separator();
         ui.label(format!("t = {:.2} s", lab.session().sim().t()));
-        ui.weak("keys")
-            .on_hover_text("Space plays and pauses · . takes one step · R resets · 1–4 pick the system");
-        ui.checkbox(&mut self.show_frame_time, "frame time");
+        // Short: the top bar holds one row at 1280 points (the keys are listed under View).
+        if ui
+            .selectable_label(self.show_frame_time, "fps")
+            .on_hover_text("show the frame time, the CPU time and the renderer")
+            .clicked()
+        {
+            self.show_frame_time = !self.show_frame_time;
+        }
         if self.show_frame_time {
             let interval = self.frame_interval * 1e3;
             let fps = if interval > 0.0 { 1e3 / interval } else { 0.0 };
@@ -339,9 +370,12 @@ impl UiState {
         let height = ui.max_rect().height() * COMPACT_SHEET;
         egui::Panel::bottom("sheet").resizable(false).exact_size(height).show(ui, |ui| {
             ui.horizontal(|ui| {
-                for (sheet, label) in
-                    [(Sheet::Controls, "Controls"), (Sheet::Plots, "Plots"), (Sheet::Run, "Run")]
-                {
+                for (sheet, label) in [
+                    (Sheet::Controls, "Controls"),
+                    (Sheet::Analysis, "Analysis"),
+                    (Sheet::Plots, "Plots"),
+                    (Sheet::Run, "Run"),
+                ] {
                     let response = ui.selectable_label(self.sheet == sheet, label);
                     widgets::track(ui, &format!("tab {label}"), &response);
                     if response.clicked() {
@@ -354,6 +388,11 @@ impl UiState {
                 Sheet::Controls => {
                     egui::ScrollArea::vertical()
                         .show(ui, |ui| controls::controls_ui(lab.session(), ui, actions));
+                }
+                Sheet::Analysis => {
+                    egui::ScrollArea::vertical()
+                        .id_salt("analysis scroll")
+                        .show(ui, |ui| analysis::analysis_ui(lab.session(), ui, actions));
                 }
                 Sheet::Plots => plots::plots_ui(lab.session(), ui),
                 Sheet::Run => {

@@ -175,6 +175,55 @@ for (const [path, args] of Object.entries(PATHS)) {
       await page.close();
     });
 
+    test('the pole map shows the core\'s poles, a Q slider moves them, the ghost runs beside', async () => {
+      const { page, errors } = await open(browser, '?system=robot&control=lqr');
+      const click = async (label) => {
+        const r = (await state(page)).widgets[label];
+        assert.ok(r, `no '${label}' among ${Object.keys((await state(page)).widgets)}`);
+        await page.mouse.click(r[0] + r[2] / 2, r[1] + r[3] / 2);
+      };
+      await click('Analysis');
+      await page.waitForFunction(() => window.lagrangeLab.state().widgets['pole map'], null, { timeout: 20_000 });
+      const before = await state(page);
+      const a = before.analysis;
+      assert.equal(a.open_loop_poles.length, 4);
+      assert.equal(a.closed_loop_poles.length, 4);
+      assert.equal(a.stability, 'unstable');
+      assert.ok(a.closed_loop_poles.every((p) => p.re < 0), JSON.stringify(a.closed_loop_poles));
+      const bin = process.env.LAGRANGE_BIN;
+      if (bin) {
+        // The same core in the CLI: the same poles.
+        const native = JSON.parse(execFileSync(bin, ['lqr', 'robot']));
+        const sorted = (v) => v.map((p) => [p.re, p.im]).sort((p, q) => p[0] - q[0] || p[1] - q[1]);
+        const [got, want] = [sorted(a.closed_loop_poles), sorted(native.closed_loop_eigenvalues)];
+        got.forEach((p, i) => {
+          assert.ok(Math.hypot(p[0] - want[i][0], p[1] - want[i][1]) < 1e-9, `${p} against ${want[i]}`);
+        });
+      }
+      // Drag Q theta2 to the right: the closed-loop poles move.
+      const [x, y, w, h] = before.widgets['Q theta2'];
+      const track = Math.min(w, 140);
+      await page.mouse.move(x + track * 0.5, y + h / 2);
+      await page.mouse.down();
+      await page.mouse.move(x + track * 0.9, y + h / 2, { steps: 6 });
+      await page.mouse.up();
+      await page.waitForFunction((p0) => JSON.stringify(window.lagrangeLab.state().analysis.closed_loop_poles) !== p0,
+        JSON.stringify(a.closed_loop_poles), { timeout: 20_000 });
+      const after = (await state(page)).analysis;
+      assert.deepEqual(after.open_loop_poles, a.open_loop_poles, 'Q does not move the open-loop poles');
+      assert.ok(after.closed_loop_poles.every((p) => p.re < 0));
+      // The linear ghost runs in step with the model.
+      await click('linear ghost');
+      await page.waitForFunction(() => window.lagrangeLab.state().analysis.ghost != null, null, { timeout: 20_000 });
+      await waitForSimTime(page, (await state(page)).t + 0.3);
+      const s = await state(page);
+      assert.ok(Math.abs(s.analysis.ghost.t - s.t) < 1e-9, `ghost at ${s.analysis.ghost.t}, run at ${s.t}`);
+      assert.equal(s.analysis.ghost.halted, null);
+      assert.ok(Number.isFinite(s.analysis.ghost.gap.theta2));
+      assert.deepEqual(errors, []);
+      await page.close();
+    });
+
     test('dragging a parameter slider changes the simulation', async () => {
       const { page } = await open(browser, '?system=pendulum');
       const before = await state(page);
