@@ -396,3 +396,32 @@ fn the_analysis_panel_shows_the_pole_map_the_locus_the_ghost_and_the_step() {
     assert!(h.state().lab.session().ghost().is_none());
     assert_eq!(h.state().lab.session().setup().control, before);
 }
+
+#[test]
+fn the_equations_panel_writes_each_system_with_symbols_and_the_current_numbers() {
+    for system in SystemKind::ALL {
+        let mut h = harness(system);
+        h.get_by_label("Analysis").click();
+        h.run_steps(2);
+        h.get_by_label("Equations").click();
+        h.run_steps(2);
+        assert!(h.query_by_label("Equations of motion").is_some(), "{system:?}");
+        assert!(h.query_by_label_contains("Lagrangian").is_some(), "{system:?}");
+        assert!(h.query_by_label("What the model adds").is_some(), "{system:?}");
+    }
+    // The numbers follow the sliders: H1 = (m1 + m2) r² + I1.
+    let mut h = harness(SystemKind::Robot);
+    h.get_by_label("Analysis").click();
+    h.run_steps(2);
+    h.get_by_label("Equations").click();
+    h.run_steps(2);
+    assert!(h.query_by_label_contains("H1 = 0.3405 kg m²").is_some());
+    let mut params = h.state().lab.session().setup().params.clone();
+    params[0] = 4.0; // m1
+    h.state_mut().lab.apply(Action::SetParams(params)).unwrap();
+    h.run_steps(2);
+    let h1 = (4.0 + 3.5) * 0.061_f64.powi(2) + 0.32;
+    assert!(h.query_by_label_contains(&format!("H1 = {:.4} kg m²", h1)).is_some(), "H1 = {h1}");
+    // The linearization's rows, with the core's numbers.
+    assert!(h.query_by_label_contains("dδtheta2/dt = 1 δtheta2_dot").is_some());
+}

@@ -7,6 +7,7 @@
 mod analysis;
 mod app;
 mod controls;
+mod equations;
 mod plots;
 mod shell;
 mod style;
