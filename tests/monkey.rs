@@ -79,6 +79,13 @@ const CLICKS: &[&str] = &[
     "sine",
     "square",
     "Dismiss",
+    "Analysis",
+    "Pole map",
+    "Linear ghost",
+    "run the linear model beside it",
+    "Step response",
+    "Equations",
+    "Linear model",
 ];
 
 fn harness() -> Harness<'static, App> {
