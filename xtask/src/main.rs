@@ -305,6 +305,32 @@ fn docs() -> Result<(), String> {
             "--out",
         ])
         .arg(images.join("app.png")))?;
+    // The control lab: the saturated robot from 0.4 rad falls while its linear ghost swings
+    // through the floor; the pole map with the root locus of Q theta2.
+    run(Command::new(&bin)
+        .args([
+            "snapshot",
+            "robot",
+            "--control",
+            "lqr",
+            "--init",
+            "theta2=0.4",
+            "--u-max",
+            "5",
+            "--t",
+            "1.9",
+            "--ui",
+            "--ghost",
+            "--analysis",
+            "--locus",
+            "q2",
+            "--width",
+            "1280",
+            "--height",
+            "800",
+            "--out",
+        ])
+        .arg(images.join("analysis.png")))?;
     eprintln!("xtask: {} scenarios rendered into {}", scenarios.len(), images.display());
     Ok(())
 }
