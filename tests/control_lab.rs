@@ -8,10 +8,13 @@
 
 use std::process::Command;
 
+use common::expm;
 use lagrange_lab::dynamics::design::{Weight, log_space, lqr_locus};
 use lagrange_lab::dynamics::response::step_metrics;
 use lagrange_lab::dynamics::{ControlMode, Integrator, Setup, Simulation, SystemKind};
 use nalgebra::{Complex, DMatrix, DVector};
+
+mod common;
 use serde_json::Value;
 
 /// An LQR setup started at the equilibrium plus `offset` (public states).
@@ -21,24 +24,6 @@ fn lqr_setup(kind: SystemKind, offset: &[f64]) -> Setup {
     let x_eq = setup.linearize().unwrap().x_eq;
     setup.init = x_eq.iter().zip(offset).map(|(x, d)| Some(x + d)).collect();
     setup
-}
-
-/// `exp(M)` by scaling and squaring a Taylor series (written here, independent of the core).
-fn expm(m: &DMatrix<f64>) -> DMatrix<f64> {
-    let n = m.nrows();
-    let norm = m.iter().map(|v| v.abs()).sum::<f64>();
-    let squarings = if norm > 0.5 { (norm / 0.5).log2().ceil() as i32 } else { 0 };
-    let scaled = m / 2f64.powi(squarings);
-    let mut term = DMatrix::<f64>::identity(n, n);
-    let mut sum = term.clone();
-    for k in 1..30 {
-        term = &term * &scaled / k as f64;
-        sum += &term;
-    }
-    for _ in 0..squarings {
-        sum = &sum * &sum;
-    }
-    sum
 }
 
 /// `x_eq + expm((A - B K) t) (x0 - x_eq)`.

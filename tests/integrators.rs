@@ -4,28 +4,12 @@
 // Tests unwrap freely: a failure is the report.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+use common::expm;
 use lagrange_lab::dynamics::systems::{Pendulum, Pulleys};
 use lagrange_lab::dynamics::{Controller, Integrator, Model, Sim};
 use nalgebra::{DMatrix, DVector};
 
-/// exp(M) by scaling and squaring with a Taylor series (written out here, independent of the
-/// integrators under test).
-fn expm(m: &DMatrix<f64>) -> DMatrix<f64> {
-    let n = m.nrows();
-    let norm = m.iter().fold(0.0_f64, |a, v| a.max(v.abs())) * n as f64;
-    let squarings = (norm.max(1.0).log2().ceil() as i32 + 4).max(0);
-    let scaled = m / 2f64.powi(squarings);
-    let mut term = DMatrix::<f64>::identity(n, n);
-    let mut sum = term.clone();
-    for k in 1..30 {
-        term = &term * &scaled / k as f64;
-        sum += &term;
-    }
-    for _ in 0..squarings {
-        sum = &sum * &sum;
-    }
-    sum
-}
+mod common;
 
 /// The pulleys are linear: with the holding torque, x(t) = x_eq + exp(A t) (x0 - x_eq).
 fn pulleys_exact(model: &Pulleys, x0: &[f64], t: f64) -> Vec<f64> {

@@ -185,16 +185,24 @@ pub struct RunArgs {
     pub atol: Option<String>,
 }
 
+/// How long a run goes and how often it is sampled.
+#[derive(Args, Debug, Clone)]
+pub struct TimeArgs {
+    /// End time [s].
+    #[arg(long = "t-end", value_name = "S", allow_hyphen_values = true)]
+    pub t_end: Option<String>,
+    /// Sample interval [s] (simulate: default 0.01, or dt if larger; response: default the
+    /// RK4 step, or 1 ms).
+    #[arg(long, value_name = "S", allow_hyphen_values = true)]
+    pub every: Option<String>,
+}
+
 #[derive(Args, Debug, Clone)]
 pub struct SimulateArgs {
     #[command(flatten)]
     pub run: RunArgs,
-    /// End time [s].
-    #[arg(long = "t-end", value_name = "S", allow_hyphen_values = true)]
-    pub t_end: Option<String>,
-    /// Sample interval [s] (default 0.01, or dt if larger).
-    #[arg(long, value_name = "S", allow_hyphen_values = true)]
-    pub every: Option<String>,
+    #[command(flatten)]
+    pub time: TimeArgs,
     #[arg(long, value_enum, default_value_t = SimulateFormat::Json)]
     pub format: SimulateFormat,
     /// Add the mechanical energy `T+V` and the inputs' work `W_in` [J] to each sample.
@@ -210,12 +218,8 @@ pub struct SimulateArgs {
 pub struct ResponseArgs {
     #[command(flatten)]
     pub run: RunArgs,
-    /// End time [s].
-    #[arg(long = "t-end", value_name = "S", allow_hyphen_values = true)]
-    pub t_end: Option<String>,
-    /// Sample interval the metrics are read from [s] (default: the RK4 step, or 1 ms).
-    #[arg(long, value_name = "S", allow_hyphen_values = true)]
-    pub every: Option<String>,
+    #[command(flatten)]
+    pub time: TimeArgs,
     /// Output format (JSON is the one there is).
     #[arg(long, value_parser = ["json"], default_value = "json")]
     pub format: String,

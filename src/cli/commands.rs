@@ -326,7 +326,8 @@ pub fn time_args(
 fn simulate(args: &SimulateArgs, out: &mut impl Write) -> Result<(), Failure> {
     let (setup, scenario) = args.run.setup()?;
     setup.check_step()?;
-    let (t_end, every) = time_args(&args.t_end, &args.every, scenario.as_ref(), setup.integrator.dt)?;
+    let (t_end, every) =
+        time_args(&args.time.t_end, &args.time.every, scenario.as_ref(), setup.integrator.dt)?;
     let model = args.model.unwrap_or_default();
     let mut sim = setup.build_model(model)?;
     let spec = setup.spec();
@@ -415,8 +416,8 @@ fn response(args: &ResponseArgs, out: &mut impl Write) -> Result<(), Failure> {
         crate::dynamics::Method::Rk4 => setup.integrator.dt,
         crate::dynamics::Method::Dopri5 => 1e-3,
     };
-    let every = args.every.clone().or_else(|| Some(default_every.to_string()));
-    let (t_end, every) = time_args(&args.t_end, &every, scenario.as_ref(), setup.integrator.dt)?;
+    let every = args.time.every.clone().or_else(|| Some(default_every.to_string()));
+    let (t_end, every) = time_args(&args.time.t_end, &every, scenario.as_ref(), setup.integrator.dt)?;
     let response = setup.step_response(t_end, every)?;
     let spec = setup.spec();
     let part = |run: &crate::dynamics::RunResponse| {

@@ -289,48 +289,23 @@ fn docs() -> Result<(), String> {
                 .arg(images.join(format!("{name}.{ext}"))))?;
         }
     }
-    run(Command::new(&bin)
-        .args([
-            "snapshot",
-            "robot",
-            "--control",
-            "lqr",
-            "--t",
-            "1.5",
-            "--ui",
-            "--width",
-            "1280",
-            "--height",
-            "800",
-            "--out",
-        ])
-        .arg(images.join("app.png")))?;
-    // The control lab: the saturated robot from 0.4 rad falls while its linear ghost swings
-    // through the floor; the pole map with the root locus of Q theta2.
-    run(Command::new(&bin)
-        .args([
-            "snapshot",
-            "robot",
-            "--control",
-            "lqr",
-            "--init",
-            "theta2=0.4",
-            "--u-max",
-            "5",
-            "--t",
-            "1.9",
-            "--ui",
-            "--ghost",
-            "--analysis",
-            "--locus",
-            "q2",
-            "--width",
-            "1280",
-            "--height",
-            "800",
-            "--out",
-        ])
-        .arg(images.join("analysis.png")))?;
+    // The app with its panels, and the control lab: the saturated robot from 0.4 rad falls
+    // while its linear ghost swings through the floor, the pole map with the root locus of
+    // Q theta2.
+    let app_pictures: [(&str, &[&str]); 2] = [
+        ("app.png", &["--t", "1.5"]),
+        (
+            "analysis.png",
+            &["--init", "theta2=0.4", "--u-max", "5", "--t", "1.9", "--ghost", "--analysis", "--locus", "q2"],
+        ),
+    ];
+    for (name, extra) in app_pictures {
+        run(Command::new(&bin)
+            .args(["snapshot", "robot", "--control", "lqr", "--ui", "--width", "1280", "--height", "800"])
+            .args(extra)
+            .arg("--out")
+            .arg(images.join(name)))?;
+    }
     eprintln!("xtask: {} scenarios rendered into {}", scenarios.len(), images.display());
     Ok(())
 }
