@@ -116,6 +116,12 @@ fn ghost_and_nonlinear_run_agree_to_second_order_and_part_for_large_tilts() {
     assert!(d < 0.01, "from 0.3 rad they differ by {d} rad");
     let d = largest_difference(&tilted(0.4), 5.0, &[0, 1]);
     assert!(d > 0.1, "the ghost stays within {d} rad of the nonlinear run");
+    // The linear model grows until it leaves every range, and the stop says what that means
+    // (not advice about the step, which would not help).
+    let mut ghost = tilted(0.4).build_linear().unwrap();
+    let why = ghost.advance_to(10.0).unwrap_err().to_string();
+    assert!(why.starts_with("the linear model of 'robot' grew out of range"), "{why}");
+    assert!(why.contains("unstable linear model") && !why.contains("smaller step"), "{why}");
 }
 
 #[test]

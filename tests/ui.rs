@@ -394,6 +394,8 @@ fn the_analysis_panel_shows_the_pole_map_the_locus_the_ghost_and_the_step() {
     h.state_mut().lab.apply(Action::SetGhost(false)).unwrap();
     h.run_steps(1);
     assert!(h.state().lab.session().ghost().is_none());
+    let watch = h.state().lab.session().step_watch().unwrap();
+    assert!(watch.linear.is_none(), "no ghost, no frozen ghost metrics");
     assert_eq!(h.state().lab.session().setup().control, before);
 }
 

@@ -62,7 +62,14 @@ pub enum Error {
     Scenario { key: String, position: Option<(usize, usize)>, file: Option<String>, message: String },
     /// The run left its model's domain (see [`Breakdown`]); the simulation stopped at its last
     /// good state, at time `t` [s].
-    Diverged { system: &'static str, t: f64, reason: Breakdown },
+    Diverged {
+        system: &'static str,
+        t: f64,
+        reason: Breakdown,
+        /// Whether the run was of the linearization (then growth is what an unstable linear
+        /// model does, not an integration failure).
+        linear: bool,
+    },
     /// The fixed step is beyond RK4's stability limit for the fastest pole of the
     /// linearization: the run would blow up.
     Stiff { system: &'static str, closed_loop: bool, pole: (f64, f64), dt: f64, dt_max: f64 },
@@ -149,8 +156,23 @@ impl fmt::Display for Error {
                 }
             }
             Self::Weights(msg) | Self::Control(msg) | Self::Unsupported(msg) => f.write_str(msg),
-            Self::Diverged { system, t, reason } => {
+            Self::Diverged { system, t, reason, linear } => {
                 let t = fmt_num(*t);
+                if *linear {
+                    write!(f, "the linear model of '{system}' ")?;
+                    match reason {
+                        Breakdown::FarOutside { state, value, range } => write!(
+                            f,
+                            "grew out of range at t = {t} s ({state} = {} is far outside {range})",
+                            fmt_num(*value)
+                        )?,
+                        _ => write!(f, "stopped at t = {t} s (its state became non-finite)")?,
+                    }
+                    return f.write_str(
+                        "; an unstable linear model grows without bound (it has no floor or ground to stop it); \
+                         stopped at its last good state",
+                    );
+                }
                 match reason {
                     Breakdown::NonFinite => write!(
                         f,

@@ -87,6 +87,7 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Model<N, M> for Linear<S, N
     type Aux = S::Aux;
     const SPEC: &'static SystemSpec = S::SPEC;
     const HYBRID: bool = false;
+    const LINEARIZED: bool = true;
 
     /// The nominal model's map, with the values the linear model does not move at the
     /// equilibrium (the pendulum's bob height and vertical speed).

@@ -82,6 +82,8 @@ pub trait Model<const N: usize, const M: usize>:
     const SPEC: &'static SystemSpec;
     /// Whether the system has modes and guards; smooth systems skip event detection.
     const HYBRID: bool;
+    /// Whether this is a linearization of a system rather than the system itself.
+    const LINEARIZED: bool = false;
 
     /// Integrated state from public state (`SPEC.states` order).
     fn to_internal(&self, x: &[f64]) -> [f64; N];

@@ -53,7 +53,6 @@ pub struct Mark {
 pub struct LqrSummary {
     pub k: Vec<Vec<f64>>,
     pub poles: Vec<(f64, f64)>,
-    pub open_loop: Vec<(f64, f64)>,
 }
 
 /// The linear model run beside the nonlinear one from the same start ("the ghost"): the
@@ -328,6 +327,9 @@ impl Session {
         if on {
             self.start_ghost();
             self.restart_step();
+        } else if let Some(watch) = self.step.as_mut() {
+            // No ghost, no ghost metrics (not the last ones, frozen).
+            watch.linear = None;
         }
     }
 
@@ -537,10 +539,9 @@ impl Session {
             self.linear.as_ref().map(|m| (m.analysis.stability, m.analysis.stability_reason.clone()));
         self.check_step();
         self.lqr = match self.setup.control.mode {
-            ControlMode::Lqr => self.setup.lqr().ok().map(|(lin, design)| LqrSummary {
+            ControlMode::Lqr => self.setup.lqr().ok().map(|(_, design)| LqrSummary {
                 k: (0..design.k.nrows()).map(|i| design.k.row(i).iter().copied().collect()).collect(),
                 poles: design.closed_loop.iter().map(|l| (l.re, l.im)).collect(),
-                open_loop: lin.analyze().eigenvalues.iter().map(|l| (l.re, l.im)).collect(),
             }),
             ControlMode::OpenLoop => None,
         };

@@ -173,7 +173,8 @@ fn control_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
                 }
                 let poles: Vec<String> = lqr.poles.iter().map(|(re, im)| pole_text(*re, *im)).collect();
                 ui.label(format!("closed-loop poles: {}", poles.join(", ")));
-                let open: Vec<String> = lqr.open_loop.iter().map(|(re, im)| pole_text(*re, *im)).collect();
+                let open: Vec<String> =
+                    session.poles().0.iter().map(|(re, im)| pole_text(*re, *im)).collect();
                 ui.label(RichText::new(format!("open-loop: {}", open.join(", "))).weak());
             }
         }
