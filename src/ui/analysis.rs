@@ -14,6 +14,9 @@ use crate::dynamics::spec::check_value;
 use crate::dynamics::{ControlMode, Mode, QuantityKind, StepMetrics};
 use crate::lab::{Action, Session};
 
+/// Below this width [points] (a phone's sheet) the pole map does not pan or zoom.
+const NARROW: f32 = 450.0;
+
 /// Damping ratios with a line on the pole map.
 const DAMPING_LINES: [f64; 4] = [0.2, 0.4, 0.6, 0.8];
 
@@ -108,9 +111,16 @@ fn pole_map_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
         .filter(|r| r.is_finite())
         .fold(1.0_f64, f64::max)
         * 1.15;
+    // On a phone the sheet scrolls by dragging: there a drag over the map must scroll the
+    // sheet, not pan the map.
+    let narrow = ui.available_width() < NARROW;
     let plot = Plot::new("pole map")
         .id(egui::Id::unique(("lagrange-lab pole map", spec.name)))
         .height(ui.available_width().clamp(160.0, 300.0))
+        .allow_drag(!narrow)
+        .allow_zoom(!narrow)
+        .allow_scroll(!narrow)
+        .allow_boxed_zoom(!narrow)
         .data_aspect(1.0)
         .x_axis_label("Re [1/s]")
         .y_axis_label("Im [rad/s]")

@@ -312,6 +312,19 @@ for (const [path, args] of Object.entries(PATHS)) {
       assert.ok('l [m]' in s.widgets, 'the controls tab is open first');
       await tap('tab Plots');
       await page.waitForFunction(() => !('l [m]' in window.lagrangeLab.state().widgets), null, { timeout: 10_000 });
+      // The analysis tab: the pole map, and a finger drawn up over it scrolls the sheet
+      // (it does not pan the map).
+      await tap('tab Analysis');
+      await page.waitForFunction(() => 'pole map' in window.lagrangeLab.state().widgets, null, { timeout: 10_000 });
+      const cdp0 = await context.newCDPSession(page);
+      const map = (await state(page)).widgets['pole map'];
+      const [mx, my] = [map[0] + map[2] / 2, Math.min(map[1] + map[3] / 2, 835)];
+      await cdp0.send('Input.dispatchTouchEvent', { type: 'touchStart', touchPoints: [{ x: mx, y: my }] });
+      for (let i = 1; i <= 6; i++) {
+        await cdp0.send('Input.dispatchTouchEvent', { type: 'touchMove', touchPoints: [{ x: mx, y: my - 15 * i }] });
+      }
+      await cdp0.send('Input.dispatchTouchEvent', { type: 'touchEnd', touchPoints: [] });
+      await page.waitForFunction((y0) => window.lagrangeLab.state().widgets['pole map'][1] < y0 - 20, map[1], { timeout: 10_000 });
       await tap('tab Controls');
       await page.waitForFunction(() => 'l [m]' in window.lagrangeLab.state().widgets, null, { timeout: 10_000 });
       // One finger orbits, two fingers pinch (through the DevTools protocol: Playwright has no pinch).
