@@ -410,6 +410,8 @@ fn the_equations_panel_writes_each_system_with_symbols_and_the_current_numbers()
         assert!(h.query_by_label("Equations of motion").is_some(), "{system:?}");
         assert!(h.query_by_label_contains("Lagrangian").is_some(), "{system:?}");
         assert!(h.query_by_label("What the model adds").is_some(), "{system:?}");
+        // Every parameter the text names exists (a misspelt one would read NaN).
+        assert!(h.query_by_label_contains("NaN").is_none(), "{system:?}: a NaN in the equations");
     }
     // The numbers follow the sliders: H1 = (m1 + m2) r² + I1.
     let mut h = harness(SystemKind::Robot);

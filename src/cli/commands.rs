@@ -11,6 +11,7 @@ use super::args::{
 use super::failure::Failure;
 use crate::dynamics::design::{Weight, log_space, lqr_locus};
 use crate::dynamics::format::{fmt_num, fmt_short};
+use crate::dynamics::setup::sample_times;
 use crate::dynamics::{
     Error, LinearModel, Linearization, LqrDesign, MatrixFormat, Quantity, Setup, StepMetrics, SystemKind,
     SystemSpec,
@@ -277,19 +278,6 @@ fn lqr_json(setup: &Setup, lin: &Linearization, design: &LqrDesign) -> Map<Strin
     m.insert("closed_loop_modes".into(), modes_json(&design.closed_loop));
     m.insert("riccati_residual".into(), json!(design.residual));
     m
-}
-
-/// Sample times `0, every, 2 every, ...` up to and including `t_end`, computed from integers so
-/// they do not drift.
-pub fn sample_times(t_end: f64, every: f64) -> Vec<f64> {
-    let n = (t_end / every * (1.0 + 1e-12)).floor() as u64;
-    let mut times: Vec<f64> = (0..=n).map(|k| k as f64 * every).collect();
-    if let Some(&last) = times.last()
-        && t_end - last > 1e-9 * every
-    {
-        times.push(t_end);
-    }
-    times
 }
 
 /// Reads `--t-end` and `--every` with the scenario's values as fallbacks.

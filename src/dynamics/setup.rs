@@ -207,9 +207,7 @@ impl Setup {
         let run = |mut sim: Box<dyn Simulation>| -> RunResponse {
             let mut tracker = StepTracker::new(0.0, initial, target);
             let mut error = None;
-            let n = (t_end / every * (1.0 + 1e-12)).ceil() as u64;
-            for k in 0..=n {
-                let t = (k as f64 * every).min(t_end);
+            for t in sample_times(t_end, every) {
                 if let Err(e) = sim.advance_to(t) {
                     error = Some(e);
                     break;
@@ -281,4 +279,17 @@ impl Setup {
             &self.control
         ))
     }
+}
+
+/// Sample times `0, every, 2 every, ...` up to and including `t_end`, computed from integers so
+/// they do not drift.
+pub fn sample_times(t_end: f64, every: f64) -> Vec<f64> {
+    let n = (t_end / every * (1.0 + 1e-12)).floor() as u64;
+    let mut times: Vec<f64> = (0..=n).map(|k| k as f64 * every).collect();
+    if let Some(&last) = times.last()
+        && t_end - last > 1e-9 * every
+    {
+        times.push(t_end);
+    }
+    times
 }

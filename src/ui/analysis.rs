@@ -121,6 +121,8 @@ fn pole_map_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
         .allow_zoom(!narrow)
         .allow_scroll(!narrow)
         .allow_boxed_zoom(!narrow)
+        // Not even sensing drags there: a widget that senses a drag keeps it from the sheet.
+        .sense(if narrow { egui::Sense::click() } else { egui::Sense::click_and_drag() })
         .data_aspect(1.0)
         .x_axis_label("Re [1/s]")
         .y_axis_label("Im [rad/s]")
