@@ -1,5 +1,5 @@
 //! Speed of the dynamics core: steps per second per system and integrator, LQR design time,
-//! and a 64 x 64 sweep of robot starts under LQR. Results and the machine: BENCHMARKS.md.
+//! and a 64 x 64 region-of-attraction map of robot starts under LQR. Results and the machine: BENCHMARKS.md.
 
 // Tests unwrap freely: a failure is the report.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -8,7 +8,7 @@ use std::hint::black_box;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use lagrange_lab::dynamics::design::build_controller;
-use lagrange_lab::dynamics::sweep::{Grid, sweep};
+use lagrange_lab::dynamics::roa::{Axis, RoaSpec, Tolerance, roa_map};
 use lagrange_lab::dynamics::systems::{Drone, Pendulum, Pulleys, Robot};
 use lagrange_lab::dynamics::{ControlMode, Controller, Integrator, Model, Setup, Sim, SystemKind};
 
@@ -139,11 +139,17 @@ fn lqr_design(c: &mut Criterion) {
 fn robot_sweep(c: &mut Criterion) {
     let mut setup = Setup::new(SystemKind::Robot);
     setup.control.mode = ControlMode::Lqr;
-    let grid = Grid { a: 1, a_range: (-0.6, 0.6), b: 3, b_range: (-3.0, 3.0), n: 64 };
+    // The region-of-attraction map of BENCHMARKS.md: theta2 x theta2_dot, 10 s each.
+    let spec = RoaSpec {
+        x: Axis { state: 1, min: -0.6, max: 0.6, n: 64 },
+        y: Axis { state: 3, min: -3.0, max: 3.0, n: 64 },
+        horizon: 10.0,
+        tol: Tolerance(vec![Some(0.01); 4]),
+    };
     let mut group = c.benchmark_group("sweep");
     group.sample_size(10);
     group.bench_function("robot_lqr_64x64_10s_2_threads", |b| {
-        b.iter(|| black_box(sweep(&setup, grid, 10.0, 2).unwrap()))
+        b.iter(|| black_box(roa_map(&setup, &spec, false, 2).unwrap()))
     });
     group.finish();
 }

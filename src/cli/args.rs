@@ -31,6 +31,7 @@ Examples:
   lagrange-lab linearize robot --format matlab
   lagrange-lab simulate robot --control lqr --init theta2=0.3 --u-max 5 --model linear --t-end 3
   lagrange-lab response robot --control lqr --init theta1=-1 --init theta2=0 --t-end 20
+  lagrange-lab roa robot --control lqr --u-max 5 --x theta2=-0.6:0.6:121 --y theta2_dot=0:0:1 --refine
   lagrange-lab snapshot robot --control lqr --t 1.5 --out robot.png
   lagrange-lab record pendulum --duration 4 --fps 25 --out pendulum.gif";
 
@@ -64,6 +65,9 @@ pub enum Command {
     /// Step-response metrics of the setpoint's state, for the nonlinear model and its
     /// linearization: rise time, overshoot, settling time, peak input.
     Response(ResponseArgs),
+    /// Region of attraction: from which starts over two state coordinates the controller
+    /// recovers (within a tolerance of the equilibrium at the horizon, never fallen).
+    Roa(RoaArgs),
     /// Simulate to a time and render that frame to a PNG, offscreen.
     Snapshot(SnapshotArgs),
     /// Simulate and render an animation (GIF, APNG or a numbered PNG sequence), offscreen.
@@ -276,6 +280,39 @@ pub struct RecordArgs {
     /// Output: .gif, .png (APNG) or a folder / pattern for a PNG sequence.
     #[arg(long, value_name = "FILE", allow_hyphen_values = true)]
     pub out: PathBuf,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum RoaFormat {
+    Json,
+    Csv,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct RoaArgs {
+    #[command(flatten)]
+    pub run: RunArgs,
+    /// The first axis: a state and N evenly spaced start values from MIN to MAX.
+    #[arg(long, value_name = "NAME=MIN:MAX:N", allow_hyphen_values = true)]
+    pub x: Option<String>,
+    /// The second axis (N = 1 for a line scan).
+    #[arg(long, value_name = "NAME=MIN:MAX:N", allow_hyphen_values = true)]
+    pub y: Option<String>,
+    /// Simulated time each start runs [s] (default 10).
+    #[arg(long, value_name = "S", allow_hyphen_values = true)]
+    pub horizon: Option<String>,
+    /// What counts as recovered: T bounds every state's distance from the equilibrium at the
+    /// horizon (default 0.01), NAME=T only the named ones (repeatable).
+    #[arg(long, value_name = "T | NAME=T", allow_hyphen_values = true)]
+    pub tol: Vec<String>,
+    /// Bisect each boundary point along its grid line to 1e-6 in the coordinate.
+    #[arg(long)]
+    pub refine: bool,
+    #[arg(long, value_enum, default_value_t = RoaFormat::Json)]
+    pub format: RoaFormat,
+    /// Write to this file instead of standard output.
+    #[arg(long, value_name = "FILE", allow_hyphen_values = true)]
+    pub out: Option<PathBuf>,
 }
 
 /// `NAME=VALUE` into its parts.

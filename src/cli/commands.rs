@@ -5,8 +5,8 @@ use std::io::Write;
 use serde_json::{Map, Value, json};
 
 use super::args::{
-    Command, LinearizeFormat, ResponseArgs, SimulateArgs, SimulateFormat, SystemsFormat, parse_list,
-    parse_opt,
+    Command, LinearizeFormat, ResponseArgs, RoaArgs, RoaFormat, SimulateArgs, SimulateFormat, SystemsFormat,
+    parse_list, parse_opt,
 };
 use super::failure::Failure;
 use crate::dynamics::design::{Weight, log_space, lqr_locus};
@@ -71,6 +71,7 @@ pub fn dispatch(command: Command, out: &mut impl Write) -> Result<(), Failure> {
             write_json(out, &Value::Object(doc))
         }
         Command::Response(args) => response(&args, out),
+        Command::Roa(args) => roa(&args, out),
         Command::Snapshot(args) => super::render::snapshot(&args),
         Command::Record(args) => super::render::record(&args),
     }
@@ -430,4 +431,103 @@ fn response(args: &ResponseArgs, out: &mut impl Write) -> Result<(), Failure> {
     });
     let text = serde_json::to_string_pretty(&doc).map_err(|e| Failure::Runtime(e.to_string()))?;
     writeln!(out, "{text}").map_err(io)
+}
+
+/// `NAME=MIN:MAX:N` into a map axis.
+fn parse_axis(
+    setup: &Setup,
+    flag: &str,
+    text: &Option<String>,
+) -> Result<crate::dynamics::roa::Axis, Failure> {
+    let text = text.as_deref().ok_or_else(|| {
+        Failure::BadInput(format!("{flag} NAME=MIN:MAX:N is required (a state and its start values)"))
+    })?;
+    let malformed = || Error::Malformed {
+        what: flag.to_string(),
+        text: text.to_string(),
+        expected: "NAME=MIN:MAX:N, e.g. theta2=-0.6:0.6:121".into(),
+    };
+    let (name, range) = text.split_once('=').ok_or_else(malformed)?;
+    let state = crate::dynamics::roa::state_index(setup, name.trim())?;
+    let parts: Vec<&str> = range.split(':').collect();
+    let [min, max, n] = parts[..] else { return Err(malformed().into()) };
+    let min = crate::dynamics::error::parse_number(&format!("{flag} MIN"), min)?;
+    let max = crate::dynamics::error::parse_number(&format!("{flag} MAX"), max)?;
+    let n: usize = n.trim().parse().map_err(|_| {
+        Failure::BadInput(format!("{flag} N must be a whole number from 1 to 1000, got '{}'", n.trim()))
+    })?;
+    if !(min.is_finite() && max.is_finite() && min <= max) {
+        return Err(Failure::BadInput(format!(
+            "{flag} needs finite MIN <= MAX, got {}:{}",
+            fmt_num(min),
+            fmt_num(max)
+        )));
+    }
+    Ok(crate::dynamics::roa::Axis { state, min, max, n })
+}
+
+fn roa(args: &RoaArgs, out: &mut impl Write) -> Result<(), Failure> {
+    use crate::dynamics::roa::{RoaSpec, Tolerance, roa_map};
+    let (setup, _) = args.run.setup()?;
+    setup.check_step()?;
+    let x = parse_axis(&setup, "--x", &args.x)?;
+    let y = parse_axis(&setup, "--y", &args.y)?;
+    let horizon = parse_opt("--horizon", &args.horizon)?.unwrap_or(10.0);
+    let states = setup.spec().states;
+    let mut tol = vec![None; states.len()];
+    if args.tol.is_empty() {
+        tol = vec![Some(0.01); states.len()];
+    }
+    for t in &args.tol {
+        match t.split_once('=') {
+            Some(_) => {
+                let (name, value) = super::args::split_assignment("--tol", t)?;
+                tol[crate::dynamics::roa::state_index(&setup, &name)?] = Some(value);
+            }
+            None => tol = vec![Some(crate::dynamics::error::parse_number("--tol", t)?); states.len()],
+        }
+    }
+    let spec = RoaSpec { x, y, horizon, tol: Tolerance(tol) };
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let map = roa_map(&setup, &spec, args.refine, threads)?;
+    let (xq, yq) = (&states[spec.x.state], &states[spec.y.state]);
+    let text = match args.format {
+        RoaFormat::Json => {
+            let outcome: Vec<Vec<&str>> =
+                map.outcome.iter().map(|row| row.iter().map(|o| o.as_str()).collect()).collect();
+            let boundary: Vec<Value> = map
+                .boundary
+                .iter()
+                .map(|p| json!({ "x": p.x, "y": p.y, "along": if p.along_x { xq.name } else { yq.name } }))
+                .collect();
+            let doc = json!({
+                "system": setup.spec().name,
+                "x_name": xq.name,
+                "y_name": yq.name,
+                "x": map.x,
+                "y": map.y,
+                "horizon": horizon,
+                "tolerance": states.iter().zip(&spec.tol.0).filter_map(|(q, t)| Some((q.name.to_string(), json!((*t)?)))).collect::<Map<_, _>>(),
+                "outcome": outcome,
+                "recovered_fraction": map.recovered_fraction(),
+                "boundary": boundary,
+                "refined": args.refine,
+            });
+            serde_json::to_string_pretty(&doc).map_err(|e| Failure::Runtime(e.to_string()))? + "\n"
+        }
+        RoaFormat::Csv => {
+            let mut text = format!("{} [{}],{} [{}],outcome\n", xq.name, xq.unit, yq.name, yq.unit);
+            for (j, row) in map.outcome.iter().enumerate() {
+                for (i, o) in row.iter().enumerate() {
+                    text.push_str(&format!("{:?},{:?},{}\n", map.x[i], map.y[j], o.as_str()));
+                }
+            }
+            text
+        }
+    };
+    match &args.out {
+        Some(path) => std::fs::write(path, text)
+            .map_err(|e| Failure::Runtime(format!("cannot write '{}': {e}", path.display()))),
+        None => write!(out, "{text}").map_err(io),
+    }
 }

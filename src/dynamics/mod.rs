@@ -6,7 +6,8 @@
 //! `control`, `integrate`, `spectrum`, `lqr`, `linearize`, `systems` (the four systems and their registry),
 //! `design` (controllers from configurations), `sim` (stepping with events), `linear_sim`
 //! (the linearization stepped like the model), `setup` (a whole
-//! validated run), `sweep`, `table`, `response` (step metrics) (a recorded run as CSV or JSON).
+//! validated run), `roa` (region-of-attraction maps), `table` (a recorded run as CSV or
+//! JSON), `response` (step metrics).
 
 pub mod control;
 pub mod design;
@@ -19,11 +20,11 @@ pub mod lqr;
 pub mod model;
 pub mod quantity;
 pub mod response;
+pub mod roa;
 pub mod setup;
 pub mod sim;
 pub mod spec;
 pub mod spectrum;
-pub mod sweep;
 pub mod systems;
 pub mod table;
 

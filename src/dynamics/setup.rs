@@ -1,7 +1,7 @@
 //! A complete, validated description of a run (system, parameters, initial state, controller,
 //! integrator) and how it becomes a [`Simulation`]. The CLI, scenario files and the app all go
 //! through here, so a value is checked once, in one place, with one kind of message. The top of
-//! the core: it imports from the layers below and nothing imports it but the sweep.
+//! the core: it imports from the layers below and nothing imports it but the region-of-attraction maps (`roa`).
 
 use super::control::Signal;
 use super::design::ControlMode;

@@ -132,11 +132,17 @@ for (const [path, args] of Object.entries(PATHS)) {
       await page.waitForTimeout(500);
       const s = await state(page);
       const view = s.widgets['3D view'];
-      const [x, y, w, h] = s.widgets['Save PNG'];
-      const [download] = await Promise.all([
-        page.waitForEvent('download', { timeout: 20_000 }),
-        page.mouse.click(x + w / 2, y + h / 2),
-      ]);
+      // A click that a slow early frame lays out elsewhere is tried again (software WebGL2
+      // draws a few frames a second).
+      let download;
+      for (let attempt = 0; attempt < 3 && !download; attempt++) {
+        const [x, y, w, h] = (await state(page)).widgets['Save PNG'];
+        [download] = await Promise.all([
+          page.waitForEvent('download', { timeout: 8_000 }).catch(() => undefined),
+          page.mouse.click(x + w / 2, y + h / 2),
+        ]);
+      }
+      assert.ok(download, 'Save PNG gave no download in three clicks');
       assert.match(download.suggestedFilename(), /^lagrange-lab-pendulum-t[0-9.]+\.png$/);
       const file = join(ARTIFACTS, `${path}-save-png.png`);
       await download.saveAs(file);

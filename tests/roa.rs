@@ -1,0 +1,157 @@
+//! Region-of-attraction maps against independent runs of the scalar core: the robot's largest
+//! recoverable tilt found by `roa --refine` against a bisection written here, and the map's
+//! cells against single runs.
+
+// Tests unwrap freely: a failure is the report.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::process::Command;
+
+use lagrange_lab::dynamics::{ControlMode, EventKind, Setup, SystemKind};
+use serde_json::Value;
+
+/// The robot under the default LQR (Q = diag(1, 100, 1, 10), R = 1) with |tau| <= 5 N m.
+fn robot() -> Setup {
+    let mut setup = Setup::new(SystemKind::Robot);
+    setup.control.mode = ControlMode::Lqr;
+    setup.control.u_max = Some(5.0);
+    setup
+}
+
+/// Whether the robot recovers from a tilt `theta2` (at rest): after 10 s, `|theta2| < 0.01` and
+/// `|theta2_dot| < 0.01`, and it never fell. One plain run of the scalar core.
+fn recovers(theta2: f64) -> bool {
+    let mut setup = robot();
+    setup.init = vec![Some(0.0), Some(theta2), Some(0.0), Some(0.0)];
+    let mut sim = setup.build().unwrap();
+    if sim.advance_to(10.0).is_err() || sim.events().iter().any(|e| e.kind == EventKind::Fell) {
+        return false;
+    }
+    let x = sim.state();
+    x[1].abs() <= 0.01 && x[3].abs() <= 0.01
+}
+
+fn roa(args: &[&str]) -> Value {
+    let out = Command::new(env!("CARGO_BIN_EXE_lagrange-lab")).arg("roa").args(args).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn the_largest_recoverable_tilt_matches_an_independent_bisection() {
+    let v = roa(&[
+        "robot",
+        "--control",
+        "lqr",
+        "--u-max",
+        "5",
+        "--x",
+        "theta2=-0.6:0.6:121",
+        "--y",
+        "theta2_dot=0:0:1",
+        "--horizon",
+        "10",
+        "--tol",
+        "theta2=0.01",
+        "--tol",
+        "theta2_dot=0.01",
+        "--refine",
+    ]);
+    assert_eq!((v["x_name"].as_str(), v["y_name"].as_str()), (Some("theta2"), Some("theta2_dot")));
+    let boundary: Vec<f64> =
+        v["boundary"].as_array().unwrap().iter().map(|p| p["x"].as_f64().unwrap()).collect();
+    let largest = boundary.iter().copied().filter(|x| *x > 0.0).fold(f64::NAN, f64::max);
+    // The independent search: from a tilt that recovers to one that does not.
+    let (mut lo, mut hi) = (0.1, 0.6);
+    assert!(recovers(lo) && !recovers(hi));
+    while hi - lo > 1e-8 {
+        let mid = 0.5 * (lo + hi);
+        if recovers(mid) { lo = mid } else { hi = mid }
+    }
+    assert!((largest - lo).abs() < 1e-5, "roa --refine {largest}, bisection {lo}");
+    // Symmetric: the robot is.
+    let smallest = boundary.iter().copied().filter(|x| *x < 0.0).fold(f64::NAN, f64::min);
+    assert!((smallest + lo).abs() < 1e-5, "negative side {smallest}");
+    let fraction = v["recovered_fraction"].as_f64().unwrap();
+    assert!(fraction > 0.3 && fraction < 1.0, "{fraction}");
+}
+
+#[test]
+fn each_cell_is_the_outcome_of_its_own_run() {
+    let v = roa(&[
+        "robot",
+        "--control",
+        "lqr",
+        "--u-max",
+        "5",
+        "--x",
+        "theta2=-0.5:0.5:5",
+        "--y",
+        "theta2_dot=-1:1:3",
+        "--horizon",
+        "10",
+        "--tol",
+        "theta2=0.01",
+        "--tol",
+        "theta2_dot=0.01",
+    ]);
+    let (xs, ys) = (v["x"].as_array().unwrap(), v["y"].as_array().unwrap());
+    assert_eq!((xs.len(), ys.len()), (5, 3));
+    for (j, row) in v["outcome"].as_array().unwrap().iter().enumerate() {
+        for (i, cell) in row.as_array().unwrap().iter().enumerate() {
+            let mut setup = robot();
+            let (a, b) = (xs[i].as_f64().unwrap(), ys[j].as_f64().unwrap());
+            setup.init = vec![Some(0.0), Some(a), Some(0.0), Some(b)];
+            let mut sim = setup.build().unwrap();
+            let ok = sim.advance_to(10.0).is_ok();
+            let fell = !ok || sim.events().iter().any(|e| e.kind == EventKind::Fell);
+            let x = sim.state();
+            let want = if fell {
+                "fell"
+            } else if x[1].abs() <= 0.01 && x[3].abs() <= 0.01 {
+                "recovered"
+            } else {
+                "not_settled"
+            };
+            assert_eq!(cell.as_str(), Some(want), "start theta2 = {a}, theta2_dot = {b}");
+        }
+    }
+    // The upright start recovers, the extreme corners fall.
+    assert_eq!(v["outcome"][1][2], "recovered");
+    assert_eq!(v["outcome"][0][0], "fell");
+}
+
+#[test]
+fn bad_maps_are_refused_by_name() {
+    let bad = |args: &[&str], needle: &str| {
+        let out = Command::new(env!("CARGO_BIN_EXE_lagrange-lab")).arg("roa").args(args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr).to_string();
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+    };
+    bad(&["robot", "--x", "theta9=0:1:3", "--y", "theta2_dot=0:0:1"], "theta9");
+    bad(&["robot", "--x", "theta2=0:1", "--y", "theta2_dot=0:0:1"], "NAME=MIN:MAX:N");
+    bad(&["robot", "--x", "theta2=1:0:3", "--y", "theta2_dot=0:0:1"], "MIN <= MAX");
+    bad(&["robot", "--x", "theta2=0:1:3", "--y", "theta2_dot=0:0:1", "--horizon", "-1"], "--horizon");
+    bad(&["robot", "--x", "theta2=0:1:3", "--y", "theta2_dot=0:0:1", "--tol", "0"], "--tol");
+    bad(&["robot", "--x", "theta2=0:1:3"], "--y");
+}
+
+#[test]
+fn csv_has_one_row_per_start() {
+    let out = Command::new(env!("CARGO_BIN_EXE_lagrange-lab"))
+        .args(["roa", "robot", "--control", "lqr", "--x", "theta2=-0.2:0.2:3", "--y", "theta2_dot=0:1:2"])
+        .args(["--format", "csv"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8(out.stdout).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines[0], "theta2 [rad],theta2_dot [rad/s],outcome");
+    assert_eq!(lines.len(), 1 + 6);
+    assert!(
+        lines[1..]
+            .iter()
+            .all(|l| l.ends_with(",recovered") || l.ends_with(",fell") || l.ends_with(",not_settled"))
+    );
+}
