@@ -240,3 +240,42 @@ fn random_drones_never_succeed_wrongly() {
 fn random_robots_never_succeed_wrongly() {
     check(SystemKind::Robot);
 }
+
+#[test]
+fn a_pendulum_stepped_far_beyond_rk4s_limit_stops_before_its_reported_state_overflows() {
+    // l = 1e-6 m: g/l = 1e7, the swing's frequency 3e3 rad/s, RK4 at 1 ms is unstable (the
+    // app warns and runs it). The speed grows; the run must stop while every reported value
+    // is still a number, not report an infinite rate from a finite internal state.
+    // Near RK4's limit (|lambda| dt = 2.83 at l = 1.23e-6) the growth is slow and the speed
+    // overflows long before the integrated state does; further out it blows up at once.
+    let stopped = [1e-6, 1.1e-6, 1.15e-6, 1.18e-6, 1.2e-6, 1.25e-6].map(check_pendulum_blow_up);
+    assert!(stopped[..5].iter().all(|s| *s), "the unstable ones stop: {stopped:?}");
+}
+
+/// Runs the pendulum with string length `l` for up to 200 s; whether it stopped.
+fn check_pendulum_blow_up(l: f64) -> bool {
+    let mut setup = Setup::new(SystemKind::Pendulum);
+    setup.set_param("l", l).unwrap();
+    let mut sim = setup.build().unwrap();
+    let mut stopped = None;
+    for k in 1..=200_000 {
+        match sim.advance_to(k as f64 * 1e-3) {
+            Ok(()) => {
+                let x = sim.state();
+                assert!(
+                    x.iter().all(|v| v.is_finite()),
+                    "l = {l}, t = {}: reported {x:?} without stopping",
+                    sim.t()
+                );
+            }
+            Err(e) => {
+                stopped = Some(e);
+                break;
+            }
+        }
+    }
+    let Some(e) = stopped else { return false };
+    assert!(matches!(e, Error::Diverged { .. }), "{e}");
+    assert!(sim.state().iter().all(|v| v.is_finite()), "the last good state is finite: {:?}", sim.state());
+    true
+}

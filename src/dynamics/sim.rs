@@ -438,8 +438,11 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
 
     #[inline]
     fn accept(&mut self, h: f64, (mut y_new, work): Step<N>) -> Result<()> {
-        self.check(&y_new)?;
+        // The projection is part of the step, and can itself break a state that looked
+        // fine (the pendulum's bob at the pivot, or a speed whose square overflows): check
+        // what the step ends with.
         self.model.project(&mut y_new);
+        self.check(&y_new)?;
         self.y = y_new;
         self.t += h;
         self.work += work;
