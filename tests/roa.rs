@@ -18,17 +18,22 @@ fn robot() -> Setup {
     setup
 }
 
-/// Whether the robot recovers from a tilt `theta2` (at rest): after 10 s, `|theta2| < 0.01` and
-/// `|theta2_dot| < 0.01`, and it never fell. One plain run of the scalar core.
-fn recovers(theta2: f64) -> bool {
+/// What becomes of the robot started at rest except for `theta2`, `theta2_dot`: after 10 s,
+/// `recovered` if `|theta2| <= 0.01` and `|theta2_dot| <= 0.01` and it never fell. One plain
+/// run of the scalar core.
+fn outcome(theta2: f64, theta2_dot: f64) -> &'static str {
     let mut setup = robot();
-    setup.init = vec![Some(0.0), Some(theta2), Some(0.0), Some(0.0)];
+    setup.init = vec![Some(0.0), Some(theta2), Some(0.0), Some(theta2_dot)];
     let mut sim = setup.build().unwrap();
     if sim.advance_to(10.0).is_err() || sim.events().iter().any(|e| e.kind == EventKind::Fell) {
-        return false;
+        return "fell";
     }
     let x = sim.state();
-    x[1].abs() <= 0.01 && x[3].abs() <= 0.01
+    if x[1].abs() <= 0.01 && x[3].abs() <= 0.01 { "recovered" } else { "not_settled" }
+}
+
+fn recovers(theta2: f64) -> bool {
+    outcome(theta2, 0.0) == "recovered"
 }
 
 fn roa(args: &[&str]) -> Value {
@@ -99,20 +104,8 @@ fn each_cell_is_the_outcome_of_its_own_run() {
     assert_eq!((xs.len(), ys.len()), (5, 3));
     for (j, row) in v["outcome"].as_array().unwrap().iter().enumerate() {
         for (i, cell) in row.as_array().unwrap().iter().enumerate() {
-            let mut setup = robot();
             let (a, b) = (xs[i].as_f64().unwrap(), ys[j].as_f64().unwrap());
-            setup.init = vec![Some(0.0), Some(a), Some(0.0), Some(b)];
-            let mut sim = setup.build().unwrap();
-            let ok = sim.advance_to(10.0).is_ok();
-            let fell = !ok || sim.events().iter().any(|e| e.kind == EventKind::Fell);
-            let x = sim.state();
-            let want = if fell {
-                "fell"
-            } else if x[1].abs() <= 0.01 && x[3].abs() <= 0.01 {
-                "recovered"
-            } else {
-                "not_settled"
-            };
+            let want = outcome(a, b);
             assert_eq!(cell.as_str(), Some(want), "start theta2 = {a}, theta2_dot = {b}");
         }
     }
