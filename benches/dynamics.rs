@@ -8,7 +8,7 @@ use std::hint::black_box;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use lagrange_lab::dynamics::design::build_controller;
-use lagrange_lab::dynamics::roa::{Axis, RoaSpec, Tolerance, roa_map};
+use lagrange_lab::dynamics::roa::{Axis, Engine, RoaSpec, Tolerance, roa_map};
 use lagrange_lab::dynamics::systems::{Drone, Pendulum, Pulleys, Robot};
 use lagrange_lab::dynamics::{ControlMode, Controller, Integrator, Model, Setup, Sim, SystemKind};
 
@@ -148,9 +148,12 @@ fn robot_sweep(c: &mut Criterion) {
     };
     let mut group = c.benchmark_group("sweep");
     group.sample_size(10);
-    group.bench_function("robot_lqr_64x64_10s_2_threads", |b| {
-        b.iter(|| black_box(roa_map(&setup, &spec, false, 2).unwrap()))
-    });
+    // The scalar path (one run at a time) beside the lanes, in the same run.
+    for (name, lanes) in [("scalar", 1), ("lanes", 0)] {
+        group.bench_function(format!("robot_lqr_64x64_10s_2_threads_{name}"), |b| {
+            b.iter(|| black_box(roa_map(&setup, &spec, false, Engine { threads: 2, lanes }).unwrap()))
+        });
+    }
     group.finish();
 }
 

@@ -4,9 +4,11 @@
 //! the UI tests drive the same lab.
 
 mod action;
+mod map;
 mod session;
 
 pub use action::Action;
+pub use map::{MAX_CELLS, Map, MapSettings};
 pub use session::{Ghost, HISTORY_SECONDS, LOCUS_POINTS, LqrSummary, Sample, Session, StepWatch};
 
 use crate::dynamics::{ControlMode, Method, Setup, SystemKind};
@@ -21,6 +23,10 @@ const MAX_FRAME_TIME: f64 = 0.25;
 /// simulated time is dropped (the run goes slower than asked, and the UI says so), so a run
 /// that the CPU cannot carry in real time does not freeze the page.
 const SIMULATION_BUDGET: f64 = 0.012;
+
+/// Wall-clock time a frame may spend on the region-of-attraction map [s] (runs under way
+/// finish: one 10 s robot run is under a millisecond).
+const MAP_BUDGET: f64 = 0.004;
 
 /// Simulated time between checks of the budget [s].
 const BUDGET_PIECE: f64 = 0.004;
@@ -189,6 +195,8 @@ impl Lab {
             Action::Zoom(factor) => self.session_mut().zoom(factor),
             Action::SetGhost(on) => self.session_mut().set_ghost(on),
             Action::SetLocus(weight) => self.session_mut().set_locus(weight),
+            Action::SetMapSettings(settings) => self.session_mut().set_map_settings(settings),
+            Action::SetMapOn(on) => self.session_mut().set_map_on(on),
             Action::LoadScenario(scenario) => self.install(Session::from_scenario(&scenario)?),
         }
         Ok(())
@@ -197,6 +205,9 @@ impl Lab {
     /// Steps the current simulation by the wall-clock time `frame_dt` [s] of one frame, at the
     /// lab's speed, within the frame's simulation budget.
     pub fn tick(&mut self, frame_dt: f64) {
+        // The map computes paused too: a student edits a gain and looks.
+        let map_deadline = web_time::Instant::now() + web_time::Duration::from_secs_f64(MAP_BUDGET);
+        self.session_mut().work_on_map(&mut || web_time::Instant::now() < map_deadline);
         if !self.running() {
             return;
         }

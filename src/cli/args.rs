@@ -313,6 +313,13 @@ pub struct RoaArgs {
     /// Write to this file instead of standard output.
     #[arg(long, value_name = "FILE", allow_hyphen_values = true)]
     pub out: Option<PathBuf>,
+    /// Threads to run on (default: every core).
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
+    pub threads: Option<String>,
+    /// Runs each thread steps side by side: 1 (one at a time), 2, 4 or 8 (default: the widest
+    /// this machine runs well). The outcome is the same bits whatever the choice.
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
+    pub lanes: Option<String>,
 }
 
 /// `NAME=VALUE` into its parts.

@@ -467,7 +467,7 @@ fn parse_axis(
 }
 
 fn roa(args: &RoaArgs, out: &mut impl Write) -> Result<(), Failure> {
-    use crate::dynamics::roa::{RoaSpec, Tolerance, roa_map};
+    use crate::dynamics::roa::{Engine, RoaSpec, Tolerance, roa_map};
     let (setup, _) = args.run.setup()?;
     setup.check_step()?;
     let x = parse_axis(&setup, "--x", &args.x)?;
@@ -488,8 +488,23 @@ fn roa(args: &RoaArgs, out: &mut impl Write) -> Result<(), Failure> {
         }
     }
     let spec = RoaSpec { x, y, horizon, tol: Tolerance(tol) };
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let map = roa_map(&setup, &spec, args.refine, threads)?;
+    let mut engine = Engine::all_cores();
+    if let Some(threads) = parse_opt("--threads", &args.threads)? {
+        if !(threads >= 1.0 && threads <= 256.0 && threads.fract() == 0.0) {
+            return Err(Error::Unsupported(format!(
+                "--threads must be a whole number from 1 to 256, got {threads}"
+            ))
+            .into());
+        }
+        engine.threads = threads as usize;
+    }
+    if let Some(lanes) = parse_opt("--lanes", &args.lanes)? {
+        if ![1.0, 2.0, 4.0, 8.0].contains(&lanes) {
+            return Err(Error::Unsupported(format!("--lanes must be 1, 2, 4 or 8, got {lanes}")).into());
+        }
+        engine.lanes = lanes as usize;
+    }
+    let map = roa_map(&setup, &spec, args.refine, engine)?;
     let (xq, yq) = (&states[spec.x.state], &states[spec.y.state]);
     let text = match args.format {
         RoaFormat::Json => {

@@ -2,7 +2,7 @@
 
 use std::f64::consts::TAU;
 
-use libm::sin;
+use super::trig::sin;
 
 use super::error::{Error, Field, Result, spelled_enum};
 use super::spec::SystemSpec;
@@ -201,6 +201,41 @@ impl<const N: usize, const M: usize> Controller<N, M> {
         if let Some(limit) = self.u_max {
             for ui in &mut u {
                 *ui = ui.clamp(-limit, limit);
+            }
+        }
+        u
+    }
+
+    /// [`Controller::eval`] on `L` lanes (structure of arrays: `y[i][lane]`), with the same
+    /// arithmetic in each lane.
+    #[inline(always)]
+    pub fn eval_lanes<const L: usize>(&self, t: &[f64; L], y: &[[f64; L]; N]) -> [[f64; L]; M] {
+        let mut u = [[0.0; L]; M];
+        match &self.law {
+            Law::OpenLoop(signals) => {
+                for (ui, signal) in u.iter_mut().zip(signals) {
+                    for lane in 0..L {
+                        ui[lane] = signal.at(t[lane]);
+                    }
+                }
+            }
+            Law::Feedback(fb) => {
+                for ((ui, row), u_eq) in u.iter_mut().zip(&fb.k).zip(fb.u_eq) {
+                    for lane in 0..L {
+                        let mut v = u_eq;
+                        for j in 0..N {
+                            v -= row[j] * (y[j][lane] - fb.x_ref[j]);
+                        }
+                        ui[lane] = v;
+                    }
+                }
+            }
+        }
+        if let Some(limit) = self.u_max {
+            for ui in &mut u {
+                for v in ui.iter_mut() {
+                    *v = v.clamp(-limit, limit);
+                }
             }
         }
         u

@@ -315,4 +315,24 @@ where
         let sim = Sim::new(self.sim.model().clone(), x, *self.sim.controller(), self.sim.integrator());
         Box::new(Self { sim })
     }
+
+    fn run_batch(
+        &self,
+        t_end: f64,
+        width: usize,
+        next: &mut dyn FnMut() -> Option<(usize, Vec<f64>)>,
+        stop: &dyn Fn(&[Event]) -> bool,
+        done: &mut dyn FnMut(usize, &dyn Simulation, Result<()>),
+    ) {
+        // The lanes hold the inner simulation; each is reported wrapped, as `restarted_at` gives it.
+        let done = &mut |index: usize, sim: &Sim<Linear<S, N, M>, N, M>, result: Result<()>| {
+            done(index, &Self { sim: sim.clone() }, result)
+        };
+        crate::dynamics::batch::run(
+            &self.sim,
+            t_end,
+            width,
+            crate::dynamics::batch::Jobs { next, stop, done },
+        );
+    }
 }

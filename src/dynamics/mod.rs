@@ -1,14 +1,16 @@
 //! The dynamics core: pure physics and control. Nothing here knows about egui, wgpu or winit
 //! (a test keeps it that way), so the app, the CLI and the tests share it unchanged.
 //!
-//! Layers, each importing only from those above it in this list: `format`, `quantity`,
+//! Layers, each importing only from those above it in this list: `format`, `trig` (`sin` and
+//! `cos` of our own, the same bits on one value and on lanes), `quantity`,
 //! `error`, `spec` (declarations and their checks), `model` (the trait systems implement),
 //! `control`, `integrate`, `spectrum`, `lqr`, `linearize`, `systems` (the four systems and their registry),
-//! `design` (controllers from configurations), `sim` (stepping with events), `linear_sim`
+//! `design` (controllers from configurations), `sim` (stepping with events), `batch` (many runs side by side), `simulation` (`Simulation` for `Sim`), `linear_sim`
 //! (the linearization stepped like the model), `setup` (a whole
 //! validated run), `roa` (region-of-attraction maps), `table` (a recorded run as CSV or
 //! JSON), `response` (step metrics).
 
+pub mod batch;
 pub mod control;
 pub mod design;
 pub mod error;
@@ -23,10 +25,12 @@ pub mod response;
 pub mod roa;
 pub mod setup;
 pub mod sim;
+mod simulation;
 pub mod spec;
 pub mod spectrum;
 pub mod systems;
 pub mod table;
+pub mod trig;
 
 pub use control::{Controller, Signal, Waveform};
 pub use design::{ControlConfig, ControlMode};

@@ -150,6 +150,37 @@ pub trait Model<const N: usize, const M: usize>:
     ) -> Self::Mode {
         mode
     }
+    /// [`Model::rhs`] on `L` lanes at once, all in `mode` (structure of arrays: `y[i][lane]`),
+    /// with exactly the arithmetic of `rhs` in each lane (the batched path relies on the same
+    /// bits). The default goes lane by lane; a system whose step is hot in maps writes it so
+    /// that the compiler can run the lanes side by side.
+    #[inline(always)]
+    fn rhs_lanes<const L: usize>(
+        &self,
+        mode: Self::Mode,
+        y: &[[f64; L]; N],
+        u: &[[f64; L]; M],
+    ) -> [[f64; L]; N] {
+        let mut out = [[0.0; L]; N];
+        for lane in 0..L {
+            let yl = std::array::from_fn(|i| y[i][lane]);
+            let ul = std::array::from_fn(|i| u[i][lane]);
+            let d = self.rhs(mode, &yl, &ul);
+            for i in 0..N {
+                out[i][lane] = d[i];
+            }
+        }
+        out
+    }
+    /// [`Model::input_power`] on `L` lanes (see [`Model::rhs_lanes`]).
+    #[inline(always)]
+    fn input_power_lanes<const L: usize>(&self, y: &[[f64; L]; N], u: &[[f64; L]; M]) -> [f64; L] {
+        std::array::from_fn(|lane| {
+            let yl = std::array::from_fn(|i| y[i][lane]);
+            let ul = std::array::from_fn(|i| u[i][lane]);
+            self.input_power(&yl, &ul)
+        })
+    }
     /// Returns a state to its constraint manifold after a step (the pendulum's sphere).
     fn project(&self, _y: &mut [f64; N]) {}
 

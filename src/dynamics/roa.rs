@@ -3,7 +3,7 @@
 //! setup's initial state), each start run for a horizon and classified; the boundary between
 //! recovered and not located along each grid line, optionally refined by bisection.
 //!
-//! This is the scalar path, one trajectory at a time, on every core.
+//! The runs go through [`Simulation::run_batch`]: lanes side by side on every core.
 
 use super::error::{Error, Result};
 use super::model::EventKind;
@@ -104,16 +104,69 @@ pub fn state_index(setup: &Setup, name: &str) -> Result<usize> {
     lookup(setup.spec(), QuantityKind::State, name)
 }
 
-/// Runs one start and classifies it.
-fn classify(template: &dyn Simulation, x: &[f64], horizon: f64, x_eq: &[f64], tol: &Tolerance) -> Outcome {
-    let mut sim = template.restarted_at(x);
-    if sim.advance_to(horizon).is_err() || sim.events().iter().any(|e| e.kind == EventKind::Fell) {
+/// How a map is computed: on how many threads, each running how many lanes side by side
+/// (0: as wide as the machine runs well; 1: one run at a time, the scalar path).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Engine {
+    pub threads: usize,
+    pub lanes: usize,
+}
+
+impl Engine {
+    /// Every core, the widest lanes.
+    pub fn all_cores() -> Self {
+        Self { threads: std::thread::available_parallelism().map_or(1, |n| n.get()), lanes: 0 }
+    }
+}
+
+/// What a run that ended says about its start.
+fn outcome_of(sim: &dyn Simulation, result: &Result<()>, x_eq: &[f64], tol: &Tolerance) -> Outcome {
+    if result.is_err() || sim.events().iter().any(|e| e.kind == EventKind::Fell) {
         return Outcome::Fell;
     }
     let end = sim.state();
     let inside =
         tol.0.iter().zip(end.iter().zip(x_eq)).all(|(t, (v, eq))| t.is_none_or(|t| (v - eq).abs() <= t));
     if inside { Outcome::Recovered } else { Outcome::NotSettled }
+}
+
+/// Runs every start for the horizon and classifies it, on the engine's threads and lanes. A
+/// run that fell is stopped there (it is `Fell` whatever follows).
+pub fn classify(
+    template: &dyn Simulation,
+    starts: &[Vec<f64>],
+    horizon: f64,
+    x_eq: &[f64],
+    tol: &Tolerance,
+    engine: Engine,
+) -> Vec<Outcome> {
+    let counter = std::sync::atomic::AtomicUsize::new(0);
+    let threads = engine.threads.clamp(1, 64).min(starts.len().max(1));
+    let fell = |events: &[super::model::Event]| events.iter().any(|e| e.kind == EventKind::Fell);
+    let parts: Vec<Vec<(usize, Outcome)>> = std::thread::scope(|scope| {
+        let workers: Vec<_> = (0..threads)
+            .map(|_| {
+                scope.spawn(|| {
+                    let mut found = Vec::new();
+                    let mut next = || {
+                        let i = counter.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        starts.get(i).map(|x| (i, x.clone()))
+                    };
+                    let mut done = |i: usize, sim: &dyn Simulation, result: Result<()>| {
+                        found.push((i, outcome_of(sim, &result, x_eq, tol)));
+                    };
+                    template.run_batch(horizon, engine.lanes, &mut next, &fell, &mut done);
+                    found
+                })
+            })
+            .collect();
+        workers.into_iter().map(|w| w.join().unwrap_or_default()).collect()
+    });
+    let mut out = vec![Outcome::default(); starts.len()];
+    for (i, outcome) in parts.into_iter().flatten() {
+        out[i] = outcome;
+    }
+    out
 }
 
 /// Checks a map's description against the setup: known states, distinct axes, sizes, a
@@ -150,9 +203,9 @@ pub fn check(setup: &Setup, spec: &RoaSpec) -> Result<()> {
     Ok(())
 }
 
-/// Computes the map on `threads` threads; with `refine`, each boundary point is bisected along
-/// its grid line to within `1e-6` in the coordinate.
-pub fn roa_map(setup: &Setup, spec: &RoaSpec, refine: bool, threads: usize) -> Result<RoaMap> {
+/// Computes the map with `engine`; with `refine`, each boundary point is bisected along its
+/// grid line to within `1e-6` in the coordinate.
+pub fn roa_map(setup: &Setup, spec: &RoaSpec, refine: bool, engine: Engine) -> Result<RoaMap> {
     check(setup, spec)?;
     let template = setup.build()?;
     let x_eq = setup.linearize()?.x_eq;
@@ -164,15 +217,28 @@ pub fn roa_map(setup: &Setup, spec: &RoaSpec, refine: bool, threads: usize) -> R
         x[spec.y.state] = b;
         x
     };
-    let cells: Vec<(usize, usize)> = (0..ys.len()).flat_map(|j| (0..xs.len()).map(move |i| (i, j))).collect();
-    let run = |&(i, j): &(usize, usize)| {
-        classify(template.as_ref(), &start(xs[i], ys[j]), spec.horizon, &x_eq, &spec.tol)
-    };
-    let flat = parallel_map(&cells, threads, run);
+    let starts: Vec<Vec<f64>> =
+        ys.iter().flat_map(|&b| xs.iter().map(move |&a| (a, b))).map(|(a, b)| start(a, b)).collect();
+    let flat = classify(template.as_ref(), &starts, spec.horizon, &x_eq, &spec.tol, engine);
     let outcome: Vec<Vec<Outcome>> = flat.chunks(xs.len()).map(<[Outcome]>::to_vec).collect();
+    let boundary = boundary(&outcome, &xs, &ys);
+    let boundary = if refine {
+        bisect(&boundary, |points| {
+            let starts: Vec<Vec<f64>> = points.iter().map(|p| start(p.0, p.1)).collect();
+            classify(template.as_ref(), &starts, spec.horizon, &x_eq, &spec.tol, engine)
+                .into_iter()
+                .map(|o| o == Outcome::Recovered)
+                .collect()
+        })
+    } else {
+        boundary.iter().map(|(a, b)| midpoint(a, b)).collect()
+    };
+    Ok(RoaMap { x: xs, y: ys, outcome, boundary })
+}
 
-    // Neighbours on a grid line that differ in whether they recovered.
-    let mut pairs: Vec<(BoundaryPoint, BoundaryPoint)> = Vec::new();
+/// Neighbours on a grid line that differ in whether they recovered.
+fn boundary(outcome: &[Vec<Outcome>], xs: &[f64], ys: &[f64]) -> Vec<(BoundaryPoint, BoundaryPoint)> {
+    let mut pairs = Vec::new();
     let recovered = |i: usize, j: usize| outcome[j][i] == Outcome::Recovered;
     for (j, &y) in ys.iter().enumerate() {
         for i in 1..xs.len() {
@@ -190,54 +256,207 @@ pub fn roa_map(setup: &Setup, spec: &RoaSpec, refine: bool, threads: usize) -> R
             }
         }
     }
-    let locate = |(a, b): &(BoundaryPoint, BoundaryPoint)| -> BoundaryPoint {
-        let coordinate = |p: &BoundaryPoint| if p.along_x { p.x } else { p.y };
-        let (mut lo, mut hi) = (coordinate(a), coordinate(b));
-        if refine {
-            let ok = |v: f64| {
-                let (px, py) = if a.along_x { (v, a.y) } else { (a.x, v) };
-                classify(template.as_ref(), &start(px, py), spec.horizon, &x_eq, &spec.tol)
-                    == Outcome::Recovered
-            };
-            let lo_ok = ok(lo);
-            while (hi - lo).abs() > 1e-6 {
-                let mid = 0.5 * (lo + hi);
-                if ok(mid) == lo_ok { lo = mid } else { hi = mid }
-            }
-        }
-        let v = 0.5 * (lo + hi);
-        if a.along_x { BoundaryPoint { x: v, ..*a } } else { BoundaryPoint { y: v, ..*a } }
-    };
-    let boundary = parallel_map(&pairs, threads, locate);
-    Ok(RoaMap { x: xs, y: ys, outcome, boundary })
+    pairs
 }
 
-/// `f` over `items` on up to `threads` scoped threads, in order.
-fn parallel_map<T: Sync, R: Send + Clone + Default>(
-    items: &[T],
-    threads: usize,
-    f: impl Fn(&T) -> R + Sync,
-) -> Vec<R> {
-    let mut out = vec![R::default(); items.len()];
-    if items.is_empty() {
-        return out;
-    }
-    let chunk = items.len().div_ceil(threads.clamp(1, 64));
-    std::thread::scope(|scope| {
-        for (slots, part) in out.chunks_mut(chunk).zip(items.chunks(chunk)) {
-            let f = &f;
-            scope.spawn(move || {
-                for (slot, item) in slots.iter_mut().zip(part) {
-                    *slot = f(item);
-                }
-            });
+fn coordinate(p: &BoundaryPoint) -> f64 {
+    if p.along_x { p.x } else { p.y }
+}
+
+fn with_coordinate(p: &BoundaryPoint, v: f64) -> BoundaryPoint {
+    if p.along_x { BoundaryPoint { x: v, ..*p } } else { BoundaryPoint { y: v, ..*p } }
+}
+
+fn midpoint(a: &BoundaryPoint, b: &BoundaryPoint) -> BoundaryPoint {
+    with_coordinate(a, 0.5 * (coordinate(a) + coordinate(b)))
+}
+
+/// Bisects every pair to `1e-6` in its coordinate, all pairs' midpoints in one batch per round
+/// (`recovered` classifies a list of starts `(x, y)`).
+fn bisect(
+    pairs: &[(BoundaryPoint, BoundaryPoint)],
+    recovered: impl Fn(&[(f64, f64)]) -> Vec<bool>,
+) -> Vec<BoundaryPoint> {
+    let ends: Vec<(f64, f64)> = pairs.iter().map(|(a, _)| (a.x, a.y)).collect();
+    let lo_ok = recovered(&ends);
+    let mut brackets: Vec<(f64, f64)> = pairs.iter().map(|(a, b)| (coordinate(a), coordinate(b))).collect();
+    loop {
+        let open: Vec<usize> =
+            (0..pairs.len()).filter(|&k| (brackets[k].1 - brackets[k].0).abs() > 1e-6).collect();
+        if open.is_empty() {
+            break;
         }
-    });
-    out
+        let mids: Vec<(f64, f64)> = open
+            .iter()
+            .map(|&k| {
+                let mid = with_coordinate(&pairs[k].0, 0.5 * (brackets[k].0 + brackets[k].1));
+                (mid.x, mid.y)
+            })
+            .collect();
+        for (&k, ok) in open.iter().zip(recovered(&mids)) {
+            let mid = 0.5 * (brackets[k].0 + brackets[k].1);
+            if ok == lo_ok[k] { brackets[k].0 = mid } else { brackets[k].1 = mid }
+        }
+    }
+    pairs.iter().zip(&brackets).map(|((a, _), (lo, hi))| with_coordinate(a, 0.5 * (lo + hi))).collect()
 }
 
 impl Default for BoundaryPoint {
     fn default() -> Self {
         Self { x: f64::NAN, y: f64::NAN, along_x: true }
+    }
+}
+
+/// A map computed a slice at a time, for a front end that must keep drawing frames: the cells
+/// in coarse-to-fine order (every 8th cell of every 8th row first, then every 4th, 2nd and the
+/// rest), so that an early picture already covers the whole map. Meanwhile
+/// [`RoaProgress::shown`] gives each cell the outcome of its nearest computed coarser cell.
+#[derive(Clone, Debug)]
+pub struct RoaProgress {
+    template: Box<dyn Simulation>,
+    x_eq: Vec<f64>,
+    base: Vec<f64>,
+    spec: RoaSpec,
+    xs: Vec<f64>,
+    ys: Vec<f64>,
+    /// `cells[j * nx + i]`: the start `(xs[i], ys[j])`, once run.
+    cells: Vec<Option<Outcome>>,
+    order: Vec<usize>,
+    next: usize,
+}
+
+/// The coarsest stride of [`RoaProgress`]'s passes.
+const COARSEST: usize = 8;
+
+impl RoaProgress {
+    /// A map of `spec`'s axes, the other states at `base` (public order).
+    pub fn new(setup: &Setup, spec: RoaSpec, base: Vec<f64>) -> Result<Self> {
+        check(setup, &spec)?;
+        let template = setup.build()?;
+        let x_eq = setup.linearize()?.x_eq;
+        let (xs, ys) = (spec.x.values(), spec.y.values());
+        let (nx, ny) = (xs.len(), ys.len());
+        let mut order = Vec::with_capacity(nx * ny);
+        let mut stride = COARSEST;
+        let mut taken = vec![false; nx * ny];
+        while stride >= 1 {
+            for j in (0..ny).step_by(stride) {
+                for i in (0..nx).step_by(stride) {
+                    let cell = j * nx + i;
+                    if !taken[cell] {
+                        taken[cell] = true;
+                        order.push(cell);
+                    }
+                }
+            }
+            stride /= 2;
+        }
+        Ok(Self { template, x_eq, base, spec, xs, ys, cells: vec![None; nx * ny], order, next: 0 })
+    }
+
+    pub fn spec(&self) -> &RoaSpec {
+        &self.spec
+    }
+
+    pub fn xs(&self) -> &[f64] {
+        &self.xs
+    }
+
+    pub fn ys(&self) -> &[f64] {
+        &self.ys
+    }
+
+    /// The equilibrium the runs must reach (public order).
+    pub fn equilibrium(&self) -> &[f64] {
+        &self.x_eq
+    }
+
+    /// The start of cell `(i, j)` (public order).
+    pub fn start(&self, i: usize, j: usize) -> Vec<f64> {
+        let mut x = self.base.clone();
+        x[self.spec.x.state] = self.xs[i];
+        x[self.spec.y.state] = self.ys[j];
+        x
+    }
+
+    /// Cells run so far, of all.
+    pub fn progress(&self) -> (usize, usize) {
+        (self.next.min(self.order.len()), self.order.len())
+    }
+
+    pub fn done(&self) -> bool {
+        self.next >= self.order.len() && self.cells.iter().all(Option::is_some)
+    }
+
+    /// Whether the coarsest pass is complete (the whole map has a first picture).
+    pub fn coarse_done(&self) -> bool {
+        let nx = self.xs.len();
+        (0..self.ys.len())
+            .step_by(COARSEST)
+            .all(|j| (0..nx).step_by(COARSEST).all(|i| self.cells[j * nx + i].is_some()))
+    }
+
+    /// Runs further cells, `lanes` side by side (0: the widest), while `more()` says so (asked
+    /// before each new start; runs under way finish). Returns how many cells were run.
+    pub fn advance(&mut self, lanes: usize, more: &mut dyn FnMut() -> bool) -> usize {
+        let fell = |events: &[super::model::Event]| events.iter().any(|e| e.kind == EventKind::Fell);
+        let mut results = Vec::new();
+        {
+            let (order, next) = (&self.order, &mut self.next);
+            let (base, spec, xs, ys) = (&self.base, &self.spec, &self.xs, &self.ys);
+            let nx = xs.len();
+            let mut take = || {
+                let &cell = order.get(*next)?;
+                if !more() {
+                    return None;
+                }
+                *next += 1;
+                let mut x = base.clone();
+                x[spec.x.state] = xs[cell % nx];
+                x[spec.y.state] = ys[cell / nx];
+                Some((cell, x))
+            };
+            let (x_eq, tol) = (&self.x_eq, &self.spec.tol);
+            let mut done = |cell: usize, sim: &dyn Simulation, result: Result<()>| {
+                results.push((cell, outcome_of(sim, &result, x_eq, tol)));
+            };
+            self.template.run_batch(self.spec.horizon, lanes, &mut take, &fell, &mut done);
+        }
+        for &(cell, outcome) in &results {
+            self.cells[cell] = Some(outcome);
+        }
+        results.len()
+    }
+
+    /// The outcome of cell `(i, j)` if it was run, else that of its nearest run coarser cell
+    /// (`exact` false), else `None`.
+    pub fn shown(&self, i: usize, j: usize) -> Option<(Outcome, bool)> {
+        let nx = self.xs.len();
+        if let Some(o) = self.cells[j * nx + i] {
+            return Some((o, true));
+        }
+        let mut stride = 2;
+        while stride <= COARSEST {
+            let (ci, cj) = (i / stride * stride, j / stride * stride);
+            if let Some(o) = self.cells[cj * nx + ci] {
+                return Some((o, false));
+            }
+            stride *= 2;
+        }
+        None
+    }
+
+    /// The finished map (with the boundary on the grid, unrefined); `None` until done.
+    pub fn map(&self) -> Option<RoaMap> {
+        if !self.done() {
+            return None;
+        }
+        let outcome: Vec<Vec<Outcome>> = self
+            .cells
+            .chunks(self.xs.len())
+            .map(|row| row.iter().map(|o| o.unwrap_or_default()).collect())
+            .collect();
+        let boundary = boundary(&outcome, &self.xs, &self.ys).iter().map(|(a, b)| midpoint(a, b)).collect();
+        Some(RoaMap { x: self.xs.clone(), y: self.ys.clone(), outcome, boundary })
     }
 }

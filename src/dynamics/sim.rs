@@ -8,12 +8,12 @@
 //! events chatter.
 
 use super::control::Controller;
-use super::design::{ControlConfig, build_controller};
+use super::design::ControlConfig;
 use super::error::{Breakdown, Error, Result};
 use super::integrate::{ClosedLoop, Integrator, Method, Step, dopri5_step, error_norm, rk4_step};
 use super::model::{Event, Model};
-use super::spec::{QuantityKind, SystemSpec, check_values};
-use super::systems::{Kind, SystemKind};
+use super::spec::SystemSpec;
+use super::systems::SystemKind;
 
 /// Guard crossings are located to within this time [s].
 pub const EVENT_TIME_TOL: f64 = 5e-10;
@@ -86,6 +86,30 @@ enum AfterEvent {
     /// End the step at the event: the adaptive integrator chooses its next step with its error
     /// control, in the new mode.
     Stop,
+}
+
+/// How [`Sim::advance_to`] divides a span into RK4 steps: `steps` equal steps no longer than
+/// `dt`, the last one ending exactly at `t_end`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Rk4Plan {
+    t0: f64,
+    t_end: f64,
+    h: f64,
+    pub steps: u64,
+}
+
+impl Rk4Plan {
+    pub fn new(t0: f64, t_end: f64, dt: f64) -> Self {
+        let span = t_end - t0;
+        let steps = ((span / dt) * (1.0 - 1e-12)).ceil().max(1.0) as u64;
+        Self { t0, t_end, h: span / steps as f64, steps }
+    }
+
+    /// Where step `k` (from 1) ends [s].
+    #[inline]
+    pub fn target(&self, k: u64) -> f64 {
+        if k == self.steps { self.t_end } else { self.t0 + self.h * k as f64 }
+    }
 }
 
 /// Counters of work done.
@@ -191,6 +215,12 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
         self.chatter_since = t;
     }
 
+    /// Sets the clock to the end of a span the steps reached to within [`EVENT_TIME_TOL`] (what
+    /// [`Sim::advance_to`] does at its end).
+    pub(crate) fn end_at(&mut self, t_end: f64) {
+        self.t = t_end;
+    }
+
     pub fn model(&self) -> &S {
         &self.model
     }
@@ -256,7 +286,7 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
         self.model.to_public(&self.y, &self.aux, x);
     }
 
-    fn closed_loop(&self) -> ClosedLoop<'_, S, N, M> {
+    pub(crate) fn closed_loop(&self) -> ClosedLoop<'_, S, N, M> {
         ClosedLoop { model: &self.model, mode: self.mode, controller: &self.controller }
     }
 
@@ -278,12 +308,9 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
         }
         match self.integrator.method {
             Method::Rk4 => {
-                let t0 = self.t;
-                let span = t_end - t0;
-                let steps = ((span / self.integrator.dt) * (1.0 - 1e-12)).ceil().max(1.0) as u64;
-                let h = span / steps as f64;
-                for k in 1..=steps {
-                    let target = if k == steps { t_end } else { t0 + h * k as f64 };
+                let plan = Rk4Plan::new(self.t, t_end, self.integrator.dt);
+                for k in 1..=plan.steps {
+                    let target = plan.target(k);
                     // One step, or more where a cascade of events ended one early.
                     while target - self.t > EVENT_TIME_TOL {
                         self.rk4_step_with_events(target - self.t)?;
@@ -311,6 +338,14 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
     #[inline]
     fn rk4_step_with_events(&mut self, h: f64) -> Result<()> {
         let stepped = rk4_step(&self.closed_loop(), self.t, &self.y, h);
+        self.finish_rk4_step(h, stepped)
+    }
+
+    /// The rest of an RK4 step of size `h` whose plain step `stepped` (what [`rk4_step`] gives
+    /// from the current state) is known: events, checks, acceptance. The batched path computes
+    /// `stepped` for many lanes at once and finishes each lane here.
+    #[inline]
+    pub(crate) fn finish_rk4_step(&mut self, h: f64, stepped: Step<N>) -> Result<()> {
         if !S::HYBRID {
             return self.accept(h, stepped);
         }
@@ -549,112 +584,23 @@ pub trait Simulation: Send + Sync + std::fmt::Debug {
     /// A fresh simulation with the same model, controller and integrator, at `t = 0` from
     /// public state `x` (unchecked: the caller validates it).
     fn restarted_at(&self, x: &[f64]) -> Box<dyn Simulation>;
+    /// Runs many fresh simulations like [`Simulation::restarted_at`] to `t_end` [s], side by
+    /// side in `width` lanes (0: as wide as the machine runs well; see [`super::batch`]). Each
+    /// start `(number, public state)` that `next` gives ends in `done` with its simulation and
+    /// result; `stop` may end a run early after a step that recorded events. Every run is the
+    /// one [`Simulation::advance_to`] gives, bit for bit.
+    fn run_batch(
+        &self,
+        t_end: f64,
+        width: usize,
+        next: &mut dyn FnMut() -> Option<(usize, Vec<f64>)>,
+        stop: &dyn Fn(&[Event]) -> bool,
+        done: &mut dyn FnMut(usize, &dyn Simulation, Result<()>),
+    );
 }
 
 impl Clone for Box<dyn Simulation> {
     fn clone(&self) -> Self {
         self.clone_box()
-    }
-}
-
-impl<S, const N: usize, const M: usize> Simulation for Sim<S, N, M>
-where
-    S: Model<N, M> + Kind,
-{
-    fn system(&self) -> SystemKind {
-        S::KIND
-    }
-
-    fn t(&self) -> f64 {
-        self.t
-    }
-
-    fn state(&self) -> Vec<f64> {
-        let mut x = vec![0.0; S::SPEC.states.len()];
-        self.public_state_into(&mut x);
-        x
-    }
-
-    fn input(&self) -> Vec<f64> {
-        self.input_now().to_vec()
-    }
-
-    fn params(&self) -> Vec<f64> {
-        self.model.params()
-    }
-
-    fn energy(&self) -> f64 {
-        Sim::energy(self)
-    }
-
-    fn mechanical_energy(&self) -> f64 {
-        Sim::mechanical_energy(self)
-    }
-
-    fn input_work(&self) -> f64 {
-        self.work
-    }
-
-    fn conserves_energy(&self) -> bool {
-        self.model.conserves_energy()
-    }
-
-    fn momentum(&self) -> Option<(&'static str, &'static str, f64)> {
-        self.model.momentum(&self.y)
-    }
-
-    fn events(&self) -> &[Event] {
-        &self.events
-    }
-
-    fn mode_text(&self) -> String {
-        self.model.describe_mode(self.mode)
-    }
-
-    fn caveats(&self) -> Vec<String> {
-        self.model.caveats(&self.y)
-    }
-
-    fn stats(&self) -> Stats {
-        self.stats
-    }
-
-    fn integrator(&self) -> Integrator {
-        self.integrator
-    }
-
-    fn advance_to(&mut self, t_end: f64) -> Result<()> {
-        Sim::advance_to(self, t_end)
-    }
-
-    fn step(&mut self) -> Result<()> {
-        Sim::step(self)
-    }
-
-    fn set_control(&mut self, control: &ControlConfig) -> Result<()> {
-        let controller = build_controller(&self.model, control)?;
-        self.set_controller(controller);
-        Ok(())
-    }
-
-    fn set_params(&mut self, params: &[f64], control: &ControlConfig) -> Result<()> {
-        check_values(S::SPEC, QuantityKind::Parameter, params)?;
-        let model = S::from_params(params);
-        let controller = build_controller(&model, control)?;
-        self.set_model(model);
-        self.set_controller(controller);
-        Ok(())
-    }
-
-    fn set_integrator(&mut self, integrator: Integrator) {
-        Sim::set_integrator(self, integrator);
-    }
-
-    fn clone_box(&self) -> Box<dyn Simulation> {
-        Box::new(self.clone())
-    }
-
-    fn restarted_at(&self, x: &[f64]) -> Box<dyn Simulation> {
-        Box::new(Sim::new(self.model.clone(), x, self.controller, self.integrator))
     }
 }

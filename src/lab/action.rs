@@ -2,6 +2,7 @@
 //! these (egui's demo app calls them commands), and [`crate::lab::Lab::apply`] carries them out:
 //! nothing else changes the lab's state.
 
+use super::map::MapSettings;
 use crate::dynamics::design::Weight;
 use crate::dynamics::{ControlConfig, Integrator, SystemKind};
 use crate::scenario::Scenario;
@@ -38,6 +39,11 @@ pub enum Action {
     SetGhost(bool),
     /// Which LQR weight the pole map's root locus sweeps (`None`: no locus).
     SetLocus(Option<Weight>),
+    /// The phase portrait's axes and the region-of-attraction map's extent, cells, horizon
+    /// and tolerance.
+    SetMapSettings(MapSettings),
+    /// Compute and draw the region-of-attraction map behind the phase portrait, or not.
+    SetMapOn(bool),
     /// Load a scenario into its system's session and switch to it.
     LoadScenario(Box<Scenario>),
 }

@@ -13,6 +13,8 @@ use crate::render::{OrbitCamera, Scene};
 use crate::scenario::Scenario;
 use crate::scene::{View, Visuals};
 
+use super::map::{Map, MapSettings};
+
 /// How many seconds of simulated time the plots keep.
 pub const HISTORY_SECONDS: f64 = 10.0;
 /// Plot samples are at least this far apart in simulated time [s]: 500 points per line over the
@@ -129,6 +131,10 @@ pub struct Session {
     /// The weight the root locus sweeps, and the locus about the current design.
     locus_weight: Option<Weight>,
     locus: Vec<LocusPoint>,
+    /// The phase portrait's axes and the region-of-attraction map behind it.
+    map: Map,
+    /// Whether the map is computed and drawn.
+    map_on: bool,
 }
 
 /// The pole map's points `(re, im)`: open loop, closed loop.
@@ -143,6 +149,7 @@ pub const LOCUS_POINTS: usize = 81;
 impl Session {
     pub fn new(setup: Setup) -> Result<Self, String> {
         let sim = setup.build().map_err(|e| e.to_string())?;
+        let setup_system = setup.system;
         let camera = crate::scene::default_camera(setup.system, &setup.params);
         let mut session = Self {
             setup,
@@ -170,6 +177,8 @@ impl Session {
             step: None,
             locus_weight: None,
             locus: Vec::new(),
+            map: Map::new(MapSettings::default_for(setup_system)),
+            map_on: false,
         };
         session.after_change();
         session.restart_step();
@@ -347,6 +356,38 @@ impl Session {
                 None
             }
         };
+    }
+
+    /// The phase portrait's axes and the map's settings.
+    pub fn map(&self) -> &Map {
+        &self.map
+    }
+
+    pub fn map_on(&self) -> bool {
+        self.map_on
+    }
+
+    /// New axes or map settings (checked; on error the old ones stay and the error shows).
+    pub fn set_map_settings(&mut self, settings: MapSettings) {
+        match settings.check(&self.setup) {
+            Ok(()) => {
+                self.map.set_settings(settings);
+                self.error = None;
+            }
+            Err(e) => self.error = Some(e.to_string()),
+        }
+    }
+
+    /// Draws the region-of-attraction map behind the phase portrait (computing it) or not.
+    pub fn set_map_on(&mut self, on: bool) {
+        self.map_on = on;
+    }
+
+    /// Computes more of the map, while `more()` says so (a frame's slice of time).
+    pub fn work_on_map(&mut self, more: &mut dyn FnMut() -> bool) {
+        if self.map_on {
+            self.map.work(&self.setup, more);
+        }
     }
 
     /// Chooses the weight the root locus sweeps.

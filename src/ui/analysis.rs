@@ -1,7 +1,8 @@
 //! The analysis panel: the pole map (open-loop ×, closed-loop ○, lines of constant damping,
 //! the LQR root locus of one weight), the linear ghost with how far it is from the run, and
-//! the step metrics of the setpoint's state with a control to step the setpoint, and the
-//! equations (`equations.rs`). Everything
+//! the step metrics of the setpoint's state with a control to step the setpoint, the phase
+//! portrait with the region-of-attraction map (`portrait.rs`), and the equations
+//! (`equations.rs`). Everything
 //! shown is the session's (the core's numbers); the panel only draws and returns actions.
 
 use egui::{Color32, RichText, Ui};
@@ -37,6 +38,9 @@ pub fn analysis_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
             .default_open(true)
             .show(ui, |ui| step_ui(session, ui, actions));
     }
+    egui::CollapsingHeader::new("Phase portrait")
+        .default_open(false)
+        .show(ui, |ui| super::portrait::portrait_ui(session, ui, actions));
     egui::CollapsingHeader::new("Equations")
         .default_open(false)
         .show(ui, |ui| super::equations::equations_ui(session, ui));

@@ -9,6 +9,7 @@ mod app;
 mod controls;
 mod equations;
 mod plots;
+pub mod portrait;
 mod shell;
 mod style;
 mod view;

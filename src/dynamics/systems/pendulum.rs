@@ -7,12 +7,13 @@
 
 use std::f64::consts::{PI, TAU};
 
-use libm::{atan2, cos, sin, sqrt};
+use libm::{atan2, sqrt};
 use nalgebra::DMatrix;
 
 use crate::dynamics::error::Result;
 use crate::dynamics::model::{LinearModel, Model};
 use crate::dynamics::spec::{Quantity, Range, SystemSpec, declare_system};
+use crate::dynamics::trig::{cos, sin};
 
 declare_system! {
     /// Parameters of the spherical pendulum (SI units).

@@ -6,13 +6,14 @@
 
 use std::f64::consts::PI;
 
-use libm::{acos, sincos};
+use libm::acos;
 use nalgebra::DMatrix;
 
 use crate::dynamics::error::{Error, Result};
 use crate::dynamics::format::{fmt_num, fmt_short};
 use crate::dynamics::model::{Event, EventKind, Model};
 use crate::dynamics::spec::{Quantity, Range, SystemSpec, declare_system};
+use crate::dynamics::trig::{MEDIUM_LIMIT, sincos, sincos_medium};
 
 use self::state::{THETA1_DOT, THETA2, THETA2_DOT};
 
@@ -97,6 +98,12 @@ impl Robot {
     #[inline]
     fn accelerations(&self, theta2: f64, theta1_dot: f64, theta2_dot: f64, tau: f64) -> (f64, f64) {
         let (s, c) = sincos(theta2);
+        self.accelerations_at(s, c, theta1_dot, theta2_dot, tau)
+    }
+
+    /// [`Robot::accelerations`] with `(sin theta2, cos theta2)` given.
+    #[inline(always)]
+    fn accelerations_at(&self, s: f64, c: f64, theta1_dot: f64, theta2_dot: f64, tau: f64) -> (f64, f64) {
         let Derived { h1, h2, m2_r_l, m2_g_l, .. } = self.derived;
         let h3 = m2_r_l * c;
         let loss = self.b * (theta1_dot - theta2_dot);
@@ -214,6 +221,44 @@ impl Model<4, 1> for Robot {
             }
             Posture::Fallen { .. } => [y[2], 0.0, self.fallen_wheel_acceleration(y[2], u[0]), 0.0],
         }
+    }
+
+    /// The free equations on lanes side by side (the body up, in every lane that a map runs),
+    /// with the branch-free `sin`/`cos`: the same bits as [`Model::rhs`] lane by lane.
+    #[inline(always)]
+    fn rhs_lanes<const L: usize>(
+        &self,
+        mode: Posture,
+        y: &[[f64; L]; 4],
+        u: &[[f64; L]; 1],
+    ) -> [[f64; L]; 4] {
+        let [_, theta2, w1, w2] = y;
+        // Beyond the kernel's range (never in a model's domain) the scalar path takes the lane.
+        let mut far = false;
+        for &angle in theta2 {
+            far |= !(angle.abs() < MEDIUM_LIMIT);
+        }
+        if mode != Posture::Free || far {
+            let mut out = [[0.0; L]; 4];
+            for lane in 0..L {
+                let d = self.rhs(mode, &[y[0][lane], y[1][lane], y[2][lane], y[3][lane]], &[u[0][lane]]);
+                for i in 0..4 {
+                    out[i][lane] = d[i];
+                }
+            }
+            return out;
+        }
+        let (mut a1, mut a2) = ([0.0; L], [0.0; L]);
+        for lane in 0..L {
+            let (s, c) = sincos_medium(theta2[lane]);
+            (a1[lane], a2[lane]) = self.accelerations_at(s, c, w1[lane], w2[lane], u[0][lane]);
+        }
+        [*w1, *w2, a1, a2]
+    }
+
+    #[inline(always)]
+    fn input_power_lanes<const L: usize>(&self, y: &[[f64; L]; 4], u: &[[f64; L]; 1]) -> [f64; L] {
+        std::array::from_fn(|lane| u[0][lane] * (y[THETA1_DOT][lane] - y[THETA2_DOT][lane]))
     }
 
     fn guard(&self, mode: Posture, y: &[f64; 4], u: &[f64; 1]) -> f64 {

@@ -1,0 +1,259 @@
+//! Many trajectories of one system, stepped side by side: the engine of region-of-attraction
+//! maps.
+//!
+//! A batch keeps `L` lanes, each a whole [`Sim`] run from its own start. Every step, the lanes
+//! that share a mode take their RK4 step together, in structure-of-arrays form
+//! ([`Model::rhs_lanes`], [`Controller::eval_lanes`]) that the compiler turns into vector code;
+//! each lane then finishes its step on its own with the scalar code ([`Sim::finish_rk4_step`]):
+//! guards, event location, domain checks, the flush of tiny values. A lane that meets an event
+//! re-steps through the scalar path from where it was. So a lane is the scalar run, bit for bit
+//! (the arithmetic per lane is the same sequence of IEEE operations, with no fused
+//! multiply-add on any target, and `sin`/`cos` are [`super::trig`]'s), whatever the lane width.
+//! A lane that finishes, fails or is stopped early takes the next start at once.
+//!
+//! The lane width is picked at run time: 8 with AVX-512, 4 with AVX2, 2 otherwise (SSE2 on any
+//! x86-64; wasm's `simd128`, which the web build enables).
+
+use super::error::Result;
+use super::integrate::{Method, Step, rk4_step};
+use super::model::{Event, Model};
+use super::sim::{EVENT_TIME_TOL, Rk4Plan, Sim};
+
+/// The widest lanes this machine runs well (see the module's description).
+pub fn native_width() -> usize {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            return 8;
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            return 4;
+        }
+    }
+    2
+}
+
+/// Where the runs of a batch come from and go to.
+pub struct Jobs<'a, S: Model<N, M>, const N: usize, const M: usize> {
+    /// The next start: its number and public state; `None` when there are no more.
+    pub next: &'a mut dyn FnMut() -> Option<(usize, Vec<f64>)>,
+    /// Whether a run may stop here, before its end time (called after a step that recorded
+    /// events, with all of them): a robot that fell is not coming back.
+    pub stop: &'a dyn Fn(&[Event]) -> bool,
+    /// Receives each run when it ends: its number, the simulation (at the end time, where it
+    /// stopped early, or at its last good state) and whether it failed.
+    pub done: &'a mut dyn FnMut(usize, &Sim<S, N, M>, Result<()>),
+}
+
+/// Runs every start from `jobs` with the model, controller and integrator of `template`, from
+/// `t = 0` to `t_end` [s], `width` lanes at a time (0: [`native_width`]). Each run is the one
+/// [`Sim::advance_to`] would give, bit for bit.
+pub fn run<S: Model<N, M>, const N: usize, const M: usize>(
+    template: &Sim<S, N, M>,
+    t_end: f64,
+    width: usize,
+    jobs: Jobs<'_, S, N, M>,
+) {
+    if template.integrator().method != Method::Rk4 {
+        // The adaptive integrator's steps differ per run: one at a time.
+        return run_scalar(template, t_end, jobs);
+    }
+    match if width == 0 { native_width() } else { width } {
+        1 => run_scalar(template, t_end, jobs),
+        #[cfg(target_arch = "x86_64")]
+        8 if std::arch::is_x86_feature_detected!("avx512f") => {
+            // SAFETY: the CPU has the features the function is compiled for.
+            unsafe { run_avx512(template, t_end, jobs) }
+        }
+        #[cfg(target_arch = "x86_64")]
+        4 if std::arch::is_x86_feature_detected!("avx2") => {
+            // SAFETY: as above.
+            unsafe { run_avx2(template, t_end, jobs) }
+        }
+        8 => run_lanes::<S, N, M, 8>(template, t_end, jobs),
+        4 => run_lanes::<S, N, M, 4>(template, t_end, jobs),
+        _ => run_lanes::<S, N, M, 2>(template, t_end, jobs),
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2")]
+fn run_avx512<S: Model<N, M>, const N: usize, const M: usize>(
+    template: &Sim<S, N, M>,
+    t_end: f64,
+    jobs: Jobs<'_, S, N, M>,
+) {
+    run_lanes::<S, N, M, 8>(template, t_end, jobs)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn run_avx2<S: Model<N, M>, const N: usize, const M: usize>(
+    template: &Sim<S, N, M>,
+    t_end: f64,
+    jobs: Jobs<'_, S, N, M>,
+) {
+    run_lanes::<S, N, M, 4>(template, t_end, jobs)
+}
+
+/// A fresh run of `template`'s model, controller and integrator from public state `x`.
+fn fresh<S: Model<N, M>, const N: usize, const M: usize>(template: &Sim<S, N, M>, x: &[f64]) -> Sim<S, N, M> {
+    Sim::new(template.model().clone(), x, *template.controller(), template.integrator())
+}
+
+/// One run at a time (the reference the lanes are tested against, and the adaptive path).
+fn run_scalar<S: Model<N, M>, const N: usize, const M: usize>(
+    template: &Sim<S, N, M>,
+    t_end: f64,
+    jobs: Jobs<'_, S, N, M>,
+) {
+    while let Some((index, x)) = (jobs.next)() {
+        let mut sim = fresh(template, &x);
+        let result = sim.advance_to(t_end);
+        (jobs.done)(index, &sim, result);
+    }
+}
+
+/// A lane: a run and how far along its plan it is.
+struct Lane<S: Model<N, M>, const N: usize, const M: usize> {
+    index: usize,
+    sim: Sim<S, N, M>,
+    plan: Rk4Plan,
+    /// The plan's step under way (from 1).
+    k: u64,
+}
+
+#[inline(always)]
+fn run_lanes<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
+    template: &Sim<S, N, M>,
+    t_end: f64,
+    jobs: Jobs<'_, S, N, M>,
+) {
+    let Jobs { next, stop, done } = jobs;
+    let dt = template.integrator().dt;
+    let controller = *template.controller();
+    let mut lanes: [Option<Lane<S, N, M>>; L] = std::array::from_fn(|_| None);
+    let mut take = |slot: &mut Option<Lane<S, N, M>>| {
+        *slot = next().map(|(index, x)| {
+            let sim = fresh(template, &x);
+            Lane { index, plan: Rk4Plan::new(sim.time(), t_end, dt), sim, k: 1 }
+        });
+    };
+    for slot in &mut lanes {
+        take(slot);
+    }
+    let (mut t, mut h) = ([0.0; L], [0.0; L]);
+    let mut y = [[0.0; L]; N];
+    loop {
+        // Each lane's next step size, finishing the lanes whose plans are done.
+        let mut active = [false; L];
+        for (lane, slot) in lanes.iter_mut().enumerate() {
+            while let Some(run) = slot {
+                let target = run.plan.target(run.k);
+                if target - run.sim.time() > EVENT_TIME_TOL {
+                    h[lane] = target - run.sim.time();
+                    active[lane] = true;
+                    break;
+                }
+                if run.k < run.plan.steps {
+                    run.k += 1;
+                    continue;
+                }
+                run.sim.end_at(t_end);
+                done(run.index, &run.sim, Ok(()));
+                take(slot);
+            }
+        }
+        let Some(first) = lanes.iter().flatten().next() else { break };
+        // The lanes in the first lane's mode step together; the others (a robot on the floor
+        // while the rest balance) one by one.
+        let mode = first.sim.mode();
+        let together: [bool; L] =
+            std::array::from_fn(|l| active[l] && lanes[l].as_ref().is_some_and(|r| r.sim.mode() == mode));
+        let fill = first.sim.internal_state();
+        for lane in 0..L {
+            let (tl, yl) = match &lanes[lane] {
+                Some(run) if together[lane] => (run.sim.time(), run.sim.internal_state()),
+                // Idle lanes compute on a copy of a live one (harmless numbers, no NaN).
+                _ => (first.sim.time(), fill),
+            };
+            t[lane] = tl;
+            for i in 0..N {
+                y[i][lane] = yl[i];
+            }
+            if !together[lane] {
+                h[lane] = if active[lane] { h[lane] } else { 0.0 };
+            }
+        }
+        let (y_new, work) = rk4_lanes(template.model(), mode, &controller, &t, &y, &h);
+        for lane in 0..L {
+            if !active[lane] {
+                continue;
+            }
+            let Some(run) = &mut lanes[lane] else { continue };
+            let stepped: Step<N> = if together[lane] {
+                (std::array::from_fn(|i| y_new[i][lane]), work[lane])
+            } else {
+                rk4_step(&run.sim.closed_loop(), run.sim.time(), run.sim.internal_state(), h[lane])
+            };
+            let events_before = run.sim.events().len();
+            match run.sim.finish_rk4_step(h[lane], stepped) {
+                Ok(()) if run.sim.events().len() == events_before || !stop(run.sim.events()) => {}
+                result => {
+                    done(run.index, &run.sim, result);
+                    take(&mut lanes[lane]);
+                }
+            }
+        }
+    }
+}
+
+/// One RK4 step of `L` lanes, all in `mode`, each from its own `(t, y)` with its own step `h`:
+/// [`rk4_step`]'s arithmetic in every lane (the same operations in the same order), so the
+/// states and the inputs' work come out bit for bit as the scalar step's.
+#[inline(always)]
+fn rk4_lanes<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
+    model: &S,
+    mode: S::Mode,
+    controller: &super::control::Controller<N, M>,
+    t: &[f64; L],
+    y: &[[f64; L]; N],
+    h: &[f64; L],
+) -> ([[f64; L]; N], [f64; L]) {
+    let derivative = |t: &[f64; L], y: &[[f64; L]; N]| {
+        let u = controller.eval_lanes(t, y);
+        (model.rhs_lanes(mode, y, &u), model.input_power_lanes(y, &u))
+    };
+    let add_scaled = |scale: &[f64; L], k: &[[f64; L]; N]| {
+        let mut out = *y;
+        for i in 0..N {
+            for l in 0..L {
+                out[i][l] += scale[l] * k[i][l];
+            }
+        }
+        out
+    };
+    let half: [f64; L] = std::array::from_fn(|l| 0.5 * h[l]);
+    let t_half: [f64; L] = std::array::from_fn(|l| t[l] + half[l]);
+    let t_end: [f64; L] = std::array::from_fn(|l| t[l] + h[l]);
+    let (k1, p1) = derivative(t, y);
+    let (k2, p2) = derivative(&t_half, &add_scaled(&half, &k1));
+    let (k3, p3) = derivative(&t_half, &add_scaled(&half, &k2));
+    let (k4, p4) = derivative(&t_end, &add_scaled(h, &k3));
+    let mut out = *y;
+    let mut work = [0.0; L];
+    for l in 0..L {
+        let sixth = h[l] / 6.0;
+        work[l] = sixth * (p1[l] + 2.0 * p2[l] + 2.0 * p3[l] + p4[l]);
+        for i in 0..N {
+            // `weighted(y, h / 6, [1, 2, 2, 1], k)` of the scalar step, term by term.
+            let mut acc = 0.0;
+            acc += 1.0 * k1[i][l];
+            acc += 2.0 * k2[i][l];
+            acc += 2.0 * k3[i][l];
+            acc += 1.0 * k4[i][l];
+            out[i][l] += sixth * acc;
+        }
+    }
+    (out, work)
+}

@@ -1,0 +1,125 @@
+//! The object-safe face of [`Sim`]: [`Simulation`] for every system's simulation, batched runs
+//! included (kept apart from `sim.rs` because the batch engine builds on `Sim`).
+
+use super::batch;
+use super::design::{ControlConfig, build_controller};
+use super::error::Result;
+use super::integrate::Integrator;
+use super::model::{Event, Model};
+use super::sim::{Sim, Simulation, Stats};
+use super::spec::{QuantityKind, check_values};
+use super::systems::{Kind, SystemKind};
+
+impl<S, const N: usize, const M: usize> Simulation for Sim<S, N, M>
+where
+    S: Model<N, M> + Kind,
+{
+    fn system(&self) -> SystemKind {
+        S::KIND
+    }
+
+    fn t(&self) -> f64 {
+        self.time()
+    }
+
+    fn state(&self) -> Vec<f64> {
+        let mut x = vec![0.0; S::SPEC.states.len()];
+        self.public_state_into(&mut x);
+        x
+    }
+
+    fn input(&self) -> Vec<f64> {
+        self.input_now().to_vec()
+    }
+
+    fn params(&self) -> Vec<f64> {
+        self.model().params()
+    }
+
+    fn energy(&self) -> f64 {
+        Sim::energy(self)
+    }
+
+    fn mechanical_energy(&self) -> f64 {
+        Sim::mechanical_energy(self)
+    }
+
+    fn input_work(&self) -> f64 {
+        Sim::input_work(self)
+    }
+
+    fn conserves_energy(&self) -> bool {
+        self.model().conserves_energy()
+    }
+
+    fn momentum(&self) -> Option<(&'static str, &'static str, f64)> {
+        self.model().momentum(&self.internal_state())
+    }
+
+    fn events(&self) -> &[Event] {
+        Sim::events(self)
+    }
+
+    fn mode_text(&self) -> String {
+        self.model().describe_mode(self.mode())
+    }
+
+    fn caveats(&self) -> Vec<String> {
+        self.model().caveats(&self.internal_state())
+    }
+
+    fn stats(&self) -> Stats {
+        Sim::stats(self)
+    }
+
+    fn integrator(&self) -> Integrator {
+        Sim::integrator(self)
+    }
+
+    fn advance_to(&mut self, t_end: f64) -> Result<()> {
+        Sim::advance_to(self, t_end)
+    }
+
+    fn step(&mut self) -> Result<()> {
+        Sim::step(self)
+    }
+
+    fn set_control(&mut self, control: &ControlConfig) -> Result<()> {
+        let controller = build_controller(self.model(), control)?;
+        self.set_controller(controller);
+        Ok(())
+    }
+
+    fn set_params(&mut self, params: &[f64], control: &ControlConfig) -> Result<()> {
+        check_values(S::SPEC, QuantityKind::Parameter, params)?;
+        let model = S::from_params(params);
+        let controller = build_controller(&model, control)?;
+        self.set_model(model);
+        self.set_controller(controller);
+        Ok(())
+    }
+
+    fn set_integrator(&mut self, integrator: Integrator) {
+        Sim::set_integrator(self, integrator);
+    }
+
+    fn clone_box(&self) -> Box<dyn Simulation> {
+        Box::new(self.clone())
+    }
+
+    fn restarted_at(&self, x: &[f64]) -> Box<dyn Simulation> {
+        Box::new(Sim::new(self.model().clone(), x, *self.controller(), Sim::integrator(self)))
+    }
+
+    fn run_batch(
+        &self,
+        t_end: f64,
+        width: usize,
+        next: &mut dyn FnMut() -> Option<(usize, Vec<f64>)>,
+        stop: &dyn Fn(&[Event]) -> bool,
+        done: &mut dyn FnMut(usize, &dyn Simulation, Result<()>),
+    ) {
+        let done = &mut |index: usize, sim: &Self, result: Result<()>| done(index, sim, result);
+        batch::run(self, t_end, width, batch::Jobs { next, stop, done });
+    }
+}

@@ -1,0 +1,124 @@
+//! `sin` and `cos` of our own, written so that the same code runs on one value (the scalar
+//! path) and on lanes of values (the batched path, [`super::batch`]) and gives the same bits in
+//! both, natively and in wasm.
+//!
+//! The kernels are fdlibm's (the polynomials `libm` uses: Sun Microsystems, 1993, freely
+//! redistributable), the argument reduction its Cody–Waite "medium" case. Unlike `libm`, every
+//! argument takes the same path, with no branch: all three rounds of the reduction are
+//! computed and the one fdlibm would stop at is chosen by a select, as is the quadrant, so a
+//! vectorizing compiler can run lanes side by side. Only `|x| >= 2^20 pi/2` (far beyond any
+//! angle these models reach) goes to `libm`'s Payne–Hanek reduction. Plain `+ - *` throughout:
+//! Rust never contracts them into fused multiply-adds, on any target.
+//!
+//! Accuracy: within 1 ulp of `libm` (`tests/trig.rs` checks a dense grid and the edges).
+
+/// Beyond this magnitude the reduction is not exact and `libm` takes over: `2^20 pi/2`.
+pub const MEDIUM_LIMIT: f64 = 1_647_099.331_771_839_4;
+
+// fdlibm's constants, by their bits.
+const TOINT: f64 = 1.5 / f64::EPSILON;
+const INV_PIO2: f64 = f64::from_bits(0x3fe4_5f30_6dc9_c883);
+const PIO2_1: f64 = f64::from_bits(0x3ff9_21fb_5440_0000);
+const PIO2_1T: f64 = f64::from_bits(0x3dd0_b461_1a62_6331);
+const PIO2_2: f64 = f64::from_bits(0x3dd0_b461_1a60_0000);
+const PIO2_2T: f64 = f64::from_bits(0x3ba3_198a_2e03_7073);
+const PIO2_3: f64 = f64::from_bits(0x3ba3_198a_2e00_0000);
+const PIO2_3T: f64 = f64::from_bits(0x397b_839a_2520_49c1);
+
+const S1: f64 = f64::from_bits(0xbfc5_5555_5555_5549);
+const S2: f64 = f64::from_bits(0x3f81_1111_1110_f8a6);
+const S3: f64 = f64::from_bits(0xbf2a_01a0_19c1_61d5);
+const S4: f64 = f64::from_bits(0x3ec7_1de3_57b1_fe7d);
+const S5: f64 = f64::from_bits(0xbe5a_e5e6_8a2b_9ceb);
+const S6: f64 = f64::from_bits(0x3de5_d93a_5acf_d57c);
+
+const C1: f64 = f64::from_bits(0x3fa5_5555_5555_554c);
+const C2: f64 = f64::from_bits(0xbf56_c16c_16c1_5177);
+const C3: f64 = f64::from_bits(0x3efa_01a0_19cb_1590);
+const C4: f64 = f64::from_bits(0xbe92_7e4f_809c_52ad);
+const C5: f64 = f64::from_bits(0x3e21_ee9e_bdb4_b1c4);
+const C6: f64 = f64::from_bits(0xbda8_fae9_be88_38d4);
+
+/// `(sin x, cos x)` for `|x| < MEDIUM_LIMIT` (and NaN, infinities: NaN), without a branch.
+/// Outside that range the result is inaccurate: use [`sincos`].
+#[inline(always)]
+pub fn sincos_medium(x: f64) -> (f64, f64) {
+    // x = n pi/2 + (y0 + y1), |y0 + y1| <= pi/4: `n` from the rounding of `x 2/pi`, whose last
+    // bits (`TOINT` puts the units in the lowest bit of the mantissa) give `n mod 4`.
+    let shifted = x * INV_PIO2 + TOINT;
+    let n = shifted - TOINT;
+    let quadrant = shifted.to_bits() & 3;
+    // pi/2 in three 33-bit pieces, each with a tail: each product with `n` (at most 20 bits)
+    // is exact. fdlibm takes the second and third rounds only where the first cancelled most
+    // of `x` (its exponent fell by more than 16, then 49); here all three are computed and the
+    // same choice made by selects.
+    let exponent = |v: f64| ((v.to_bits() >> 52) & 0x7ff) as i64;
+    let r1 = x - n * PIO2_1;
+    let w1 = n * PIO2_1T;
+    let y0_1 = r1 - w1;
+    let p2 = n * PIO2_2;
+    let r2 = r1 - p2;
+    let w2 = n * PIO2_2T - ((r1 - r2) - p2);
+    let y0_2 = r2 - w2;
+    let p3 = n * PIO2_3;
+    let r3 = r2 - p3;
+    let w3 = n * PIO2_3T - ((r2 - r3) - p3);
+    let y0_3 = r3 - w3;
+    let ex = exponent(x);
+    let second = ex - exponent(y0_1) > 16;
+    let third = ex - exponent(y0_2) > 49;
+    let (r, w, y0) = match (second, third) {
+        (false, _) => (r1, w1, y0_1),
+        (true, false) => (r2, w2, y0_2),
+        (true, true) => (r3, w3, y0_3),
+    };
+    let y1 = (r - y0) - w;
+    // Within pi/4 (fdlibm's test on the high word), no reduction at all.
+    let small = (x.to_bits() >> 32) & 0x7fff_ffff <= 0x3fe9_21fb;
+    let (y0, y1, quadrant) = if small { (x, 0.0, 0) } else { (y0, y1, quadrant) };
+
+    // fdlibm's __kernel_sin(y0, y1, iy) (iy = 0 where nothing was reduced) and
+    // __kernel_cos(y0, y1).
+    let z = y0 * y0;
+    let w = z * z;
+    let r = S2 + z * (S3 + z * S4) + z * w * (S5 + z * S6);
+    let v = z * y0;
+    let sin_y = if small { y0 + v * (S1 + z * r) } else { y0 - ((z * (0.5 * y1 - v * r) - y1) - v * S1) };
+    // Below 2^-26, sin x is x (its sign kept, -0 included).
+    let sin_y = if (x.to_bits() >> 32) & 0x7fff_ffff < 0x3e50_0000 { x } else { sin_y };
+    let rc = z * (C1 + z * (C2 + z * C3)) + w * w * (C4 + z * (C5 + z * C6));
+    let hz = 0.5 * z;
+    let one_minus = 1.0 - hz;
+    let cos_y = one_minus + (((1.0 - one_minus) - hz) + (z * rc - y0 * y1));
+
+    // Quadrant 0: (s, c); 1: (c, -s); 2: (-s, -c); 3: (-c, s).
+    let swap = quadrant & 1 == 1;
+    let (s, c) = if swap { (cos_y, sin_y) } else { (sin_y, cos_y) };
+    let s = if quadrant & 2 == 2 { -s } else { s };
+    let c = if quadrant == 1 || quadrant == 2 { -c } else { c };
+    (s, c)
+}
+
+/// `(sin x, cos x)`.
+#[inline(always)]
+pub fn sincos(x: f64) -> (f64, f64) {
+    if x.abs() < MEDIUM_LIMIT || x.is_nan() { sincos_medium(x) } else { large(x) }
+}
+
+#[cold]
+#[inline(never)]
+fn large(x: f64) -> (f64, f64) {
+    libm::sincos(x)
+}
+
+/// `sin x`.
+#[inline(always)]
+pub fn sin(x: f64) -> f64 {
+    sincos(x).0
+}
+
+/// `cos x`.
+#[inline(always)]
+pub fn cos(x: f64) -> f64 {
+    sincos(x).1
+}

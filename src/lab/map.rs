@@ -1,0 +1,141 @@
+//! The region-of-attraction map behind the phase portrait: which starts around the setpoint's
+//! equilibrium the controller brings back, computed a slice per frame (coarse cells first) and
+//! computed again whenever what it depends on changes (the parameters, Q, R, `u_max`, the
+//! setpoint, the integrator, or the map's own settings).
+
+use crate::dynamics::error::{Error, Result};
+use crate::dynamics::roa::{Axis, RoaProgress, RoaSpec, Tolerance};
+use crate::dynamics::{Setup, SystemKind};
+
+/// What the map covers and what counts as recovered.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MapSettings {
+    /// The states along the axes (public order).
+    pub x: usize,
+    pub y: usize,
+    /// Half-widths of the axes about the equilibrium, in each state's unit.
+    pub x_span: f64,
+    pub y_span: f64,
+    /// Cells along each axis.
+    pub cells: usize,
+    /// Simulated time each start runs [s].
+    pub horizon: f64,
+    /// Recovered: both mapped states within this of the equilibrium at the horizon (in their
+    /// units), and never fell.
+    pub tol: f64,
+}
+
+/// Most cells along an axis the app maps (a 64 x 64 map is a few seconds of time slices).
+pub const MAX_CELLS: usize = 64;
+
+impl MapSettings {
+    /// The map each system opens with: the robot's tilt and its rate, the drone's load height
+    /// and rotor speed, the first coordinate and its rate for the others.
+    pub fn default_for(system: SystemKind) -> Self {
+        let (x, y, x_span, y_span, tol) = match system {
+            SystemKind::Robot => (1, 3, 0.6, 3.0, 0.01),
+            SystemKind::Drone => (3, 0, 0.05, 300.0, 0.01),
+            SystemKind::Pulleys => (0, 3, 0.05, 0.5, 0.01),
+            SystemKind::Pendulum => (0, 2, 1.0, 2.0, 0.01),
+        };
+        Self { x, y, x_span, y_span, cells: 32, horizon: 10.0, tol }
+    }
+
+    /// Checks the settings for `setup`'s system: distinct known states, spans and a tolerance
+    /// above zero, 2 to [`MAX_CELLS`] cells, a horizon in (0, 100] s.
+    pub fn check(&self, setup: &Setup) -> Result<()> {
+        let n = setup.spec().states.len();
+        let bad = |what: String| Err(Error::Unsupported(what));
+        if self.x >= n || self.y >= n || self.x == self.y {
+            return bad("the map needs two different states".into());
+        }
+        for (name, v) in [("x span", self.x_span), ("y span", self.y_span), ("tolerance", self.tol)] {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(format!("the map's {name} must be a finite number > 0, got {v}"));
+            }
+        }
+        if !(2..=MAX_CELLS).contains(&self.cells) {
+            return bad(format!("the map has 2 to {MAX_CELLS} cells per axis, got {}", self.cells));
+        }
+        if !(self.horizon.is_finite() && self.horizon > 0.0 && self.horizon <= 100.0) {
+            return bad(format!("the map's horizon must be in (0, 100] s, got {}", self.horizon));
+        }
+        Ok(())
+    }
+}
+
+/// The map of one session: its settings, what it was computed for, and the computation.
+#[derive(Clone, Debug)]
+pub struct Map {
+    pub settings: MapSettings,
+    /// The setup the map belongs to (without the initial state, which it does not depend on).
+    key: Option<Setup>,
+    job: Option<RoaProgress>,
+    /// Why there is no map for this setup.
+    pub error: Option<String>,
+    /// How many times the map was started afresh (tests watch it follow an edit).
+    pub generation: u32,
+}
+
+impl Map {
+    pub fn new(settings: MapSettings) -> Self {
+        Self { settings, key: None, job: None, error: None, generation: 0 }
+    }
+
+    /// The computation, if one is under way or done.
+    pub fn job(&self) -> Option<&RoaProgress> {
+        self.job.as_ref()
+    }
+
+    /// Starts afresh if `setup` or the settings changed since the map was begun, then runs
+    /// cells while `more()` says so.
+    pub fn work(&mut self, setup: &Setup, more: &mut dyn FnMut() -> bool) {
+        let mut key = setup.clone();
+        key.init = vec![None; key.init.len()];
+        if self.key.as_ref() != Some(&key) {
+            self.restart(&key);
+            self.key = Some(key);
+        }
+        if let Some(job) = self.job.as_mut() {
+            job.advance(0, more);
+        }
+    }
+
+    /// New settings: the map starts afresh at the next frame.
+    pub fn set_settings(&mut self, settings: MapSettings) {
+        self.settings = settings;
+        self.key = None;
+    }
+
+    fn restart(&mut self, setup: &Setup) {
+        self.generation += 1;
+        self.job = None;
+        self.error = None;
+        match self.begin(setup) {
+            Ok(job) => self.job = Some(job),
+            Err(e) => self.error = Some(e.to_string()),
+        }
+    }
+
+    fn begin(&self, setup: &Setup) -> Result<RoaProgress> {
+        let s = &self.settings;
+        s.check(setup)?;
+        let x_eq = setup.linearize()?.x_eq;
+        let axis = |state: usize, span: f64| Axis {
+            state,
+            min: x_eq[state] - span,
+            max: x_eq[state] + span,
+            n: s.cells,
+        };
+        let mut tol = vec![None; x_eq.len()];
+        tol[s.x] = Some(s.tol);
+        tol[s.y] = Some(s.tol);
+        let spec = RoaSpec {
+            x: axis(s.x, s.x_span),
+            y: axis(s.y, s.y_span),
+            horizon: s.horizon,
+            tol: Tolerance(tol),
+        };
+        RoaProgress::new(setup, spec, x_eq)
+    }
+}

@@ -1,0 +1,315 @@
+//! The phase portrait: any two state coordinates with the current trajectory, the
+//! equilibrium and the run's start, and behind it (optionally) the region-of-attraction map,
+//! each cell coloured by what became of a run started there. A click on a cell restarts the
+//! run from it. The same picture is what `roa --format png` writes.
+
+use egui::{Color32, ColorImage, RichText, TextureHandle, TextureOptions, Ui};
+use egui_plot::{Legend, Line, MarkerShape, Plot, PlotImage, PlotPoint, PlotPoints, PlotUi, Points};
+
+use crate::dynamics::format::fmt_short;
+use crate::dynamics::roa::Outcome;
+use crate::dynamics::{Quantity, SystemSpec};
+use crate::lab::{Action, MapSettings, Session};
+
+pub const RECOVERED_COLOR: Color32 = Color32::from_rgb(70, 170, 90);
+pub const FELL_COLOR: Color32 = Color32::from_rgb(215, 75, 60);
+pub const NOT_SETTLED_COLOR: Color32 = Color32::from_rgb(235, 175, 50);
+const TRAJECTORY_COLOR: Color32 = Color32::from_rgb(40, 90, 200);
+
+/// The colour of a cell: full where it was run, paler where a coarser cell stands in for it.
+pub fn cell_color(outcome: Outcome, exact: bool) -> Color32 {
+    let c = match outcome {
+        Outcome::Recovered => RECOVERED_COLOR,
+        Outcome::Fell => FELL_COLOR,
+        Outcome::NotSettled => NOT_SETTLED_COLOR,
+    };
+    let alpha = if exact { 200 } else { 90 };
+    Color32::from_rgba_unmultiplied(c.r(), c.g(), c.b(), alpha)
+}
+
+/// A map as a picture: its grid and each cell's outcome (`None`: not yet known).
+pub struct MapPicture<'a> {
+    pub xs: &'a [f64],
+    pub ys: &'a [f64],
+    pub cell: &'a dyn Fn(usize, usize) -> Option<(Outcome, bool)>,
+}
+
+impl MapPicture<'_> {
+    /// The image, row 0 at the top (the largest `y`).
+    fn image(&self) -> ColorImage {
+        let (nx, ny) = (self.xs.len(), self.ys.len());
+        let mut pixels = Vec::with_capacity(nx * ny);
+        for row in 0..ny {
+            let j = ny - 1 - row;
+            for i in 0..nx {
+                pixels
+                    .push((self.cell)(i, j).map_or(Color32::TRANSPARENT, |(o, exact)| cell_color(o, exact)));
+            }
+        }
+        ColorImage::new([nx, ny], pixels)
+    }
+
+    /// Half a cell on each side: cells are centred on the grid's values.
+    fn half_cell(values: &[f64]) -> f64 {
+        match values {
+            [a, .., b] => 0.5 * (b - a) / (values.len() - 1) as f64,
+            _ => 0.5,
+        }
+    }
+
+    /// The cell under a point of the plot.
+    pub fn cell_at(&self, p: PlotPoint) -> Option<(usize, usize)> {
+        let index = |values: &[f64], v: f64| {
+            let half = Self::half_cell(values);
+            let (first, last) = (*values.first()?, *values.last()?);
+            if v < first - half || v > last + half {
+                return None;
+            }
+            let k = if values.len() > 1 { ((v - first) / (2.0 * half)).round() } else { 0.0 };
+            Some((k.max(0.0) as usize).min(values.len() - 1))
+        };
+        Some((index(self.xs, p.x)?, index(self.ys, p.y)?))
+    }
+
+    /// Draws the map into a plot (its texture kept under `id`, updated in place).
+    pub fn draw(&self, plot: &mut PlotUi<'_>, id: egui::Id) {
+        let (Some(x0), Some(x1), Some(y0), Some(y1)) =
+            (self.xs.first(), self.xs.last(), self.ys.first(), self.ys.last())
+        else {
+            return;
+        };
+        let ctx = plot.ctx().clone();
+        let image = self.image();
+        let texture: TextureHandle = match ctx.data(|d| d.get_temp::<TextureHandle>(id)) {
+            Some(mut t) => {
+                t.set(image, TextureOptions::NEAREST);
+                t
+            }
+            None => ctx.load_texture("region of attraction", image, TextureOptions::NEAREST),
+        };
+        ctx.data_mut(|d| d.insert_temp(id, texture.clone()));
+        let (hx, hy) = (Self::half_cell(self.xs), Self::half_cell(self.ys));
+        let center = PlotPoint::new(0.5 * (x0 + x1), 0.5 * (y0 + y1));
+        let size = egui::vec2((x1 - x0 + 2.0 * hx) as f32, (y1 - y0 + 2.0 * hy) as f32);
+        plot.image(PlotImage::new("", texture.id(), center, size));
+    }
+}
+
+/// An axis label: name and unit.
+fn axis_label(q: &Quantity) -> String {
+    if q.unit.is_empty() { q.name.to_string() } else { format!("{} [{}]", q.name, q.unit) }
+}
+
+/// A legend line of what the colours mean.
+pub fn legend_ui(ui: &mut Ui) {
+    ui.horizontal_wrapped(|ui| {
+        for (color, text) in [
+            (RECOVERED_COLOR, "recovered"),
+            (FELL_COLOR, "fell or left the range"),
+            (NOT_SETTLED_COLOR, "not settled by the horizon"),
+        ] {
+            ui.label(RichText::new("■").color(color));
+            ui.label(RichText::new(text).small());
+        }
+    });
+}
+
+/// A span that suits a state's unit, for a newly chosen axis.
+fn default_span(q: &Quantity) -> f64 {
+    match q.unit {
+        "rad" => 0.6,
+        "rad/s" => 3.0,
+        "m" => 0.05,
+        "m/s" => 0.5,
+        _ => 1.0,
+    }
+}
+
+fn state_combo(ui: &mut Ui, spec: &SystemSpec, label: &str, current: usize) -> Option<usize> {
+    let mut chosen = None;
+    let combo = egui::ComboBox::from_id_salt(("portrait axis", label, spec.name))
+        .selected_text(spec.states[current].name)
+        .show_ui(ui, |ui| {
+            for (i, q) in spec.states.iter().enumerate() {
+                let r = ui.selectable_label(i == current, q.name);
+                super::widgets::track(ui, &format!("portrait {label} {}", q.name), &r);
+                if r.clicked() && i != current {
+                    chosen = Some(i);
+                }
+            }
+        });
+    super::widgets::track(ui, &format!("portrait {label}"), &combo.response);
+    chosen
+}
+
+pub fn portrait_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
+    let spec = session.setup().spec();
+    let map = session.map();
+    let settings = &map.settings;
+    let mut edited = settings.clone();
+    ui.horizontal(|ui| {
+        ui.label("x");
+        if let Some(i) = state_combo(ui, spec, "x", settings.x) {
+            edited.x = i;
+            edited.x_span = default_span(&spec.states[i]);
+            if i == edited.y {
+                edited.y = settings.x;
+                edited.y_span = settings.x_span;
+            }
+        }
+        ui.label("y");
+        if let Some(i) = state_combo(ui, spec, "y", settings.y) {
+            edited.y = i;
+            edited.y_span = default_span(&spec.states[i]);
+            if i == edited.x {
+                edited.x = settings.y;
+                edited.x_span = settings.y_span;
+            }
+        }
+    });
+    let mut on = session.map_on();
+    let toggle = ui.checkbox(&mut on, "region of attraction behind it");
+    super::widgets::track(ui, "map on", &toggle);
+    if toggle.changed() {
+        actions.push(Action::SetMapOn(on));
+    }
+    if on {
+        map_settings_ui(ui, spec, &mut edited);
+    }
+    if edited != *settings {
+        actions.push(Action::SetMapSettings(edited));
+    }
+
+    let (xq, yq) = (&spec.states[settings.x], &spec.states[settings.y]);
+    let job = if on { map.job() } else { None };
+    if on {
+        match (job, &map.error) {
+            (_, Some(e)) => {
+                ui.colored_label(super::style::ERROR_COLOR, format!("no map: {e}"));
+            }
+            (Some(job), None) => {
+                let (run, all) = job.progress();
+                let text = if job.done() {
+                    let recovered = job.map().map_or(0.0, |m| m.recovered_fraction());
+                    format!("{all} starts, {:.0} % recovered; click a cell to start there", 100.0 * recovered)
+                } else {
+                    format!("computing: {run} of {all} starts")
+                };
+                ui.label(RichText::new(text).weak());
+            }
+            (None, None) => {
+                ui.label(RichText::new("computing…").weak());
+            }
+        }
+        legend_ui(ui);
+    }
+
+    // The run so far, the equilibrium and the start.
+    let trajectory: Vec<[f64; 2]> =
+        session.history().iter().map(|s| [s.x[settings.x], s.x[settings.y]]).collect();
+    let x_eq = session.linear_model().map(|m| m.linearization.x_eq.clone());
+    let start = session.setup().initial_state();
+    let narrow = ui.available_width() < 450.0;
+    let plot = Plot::new("phase portrait")
+        .id(egui::Id::unique(("lagrange-lab phase portrait", spec.name)))
+        .height(ui.available_width().clamp(160.0, 300.0))
+        .allow_drag(!narrow)
+        .allow_zoom(!narrow)
+        .allow_scroll(!narrow)
+        .allow_boxed_zoom(!narrow)
+        .sense(if narrow { egui::Sense::click() } else { egui::Sense::click_and_drag() })
+        .x_axis_label(axis_label(xq))
+        .y_axis_label(axis_label(yq))
+        .legend(Legend::default().text_style(egui::TextStyle::Small).background_alpha(0.6));
+    let texture_id = egui::Id::unique(("lagrange-lab map texture", spec.name));
+    let cell_of = |i: usize, j: usize| job.and_then(|j2| j2.shown(i, j));
+    let picture = job.map(|job| MapPicture { xs: job.xs(), ys: job.ys(), cell: &cell_of });
+    let response = plot.show(ui, |plot| {
+        if let Some(picture) = &picture {
+            picture.draw(plot, texture_id);
+        }
+        plot.line(Line::new("trajectory", PlotPoints::from(trajectory)).color(TRAJECTORY_COLOR).width(1.5));
+        if let Some(eq) = &x_eq {
+            plot.points(
+                Points::new("equilibrium", vec![[eq[settings.x], eq[settings.y]]])
+                    .shape(MarkerShape::Plus)
+                    .radius(7.0)
+                    .color(Color32::BLACK),
+            );
+        }
+        plot.points(
+            Points::new("start", vec![[start[settings.x], start[settings.y]]])
+                .shape(MarkerShape::Diamond)
+                .radius(5.0)
+                .filled(true)
+                .color(TRAJECTORY_COLOR),
+        );
+        let now = session.sim().state();
+        plot.points(
+            Points::new("now", vec![[now[settings.x], now[settings.y]]])
+                .radius(4.0)
+                .filled(true)
+                .color(Color32::from_gray(30)),
+        );
+        plot.pointer_coordinate()
+    });
+    super::widgets::track(ui, "phase portrait", &response.response);
+    if response.response.clicked()
+        && let (Some(p), Some(picture), Some(job)) = (response.inner, &picture, job)
+        && let Some((i, j)) = picture.cell_at(p)
+    {
+        // The cell's start, as the initial state: the run restarts from it.
+        actions.push(Action::SetInit(job.start(i, j).into_iter().map(Some).collect()));
+    }
+    if on {
+        ui.label(
+            RichText::new(format!(
+                "each cell: a run from that ({}, {}), the other states at the equilibrium, for {} s; \
+                 recovered: both within {} of the equilibrium then, and it never fell",
+                xq.name,
+                yq.name,
+                fmt_short(settings.horizon, 3),
+                fmt_short(settings.tol, 3)
+            ))
+            .weak()
+            .small(),
+        );
+    }
+}
+
+fn map_settings_ui(ui: &mut Ui, spec: &SystemSpec, s: &mut MapSettings) {
+    let positive =
+        |v: f64| if v.is_finite() && v > 0.0 { Ok(()) } else { Err("a finite number > 0".to_string()) };
+    let horizon_ok = |v: f64| {
+        if v.is_finite() && v > 0.0 && v <= 100.0 { Ok(()) } else { Err("in (0, 100] s".to_string()) }
+    };
+    let (xq, yq) = (&spec.states[s.x], &spec.states[s.y]);
+    super::widgets::log_slider(
+        ui,
+        &format!("± {} [{}]", xq.name, xq.unit),
+        &mut s.x_span,
+        1e-3,
+        1e3,
+        &positive,
+    );
+    super::widgets::log_slider(
+        ui,
+        &format!("± {} [{}]", yq.name, yq.unit),
+        &mut s.y_span,
+        1e-3,
+        1e4,
+        &positive,
+    );
+    super::widgets::log_slider(ui, "horizon [s]", &mut s.horizon, 0.5, 100.0, &horizon_ok);
+    super::widgets::log_slider(ui, "tolerance", &mut s.tol, 1e-4, 1.0, &positive);
+    ui.horizontal(|ui| {
+        ui.label("cells per axis");
+        for n in [16, 32, 64] {
+            let r = ui.selectable_label(s.cells == n, n.to_string());
+            super::widgets::track(ui, &format!("map cells {n}"), &r);
+            if r.clicked() {
+                s.cells = n;
+            }
+        }
+    });
+}

@@ -1,0 +1,114 @@
+//! The core's own `sin` and `cos` against `libm`: within 1 ulp over a dense grid and at the
+//! edges (multiples of pi/2, large arguments, subnormals, signed zeros, NaN, infinities).
+
+use lagrange_lab::dynamics::trig::{MEDIUM_LIMIT, cos, sin, sincos, sincos_medium};
+
+/// Distance in units in the last place between two finite doubles of the same sign (or both
+/// zero); NaN only equals NaN.
+fn ulps(a: f64, b: f64) -> u64 {
+    if a.is_nan() || b.is_nan() {
+        return if a.is_nan() && b.is_nan() { 0 } else { u64::MAX };
+    }
+    // Map the doubles onto a monotonic integer line (negative values below zero).
+    let key = |v: f64| {
+        let bits = v.to_bits() as i64;
+        if bits < 0 { i64::MIN - bits } else { bits }
+    };
+    key(a).abs_diff(key(b))
+}
+
+fn check(x: f64, worst: &mut (u64, f64)) {
+    let (s, c) = sincos(x);
+    let ds = ulps(s, libm::sin(x));
+    let dc = ulps(c, libm::cos(x));
+    assert!(
+        ds <= 1 && dc <= 1,
+        "x = {x:e}: sin {s:e} vs {:e} ({ds} ulp), cos {c:e} vs {:e} ({dc} ulp)",
+        libm::sin(x),
+        libm::cos(x)
+    );
+    assert_eq!(s.to_bits(), sin(x).to_bits());
+    assert_eq!(c.to_bits(), cos(x).to_bits());
+    if ds.max(dc) > worst.0 {
+        *worst = (ds.max(dc), x);
+    }
+}
+
+#[test]
+fn within_one_ulp_on_a_dense_grid() {
+    let mut worst = (0, 0.0);
+    // Two million points over [-8 pi, 8 pi], plus a sparser sweep out to 1e5.
+    let n = 2_000_000;
+    for k in 0..=n {
+        let x = -8.0 * std::f64::consts::PI + 16.0 * std::f64::consts::PI * k as f64 / n as f64;
+        check(x, &mut worst);
+    }
+    for k in 0..=200_000 {
+        check(-1e5 + 1e-0 * k as f64 + 0.123_456_789, &mut worst);
+    }
+    // Pseudo-random arguments over many magnitudes (a fixed LCG, so the test is repeatable).
+    let mut state = 0x2545_f491_4f6c_dd1d_u64;
+    for _ in 0..500_000 {
+        state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+        let mantissa = (state >> 11) as f64 / (1u64 << 53) as f64;
+        let exponent = ((state >> 3) % 60) as i32 - 40;
+        let sign = if state & 1 == 0 { 1.0 } else { -1.0 };
+        check(sign * mantissa * 2f64.powi(exponent), &mut worst);
+    }
+    eprintln!("largest difference from libm: {} ulp at x = {:e}", worst.0, worst.1);
+}
+
+#[test]
+fn edges() {
+    let mut worst = (0, 0.0);
+    let pio2 = std::f64::consts::FRAC_PI_2;
+    for k in -2000..=2000 {
+        // Multiples of pi/2 and their neighbours, where the reduction cancels most.
+        let x = k as f64 * pio2;
+        for d in -4..=4_i64 {
+            let near = f64::from_bits((x.to_bits() as i64 + d) as u64);
+            check(near, &mut worst);
+        }
+    }
+    for x in [
+        0.0,
+        -0.0,
+        f64::MIN_POSITIVE,
+        -f64::MIN_POSITIVE,
+        5e-324,
+        -5e-324,
+        1e-310,
+        1e-20,
+        std::f64::consts::PI,
+        -std::f64::consts::PI,
+        MEDIUM_LIMIT,
+        -MEDIUM_LIMIT,
+        f64::from_bits(MEDIUM_LIMIT.to_bits() - 1),
+        1e7,
+        1e22,
+        1e300,
+        f64::MAX,
+        -f64::MAX,
+        f64::NAN,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    ] {
+        check(x, &mut worst);
+    }
+    // Signed zeros and tiny values come back exactly.
+    assert_eq!(sin(-0.0).to_bits(), (-0.0f64).to_bits());
+    assert_eq!(sin(0.0).to_bits(), 0.0f64.to_bits());
+    assert_eq!(sin(5e-324), 5e-324);
+    assert_eq!(cos(-0.0), 1.0);
+    assert!(sin(f64::INFINITY).is_nan() && cos(f64::NEG_INFINITY).is_nan() && sin(f64::NAN).is_nan());
+}
+
+#[test]
+fn the_branch_free_kernel_is_the_function_below_the_limit() {
+    // The batched path calls `sincos_medium` on every lane: below the limit it must be `sincos`.
+    for k in 0..100_000 {
+        let x = -MEDIUM_LIMIT + 2.0 * MEDIUM_LIMIT * k as f64 / 100_000.0;
+        let (a, b) = (sincos(x), sincos_medium(x));
+        assert_eq!((a.0.to_bits(), a.1.to_bits()), (b.0.to_bits(), b.1.to_bits()), "x = {x}");
+    }
+}
