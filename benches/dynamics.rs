@@ -157,5 +157,37 @@ fn robot_sweep(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, rk4_steps, long_runs, dopri5, lqr_design, robot_sweep);
+/// Cost per trajectory-step of the batched path against the scalar one, on one core: 256 robot
+/// runs of 1000 steps under LQR with |tau| <= 5 N m, from tilts that all recover (the body up
+/// all along, so every step is a free one).
+fn batched_steps(c: &mut Criterion) {
+    let mut setup = Setup::new(SystemKind::Robot);
+    setup.control.mode = ControlMode::Lqr;
+    setup.control.u_max = Some(5.0);
+    let template = setup.build().unwrap();
+    let starts: Vec<Vec<f64>> = (0..256)
+        .map(|k| vec![0.0, -0.2 + 0.4 * k as f64 / 255.0, 0.0, 0.5 - (k % 7) as f64 * 0.15])
+        .collect();
+    let x_eq = vec![0.0; 4];
+    let tol = Tolerance(vec![None; 4]);
+    let mut group = c.benchmark_group("batch");
+    group.throughput(criterion::Throughput::Elements(256 * 1000));
+    for (name, lanes) in [("scalar", 1), ("lanes_2", 2), ("lanes_4", 4), ("lanes_8", 8)] {
+        group.bench_function(format!("robot_lqr_256_runs_1000_steps_1_thread_{name}"), |b| {
+            b.iter(|| {
+                black_box(lagrange_lab::dynamics::roa::classify(
+                    template.as_ref(),
+                    &starts,
+                    1.0,
+                    &x_eq,
+                    &tol,
+                    Engine { threads: 1, lanes },
+                ))
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, rk4_steps, long_runs, dopri5, lqr_design, robot_sweep, batched_steps);
 criterion_main!(benches);

@@ -288,7 +288,27 @@ fn analysis_json(s: &Session) -> serde_json::Value {
         })
     };
     let spec = s.setup().spec();
+    let map = s.map();
+    let job = map.job();
     json!({
+        "map": {
+            "on": s.map_on(),
+            "x": spec.states[map.settings.x].name,
+            "y": spec.states[map.settings.y].name,
+            "x_span": map.settings.x_span,
+            "y_span": map.settings.y_span,
+            "cells": map.settings.cells,
+            "horizon": map.settings.horizon,
+            "tol": map.settings.tol,
+            "generation": map.generation,
+            "error": map.error,
+            "progress": job.map(|j| j.progress().0),
+            "total": job.map(|j| j.progress().1),
+            "coarse_done": job.map(|j| j.coarse_done()),
+            "done": job.map(|j| j.done()),
+            "recovered_fraction": job.and_then(|j| j.map()).map(|m| m.recovered_fraction()),
+            "digest": job.and_then(|j| j.map()).map(|m| format!("{:016x}", m.digest)),
+        },
         "open_loop_poles": complex(&open),
         "closed_loop_poles": complex(&closed),
         "stability": s.verdict().map(|(v, _)| v.describe()),

@@ -112,3 +112,15 @@ fn the_branch_free_kernel_is_the_function_below_the_limit() {
         assert_eq!((a.0.to_bits(), a.1.to_bits()), (b.0.to_bits(), b.1.to_bits()), "x = {x}");
     }
 }
+
+#[test]
+fn the_short_kernel_is_the_function_within_pi_over_4() {
+    use lagrange_lab::dynamics::trig::{is_small, sincos_small};
+    for k in 0..=200_000 {
+        let x = -0.8 + 1.6 * k as f64 / 200_000.0;
+        if is_small(x) {
+            let (a, b) = (sincos_small(x), sincos_medium(x));
+            assert_eq!((a.0.to_bits(), a.1.to_bits()), (b.0.to_bits(), b.1.to_bits()), "x = {x}");
+        }
+    }
+}

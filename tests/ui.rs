@@ -429,3 +429,96 @@ fn the_equations_panel_writes_each_system_with_symbols_and_the_current_numbers()
     // The linearization's rows, with the core's numbers.
     assert!(h.query_by_label_contains("dδtheta2/dt = 1 δtheta2_dot").is_some());
 }
+
+#[test]
+fn the_map_fills_coarse_first_and_a_click_restarts_from_the_cell() {
+    let mut h = harness(SystemKind::Robot);
+    h.get_by_label("Analysis").click();
+    h.run_steps(2);
+    h.get_by_label("LQR").click();
+    h.run_steps(2);
+    // The other sections closed, so that the portrait is in view.
+    for section in ["Pole map", "Linear ghost", "Step response"] {
+        h.get_by_label(section).click();
+        h.run_steps(1);
+    }
+    h.get_by_label("Phase portrait").click();
+    h.run_steps(2);
+    h.get_by_label("region of attraction behind it").click();
+    h.run_steps(2);
+    assert!(h.state().lab.session().map_on());
+    // A small map, so that the test is quick: 16 x 16 cells, 3 s.
+    let mut settings = h.state().lab.session().map().settings.clone();
+    settings.cells = 16;
+    settings.horizon = 3.0;
+    h.state_mut().lab.apply(Action::SetMapSettings(settings)).unwrap();
+    // Paused, the map still computes, a slice per frame.
+    let mut seen_partial = false;
+    let mut seen_coarse_before_done = false;
+    for _ in 0..2000 {
+        h.state_mut().lab.tick(0.016);
+        let map = h.state().lab.session().map();
+        let Some(job) = map.job() else { continue };
+        let (run, all) = job.progress();
+        seen_partial |= run > 0 && run < all;
+        seen_coarse_before_done |= job.coarse_done() && !job.done();
+        if job.done() {
+            break;
+        }
+    }
+    h.run_steps(2);
+    let session = h.state().lab.session();
+    let job = session.map().job().unwrap();
+    assert!(job.done(), "the map completes");
+    assert!(seen_partial && seen_coarse_before_done, "it fills progressively, coarse first");
+    let map = job.map().unwrap();
+    assert!(
+        map.recovered_fraction() > 0.05 && map.recovered_fraction() < 0.95,
+        "{}",
+        map.recovered_fraction()
+    );
+    assert!(h.query_by_label_contains("recovered; click a cell").is_some());
+    // The centre cell's outcome against a plain run from its start.
+    let (i, j) = (8, 8);
+    let start = job.start(i, j);
+    let mut setup = session.setup().clone();
+    setup.init = start.iter().copied().map(Some).collect();
+    let mut plain = setup.build().unwrap();
+    let fell = plain.advance_to(3.0).is_err()
+        || plain.events().iter().any(|e| e.kind == lagrange_lab::dynamics::EventKind::Fell);
+    let end = plain.state();
+    let recovered = !fell && end[1].abs() <= 0.01 && end[3].abs() <= 0.01;
+    assert_eq!(job.shown(i, j).unwrap().0 == lagrange_lab::dynamics::roa::Outcome::Recovered, recovered);
+    // A click on the map restarts the run from the cell under the pointer.
+    let rects = lagrange_lab::ui::widgets::rects(&h.ctx);
+    let rect = rects.0.iter().find(|(name, _)| name == "phase portrait").unwrap().1;
+    let at = rect.center();
+    h.event(egui::Event::PointerMoved(at));
+    h.run_steps(1);
+    for pressed in [true, false] {
+        h.event(egui::Event::PointerButton {
+            pos: at,
+            button: egui::PointerButton::Primary,
+            pressed,
+            modifiers: egui::Modifiers::NONE,
+        });
+        h.run_steps(1);
+    }
+    h.run_steps(2);
+    let session = h.state().lab.session();
+    let init = &session.setup().init;
+    let job = session.map().job().unwrap();
+    let hit = (0..16).flat_map(|i| (0..16).map(move |j| (i, j))).find(|&(i, j)| {
+        let s = job.start(i, j);
+        init.iter().zip(&s).all(|(a, b)| *a == Some(*b))
+    });
+    assert!(hit.is_some(), "the initial state is a cell's start: {init:?}");
+    assert_eq!(session.sim().t(), 0.0, "the run restarted");
+    // An edit of the design starts the map afresh.
+    let generation = session.map().generation;
+    let mut control = session.setup().control.clone();
+    control.q[1] *= 2.0;
+    h.state_mut().lab.apply(Action::SetControl(control)).unwrap();
+    h.state_mut().lab.tick(0.016);
+    assert_eq!(h.state().lab.session().map().generation, generation + 1);
+}

@@ -286,6 +286,8 @@ pub struct RecordArgs {
 pub enum RoaFormat {
     Json,
     Csv,
+    /// The map as a picture with its axes (needs --out FILE.png).
+    Png,
 }
 
 #[derive(Args, Debug, Clone)]

@@ -527,6 +527,7 @@ fn roa(args: &RoaArgs, out: &mut impl Write) -> Result<(), Failure> {
                 "recovered_fraction": map.recovered_fraction(),
                 "boundary": boundary,
                 "refined": args.refine,
+                "digest": format!("{:016x}", map.digest),
             });
             serde_json::to_string_pretty(&doc).map_err(|e| Failure::Runtime(e.to_string()))? + "\n"
         }
@@ -539,10 +540,53 @@ fn roa(args: &RoaArgs, out: &mut impl Write) -> Result<(), Failure> {
             }
             text
         }
+        RoaFormat::Png => return roa_figure(&setup, &spec, &map, args),
     };
     match &args.out {
         Some(path) => std::fs::write(path, text)
             .map_err(|e| Failure::Runtime(format!("cannot write '{}': {e}", path.display()))),
         None => write!(out, "{text}").map_err(io),
     }
+}
+
+/// `roa --format png`: the map as a picture with its axes, a title and what counts as recovered.
+fn roa_figure(
+    setup: &Setup,
+    spec: &crate::dynamics::roa::RoaSpec,
+    map: &crate::dynamics::roa::RoaMap,
+    args: &RoaArgs,
+) -> Result<(), Failure> {
+    let states = setup.spec().states;
+    let (xq, yq) = (&states[spec.x.state], &states[spec.y.state]);
+    let horizon = spec.horizon;
+    let x_eq = setup.linearize()?.x_eq;
+    let control = match setup.control.mode {
+        crate::dynamics::ControlMode::Lqr => "LQR",
+        crate::dynamics::ControlMode::OpenLoop => "open loop",
+    };
+    let limit = setup.control.u_max.map_or(String::new(), |u| format!(", |u| <= {}", fmt_num(u)));
+    let bounded: Vec<String> = states
+        .iter()
+        .zip(&spec.tol.0)
+        .filter_map(|(q, t)| Some(format!("|{}| <= {}", q.name, fmt_num((*t)?))))
+        .collect();
+    let figure = super::render::RoaPicture {
+        title: format!("Where {} recovers under {control}{limit}", setup.spec().name),
+        subtitle: format!(
+            "{} s horizon; recovered: {} at the horizon, never fell; {:.1} % of {} starts",
+            fmt_num(horizon),
+            bounded.join(", "),
+            100.0 * map.recovered_fraction(),
+            map.x.len() * map.y.len()
+        ),
+        x_label: format!("{} [{}]", xq.name, xq.unit),
+        y_label: format!("{} [{}]", yq.name, yq.unit),
+        equilibrium: Some((x_eq[spec.x.state], x_eq[spec.y.state])),
+    };
+    let path = args.out.as_deref().ok_or_else(|| {
+        Failure::BadInput(
+            "--format png needs --out FILE.png (a picture is not written to standard output)".into(),
+        )
+    })?;
+    super::render::roa_png(path, map, &figure)
 }

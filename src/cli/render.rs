@@ -286,3 +286,41 @@ fn write_apng(path: &Path, frames: &[Frame], fps: f64) -> Result<(), Failure> {
     }
     writer.finish().map_err(fail)
 }
+
+/// What `roa --format png` puts around the map.
+pub struct RoaPicture {
+    pub title: String,
+    pub subtitle: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub equilibrium: Option<(f64, f64)>,
+}
+
+/// Writes a region-of-attraction map as a picture with its axes (the app's plot, offscreen).
+pub fn roa_png(path: &Path, map: &crate::dynamics::roa::RoaMap, picture: &RoaPicture) -> Result<(), Failure> {
+    if !has_extension(path, &["png"]) {
+        return Err(bad(format!("--out must name a .png file, got '{}'", path.display())));
+    }
+    let (w, h) = (900, 760);
+    let mut off = offscreen(w, h)?;
+    let ctx = egui::Context::default();
+    crate::ui::install_fonts(&ctx);
+    ctx.set_theme(egui::Theme::Light);
+    let figure = crate::ui::portrait::MapFigure {
+        title: &picture.title,
+        subtitle: &picture.subtitle,
+        x_label: &picture.x_label,
+        y_label: &picture.y_label,
+        map,
+        equilibrium: picture.equilibrium,
+    };
+    let frame = off
+        .render_ui(&ctx, |ui| {
+            egui::CentralPanel::default()
+                .show(ui, |ui| crate::ui::portrait::map_figure_ui(ui, &figure));
+        })
+        .map_err(Failure::Runtime)?;
+    write_png(path, &frame)?;
+    eprintln!("wrote {} ({w} x {h}, {})", path.display(), off.gpu.describe());
+    Ok(())
+}

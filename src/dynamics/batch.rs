@@ -23,7 +23,7 @@ use super::sim::{EVENT_TIME_TOL, Rk4Plan, Sim};
 pub fn native_width() -> usize {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx512f") {
+        if avx512() {
             return 8;
         }
         if std::arch::is_x86_feature_detected!("avx2") {
@@ -61,7 +61,7 @@ pub fn run<S: Model<N, M>, const N: usize, const M: usize>(
     match if width == 0 { native_width() } else { width } {
         1 => run_scalar(template, t_end, jobs),
         #[cfg(target_arch = "x86_64")]
-        8 if std::arch::is_x86_feature_detected!("avx512f") => {
+        8 if avx512() => {
             // SAFETY: the CPU has the features the function is compiled for.
             unsafe { run_avx512(template, t_end, jobs) }
         }
@@ -74,6 +74,15 @@ pub fn run<S: Model<N, M>, const N: usize, const M: usize>(
         4 => run_lanes::<S, N, M, 4>(template, t_end, jobs),
         _ => run_lanes::<S, N, M, 2>(template, t_end, jobs),
     }
+}
+
+/// Whether the CPU has the AVX-512 parts the 8-lane path is compiled for.
+#[cfg(target_arch = "x86_64")]
+fn avx512() -> bool {
+    std::arch::is_x86_feature_detected!("avx512f")
+        && std::arch::is_x86_feature_detected!("avx512dq")
+        && std::arch::is_x86_feature_detected!("avx512vl")
+        && std::arch::is_x86_feature_detected!("avx2")
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -220,26 +229,18 @@ fn rk4_lanes<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
     y: &[[f64; L]; N],
     h: &[f64; L],
 ) -> ([[f64; L]; N], [f64; L]) {
-    let derivative = |t: &[f64; L], y: &[[f64; L]; N]| {
-        let u = controller.eval_lanes(t, y);
-        (model.rhs_lanes(mode, y, &u), model.input_power_lanes(y, &u))
-    };
-    let add_scaled = |scale: &[f64; L], k: &[[f64; L]; N]| {
-        let mut out = *y;
-        for i in 0..N {
-            for l in 0..L {
-                out[i][l] += scale[l] * k[i][l];
-            }
-        }
-        out
-    };
-    let half: [f64; L] = std::array::from_fn(|l| 0.5 * h[l]);
-    let t_half: [f64; L] = std::array::from_fn(|l| t[l] + half[l]);
-    let t_end: [f64; L] = std::array::from_fn(|l| t[l] + h[l]);
-    let (k1, p1) = derivative(t, y);
-    let (k2, p2) = derivative(&t_half, &add_scaled(&half, &k1));
-    let (k3, p3) = derivative(&t_half, &add_scaled(&half, &k2));
-    let (k4, p4) = derivative(&t_end, &add_scaled(h, &k3));
+    let (mut half, mut t_half, mut t_end) = ([0.0; L], [0.0; L], [0.0; L]);
+    for l in 0..L {
+        half[l] = 0.5 * h[l];
+        t_half[l] = t[l] + half[l];
+        t_end[l] = t[l] + h[l];
+    }
+    // Plain functions, not closures: a closure is compiled on its own, without the vector
+    // features of the caller, where it is not inlined.
+    let (k1, p1) = derivative(model, mode, controller, t, y);
+    let (k2, p2) = derivative(model, mode, controller, &t_half, &add_scaled(y, &half, &k1));
+    let (k3, p3) = derivative(model, mode, controller, &t_half, &add_scaled(y, &half, &k2));
+    let (k4, p4) = derivative(model, mode, controller, &t_end, &add_scaled(y, h, &k3));
     let mut out = *y;
     let mut work = [0.0; L];
     for l in 0..L {
@@ -256,4 +257,34 @@ fn rk4_lanes<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
         }
     }
     (out, work)
+}
+
+/// The derivative and the inputs' power on `L` lanes.
+#[inline(always)]
+#[allow(clippy::type_complexity)]
+fn derivative<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
+    model: &S,
+    mode: S::Mode,
+    controller: &super::control::Controller<N, M>,
+    t: &[f64; L],
+    y: &[[f64; L]; N],
+) -> ([[f64; L]; N], [f64; L]) {
+    let u = controller.eval_lanes(t, y);
+    (model.rhs_lanes(mode, y, &u), model.input_power_lanes(y, &u))
+}
+
+/// `y + scale k` lane by lane (the scalar step's `add_scaled`).
+#[inline(always)]
+fn add_scaled<const N: usize, const L: usize>(
+    y: &[[f64; L]; N],
+    scale: &[f64; L],
+    k: &[[f64; L]; N],
+) -> [[f64; L]; N] {
+    let mut out = *y;
+    for i in 0..N {
+        for l in 0..L {
+            out[i][l] += scale[l] * k[i][l];
+        }
+    }
+    out
 }

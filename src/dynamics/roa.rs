@@ -88,6 +88,8 @@ pub struct RoaMap {
     pub y: Vec<f64>,
     pub outcome: Vec<Vec<Outcome>>,
     pub boundary: Vec<BoundaryPoint>,
+    /// The sum of the cells' end digests (see [`end_digest`]; cell `j * nx + i`).
+    pub digest: u64,
 }
 
 impl RoaMap {
@@ -119,6 +121,23 @@ impl Engine {
     }
 }
 
+/// A fingerprint of where a run ended: FNV-1a over its cell's number, end time and end state,
+/// bit by bit. A map's digest is the wrapping sum over its cells (in any order), so two maps
+/// with the same digest ran the same trajectories to the same bits, wherever they ran.
+fn end_digest(cell: usize, sim: &dyn Simulation) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let words = std::iter::once(cell as u64)
+        .chain(std::iter::once(sim.t().to_bits()))
+        .chain(sim.state().into_iter().map(f64::to_bits));
+    for word in words {
+        for byte in word.to_le_bytes() {
+            h ^= u64::from(byte);
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    h
+}
+
 /// What a run that ended says about its start.
 fn outcome_of(sim: &dyn Simulation, result: &Result<()>, x_eq: &[f64], tol: &Tolerance) -> Outcome {
     if result.is_err() || sim.events().iter().any(|e| e.kind == EventKind::Fell) {
@@ -130,8 +149,9 @@ fn outcome_of(sim: &dyn Simulation, result: &Result<()>, x_eq: &[f64], tol: &Tol
     if inside { Outcome::Recovered } else { Outcome::NotSettled }
 }
 
-/// Runs every start for the horizon and classifies it, on the engine's threads and lanes. A
-/// run that fell is stopped there (it is `Fell` whatever follows).
+/// Runs every start for the horizon and classifies it, on the engine's threads and lanes, with
+/// the digest of its end (see [`end_digest`], numbered by its place in `starts`). A run that
+/// fell is stopped there (it is `Fell` whatever follows).
 pub fn classify(
     template: &dyn Simulation,
     starts: &[Vec<f64>],
@@ -139,11 +159,11 @@ pub fn classify(
     x_eq: &[f64],
     tol: &Tolerance,
     engine: Engine,
-) -> Vec<Outcome> {
+) -> Vec<(Outcome, u64)> {
     let counter = std::sync::atomic::AtomicUsize::new(0);
     let threads = engine.threads.clamp(1, 64).min(starts.len().max(1));
     let fell = |events: &[super::model::Event]| events.iter().any(|e| e.kind == EventKind::Fell);
-    let parts: Vec<Vec<(usize, Outcome)>> = std::thread::scope(|scope| {
+    let parts: Vec<Vec<(usize, (Outcome, u64))>> = std::thread::scope(|scope| {
         let workers: Vec<_> = (0..threads)
             .map(|_| {
                 scope.spawn(|| {
@@ -153,7 +173,7 @@ pub fn classify(
                         starts.get(i).map(|x| (i, x.clone()))
                     };
                     let mut done = |i: usize, sim: &dyn Simulation, result: Result<()>| {
-                        found.push((i, outcome_of(sim, &result, x_eq, tol)));
+                        found.push((i, (outcome_of(sim, &result, x_eq, tol), end_digest(i, sim))));
                     };
                     template.run_batch(horizon, engine.lanes, &mut next, &fell, &mut done);
                     found
@@ -162,9 +182,9 @@ pub fn classify(
             .collect();
         workers.into_iter().map(|w| w.join().unwrap_or_default()).collect()
     });
-    let mut out = vec![Outcome::default(); starts.len()];
-    for (i, outcome) in parts.into_iter().flatten() {
-        out[i] = outcome;
+    let mut out = vec![(Outcome::default(), 0); starts.len()];
+    for (i, end) in parts.into_iter().flatten() {
+        out[i] = end;
     }
     out
 }
@@ -220,20 +240,22 @@ pub fn roa_map(setup: &Setup, spec: &RoaSpec, refine: bool, engine: Engine) -> R
     let starts: Vec<Vec<f64>> =
         ys.iter().flat_map(|&b| xs.iter().map(move |&a| (a, b))).map(|(a, b)| start(a, b)).collect();
     let flat = classify(template.as_ref(), &starts, spec.horizon, &x_eq, &spec.tol, engine);
-    let outcome: Vec<Vec<Outcome>> = flat.chunks(xs.len()).map(<[Outcome]>::to_vec).collect();
+    let digest = flat.iter().fold(0u64, |sum, (_, d)| sum.wrapping_add(*d));
+    let outcome: Vec<Vec<Outcome>> =
+        flat.chunks(xs.len()).map(|row| row.iter().map(|(o, _)| *o).collect()).collect();
     let boundary = boundary(&outcome, &xs, &ys);
     let boundary = if refine {
         bisect(&boundary, |points| {
             let starts: Vec<Vec<f64>> = points.iter().map(|p| start(p.0, p.1)).collect();
             classify(template.as_ref(), &starts, spec.horizon, &x_eq, &spec.tol, engine)
                 .into_iter()
-                .map(|o| o == Outcome::Recovered)
+                .map(|(o, _)| o == Outcome::Recovered)
                 .collect()
         })
     } else {
         boundary.iter().map(|(a, b)| midpoint(a, b)).collect()
     };
-    Ok(RoaMap { x: xs, y: ys, outcome, boundary })
+    Ok(RoaMap { x: xs, y: ys, outcome, boundary, digest })
 }
 
 /// Neighbours on a grid line that differ in whether they recovered.
@@ -323,6 +345,8 @@ pub struct RoaProgress {
     cells: Vec<Option<Outcome>>,
     order: Vec<usize>,
     next: usize,
+    /// The sum of the end digests of the cells run so far.
+    digest: u64,
 }
 
 /// The coarsest stride of [`RoaProgress`]'s passes.
@@ -351,7 +375,7 @@ impl RoaProgress {
             }
             stride /= 2;
         }
-        Ok(Self { template, x_eq, base, spec, xs, ys, cells: vec![None; nx * ny], order, next: 0 })
+        Ok(Self { template, x_eq, base, spec, xs, ys, cells: vec![None; nx * ny], order, next: 0, digest: 0 })
     }
 
     pub fn spec(&self) -> &RoaSpec {
@@ -418,12 +442,13 @@ impl RoaProgress {
             };
             let (x_eq, tol) = (&self.x_eq, &self.spec.tol);
             let mut done = |cell: usize, sim: &dyn Simulation, result: Result<()>| {
-                results.push((cell, outcome_of(sim, &result, x_eq, tol)));
+                results.push((cell, outcome_of(sim, &result, x_eq, tol), end_digest(cell, sim)));
             };
             self.template.run_batch(self.spec.horizon, lanes, &mut take, &fell, &mut done);
         }
-        for &(cell, outcome) in &results {
+        for &(cell, outcome, digest) in &results {
             self.cells[cell] = Some(outcome);
+            self.digest = self.digest.wrapping_add(digest);
         }
         results.len()
     }
@@ -457,6 +482,6 @@ impl RoaProgress {
             .map(|row| row.iter().map(|o| o.unwrap_or_default()).collect())
             .collect();
         let boundary = boundary(&outcome, &self.xs, &self.ys).iter().map(|(a, b)| midpoint(a, b)).collect();
-        Some(RoaMap { x: self.xs.clone(), y: self.ys.clone(), outcome, boundary })
+        Some(RoaMap { x: self.xs.clone(), y: self.ys.clone(), outcome, boundary, digest: self.digest })
     }
 }

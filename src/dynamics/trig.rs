@@ -39,12 +39,40 @@ const C4: f64 = f64::from_bits(0xbe92_7e4f_809c_52ad);
 const C5: f64 = f64::from_bits(0x3e21_ee9e_bdb4_b1c4);
 const C6: f64 = f64::from_bits(0xbda8_fae9_be88_38d4);
 
+/// Whether fdlibm's `sin`/`cos` take `x` as it is, without a reduction: `|x| <= pi/4` (the test
+/// on the high word).
+#[inline(always)]
+pub fn is_small(x: f64) -> bool {
+    (x.to_bits() >> 32) & 0x7fff_ffff <= 0x3fe9_21fb
+}
+
 /// `(sin x, cos x)` for `|x| < MEDIUM_LIMIT` (and NaN, infinities: NaN), without a branch.
 /// Outside that range the result is inaccurate: use [`sincos`].
 #[inline(always)]
 pub fn sincos_medium(x: f64) -> (f64, f64) {
-    // x = n pi/2 + (y0 + y1), |y0 + y1| <= pi/4: `n` from the rounding of `x 2/pi`, whose last
-    // bits (`TOINT` puts the units in the lowest bit of the mantissa) give `n mod 4`.
+    let small = is_small(x);
+    let (y0, y1, quadrant) = if small { (x, 0.0, 0) } else { reduce(x) };
+    let (s, c) = kernels(x, y0, y1, small);
+    // Quadrant 0: (s, c); 1: (c, -s); 2: (-s, -c); 3: (-c, s).
+    let swap = quadrant & 1 == 1;
+    let (s, c) = if swap { (c, s) } else { (s, c) };
+    let s = if quadrant & 2 == 2 { -s } else { s };
+    let c = if quadrant == 1 || quadrant == 2 { -c } else { c };
+    (s, c)
+}
+
+/// [`sincos_medium`] where [`is_small`] holds: the same operations with the reduction left out
+/// (so the same bits), a shorter chain for the scalar path and for lanes that are all small.
+#[inline(always)]
+pub fn sincos_small(x: f64) -> (f64, f64) {
+    kernels(x, x, 0.0, true)
+}
+
+/// `x = n pi/2 + (y0 + y1)` with `|y0 + y1| <= pi/4`, and `n mod 4`.
+#[inline(always)]
+fn reduce(x: f64) -> (f64, f64, u64) {
+    // `n` from the rounding of `x 2/pi`, whose last bits (`TOINT` puts the units in the lowest
+    // bit of the mantissa) give `n mod 4`.
     let shifted = x * INV_PIO2 + TOINT;
     let n = shifted - TOINT;
     let quadrant = shifted.to_bits() & 3;
@@ -52,7 +80,6 @@ pub fn sincos_medium(x: f64) -> (f64, f64) {
     // is exact. fdlibm takes the second and third rounds only where the first cancelled most
     // of `x` (its exponent fell by more than 16, then 49); here all three are computed and the
     // same choice made by selects.
-    let exponent = |v: f64| ((v.to_bits() >> 52) & 0x7ff) as i64;
     let r1 = x - n * PIO2_1;
     let w1 = n * PIO2_1T;
     let y0_1 = r1 - w1;
@@ -72,13 +99,18 @@ pub fn sincos_medium(x: f64) -> (f64, f64) {
         (true, false) => (r2, w2, y0_2),
         (true, true) => (r3, w3, y0_3),
     };
-    let y1 = (r - y0) - w;
-    // Within pi/4 (fdlibm's test on the high word), no reduction at all.
-    let small = (x.to_bits() >> 32) & 0x7fff_ffff <= 0x3fe9_21fb;
-    let (y0, y1, quadrant) = if small { (x, 0.0, 0) } else { (y0, y1, quadrant) };
+    (y0, (r - y0) - w, quadrant)
+}
 
-    // fdlibm's __kernel_sin(y0, y1, iy) (iy = 0 where nothing was reduced) and
-    // __kernel_cos(y0, y1).
+#[inline(always)]
+fn exponent(v: f64) -> i64 {
+    ((v.to_bits() >> 52) & 0x7ff) as i64
+}
+
+/// fdlibm's `__kernel_sin(y0, y1, iy)` (`iy = 0` where nothing was reduced: `small`) and
+/// `__kernel_cos(y0, y1)`, with `sin x = x` below `2^-26`.
+#[inline(always)]
+fn kernels(x: f64, y0: f64, y1: f64, small: bool) -> (f64, f64) {
     let z = y0 * y0;
     let w = z * z;
     let r = S2 + z * (S3 + z * S4) + z * w * (S5 + z * S6);
@@ -90,18 +122,20 @@ pub fn sincos_medium(x: f64) -> (f64, f64) {
     let hz = 0.5 * z;
     let one_minus = 1.0 - hz;
     let cos_y = one_minus + (((1.0 - one_minus) - hz) + (z * rc - y0 * y1));
-
-    // Quadrant 0: (s, c); 1: (c, -s); 2: (-s, -c); 3: (-c, s).
-    let swap = quadrant & 1 == 1;
-    let (s, c) = if swap { (cos_y, sin_y) } else { (sin_y, cos_y) };
-    let s = if quadrant & 2 == 2 { -s } else { s };
-    let c = if quadrant == 1 || quadrant == 2 { -c } else { c };
-    (s, c)
+    (sin_y, cos_y)
 }
 
 /// `(sin x, cos x)`.
-#[inline(always)]
+///
+/// Out of line, as `libm`'s is: inlined into the robot's equations, the same instructions cost
+/// the RK4 step 116 ns instead of 68 (the division there then waits on the whole kernel).
+#[inline(never)]
 pub fn sincos(x: f64) -> (f64, f64) {
+    if is_small(x) { sincos_small(x) } else { reduced(x) }
+}
+
+#[inline(never)]
+fn reduced(x: f64) -> (f64, f64) {
     if x.abs() < MEDIUM_LIMIT || x.is_nan() { sincos_medium(x) } else { large(x) }
 }
 
@@ -112,13 +146,13 @@ fn large(x: f64) -> (f64, f64) {
 }
 
 /// `sin x`.
-#[inline(always)]
+#[inline]
 pub fn sin(x: f64) -> f64 {
     sincos(x).0
 }
 
 /// `cos x`.
-#[inline(always)]
+#[inline]
 pub fn cos(x: f64) -> f64 {
     sincos(x).1
 }

@@ -27,23 +27,18 @@ const LOWER_COLOR: Color32 = Color32::from_rgb(90, 170, 230);
 const HIGHER_COLOR: Color32 = Color32::from_rgb(230, 140, 30);
 
 pub fn analysis_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
-    egui::CollapsingHeader::new("Pole map")
-        .default_open(true)
-        .show(ui, |ui| pole_map_ui(session, ui, actions));
-    egui::CollapsingHeader::new("Linear ghost")
-        .default_open(true)
-        .show(ui, |ui| ghost_ui(session, ui, actions));
+    // Each section's header is where the page's tests click to open or close it.
+    let section = |ui: &mut Ui, name: &str, open: bool, body: &mut dyn FnMut(&mut Ui)| {
+        let r = egui::CollapsingHeader::new(name).default_open(open).show(ui, |ui| body(ui));
+        super::widgets::track(ui, name, &r.header_response);
+    };
+    section(ui, "Pole map", true, &mut |ui| pole_map_ui(session, ui, actions));
+    section(ui, "Linear ghost", true, &mut |ui| ghost_ui(session, ui, actions));
     if session.setup().setpoint_output().is_some() {
-        egui::CollapsingHeader::new("Step response")
-            .default_open(true)
-            .show(ui, |ui| step_ui(session, ui, actions));
+        section(ui, "Step response", true, &mut |ui| step_ui(session, ui, actions));
     }
-    egui::CollapsingHeader::new("Phase portrait")
-        .default_open(false)
-        .show(ui, |ui| super::portrait::portrait_ui(session, ui, actions));
-    egui::CollapsingHeader::new("Equations")
-        .default_open(false)
-        .show(ui, |ui| super::equations::equations_ui(session, ui));
+    section(ui, "Phase portrait", false, &mut |ui| super::portrait::portrait_ui(session, ui, actions));
+    section(ui, "Equations", false, &mut |ui| super::equations::equations_ui(session, ui));
 }
 
 /// `λ`, `ζ` and `ω_n` of a point of the map.

@@ -313,3 +313,47 @@ fn map_settings_ui(ui: &mut Ui, spec: &SystemSpec, s: &mut MapSettings) {
         }
     });
 }
+
+/// A finished map as a figure (what `roa --format png` writes): a title, the map with its axes
+/// and the boundary, the equilibrium, and the legend.
+pub struct MapFigure<'a> {
+    pub title: &'a str,
+    pub subtitle: &'a str,
+    pub x_label: &'a str,
+    pub y_label: &'a str,
+    pub map: &'a crate::dynamics::roa::RoaMap,
+    pub equilibrium: Option<(f64, f64)>,
+}
+
+pub fn map_figure_ui(ui: &mut Ui, figure: &MapFigure<'_>) {
+    let map = figure.map;
+    ui.vertical_centered(|ui| {
+        ui.heading(figure.title);
+        ui.label(RichText::new(figure.subtitle).weak());
+    });
+    legend_ui(ui);
+    let cell = |i: usize, j: usize| Some((map.outcome[j][i], true));
+    let picture = MapPicture { xs: &map.x, ys: &map.y, cell: &cell };
+    let boundary: Vec<[f64; 2]> = map.boundary.iter().map(|p| [p.x, p.y]).collect();
+    Plot::new("region of attraction figure")
+        .x_axis_label(figure.x_label)
+        .y_axis_label(figure.y_label)
+        .allow_drag(false)
+        .allow_zoom(false)
+        .allow_scroll(false)
+        .legend(Legend::default().text_style(egui::TextStyle::Small).background_alpha(0.7))
+        .show(ui, |plot| {
+            picture.draw(plot, egui::Id::unique("lagrange-lab figure texture"));
+            plot.points(
+                Points::new("boundary", boundary).radius(1.5).filled(true).color(Color32::from_gray(20)),
+            );
+            if let Some((x, y)) = figure.equilibrium {
+                plot.points(
+                    Points::new("equilibrium", vec![[x, y]])
+                        .shape(MarkerShape::Plus)
+                        .radius(8.0)
+                        .color(Color32::BLACK),
+                );
+            }
+        });
+}

@@ -230,6 +230,62 @@ for (const [path, args] of Object.entries(PATHS)) {
       await page.close();
     });
 
+    test('the region-of-attraction map fills while frames keep coming, and matches the CLI bit for bit', async () => {
+      const { page, errors } = await open(browser, '?system=robot&control=lqr');
+      const click = async (label) => {
+        await page.waitForFunction((l) => window.lagrangeLab.state().widgets[l], label, { timeout: 20_000 });
+        const r = (await state(page)).widgets[label];
+        await page.mouse.click(r[0] + r[2] / 2, r[1] + r[3] / 2);
+      };
+      await click('Analysis');
+      // The other sections closed, the portrait opened, the map on.
+      for (const section of ['Pole map', 'Linear ghost', 'Step response']) {
+        await click(section);
+      }
+      await click('Phase portrait');
+      await click('map on');
+      await page.waitForFunction(() => window.lagrangeLab.state().analysis.map.on, null, { timeout: 20_000 });
+      // Frames as the browser delivers them while the map computes.
+      await page.evaluate(() => {
+        window.mapFrames = [];
+        const tick = (t) => { window.mapFrames.push(t); if (window.mapFrames.length < 100000) requestAnimationFrame(tick); };
+        requestAnimationFrame(tick);
+      });
+      const t0 = Date.now();
+      await page.waitForFunction(() => window.lagrangeLab.state().analysis.map.coarse_done, null, { timeout: 120_000, polling: 20 });
+      const coarse = Date.now() - t0;
+      await page.waitForFunction(() => window.lagrangeLab.state().analysis.map.done, null, { timeout: 180_000, polling: 50 });
+      const full = Date.now() - t0;
+      const frames = await page.evaluate(() => window.mapFrames);
+      const gaps = frames.slice(1).map((t, i) => t - frames[i]).sort((a, b) => a - b);
+      const median = gaps[Math.floor(gaps.length / 2)];
+      const s = await state(page);
+      const map = s.analysis.map;
+      console.log(`# ${path}: 32 x 32 map, coarse pass ${coarse} ms, complete ${full} ms; ${frames.length} frames meanwhile, median ${median.toFixed(0)} ms, longest ${gaps.at(-1).toFixed(0)} ms; frame CPU ${s.frame_ms.toFixed(1)} ms`);
+      assert.ok(frames.length >= 5, 'frames kept coming while the map computed');
+      assert.ok(gaps.at(-1) < 2000, `a frame took ${gaps.at(-1)} ms`);
+      assert.equal(map.total, 32 * 32);
+      assert.ok(map.recovered_fraction > 0 && map.recovered_fraction < 1, `${map.recovered_fraction}`);
+      const bin = process.env.LAGRANGE_BIN;
+      if (bin) {
+        // The same map from the CLI: the same end states, bit for bit, of all 1024 runs.
+        const native = JSON.parse(execFileSync(bin, ['roa', 'robot', '--control', 'lqr', '--x', 'theta2=-0.6:0.6:32',
+          '--y', 'theta2_dot=-3:3:32', '--horizon', '10', '--tol', 'theta2=0.01', '--tol', 'theta2_dot=0.01']));
+        assert.equal(map.digest, native.digest, 'the page and the CLI ran different trajectories');
+        assert.equal(map.recovered_fraction, native.recovered_fraction);
+      }
+      // A click on the map restarts the run from that cell.
+      const before = await state(page);
+      const [x, y, w, h] = before.widgets['phase portrait'];
+      await page.mouse.click(x + w * 0.5, y + h * 0.5);
+      // The run restarts (its time goes back) from a cell near the middle of the map.
+      await page.waitForFunction((t) => window.lagrangeLab.state().t < t, before.t, { timeout: 20_000 });
+      const after = await state(page);
+      assert.ok(Math.abs(after.x.theta2) < 0.6, `restarted from theta2 = ${after.x.theta2}`);
+      assert.deepEqual(errors, []);
+      await page.close();
+    });
+
     test('dragging a parameter slider changes the simulation', async () => {
       const { page } = await open(browser, '?system=pendulum');
       const before = await state(page);

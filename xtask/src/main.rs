@@ -306,6 +306,12 @@ fn docs() -> Result<(), String> {
             .arg("--out")
             .arg(images.join(name)))?;
     }
+    // The region-of-attraction map of the README.
+    run(Command::new(&bin)
+        .args(["roa", "robot", "--control", "lqr", "--u-max", "5", "--x", "theta2=-0.6:0.6:64"])
+        .args(["--y", "theta2_dot=-3:3:64", "--tol", "theta2=0.01", "--tol", "theta2_dot=0.01"])
+        .args(["--format", "png", "--out"])
+        .arg(images.join("roa.png")))?;
     eprintln!("xtask: {} scenarios rendered into {}", scenarios.len(), images.display());
     Ok(())
 }

@@ -13,7 +13,7 @@ use crate::dynamics::error::{Error, Result};
 use crate::dynamics::format::{fmt_num, fmt_short};
 use crate::dynamics::model::{Event, EventKind, Model};
 use crate::dynamics::spec::{Quantity, Range, SystemSpec, declare_system};
-use crate::dynamics::trig::{MEDIUM_LIMIT, sincos, sincos_medium};
+use crate::dynamics::trig::{MEDIUM_LIMIT, is_small, sincos, sincos_medium, sincos_small};
 
 use self::state::{THETA1_DOT, THETA2, THETA2_DOT};
 
@@ -249,16 +249,32 @@ impl Model<4, 1> for Robot {
             return out;
         }
         let (mut a1, mut a2) = ([0.0; L], [0.0; L]);
-        for lane in 0..L {
-            let (s, c) = sincos_medium(theta2[lane]);
-            (a1[lane], a2[lane]) = self.accelerations_at(s, c, w1[lane], w2[lane], u[0][lane]);
+        // Balancing, every tilt is within pi/4: then the shorter kernel (the same bits).
+        let mut small = true;
+        for &angle in theta2 {
+            small &= is_small(angle);
+        }
+        if small {
+            for lane in 0..L {
+                let (s, c) = sincos_small(theta2[lane]);
+                (a1[lane], a2[lane]) = self.accelerations_at(s, c, w1[lane], w2[lane], u[0][lane]);
+            }
+        } else {
+            for lane in 0..L {
+                let (s, c) = sincos_medium(theta2[lane]);
+                (a1[lane], a2[lane]) = self.accelerations_at(s, c, w1[lane], w2[lane], u[0][lane]);
+            }
         }
         [*w1, *w2, a1, a2]
     }
 
     #[inline(always)]
     fn input_power_lanes<const L: usize>(&self, y: &[[f64; L]; 4], u: &[[f64; L]; 1]) -> [f64; L] {
-        std::array::from_fn(|lane| u[0][lane] * (y[THETA1_DOT][lane] - y[THETA2_DOT][lane]))
+        let mut p = [0.0; L];
+        for lane in 0..L {
+            p[lane] = u[0][lane] * (y[THETA1_DOT][lane] - y[THETA2_DOT][lane]);
+        }
+        p
     }
 
     fn guard(&self, mode: Posture, y: &[f64; 4], u: &[f64; 1]) -> f64 {
