@@ -249,6 +249,10 @@ pub struct ImageArgs {
     /// With --analysis: the LQR weight whose root locus the pole map draws (q1..qn, r1..rm).
     #[arg(long, value_name = "WEIGHT", allow_hyphen_values = true)]
     pub locus: Option<String>,
+    /// With --analysis: open the phase portrait with the region-of-attraction map behind it
+    /// (computed in full before the picture is taken).
+    #[arg(long)]
+    pub map: bool,
 }
 
 #[derive(Args, Debug, Clone)]

@@ -564,7 +564,10 @@ fn roa_figure(
         crate::dynamics::ControlMode::Lqr => "LQR",
         crate::dynamics::ControlMode::OpenLoop => "open loop",
     };
-    let limit = setup.control.u_max.map_or(String::new(), |u| format!(", |u| <= {}", fmt_num(u)));
+    let limit = match (setup.control.u_max, setup.spec().inputs.first()) {
+        (Some(u), Some(q)) => format!(", |{}| <= {} {}", q.name, fmt_num(u), q.unit),
+        _ => String::new(),
+    };
     let bounded: Vec<String> = states
         .iter()
         .zip(&spec.tol.0)

@@ -56,6 +56,16 @@ fn session(run: &RunArgs, image: &ImageArgs) -> Result<(Session, Option<Scenario
         }
     }
     session.set_locus(locus);
+    if image.map {
+        if !image.analysis {
+            return Err(bad("--map draws on the analysis panel's phase portrait: it needs --ui --analysis"));
+        }
+        session.set_map_on(true);
+        session.work_on_map(&mut || true);
+        if let Some(e) = &session.map().error {
+            return Err(bad(format!("no map: {e}")));
+        }
+    }
     Ok((session, scenario))
 }
 

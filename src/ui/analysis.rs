@@ -37,7 +37,9 @@ pub fn analysis_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
     if session.setup().setpoint_output().is_some() {
         section(ui, "Step response", true, &mut |ui| step_ui(session, ui, actions));
     }
-    section(ui, "Phase portrait", false, &mut |ui| super::portrait::portrait_ui(session, ui, actions));
+    // Open by itself where the map is on (a scenario or a picture that asks for it).
+    let map_on = session.map_on();
+    section(ui, "Phase portrait", map_on, &mut |ui| super::portrait::portrait_ui(session, ui, actions));
     section(ui, "Equations", false, &mut |ui| super::equations::equations_ui(session, ui));
 }
 

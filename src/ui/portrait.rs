@@ -108,7 +108,9 @@ pub fn legend_ui(ui: &mut Ui) {
             (FELL_COLOR, "fell or left the range"),
             (NOT_SETTLED_COLOR, "not settled by the horizon"),
         ] {
-            ui.label(RichText::new("■").color(color));
+            // A swatch painted, not a glyph: the UI font has no filled square.
+            let (rect, _) = ui.allocate_exact_size(egui::vec2(12.0, 12.0), egui::Sense::hover());
+            ui.painter().rect_filled(rect, 2.0, color);
             ui.label(RichText::new(text).small());
         }
     });
