@@ -64,7 +64,7 @@ fn compare(setup: &Setup, starts: &[Vec<f64>], t_end: f64) -> usize {
             end_of(sim.as_ref(), result)
         })
         .collect();
-    for width in [1, 2, 4, 8, 0] {
+    for width in [1, 2, 4, 8, 16, 32, 0] {
         let mut got: Vec<Option<End>> = (0..starts.len()).map(|_| None).collect();
         let mut queue = starts.iter().cloned().enumerate();
         template.run_batch(t_end, width, &mut || queue.next(), &|_| false, &mut |i, sim, result| {

@@ -499,8 +499,10 @@ fn roa(args: &RoaArgs, out: &mut impl Write) -> Result<(), Failure> {
         engine.threads = threads as usize;
     }
     if let Some(lanes) = parse_opt("--lanes", &args.lanes)? {
-        if ![1.0, 2.0, 4.0, 8.0].contains(&lanes) {
-            return Err(Error::Unsupported(format!("--lanes must be 1, 2, 4 or 8, got {lanes}")).into());
+        if !(lanes == 1.0 || crate::dynamics::batch::WIDTHS.iter().any(|w| *w as f64 == lanes)) {
+            return Err(
+                Error::Unsupported(format!("--lanes must be 1, 2, 4, 8, 16 or 32, got {lanes}")).into()
+            );
         }
         engine.lanes = lanes as usize;
     }

@@ -326,8 +326,7 @@ pub fn roa_png(path: &Path, map: &crate::dynamics::roa::RoaMap, picture: &RoaPic
     };
     let frame = off
         .render_ui(&ctx, |ui| {
-            egui::CentralPanel::default()
-                .show(ui, |ui| crate::ui::portrait::map_figure_ui(ui, &figure));
+            egui::CentralPanel::default().show(ui, |ui| crate::ui::portrait::map_figure_ui(ui, &figure));
         })
         .map_err(Failure::Runtime)?;
     write_png(path, &frame)?;

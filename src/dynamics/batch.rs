@@ -1,37 +1,46 @@
 //! Many trajectories of one system, stepped side by side: the engine of region-of-attraction
 //! maps.
 //!
-//! A batch keeps `L` lanes, each a whole [`Sim`] run from its own start. Every step, the lanes
-//! that share a mode take their RK4 step together, in structure-of-arrays form
-//! ([`Model::rhs_lanes`], [`Controller::eval_lanes`]) that the compiler turns into vector code;
-//! each lane then finishes its step on its own with the scalar code ([`Sim::finish_rk4_step`]):
-//! guards, event location, domain checks, the flush of tiny values. A lane that meets an event
-//! re-steps through the scalar path from where it was. So a lane is the scalar run, bit for bit
+//! A batch keeps `L` lanes, each a whole [`Sim`] run from its own start, with the lanes' time,
+//! state, work and step count side by side in arrays. Every step, the lanes that share a mode
+//! take their RK4 step together, in structure-of-arrays form ([`Model::rhs_lanes`],
+//! [`Controller::eval_lanes`]) that the compiler turns into vector code, and are accepted there
+//! as [`Sim`] accepts a step: guard, projection, domain check, the flush of tiny values. A lane
+//! whose step meets anything else (a guard crossing, a state outside the domain, another mode)
+//! steps again through the scalar code ([`Sim::finish_rk4_step`]) from where it was: event
+//! location, the switch, the error. So a lane is the scalar run, bit for bit
 //! (the arithmetic per lane is the same sequence of IEEE operations, with no fused
 //! multiply-add on any target, and `sin`/`cos` are [`super::trig`]'s), whatever the lane width.
 //! A lane that finishes, fails or is stopped early takes the next start at once.
 //!
-//! The lane width is picked at run time: 8 with AVX-512, 4 with AVX2, 2 otherwise (SSE2 on any
-//! x86-64; wasm's `simd128`, which the web build enables).
+//! The vector instructions are picked at run time (AVX-512, AVX2, or SSE2 on any x86-64; in
+//! wasm `simd128`, which the web build enables), and the number of lanes with them
+//! ([`native_width`]).
 
 use super::error::Result;
 use super::integrate::{Method, Step, rk4_step};
 use super::model::{Event, Model};
-use super::sim::{EVENT_TIME_TOL, Rk4Plan, Sim};
+use super::sim::{EVENT_TIME_TOL, FLUSH_EVERY, Rk4Plan, Sim, flush_tiny};
 
-/// The widest lanes this machine runs well (see the module's description).
+/// How many runs this machine steps side by side best: four vectors' worth, so that the
+/// processor has independent chains to overlap (one vector is held up by the latency of each
+/// stage's division and `sin`/`cos`): 32 with AVX-512, 16 with AVX2, 8 otherwise (SSE2 on any
+/// x86-64, wasm's `simd128`). Measured on the robot in BENCHMARKS.md.
 pub fn native_width() -> usize {
     #[cfg(target_arch = "x86_64")]
     {
         if avx512() {
-            return 8;
+            return 32;
         }
         if std::arch::is_x86_feature_detected!("avx2") {
-            return 4;
+            return 16;
         }
     }
-    2
+    8
 }
+
+/// The lane counts [`run`] takes (besides 1, one run at a time).
+pub const WIDTHS: [usize; 5] = [2, 4, 8, 16, 32];
 
 /// Where the runs of a batch come from and go to.
 pub struct Jobs<'a, S: Model<N, M>, const N: usize, const M: usize> {
@@ -46,7 +55,8 @@ pub struct Jobs<'a, S: Model<N, M>, const N: usize, const M: usize> {
 }
 
 /// Runs every start from `jobs` with the model, controller and integrator of `template`, from
-/// `t = 0` to `t_end` [s], `width` lanes at a time (0: [`native_width`]). Each run is the one
+/// `t = 0` to `t_end` [s], `width` lanes at a time (0: [`native_width`]; one of [`WIDTHS`],
+/// or 1 for one run at a time; others take 2). Each run is the one
 /// [`Sim::advance_to`] would give, bit for bit.
 pub fn run<S: Model<N, M>, const N: usize, const M: usize>(
     template: &Sim<S, N, M>,
@@ -58,25 +68,33 @@ pub fn run<S: Model<N, M>, const N: usize, const M: usize>(
         // The adaptive integrator's steps differ per run: one at a time.
         return run_scalar(template, t_end, jobs);
     }
-    match if width == 0 { native_width() } else { width } {
-        1 => run_scalar(template, t_end, jobs),
-        #[cfg(target_arch = "x86_64")]
-        8 if avx512() => {
-            // SAFETY: the CPU has the features the function is compiled for.
-            unsafe { run_avx512(template, t_end, jobs) }
-        }
-        #[cfg(target_arch = "x86_64")]
-        4 if std::arch::is_x86_feature_detected!("avx2") => {
-            // SAFETY: as above.
-            unsafe { run_avx2(template, t_end, jobs) }
-        }
-        8 => run_lanes::<S, N, M, 8>(template, t_end, jobs),
-        4 => run_lanes::<S, N, M, 4>(template, t_end, jobs),
-        _ => run_lanes::<S, N, M, 2>(template, t_end, jobs),
+    let width = if width == 0 { native_width() } else { width };
+    // Each width on the widest vectors the CPU has (the arithmetic is the same on any).
+    macro_rules! widths {
+        ($($l:literal),*) => {
+            match width {
+                1 => run_scalar(template, t_end, jobs),
+                $(
+                    #[cfg(target_arch = "x86_64")]
+                    $l if avx512() => {
+                        // SAFETY: the CPU has the features the function is compiled for.
+                        unsafe { run_avx512::<S, N, M, $l>(template, t_end, jobs) }
+                    }
+                    #[cfg(target_arch = "x86_64")]
+                    $l if std::arch::is_x86_feature_detected!("avx2") => {
+                        // SAFETY: as above.
+                        unsafe { run_avx2::<S, N, M, $l>(template, t_end, jobs) }
+                    }
+                    $l => run_lanes::<S, N, M, $l>(template, t_end, jobs),
+                )*
+                _ => run_lanes::<S, N, M, 2>(template, t_end, jobs),
+            }
+        };
     }
+    widths!(2, 4, 8, 16, 32)
 }
 
-/// Whether the CPU has the AVX-512 parts the 8-lane path is compiled for.
+/// Whether the CPU has the AVX-512 parts the widest path is compiled for.
 #[cfg(target_arch = "x86_64")]
 fn avx512() -> bool {
     std::arch::is_x86_feature_detected!("avx512f")
@@ -87,22 +105,22 @@ fn avx512() -> bool {
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2")]
-fn run_avx512<S: Model<N, M>, const N: usize, const M: usize>(
+fn run_avx512<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
     template: &Sim<S, N, M>,
     t_end: f64,
     jobs: Jobs<'_, S, N, M>,
 ) {
-    run_lanes::<S, N, M, 8>(template, t_end, jobs)
+    run_lanes::<S, N, M, L>(template, t_end, jobs)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn run_avx2<S: Model<N, M>, const N: usize, const M: usize>(
+fn run_avx2<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
     template: &Sim<S, N, M>,
     t_end: f64,
     jobs: Jobs<'_, S, N, M>,
 ) {
-    run_lanes::<S, N, M, 4>(template, t_end, jobs)
+    run_lanes::<S, N, M, L>(template, t_end, jobs)
 }
 
 /// A fresh run of `template`'s model, controller and integrator from public state `x`.
@@ -123,13 +141,39 @@ fn run_scalar<S: Model<N, M>, const N: usize, const M: usize>(
     }
 }
 
-/// A lane: a run and how far along its plan it is.
+/// A lane: a run and how far along its plan it is. While the lane steps with the others, its
+/// time, state, work and step count live in the batch's arrays, not in `sim`.
 struct Lane<S: Model<N, M>, const N: usize, const M: usize> {
     index: usize,
     sim: Sim<S, N, M>,
     plan: Rk4Plan,
     /// The plan's step under way (from 1).
     k: u64,
+}
+
+/// The lanes' time, state, work and step counts, side by side.
+struct Arrays<const N: usize, const L: usize> {
+    t: [f64; L],
+    y: [[f64; L]; N],
+    work: [f64; L],
+    steps: [u64; L],
+}
+
+impl<const N: usize, const L: usize> Arrays<N, L> {
+    fn load<S: Model<N, M>, const M: usize>(&mut self, lane: usize, sim: &Sim<S, N, M>) {
+        let (t, y, work, steps) = sim.lane_state();
+        self.t[lane] = t;
+        for i in 0..N {
+            self.y[i][lane] = y[i];
+        }
+        self.work[lane] = work;
+        self.steps[lane] = steps;
+    }
+
+    fn store<S: Model<N, M>, const M: usize>(&self, lane: usize, sim: &mut Sim<S, N, M>) {
+        let y = std::array::from_fn(|i| self.y[i][lane]);
+        sim.set_lane_state((self.t[lane], y, self.work[lane], self.steps[lane]));
+    }
 }
 
 #[inline(always)]
@@ -141,26 +185,30 @@ fn run_lanes<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
     let Jobs { next, stop, done } = jobs;
     let dt = template.integrator().dt;
     let controller = *template.controller();
+    let model = template.model();
+    let far = *template.far();
     let mut lanes: [Option<Lane<S, N, M>>; L] = std::array::from_fn(|_| None);
-    let mut take = |slot: &mut Option<Lane<S, N, M>>| {
+    let mut arrays = Arrays { t: [0.0; L], y: [[0.0; L]; N], work: [0.0; L], steps: [0; L] };
+    // A new run into a lane: its state into the arrays.
+    let mut take = |lane: usize, slot: &mut Option<Lane<S, N, M>>, arrays: &mut Arrays<N, L>| {
         *slot = next().map(|(index, x)| {
             let sim = fresh(template, &x);
+            arrays.load(lane, &sim);
             Lane { index, plan: Rk4Plan::new(sim.time(), t_end, dt), sim, k: 1 }
         });
     };
-    for slot in &mut lanes {
-        take(slot);
+    for (lane, slot) in lanes.iter_mut().enumerate() {
+        take(lane, slot, &mut arrays);
     }
-    let (mut t, mut h) = ([0.0; L], [0.0; L]);
-    let mut y = [[0.0; L]; N];
+    let mut h = [0.0; L];
     loop {
         // Each lane's next step size, finishing the lanes whose plans are done.
         let mut active = [false; L];
         for (lane, slot) in lanes.iter_mut().enumerate() {
             while let Some(run) = slot {
                 let target = run.plan.target(run.k);
-                if target - run.sim.time() > EVENT_TIME_TOL {
-                    h[lane] = target - run.sim.time();
+                if target - arrays.t[lane] > EVENT_TIME_TOL {
+                    h[lane] = target - arrays.t[lane];
                     active[lane] = true;
                     break;
                 }
@@ -168,49 +216,112 @@ fn run_lanes<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
                     run.k += 1;
                     continue;
                 }
+                arrays.store(lane, &mut run.sim);
                 run.sim.end_at(t_end);
                 done(run.index, &run.sim, Ok(()));
-                take(slot);
+                take(lane, slot, &mut arrays);
             }
         }
         let Some(first) = lanes.iter().flatten().next() else { break };
         // The lanes in the first lane's mode step together; the others (a robot on the floor
-        // while the rest balance) one by one.
+        // while the rest balance) one by one. Idle lanes compute on what their arrays hold
+        // (harmless numbers) with a step of zero.
         let mode = first.sim.mode();
         let together: [bool; L] =
             std::array::from_fn(|l| active[l] && lanes[l].as_ref().is_some_and(|r| r.sim.mode() == mode));
-        let fill = first.sim.internal_state();
         for lane in 0..L {
-            let (tl, yl) = match &lanes[lane] {
-                Some(run) if together[lane] => (run.sim.time(), run.sim.internal_state()),
-                // Idle lanes compute on a copy of a live one (harmless numbers, no NaN).
-                _ => (first.sim.time(), fill),
-            };
-            t[lane] = tl;
-            for i in 0..N {
-                y[i][lane] = yl[i];
-            }
-            if !together[lane] {
-                h[lane] = if active[lane] { h[lane] } else { 0.0 };
+            if !active[lane] {
+                h[lane] = 0.0;
             }
         }
-        let (y_new, work) = rk4_lanes(template.model(), mode, &controller, &t, &y, &h);
+        let (mut y_new, work) = rk4_lanes(model, mode, &controller, &arrays.t, &arrays.y, &h);
+        // Accepted as `Sim::accept` would (after `finish_step_with_events` found no guard
+        // crossing): projected, checked, then taken. A lane that fails any of it steps again
+        // through the scalar path, from where it was.
+        let mut fast = together;
+        if S::HYBRID {
+            let mut t_next = [0.0; L];
+            for l in 0..L {
+                t_next[l] = arrays.t[l] + h[l];
+            }
+            let u_new = if model.guard_reads_input(mode) {
+                controller.eval_lanes(&t_next, &y_new)
+            } else {
+                [[0.0; L]; M]
+            };
+            for l in 0..L {
+                let yl = std::array::from_fn(|i| y_new[i][l]);
+                let ul = std::array::from_fn(|i| u_new[i][l]);
+                fast[l] &= model.guard(mode, &yl, &ul) >= 0.0;
+            }
+        }
+        if S::PROJECTS {
+            for l in 0..L {
+                let mut yl: [f64; N] = std::array::from_fn(|i| y_new[i][l]);
+                model.project(&mut yl);
+                for i in 0..N {
+                    y_new[i][l] = yl[i];
+                }
+            }
+        }
+        for i in 0..N {
+            for l in 0..L {
+                // NaN fails this comparison too.
+                fast[l] &= y_new[i][l].abs() <= far[i];
+            }
+        }
+        for l in 0..L {
+            let yl = std::array::from_fn(|i| y_new[i][l]);
+            fast[l] &= model.in_domain(mode, &yl);
+        }
+        // The accepted lanes take their new state together.
+        for i in 0..N {
+            for l in 0..L {
+                if fast[l] {
+                    arrays.y[i][l] = y_new[i][l];
+                }
+            }
+        }
+        for l in 0..L {
+            if fast[l] {
+                arrays.t[l] += h[l];
+                arrays.work[l] += work[l];
+                arrays.steps[l] += 1;
+            }
+        }
         for lane in 0..L {
             if !active[lane] {
                 continue;
             }
             let Some(run) = &mut lanes[lane] else { continue };
-            let stepped: Step<N> = if together[lane] {
-                (std::array::from_fn(|i| y_new[i][lane]), work[lane])
-            } else {
-                rk4_step(&run.sim.closed_loop(), run.sim.time(), run.sim.internal_state(), h[lane])
-            };
+            if fast[lane] {
+                // The rest of `Sim::accept`, in its order: the reporting memory (only where
+                // there is any), then the flush every `FLUSH_EVERY` steps.
+                if std::mem::size_of::<S::Aux>() != 0 {
+                    let yl = std::array::from_fn(|i| arrays.y[i][lane]);
+                    run.sim.update_aux_at(&yl);
+                }
+                if arrays.steps[lane].is_multiple_of(FLUSH_EVERY) {
+                    let mut yl: [f64; N] = std::array::from_fn(|i| arrays.y[i][lane]);
+                    flush_tiny(&mut yl);
+                    for i in 0..N {
+                        arrays.y[i][lane] = yl[i];
+                    }
+                }
+                continue;
+            }
+            // The scalar path: the lane's state back into its simulation, the step, and out.
+            arrays.store(lane, &mut run.sim);
+            let stepped: Step<N> =
+                rk4_step(&run.sim.closed_loop(), run.sim.time(), run.sim.internal_state(), h[lane]);
             let events_before = run.sim.events().len();
             match run.sim.finish_rk4_step(h[lane], stepped) {
-                Ok(()) if run.sim.events().len() == events_before || !stop(run.sim.events()) => {}
+                Ok(()) if run.sim.events().len() == events_before || !stop(run.sim.events()) => {
+                    arrays.load(lane, &run.sim);
+                }
                 result => {
                     done(run.index, &run.sim, result);
-                    take(&mut lanes[lane]);
+                    take(lane, &mut lanes[lane], &mut arrays);
                 }
             }
         }

@@ -84,6 +84,8 @@ pub trait Model<const N: usize, const M: usize>:
     const HYBRID: bool;
     /// Whether this is a linearization of a system rather than the system itself.
     const LINEARIZED: bool = false;
+    /// Whether [`Model::project`] does anything (the batched path skips it otherwise).
+    const PROJECTS: bool = false;
 
     /// Integrated state from public state (`SPEC.states` order).
     fn to_internal(&self, x: &[f64]) -> [f64; N];

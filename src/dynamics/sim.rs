@@ -43,7 +43,7 @@ const FLUSH_BELOW: f64 = 1e-100;
 const NEAR_ZERO: f64 = 1e-50;
 /// The flush looks every this many accepted steps (the decay between looks is far too small to
 /// reach subnormal numbers from `FLUSH_BELOW`).
-const FLUSH_EVERY: u64 = 64;
+pub(crate) const FLUSH_EVERY: u64 = 64;
 
 /// The adaptive step's next size relative to this one, from the error norm of this one (at most
 /// 1 accepts it): the fifth-order controller `0.9 norm^(-1/5)`, bounded to [0.2, 5], for
@@ -61,7 +61,7 @@ pub fn step_factor(norm: f64) -> f64 {
 /// Sets the decaying part of a state to exactly zero once all of it is negligible (see
 /// [`FLUSH_BELOW`]).
 #[inline]
-fn flush_tiny<const N: usize>(y: &mut [f64; N]) {
+pub(crate) fn flush_tiny<const N: usize>(y: &mut [f64; N]) {
     let mut largest = 0.0;
     for v in y.iter() {
         let a = v.abs();
@@ -213,6 +213,28 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
     pub fn start_at(&mut self, t: f64) {
         self.t = t;
         self.chatter_since = t;
+    }
+
+    /// The part of the state a batch keeps in its arrays while a lane steps there: time,
+    /// integrated state, the inputs' work, accepted steps.
+    pub(crate) fn lane_state(&self) -> (f64, [f64; N], f64, u64) {
+        (self.t, self.y, self.work, self.stats.steps)
+    }
+
+    /// Puts back what [`Sim::lane_state`] gave, after the batch stepped it.
+    pub(crate) fn set_lane_state(&mut self, (t, y, work, steps): (f64, [f64; N], f64, u64)) {
+        (self.t, self.y, self.work, self.stats.steps) = (t, y, work, steps);
+    }
+
+    /// What [`Sim::accept`] checks a stepped state against: the bound of each value.
+    pub(crate) fn far(&self) -> &[f64; N] {
+        &self.far
+    }
+
+    /// Updates the reporting memory after a step the batch accepted (see [`Sim::accept`]).
+    #[inline(always)]
+    pub(crate) fn update_aux_at(&mut self, y: &[f64; N]) {
+        self.model.update_aux(y, &mut self.aux);
     }
 
     /// Sets the clock to the end of a span the steps reached to within [`EVENT_TIME_TOL`] (what

@@ -79,6 +79,7 @@ impl Model<6, 0> for Pendulum {
     type Aux = PhiTrack;
     const SPEC: &'static SystemSpec = &SPEC;
     const HYBRID: bool = false;
+    const PROJECTS: bool = true;
 
     fn to_internal(&self, x: &[f64]) -> [f64; 6] {
         let [theta, phi, theta_dot, phi_dot] = [x[0], x[1], x[2], x[3]];

@@ -277,6 +277,7 @@ impl Model<4, 1> for Robot {
         p
     }
 
+    #[inline]
     fn guard(&self, mode: Posture, y: &[f64; 4], u: &[f64; 1]) -> f64 {
         match (mode, self.floor_angle()) {
             (Posture::Free, Some(floor)) => floor - y[1].abs(),
