@@ -24,9 +24,10 @@ const MAX_FRAME_TIME: f64 = 0.25;
 /// that the CPU cannot carry in real time does not freeze the page.
 const SIMULATION_BUDGET: f64 = 0.012;
 
-/// Wall-clock time a frame may spend on the region-of-attraction map [s] (runs under way
-/// finish: one 10 s robot run is under a millisecond).
-const MAP_BUDGET: f64 = 0.004;
+/// Wall-clock time a frame may spend on the region-of-attraction map [s], so that a frame's
+/// CPU stays under 8 ms where drawing takes 1–2 (runs under way finish: one 10 s robot run is
+/// under a millisecond).
+const MAP_BUDGET: f64 = 0.006;
 
 /// Simulated time between checks of the budget [s].
 const BUDGET_PIECE: f64 = 0.004;
@@ -301,6 +302,7 @@ fn analysis_json(s: &Session) -> serde_json::Value {
             "horizon": map.settings.horizon,
             "tol": map.settings.tol,
             "generation": map.generation,
+            "compute_ms": 1e3 * map.compute_s,
             "error": map.error,
             "progress": job.map(|j| j.progress().0),
             "total": job.map(|j| j.progress().1),

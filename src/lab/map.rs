@@ -75,11 +75,13 @@ pub struct Map {
     pub error: Option<String>,
     /// How many times the map was started afresh (tests watch it follow an edit).
     pub generation: u32,
+    /// Wall-clock time spent computing the current map so far [s].
+    pub compute_s: f64,
 }
 
 impl Map {
     pub fn new(settings: MapSettings) -> Self {
-        Self { settings, key: None, job: None, error: None, generation: 0 }
+        Self { settings, key: None, job: None, error: None, generation: 0, compute_s: 0.0 }
     }
 
     /// The computation, if one is under way or done.
@@ -96,8 +98,12 @@ impl Map {
             self.restart(&key);
             self.key = Some(key);
         }
-        if let Some(job) = self.job.as_mut() {
+        if let Some(job) = self.job.as_mut()
+            && !job.done()
+        {
+            let start = web_time::Instant::now();
             job.advance(0, more);
+            self.compute_s += start.elapsed().as_secs_f64();
         }
     }
 
@@ -109,6 +115,7 @@ impl Map {
 
     fn restart(&mut self, setup: &Setup) {
         self.generation += 1;
+        self.compute_s = 0.0;
         self.job = None;
         self.error = None;
         match self.begin(setup) {

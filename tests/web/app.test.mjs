@@ -231,7 +231,8 @@ for (const [path, args] of Object.entries(PATHS)) {
     });
 
     test('the region-of-attraction map fills while frames keep coming, and matches the CLI bit for bit', async () => {
-      const { page, errors } = await open(browser, '?system=robot&control=lqr');
+      const scenario = 'system = "robot"\n[control]\nmode = "lqr"\nu_max = 5\n';
+      const { page, errors } = await open(browser, `?scenario=${encodeURIComponent(scenario)}`);
       const click = async (label) => {
         await page.waitForFunction((l) => window.lagrangeLab.state().widgets[l], label, { timeout: 20_000 });
         const r = (await state(page)).widgets[label];
@@ -261,7 +262,7 @@ for (const [path, args] of Object.entries(PATHS)) {
       const median = gaps[Math.floor(gaps.length / 2)];
       const s = await state(page);
       const map = s.analysis.map;
-      console.log(`# ${path}: 32 x 32 map, coarse pass ${coarse} ms, complete ${full} ms; ${frames.length} frames meanwhile, median ${median.toFixed(0)} ms, longest ${gaps.at(-1).toFixed(0)} ms; frame CPU ${s.frame_ms.toFixed(1)} ms`);
+      console.log(`# ${path}: 32 x 32 map, coarse pass ${coarse} ms, complete ${full} ms (${map.compute_ms.toFixed(0)} ms of it computing, in slices); ${frames.length} frames meanwhile, median ${median.toFixed(0)} ms, longest ${gaps.at(-1).toFixed(0)} ms; frame CPU ${s.frame_ms.toFixed(1)} ms`);
       assert.ok(frames.length >= 5, 'frames kept coming while the map computed');
       assert.ok(gaps.at(-1) < 2000, `a frame took ${gaps.at(-1)} ms`);
       assert.equal(map.total, 32 * 32);
@@ -269,7 +270,7 @@ for (const [path, args] of Object.entries(PATHS)) {
       const bin = process.env.LAGRANGE_BIN;
       if (bin) {
         // The same map from the CLI: the same end states, bit for bit, of all 1024 runs.
-        const native = JSON.parse(execFileSync(bin, ['roa', 'robot', '--control', 'lqr', '--x', 'theta2=-0.6:0.6:32',
+        const native = JSON.parse(execFileSync(bin, ['roa', 'robot', '--control', 'lqr', '--u-max', '5', '--x', 'theta2=-0.6:0.6:32',
           '--y', 'theta2_dot=-3:3:32', '--horizon', '10', '--tol', 'theta2=0.01', '--tol', 'theta2_dot=0.01']));
         assert.equal(map.digest, native.digest, 'the page and the CLI ran different trajectories');
         assert.equal(map.recovered_fraction, native.recovered_fraction);
