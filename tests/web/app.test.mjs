@@ -233,9 +233,17 @@ for (const [path, args] of Object.entries(PATHS)) {
     test('the region-of-attraction map fills while frames keep coming, and matches the CLI bit for bit', async () => {
       const scenario = 'system = "robot"\n[control]\nmode = "lqr"\nu_max = 5\n';
       const { page, errors } = await open(browser, `?scenario=${encodeURIComponent(scenario)}`);
+      // Clicks a widget once it holds still (sections open and close with an animation, and
+      // what lies below them moves meanwhile).
       const click = async (label) => {
         await page.waitForFunction((l) => window.lagrangeLab.state().widgets[l], label, { timeout: 20_000 });
-        const r = (await state(page)).widgets[label];
+        let r = (await state(page)).widgets[label];
+        for (let i = 0; i < 20; i++) {
+          await page.waitForTimeout(250);
+          const now = (await state(page)).widgets[label];
+          if (JSON.stringify(now) === JSON.stringify(r)) break;
+          r = now;
+        }
         await page.mouse.click(r[0] + r[2] / 2, r[1] + r[3] / 2);
       };
       await click('Analysis');
@@ -244,8 +252,12 @@ for (const [path, args] of Object.entries(PATHS)) {
         await click(section);
       }
       await click('Phase portrait');
-      await click('map on');
-      await page.waitForFunction(() => window.lagrangeLab.state().analysis.map.on, null, { timeout: 20_000 });
+      // A slow first frame can swallow a click: click again until the map is on.
+      for (let i = 0; i < 5 && !(await state(page)).analysis.map.on; i++) {
+        await click('map on');
+        await page.waitForFunction(() => window.lagrangeLab.state().analysis.map.on, null, { timeout: 5_000 }).catch(() => {});
+      }
+      assert.ok((await state(page)).analysis.map.on, 'the map is on');
       // Frames as the browser delivers them while the map computes.
       await page.evaluate(() => {
         window.mapFrames = [];
