@@ -490,7 +490,7 @@ fn roa(args: &RoaArgs, out: &mut impl Write) -> Result<(), Failure> {
     let spec = RoaSpec { x, y, horizon, tol: Tolerance(tol) };
     let mut engine = Engine::all_cores();
     if let Some(threads) = parse_opt("--threads", &args.threads)? {
-        if !(threads >= 1.0 && threads <= 256.0 && threads.fract() == 0.0) {
+        if !((1.0..=256.0).contains(&threads) && threads.fract() == 0.0) {
             return Err(Error::Unsupported(format!(
                 "--threads must be a whole number from 1 to 256, got {threads}"
             ))

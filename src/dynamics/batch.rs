@@ -17,6 +17,10 @@
 //! wasm `simd128`, which the web build enables), and the number of lanes with them
 //! ([`native_width`]).
 
+// The lane loops index several arrays in step (`y[i][lane]`, `h[lane]`, ...): index loops are
+// what the vectorizer sees best, and what keeps each lane's operations in the scalar order.
+#![allow(clippy::needless_range_loop)]
+
 use super::error::Result;
 use super::integrate::{Method, Step, rk4_step};
 use super::model::{Event, Model};
@@ -51,8 +55,11 @@ pub struct Jobs<'a, S: Model<N, M>, const N: usize, const M: usize> {
     pub stop: &'a dyn Fn(&[Event]) -> bool,
     /// Receives each run when it ends: its number, the simulation (at the end time, where it
     /// stopped early, or at its last good state) and whether it failed.
-    pub done: &'a mut dyn FnMut(usize, &Sim<S, N, M>, Result<()>),
+    pub done: &'a mut Done<'a, S, N, M>,
 }
+
+/// What receives a finished run (see [`Jobs::done`]).
+pub type Done<'a, S, const N: usize, const M: usize> = dyn FnMut(usize, &Sim<S, N, M>, Result<()>) + 'a;
 
 /// Runs every start from `jobs` with the model, controller and integrator of `template`, from
 /// `t = 0` to `t_end` [s], `width` lanes at a time (0: [`native_width`]; one of [`WIDTHS`],

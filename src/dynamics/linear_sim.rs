@@ -322,7 +322,7 @@ where
         width: usize,
         next: &mut dyn FnMut() -> Option<(usize, Vec<f64>)>,
         stop: &dyn Fn(&[Event]) -> bool,
-        done: &mut dyn FnMut(usize, &dyn Simulation, Result<()>),
+        done: &mut super::sim::RunDone<'_>,
     ) {
         // The lanes hold the inner simulation; each is reported wrapped, as `restarted_at` gives it.
         let done = &mut |index: usize, sim: &Sim<Linear<S, N, M>, N, M>, result: Result<()>| {

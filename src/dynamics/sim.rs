@@ -560,6 +560,9 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
     }
 }
 
+/// What receives each run of [`Simulation::run_batch`]: its number, the simulation, its result.
+pub type RunDone<'a> = dyn FnMut(usize, &dyn Simulation, Result<()>) + 'a;
+
 /// The object-safe face of a running simulation.
 pub trait Simulation: Send + Sync + std::fmt::Debug {
     fn system(&self) -> SystemKind;
@@ -617,7 +620,7 @@ pub trait Simulation: Send + Sync + std::fmt::Debug {
         width: usize,
         next: &mut dyn FnMut() -> Option<(usize, Vec<f64>)>,
         stop: &dyn Fn(&[Event]) -> bool,
-        done: &mut dyn FnMut(usize, &dyn Simulation, Result<()>),
+        done: &mut RunDone<'_>,
     );
 }
 

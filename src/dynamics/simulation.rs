@@ -6,7 +6,7 @@ use super::design::{ControlConfig, build_controller};
 use super::error::Result;
 use super::integrate::Integrator;
 use super::model::{Event, Model};
-use super::sim::{Sim, Simulation, Stats};
+use super::sim::{RunDone, Sim, Simulation, Stats};
 use super::spec::{QuantityKind, check_values};
 use super::systems::{Kind, SystemKind};
 
@@ -53,7 +53,7 @@ where
     }
 
     fn momentum(&self) -> Option<(&'static str, &'static str, f64)> {
-        self.model().momentum(&self.internal_state())
+        self.model().momentum(self.internal_state())
     }
 
     fn events(&self) -> &[Event] {
@@ -65,7 +65,7 @@ where
     }
 
     fn caveats(&self) -> Vec<String> {
-        self.model().caveats(&self.internal_state())
+        self.model().caveats(self.internal_state())
     }
 
     fn stats(&self) -> Stats {
@@ -117,7 +117,7 @@ where
         width: usize,
         next: &mut dyn FnMut() -> Option<(usize, Vec<f64>)>,
         stop: &dyn Fn(&[Event]) -> bool,
-        done: &mut dyn FnMut(usize, &dyn Simulation, Result<()>),
+        done: &mut RunDone<'_>,
     ) {
         let done = &mut |index: usize, sim: &Self, result: Result<()>| done(index, sim, result);
         batch::run(self, t_end, width, batch::Jobs { next, stop, done });

@@ -236,7 +236,8 @@ impl Model<4, 1> for Robot {
         // Beyond the kernel's range (never in a model's domain) the scalar path takes the lane.
         let mut far = false;
         for &angle in theta2 {
-            far |= !(angle.abs() < MEDIUM_LIMIT);
+            // NaN counts as far too.
+            far |= angle.abs() >= MEDIUM_LIMIT || angle.is_nan();
         }
         if mode != Posture::Free || far {
             let mut out = [[0.0; L]; 4];
