@@ -6,7 +6,7 @@
 //! shown is the session's (the core's numbers); the panel only draws and returns actions.
 
 use egui::{Color32, RichText, Ui};
-use egui_plot::{HoverPosition, Legend, Line, MarkerShape, Plot, PlotPoints, Points, Text, VLine};
+use egui_plot::{HoverPosition, Legend, Line, MarkerShape, PlotPoints, Points, Text, VLine};
 
 use super::style::{ERROR_COLOR, WARNING_COLOR};
 use crate::dynamics::design::Weight;
@@ -14,9 +14,6 @@ use crate::dynamics::format::{fmt_complex, fmt_num, fmt_short};
 use crate::dynamics::spec::check_value;
 use crate::dynamics::{ControlMode, Mode, QuantityKind, StepMetrics};
 use crate::lab::{Action, Session};
-
-/// Below this width [points] (a phone's sheet) the pole map does not pan or zoom.
-const NARROW: f32 = 450.0;
 
 /// Damping ratios with a line on the pole map.
 const DAMPING_LINES: [f64; 4] = [0.2, 0.4, 0.6, 0.8];
@@ -112,18 +109,7 @@ fn pole_map_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
         .filter(|r| r.is_finite())
         .fold(1.0_f64, f64::max)
         * 1.15;
-    // On a phone the sheet scrolls by dragging: there a drag over the map must scroll the
-    // sheet, not pan the map.
-    let narrow = ui.available_width() < NARROW;
-    let plot = Plot::new("pole map")
-        .id(egui::Id::unique(("lagrange-lab pole map", spec.name)))
-        .height(ui.available_width().clamp(160.0, 300.0))
-        .allow_drag(!narrow)
-        .allow_zoom(!narrow)
-        .allow_scroll(!narrow)
-        .allow_boxed_zoom(!narrow)
-        // Not even sensing drags there: a widget that senses a drag keeps it from the sheet.
-        .sense(if narrow { egui::Sense::click() } else { egui::Sense::click_and_drag() })
+    let plot = super::widgets::panel_plot(ui, "pole map", spec.name)
         .data_aspect(1.0)
         .x_axis_label("Re [1/s]")
         .y_axis_label("Im [rad/s]")

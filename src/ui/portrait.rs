@@ -211,15 +211,7 @@ pub fn portrait_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
         session.history().iter().map(|s| [s.x[settings.x], s.x[settings.y]]).collect();
     let x_eq = session.linear_model().map(|m| m.linearization.x_eq.clone());
     let start = session.setup().initial_state();
-    let narrow = ui.available_width() < 450.0;
-    let plot = Plot::new("phase portrait")
-        .id(egui::Id::unique(("lagrange-lab phase portrait", spec.name)))
-        .height(ui.available_width().clamp(160.0, 300.0))
-        .allow_drag(!narrow)
-        .allow_zoom(!narrow)
-        .allow_scroll(!narrow)
-        .allow_boxed_zoom(!narrow)
-        .sense(if narrow { egui::Sense::click() } else { egui::Sense::click_and_drag() })
+    let plot = super::widgets::panel_plot(ui, "phase portrait", spec.name)
         .x_axis_label(axis_label(xq))
         .y_axis_label(axis_label(yq))
         .legend(Legend::default().text_style(egui::TextStyle::Small).background_alpha(0.6));

@@ -193,3 +193,21 @@ pub fn track(ui: &Ui, label: &str, response: &Response) {
 pub fn rects(ctx: &egui::Context) -> WidgetRects {
     ctx.data(|d| d.get_temp::<WidgetRects>(rects_id())).unwrap_or_default()
 }
+
+/// Below this width [points] (a phone's sheet) the panels' plots do not pan or zoom.
+pub const NARROW_PANEL: f32 = 450.0;
+
+/// A square-ish plot of the panel's width. On a phone the sheet scrolls by dragging: there a
+/// drag over a plot must scroll the sheet, so the plot neither pans nor zooms, and does not even
+/// sense drags (a widget that senses a drag keeps it from the sheet); clicks still reach it.
+pub fn panel_plot<'a>(ui: &Ui, name: &'a str, system: &str) -> egui_plot::Plot<'a> {
+    let narrow = ui.available_width() < NARROW_PANEL;
+    egui_plot::Plot::new(name)
+        .id(egui::Id::unique(("lagrange-lab", name, system)))
+        .height(ui.available_width().clamp(160.0, 300.0))
+        .allow_drag(!narrow)
+        .allow_zoom(!narrow)
+        .allow_scroll(!narrow)
+        .allow_boxed_zoom(!narrow)
+        .sense(if narrow { egui::Sense::click() } else { egui::Sense::click_and_drag() })
+}
