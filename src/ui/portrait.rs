@@ -150,22 +150,23 @@ pub fn portrait_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
     let settings = &map.settings;
     let mut edited = settings.clone();
     ui.horizontal(|ui| {
-        ui.label("x");
-        if let Some(i) = state_combo(ui, spec, "x", settings.x) {
-            edited.x = i;
-            edited.x_span = default_span(&spec.states[i]);
-            if i == edited.y {
-                edited.y = settings.x;
-                edited.y_span = settings.x_span;
-            }
-        }
-        ui.label("y");
-        if let Some(i) = state_combo(ui, spec, "y", settings.y) {
-            edited.y = i;
-            edited.y_span = default_span(&spec.states[i]);
-            if i == edited.x {
-                edited.x = settings.y;
-                edited.x_span = settings.y_span;
+        for label in ["x", "y"] {
+            ui.label(label);
+            // (this axis, the other) as (state, span), in `edited`.
+            let (state, other) =
+                if label == "x" { (settings.x, settings.y) } else { (settings.y, settings.x) };
+            if let Some(i) = state_combo(ui, spec, label, state) {
+                let span = if label == "x" { settings.x_span } else { settings.y_span };
+                let (mine, theirs) = if label == "x" {
+                    ((&mut edited.x, &mut edited.x_span), (&mut edited.y, &mut edited.y_span))
+                } else {
+                    ((&mut edited.y, &mut edited.y_span), (&mut edited.x, &mut edited.x_span))
+                };
+                (*mine.0, *mine.1) = (i, default_span(&spec.states[i]));
+                // Choosing the other axis's state swaps the two.
+                if i == other {
+                    (*theirs.0, *theirs.1) = (state, span);
+                }
             }
         }
     });
