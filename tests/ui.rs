@@ -522,3 +522,44 @@ fn the_map_fills_coarse_first_and_a_click_restarts_from_the_cell() {
     h.state_mut().lab.tick(0.016);
     assert_eq!(h.state().lab.session().map().generation, generation + 1);
 }
+
+#[test]
+fn the_map_settings_refuse_junk_inline_and_keep_the_last_good_value() {
+    let mut h = harness(SystemKind::Robot);
+    h.get_by_label("Analysis").click();
+    h.run_steps(2);
+    for section in ["Pole map", "Linear ghost", "Step response"] {
+        h.get_by_label(section).click();
+        h.run_steps(1);
+    }
+    h.get_by_label("Phase portrait").click();
+    h.run_steps(2);
+    h.get_by_label("region of attraction behind it").click();
+    h.run_steps(2);
+    let before = h.state().lab.session().map().settings.clone();
+    for junk in ["-1", "abc", "0"] {
+        let text = h.get_by_role_and_label(egui::accesskit::Role::TextInput, "± theta2 [rad] value");
+        text.focus();
+        // Replace what the box shows (typing alone appends).
+        h.run_steps(1);
+        h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::A);
+        h.run_steps(1);
+        h.get_by_role_and_label(egui::accesskit::Role::TextInput, "± theta2 [rad] value").type_text(junk);
+        h.run_steps(1);
+        h.key_press(egui::Key::Enter);
+        h.run_steps(2);
+        assert!(h.query_by_label_contains("not applied").is_some(), "'{junk}' is refused inline");
+        assert_eq!(h.state().lab.session().map().settings, before, "'{junk}' changed the map");
+    }
+    // A good value is taken, and the map starts afresh with it.
+    let text = h.get_by_role_and_label(egui::accesskit::Role::TextInput, "± theta2 [rad] value");
+    text.focus();
+    h.run_steps(1);
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::A);
+    h.run_steps(1);
+    h.get_by_role_and_label(egui::accesskit::Role::TextInput, "± theta2 [rad] value").type_text("0.3");
+    h.run_steps(1);
+    h.key_press(egui::Key::Enter);
+    h.run_steps(3);
+    assert_eq!(h.state().lab.session().map().settings.x_span, 0.3);
+}
