@@ -92,9 +92,15 @@ impl Map {
     /// Starts afresh if `setup` or the settings changed since the map was begun, then runs
     /// cells while `more()` says so.
     pub fn work(&mut self, setup: &Setup, more: &mut dyn FnMut() -> bool) {
-        let mut key = setup.clone();
-        key.init = vec![None; key.init.len()];
-        if self.key.as_ref() != Some(&key) {
+        // Compared field by field (no copy each frame): all but the initial state. The pattern
+        // names every field, so a new one cannot be forgotten here.
+        let Setup { system, params, init: _, control, integrator } = setup;
+        let same = self.key.as_ref().is_some_and(|k| {
+            k.system == *system && k.params == *params && k.control == *control && k.integrator == *integrator
+        });
+        if !same {
+            let mut key = setup.clone();
+            key.init = vec![None; key.init.len()];
             self.restart(&key);
             self.key = Some(key);
         }

@@ -177,7 +177,7 @@ pub fn portrait_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
         actions.push(Action::SetMapOn(on));
     }
     if on {
-        map_settings_ui(ui, spec, &mut edited);
+        map_settings_ui(ui, session.setup(), &mut edited);
     }
     if edited != *settings {
         actions.push(Action::SetMapSettings(edited));
@@ -272,31 +272,25 @@ pub fn portrait_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
     }
 }
 
-fn map_settings_ui(ui: &mut Ui, spec: &SystemSpec, s: &mut MapSettings) {
-    let positive =
-        |v: f64| if v.is_finite() && v > 0.0 { Ok(()) } else { Err("a finite number > 0".to_string()) };
-    let horizon_ok = |v: f64| {
-        if v.is_finite() && v > 0.0 && v <= 100.0 { Ok(()) } else { Err("in (0, 100] s".to_string()) }
+fn map_settings_ui(ui: &mut Ui, setup: &crate::dynamics::Setup, s: &mut MapSettings) {
+    // A typed value is checked by the map's own rules, on the settings it would make.
+    let current = s.clone();
+    let rule = |set: fn(&mut MapSettings, f64)| {
+        let current = current.clone();
+        move |v: f64| {
+            let mut candidate = current.clone();
+            set(&mut candidate, v);
+            candidate.check(setup).map_err(|e| e.to_string())
+        }
     };
+    let (x_ok, y_ok) = (rule(|c, v| c.x_span = v), rule(|c, v| c.y_span = v));
+    let (horizon_ok, tol_ok) = (rule(|c, v| c.horizon = v), rule(|c, v| c.tol = v));
+    let spec = setup.spec();
     let (xq, yq) = (&spec.states[s.x], &spec.states[s.y]);
-    super::widgets::log_slider(
-        ui,
-        &format!("± {} [{}]", xq.name, xq.unit),
-        &mut s.x_span,
-        1e-3,
-        1e3,
-        &positive,
-    );
-    super::widgets::log_slider(
-        ui,
-        &format!("± {} [{}]", yq.name, yq.unit),
-        &mut s.y_span,
-        1e-3,
-        1e4,
-        &positive,
-    );
+    super::widgets::log_slider(ui, &format!("± {} [{}]", xq.name, xq.unit), &mut s.x_span, 1e-3, 1e3, &x_ok);
+    super::widgets::log_slider(ui, &format!("± {} [{}]", yq.name, yq.unit), &mut s.y_span, 1e-3, 1e4, &y_ok);
     super::widgets::log_slider(ui, "horizon [s]", &mut s.horizon, 0.5, 100.0, &horizon_ok);
-    super::widgets::log_slider(ui, "tolerance", &mut s.tol, 1e-4, 1.0, &positive);
+    super::widgets::log_slider(ui, "tolerance", &mut s.tol, 1e-4, 1.0, &tol_ok);
     ui.horizontal(|ui| {
         ui.label("cells per axis");
         for n in [16, 32, 64] {
