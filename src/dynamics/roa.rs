@@ -138,9 +138,14 @@ fn end_digest(cell: usize, sim: &dyn Simulation) -> u64 {
     h
 }
 
+/// Whether the events include a fall: such a run is `Fell` whatever follows, so it stops there.
+fn fell_in(events: &[super::model::Event]) -> bool {
+    events.iter().any(|e| e.kind == EventKind::Fell)
+}
+
 /// What a run that ended says about its start.
 fn outcome_of(sim: &dyn Simulation, result: &Result<()>, x_eq: &[f64], tol: &Tolerance) -> Outcome {
-    if result.is_err() || sim.events().iter().any(|e| e.kind == EventKind::Fell) {
+    if result.is_err() || fell_in(sim.events()) {
         return Outcome::Fell;
     }
     let end = sim.state();
@@ -162,7 +167,6 @@ pub fn classify(
 ) -> Vec<(Outcome, u64)> {
     let counter = std::sync::atomic::AtomicUsize::new(0);
     let threads = engine.threads.clamp(1, 64).min(starts.len().max(1));
-    let fell = |events: &[super::model::Event]| events.iter().any(|e| e.kind == EventKind::Fell);
     let parts: Vec<Vec<(usize, (Outcome, u64))>> = std::thread::scope(|scope| {
         let workers: Vec<_> = (0..threads)
             .map(|_| {
@@ -175,7 +179,7 @@ pub fn classify(
                     let mut done = |i: usize, sim: &dyn Simulation, result: Result<()>| {
                         found.push((i, (outcome_of(sim, &result, x_eq, tol), end_digest(i, sim))));
                     };
-                    template.run_batch(horizon, engine.lanes, &mut next, &fell, &mut done);
+                    template.run_batch(horizon, engine.lanes, &mut next, &fell_in, &mut done);
                     found
                 })
             })
@@ -423,7 +427,6 @@ impl RoaProgress {
     /// Runs further cells, `lanes` side by side (0: the widest), while `more()` says so (asked
     /// before each new start; runs under way finish). Returns how many cells were run.
     pub fn advance(&mut self, lanes: usize, more: &mut dyn FnMut() -> bool) -> usize {
-        let fell = |events: &[super::model::Event]| events.iter().any(|e| e.kind == EventKind::Fell);
         let mut results = Vec::new();
         {
             let (order, next) = (&self.order, &mut self.next);
@@ -444,7 +447,7 @@ impl RoaProgress {
             let mut done = |cell: usize, sim: &dyn Simulation, result: Result<()>| {
                 results.push((cell, outcome_of(sim, &result, x_eq, tol), end_digest(cell, sim)));
             };
-            self.template.run_batch(self.spec.horizon, lanes, &mut take, &fell, &mut done);
+            self.template.run_batch(self.spec.horizon, lanes, &mut take, &fell_in, &mut done);
         }
         for &(cell, outcome, digest) in &results {
             self.cells[cell] = Some(outcome);
