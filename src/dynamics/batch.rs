@@ -71,8 +71,9 @@ pub fn run<S: Model<N, M>, const N: usize, const M: usize>(
     width: usize,
     jobs: Jobs<'_, S, N, M>,
 ) {
-    if template.integrator().method != Method::Rk4 {
-        // The adaptive integrator's steps differ per run: one at a time.
+    if template.integrator().method != Method::Rk4 || template.digital().is_some() {
+        // The adaptive integrator's steps differ per run, and a sampled loop stops at its
+        // samples: one at a time.
         return run_scalar(template, t_end, jobs);
     }
     let width = if width == 0 { native_width() } else { width };
@@ -132,7 +133,8 @@ fn run_avx2<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
 
 /// A fresh run of `template`'s model, controller and integrator from public state `x`.
 fn fresh<S: Model<N, M>, const N: usize, const M: usize>(template: &Sim<S, N, M>, x: &[f64]) -> Sim<S, N, M> {
-    Sim::new(template.model().clone(), x, *template.controller(), template.integrator())
+    let digital = template.digital().map(|d| d.fresh());
+    Sim::with_loop(template.model().clone(), x, *template.law(), digital, template.integrator())
 }
 
 /// One run at a time (the reference the lanes are tested against, and the adaptive path).

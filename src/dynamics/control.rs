@@ -206,6 +206,15 @@ impl<const N: usize, const M: usize> Controller<N, M> {
         u
     }
 
+    /// The input at rest at time `t` [s]: the equilibrium's input under feedback, the signals
+    /// in open loop (saturated). What a delayed loop applies before its first computed input.
+    pub fn rest(&self, t: f64) -> [f64; M] {
+        match &self.law {
+            Law::OpenLoop(_) => self.eval(t, &[0.0; N]),
+            Law::Feedback(fb) => self.eval(t, &fb.x_ref),
+        }
+    }
+
     /// [`Controller::eval`] on `L` lanes (structure of arrays: `y[i][lane]`), with the same
     /// arithmetic in each lane.
     #[inline(always)]

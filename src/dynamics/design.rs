@@ -3,7 +3,9 @@
 //! at the setpoint's equilibrium.
 
 use super::control::{Controller, Feedback, Law, Signal, check_u_max};
-use super::error::{Error, Result, spelled_enum};
+use super::digital::{Channel, Digital, Observer, SENSOR_RATE};
+use super::discrete::{dlqr, lqe, zoh};
+use super::error::{Error, Field, Result, spelled_enum};
 use super::linearize::Linearization;
 use super::lqr::{LqrDesign, lqr};
 use super::model::Model;
@@ -26,6 +28,177 @@ impl ControlMode {
     }
 }
 
+spelled_enum! {
+    /// Which LQR gain a sampled controller uses.
+    pub enum GainDesign ("gain design") {
+        /// The continuous design (CARE), applied at the sample rate.
+        #[default]
+        Continuous = "continuous",
+        /// The discrete design (DARE) for the zero-order-hold model at the sample rate.
+        Discrete = "discrete",
+    }
+}
+
+spelled_enum! {
+    /// What gives the controller the state.
+    pub enum ObserverKind ("observer") {
+        /// The measurement itself (every state measured).
+        #[default]
+        None = "none",
+        /// A steady-state discrete Kalman filter from the measured states (LQG under LQR).
+        Kalman = "kalman",
+    }
+}
+
+/// The controller as a real one runs: sample rate and delay, what it measures and how well,
+/// the observer, and which parameters it was designed on. The default is the ideal loop
+/// (continuous, every state measured exactly, designed on the plant's own parameters).
+#[derive(Clone, Debug, PartialEq)]
+pub struct LoopConfig {
+    /// The controller's rate [Hz]; `None` for continuous (the sensor and observer, if on, then
+    /// sample at [`SENSOR_RATE`]).
+    pub sample_rate: Option<f64>,
+    /// Whole samples between a measurement and the input computed from it (default 0).
+    pub delay: u32,
+    /// Continuous or discrete LQR gain (discrete needs a sample rate).
+    pub gain_design: GainDesign,
+    /// Which public states are measured (default all).
+    pub measure: Vec<bool>,
+    /// Standard deviation of each state's sensor noise, in its unit (default 0: none).
+    pub noise: Vec<f64>,
+    /// An angle encoder's counts per turn, per state (0: not quantized; angles only).
+    pub counts: Vec<u32>,
+    /// Seed of the noise (default 1).
+    pub seed: u64,
+    pub observer: ObserverKind,
+    /// The Kalman filter's process noise covariance per sample, per state (default 1e-6).
+    pub w: Vec<f64>,
+    /// The Kalman filter's measurement noise covariance per sample, per state (default 1e-6;
+    /// only the measured ones count).
+    pub v: Vec<f64>,
+    /// Parameters the controller (and observer) is designed on; `None`: the plant's own.
+    pub design_params: Option<Vec<f64>>,
+}
+
+/// Most samples of delay.
+pub const MAX_DELAY: u32 = 1000;
+
+impl LoopConfig {
+    pub fn new(spec: &SystemSpec) -> Self {
+        let n = spec.states.len();
+        Self {
+            sample_rate: None,
+            delay: 0,
+            gain_design: GainDesign::Continuous,
+            measure: vec![true; n],
+            noise: vec![0.0; n],
+            counts: vec![0; n],
+            seed: 1,
+            observer: ObserverKind::None,
+            w: vec![1e-6; n],
+            v: vec![1e-6; n],
+            design_params: None,
+        }
+    }
+
+    /// Whether the controller runs at sample instants (anything but the ideal continuous loop
+    /// on the exact state).
+    pub fn is_sampled(&self) -> bool {
+        self.sample_rate.is_some()
+            || self.observer != ObserverKind::None
+            || self.noise.iter().any(|v| *v != 0.0)
+            || self.counts.iter().any(|c| *c != 0)
+            || self.measure.iter().any(|m| !m)
+    }
+
+    /// Samples per second [Hz] (the sensor's where the controller is continuous).
+    pub fn rate(&self) -> f64 {
+        self.sample_rate.unwrap_or(SENSOR_RATE)
+    }
+
+    /// Indices of the measured states.
+    pub fn measured(&self) -> Vec<usize> {
+        self.measure.iter().enumerate().filter(|(_, m)| **m).map(|(i, _)| i).collect()
+    }
+
+    /// Checks every value against `spec` (its own rules; the design checks observability).
+    pub fn check(&self, spec: &'static SystemSpec) -> Result<()> {
+        let n = spec.states.len();
+        for (what, len) in [
+            ("measure", self.measure.len()),
+            ("noise", self.noise.len()),
+            ("counts", self.counts.len()),
+            ("w", self.w.len()),
+            ("v", self.v.len()),
+        ] {
+            if len != n {
+                return Err(Error::Unsupported(format!(
+                    "{what} needs one value per state of '{}' ({n}), got {len}",
+                    spec.name
+                )));
+            }
+        }
+        if let Some(rate) = self.sample_rate
+            && !(rate.is_finite() && rate > 0.0 && rate <= 1e5)
+        {
+            return Err(Error::setting(Field::SampleRate, "in (0, 100000] Hz", rate));
+        }
+        if self.delay > MAX_DELAY {
+            return Err(Error::setting(Field::Delay, format!("a whole number of samples in [0, {MAX_DELAY}]"), self.delay as f64));
+        }
+        if self.gain_design == GainDesign::Discrete && self.sample_rate.is_none() {
+            return Err(Error::Control("a discrete LQR design needs a sample rate".into()));
+        }
+        let measured = self.measured();
+        if measured.is_empty() {
+            return Err(Error::Control("measure at least one state".into()));
+        }
+        for (i, q) in spec.states.iter().enumerate() {
+            let noise = self.noise[i];
+            let bound = 10.0 * q.range.max.abs().max(q.range.min.abs()).min(1e6);
+            if !(noise.is_finite() && noise >= 0.0 && noise <= bound) {
+                return Err(Error::setting(Field::Noise { state: q.name }, format!("in [0, {bound}] {}", q.unit), noise));
+            }
+            let unmeasured = |what: &str| {
+                Error::Control(format!("{what} on '{}', which is not measured: measure it or set it to 0", q.name))
+            };
+            if noise > 0.0 && !self.measure[i] {
+                return Err(unmeasured("sensor noise"));
+            }
+            if self.counts[i] != 0 {
+                if q.unit != "rad" {
+                    return Err(Error::Control(format!(
+                        "quantization in counts per turn is for angles; '{}' is in {}",
+                        q.name, q.unit
+                    )));
+                }
+                if !self.measure[i] {
+                    return Err(unmeasured("quantization"));
+                }
+            }
+            let w = self.w[i];
+            if !(w.is_finite() && (0.0..=1e6).contains(&w)) {
+                return Err(Error::setting(Field::ProcessNoise { state: q.name }, "in [0, 1e6]", w));
+            }
+            let v = self.v[i];
+            if !(v.is_finite() && v > 0.0 && v <= 1e6) {
+                return Err(Error::setting(Field::MeasurementNoise { state: q.name }, "in (0, 1e6]", v));
+            }
+        }
+        if self.observer == ObserverKind::None && measured.len() < n {
+            let names: Vec<&str> = measured.iter().map(|&i| spec.states[i].name).collect();
+            return Err(Error::Control(format!(
+                "measuring only {} needs an observer to give the controller the whole state: choose the Kalman observer",
+                names.join(", ")
+            )));
+        }
+        if let Some(p) = &self.design_params {
+            check_values(spec, QuantityKind::Parameter, p)?;
+        }
+        Ok(())
+    }
+}
+
 /// What drives the inputs, before it is designed into a [`Controller`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct ControlConfig {
@@ -40,6 +213,8 @@ pub struct ControlConfig {
     pub setpoint: Vec<f64>,
     /// Saturation `|u| <= u_max`, if any.
     pub u_max: Option<f64>,
+    /// Sampling, sensing, observer and design parameters (default: the ideal loop).
+    pub sampling: LoopConfig,
 }
 
 impl ControlConfig {
@@ -52,6 +227,7 @@ impl ControlConfig {
             r: spec.default_r.to_vec(),
             setpoint: spec.setpoints.iter().map(|q| q.default).collect(),
             u_max: None,
+            sampling: LoopConfig::new(spec),
         }
     }
 }
@@ -232,4 +408,86 @@ pub fn lqr_locus(
             Some(LocusPoint { value, closed_loop: design.closed_loop })
         })
         .collect()
+}
+
+/// The controller a configuration asks for, as the simulation runs it: the law, and where the
+/// loop is sampled ([`LoopConfig::is_sampled`]) its discrete part. The law is designed on
+/// [`LoopConfig::design_params`] where set (model mismatch), else on `model`.
+pub fn build_loop<S: Model<N, M>, const N: usize, const M: usize>(
+    model: &S,
+    control: &ControlConfig,
+) -> Result<(Controller<N, M>, Option<Digital<N, M>>)> {
+    let sampling = &control.sampling;
+    sampling.check(S::SPEC)?;
+    let designed_on = sampling.design_params.as_ref().map(|p| S::from_params(p));
+    let design_model = designed_on.as_ref().unwrap_or(model);
+    let mut law = match control.mode {
+        // Open-loop signals belong to the plant (its default input), not to a design.
+        ControlMode::OpenLoop => build_controller(model, control)?,
+        ControlMode::Lqr => build_controller(design_model, control)?,
+    };
+    if !sampling.is_sampled() {
+        return Ok((law, None));
+    }
+    let rate = sampling.rate();
+    let period = 1.0 / rate;
+    if sampling.gain_design == GainDesign::Discrete {
+        if control.mode != ControlMode::Lqr {
+            return Err(Error::Control("a discrete LQR design needs LQR control".into()));
+        }
+        let lin = linearize_model(design_model, &control.setpoint)?;
+        let design = dlqr(&lin.a, &lin.b, &control.q, &control.r, period)
+            .map_err(|e| Error::Control(format!("discrete LQR for '{}': {e}", S::SPEC.name)))?;
+        if let Law::Feedback(fb) = &mut law.law {
+            for (i, row) in fb.k.iter_mut().enumerate() {
+                for (j, kij) in row.iter_mut().enumerate() {
+                    *kij = design.k[(i, j)];
+                }
+            }
+        }
+    }
+    let spec = S::SPEC;
+    let channels: Vec<Channel> = sampling
+        .measured()
+        .into_iter()
+        .map(|i| Channel {
+            state: i,
+            noise: sampling.noise[i],
+            quantum: match sampling.counts[i] {
+                0 => 0.0,
+                c => std::f64::consts::TAU / f64::from(c),
+            },
+        })
+        .collect();
+    let observer = match sampling.observer {
+        ObserverKind::None => None,
+        ObserverKind::Kalman => {
+            let lin = linearize_model(design_model, &control.setpoint)?;
+            if lin.coordinates != spec.states {
+                return Err(Error::Unsupported(format!(
+                    "an observer for '{}' at this equilibrium is not available: its linear model is not in the \
+                     public states",
+                    spec.name
+                )));
+            }
+            let measured = sampling.measured();
+            let v: Vec<f64> = measured.iter().map(|&i| sampling.v[i]).collect();
+            let kalman = lqe(&lin.a, lin.coordinates, &measured, &sampling.w, &v, Some(period))?;
+            let (ad, bd) = zoh(&lin.a, &lin.b, period);
+            let rows = |m: &nalgebra::DMatrix<f64>| -> Vec<Vec<f64>> {
+                (0..m.nrows()).map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect()).collect()
+            };
+            Some(Observer {
+                x_eq: lin.x_eq.clone(),
+                u_eq: lin.u_eq.clone(),
+                ad: rows(&ad),
+                bd: rows(&bd),
+                l: rows(&kalman.l),
+                start: lin.x_eq.clone(),
+            })
+        }
+    };
+    let rest = law.rest(0.0);
+    let digital = Digital::new(rate, sampling.delay as usize, law, rest, channels, sampling.seed, observer, spec.states.len());
+    Ok((law, Some(digital)))
 }

@@ -21,6 +21,16 @@ pub enum Field {
     UMax,
     /// One part (`offset`, `amplitude`, `frequency`, `delay`) of an input's open-loop signal.
     Signal { system: &'static str, input: &'static str, part: &'static str },
+    /// The controller's sample rate [Hz].
+    SampleRate,
+    /// The controller's delay in samples.
+    Delay,
+    /// The standard deviation of a state's sensor noise.
+    Noise { state: &'static str },
+    /// The Kalman filter's process noise on a state.
+    ProcessNoise { state: &'static str },
+    /// The Kalman filter's measurement noise on a state.
+    MeasurementNoise { state: &'static str },
 }
 
 impl fmt::Display for Field {
@@ -32,6 +42,11 @@ impl fmt::Display for Field {
             Self::Atol => f.write_str("atol"),
             Self::UMax => f.write_str("u_max"),
             Self::Signal { system, input, part } => write!(f, "{part} of input '{input}' of '{system}'"),
+            Self::SampleRate => f.write_str("sample_rate"),
+            Self::Delay => f.write_str("delay"),
+            Self::Noise { state } => write!(f, "noise on '{state}'"),
+            Self::ProcessNoise { state } => write!(f, "process noise w on '{state}'"),
+            Self::MeasurementNoise { state } => write!(f, "measurement noise v on '{state}'"),
         }
     }
 }

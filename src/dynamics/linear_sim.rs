@@ -8,8 +8,7 @@
 //! position and velocity for the pendulum (its height stays at the bottom's). It has no
 //! contacts, no stiction and no floor: that is what it leaves out.
 
-use super::control::Controller;
-use super::design::{ControlConfig, build_controller, linearize_model};
+use super::design::{ControlConfig, build_loop, linearize_model};
 use super::error::{Error, Result};
 use super::integrate::Integrator;
 use super::model::{Event, Model};
@@ -201,9 +200,9 @@ impl<S: Model<N, M>, const N: usize, const M: usize> LinearSim<S, N, M> {
         control: &ControlConfig,
         integrator: Integrator,
     ) -> Result<Self> {
-        let controller: Controller<N, M> = build_controller(&nominal, control)?;
+        let (law, digital) = build_loop(&nominal, control)?;
         let linear = Linear::new(nominal, &control.setpoint)?;
-        let mut sim = Sim::new(linear, x, controller, integrator);
+        let mut sim = Sim::with_loop(linear, x, law, digital, integrator);
         sim.start_at(t0);
         Ok(Self { sim })
     }
@@ -286,20 +285,20 @@ where
     /// A new controller, and the linearization about the new setpoint's equilibrium.
     fn set_control(&mut self, control: &ControlConfig) -> Result<()> {
         let nominal = self.sim.model().nominal().clone();
-        let controller = build_controller(&nominal, control)?;
+        let (law, digital) = build_loop(&nominal, control)?;
         let linear = Linear::new(nominal, &control.setpoint)?;
         self.sim.set_model_keeping_internal(linear);
-        self.sim.set_controller(controller);
+        self.sim.set_loop(law, digital);
         Ok(())
     }
 
     fn set_params(&mut self, params: &[f64], control: &ControlConfig) -> Result<()> {
         check_values(S::SPEC, QuantityKind::Parameter, params)?;
         let nominal = S::from_params(params);
-        let controller = build_controller(&nominal, control)?;
+        let (law, digital) = build_loop(&nominal, control)?;
         let linear = Linear::new(nominal, &control.setpoint)?;
         self.sim.set_model_keeping_internal(linear);
-        self.sim.set_controller(controller);
+        self.sim.set_loop(law, digital);
         Ok(())
     }
 
@@ -307,12 +306,21 @@ where
         self.sim.set_integrator(integrator);
     }
 
+    fn estimate(&self) -> Option<Vec<f64>> {
+        self.sim.digital().and_then(|d| d.estimate()).map(<[f64]>::to_vec)
+    }
+
+    fn measurement(&self) -> Option<Vec<f64>> {
+        self.sim.digital().map(|d| d.measurement().to_vec())
+    }
+
     fn clone_box(&self) -> Box<dyn Simulation> {
         Box::new(self.clone())
     }
 
     fn restarted_at(&self, x: &[f64]) -> Box<dyn Simulation> {
-        let sim = Sim::new(self.sim.model().clone(), x, *self.sim.controller(), self.sim.integrator());
+        let digital = self.sim.digital().map(|d| d.fresh());
+        let sim = Sim::with_loop(self.sim.model().clone(), x, *self.sim.law(), digital, self.sim.integrator());
         Box::new(Self { sim })
     }
 
@@ -328,6 +336,7 @@ where
         let done = &mut |index: usize, sim: &Sim<Linear<S, N, M>, N, M>, result: Result<()>| {
             done(index, &Self { sim: sim.clone() }, result)
         };
+
         crate::dynamics::batch::run(
             &self.sim,
             t_end,

@@ -4,7 +4,7 @@
 //! Layers, each importing only from those above it in this list: `format`, `trig` (`sin` and
 //! `cos` of our own, the same bits on one value and on lanes), `quantity`,
 //! `error`, `spec` (declarations and their checks), `model` (the trait systems implement),
-//! `control`, `integrate`, `spectrum`, `lqr`, `discrete` (sampled design: ZOH, DARE, Kalman), `linearize`, `systems` (the four systems and their registry),
+//! `control`, `digital` (the sampled loop's discrete part: sensor, observer, hold, delay), `integrate`, `spectrum`, `lqr`, `discrete` (sampled design: ZOH, DARE, Kalman), `linearize`, `systems` (the four systems and their registry),
 //! `design` (controllers from configurations), `sim` (stepping with events), `batch` (many runs side by side), `simulation` (`Simulation` for `Sim`), `linear_sim`
 //! (the linearization stepped like the model), `setup` (a whole
 //! validated run), `roa` (region-of-attraction maps), `table` (a recorded run as CSV or
@@ -13,6 +13,7 @@
 pub mod batch;
 pub mod control;
 pub mod design;
+pub mod digital;
 pub mod discrete;
 pub mod error;
 pub mod format;
@@ -34,7 +35,7 @@ pub mod table;
 pub mod trig;
 
 pub use control::{Controller, Signal, Waveform};
-pub use design::{ControlConfig, ControlMode};
+pub use design::{ControlConfig, ControlMode, GainDesign, LoopConfig, ObserverKind};
 pub use error::{Error, Field, Result};
 pub use integrate::{Integrator, Method};
 pub use linearize::{Analysis, LinearModel, Linearization, MatrixFormat, Mode, Stability};

@@ -5,7 +5,7 @@
 
 use super::control::Signal;
 use super::design::ControlMode;
-use super::design::{ControlConfig, build_controller, design_lqr, linearize_model};
+use super::design::{ControlConfig, build_loop, design_lqr, linearize_model};
 use super::error::{Error, MAX_STEPS_PER_SECOND, Result, spelled_enum};
 use super::integrate::{Integrator, Method, rk4_step_limit};
 use super::linear_sim::LinearSim;
@@ -143,8 +143,8 @@ impl Setup {
             model
                 .check_state(&x)
                 .map_err(|reason| Error::ImpossibleState { system: self.spec().name, reason })?;
-            let controller = build_controller(&model, &self.control)?;
-            Ok(Box::new(Sim::<S, N, M>::new(model, &x, controller, self.integrator)) as Box<dyn Simulation>)
+            let (law, digital) = build_loop(&model, &self.control)?;
+            Ok(Box::new(Sim::<S, N, M>::with_loop(model, &x, law, digital, self.integrator)) as Box<dyn Simulation>)
         })
     }
 

@@ -9,6 +9,7 @@
 
 use super::control::Controller;
 use super::design::ControlConfig;
+use super::digital::Digital;
 use super::error::{Breakdown, Error, Result};
 use super::integrate::{ClosedLoop, Integrator, Method, Step, dopri5_step, error_norm, rk4_step};
 use super::model::{Event, Model};
@@ -142,6 +143,8 @@ pub struct Sim<S: Model<N, M>, const N: usize, const M: usize> {
     /// Start of the current chatter window [s] and the number of events before it.
     chatter_since: f64,
     chatter_base: usize,
+    /// The discrete part of a sampled loop; then `controller` holds its output.
+    digital: Option<Box<Digital<N, M>>>,
 }
 
 impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
@@ -174,7 +177,67 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
             far,
             chatter_since: 0.0,
             chatter_base: 0,
+            digital: None,
         }
+    }
+
+    /// Starts at public state `x` at `t = 0` under `law`, sampled by `digital` where given
+    /// (see [`super::design::build_loop`]): its first sample is taken now.
+    pub fn with_loop(
+        model: S,
+        x: &[f64],
+        law: Controller<N, M>,
+        digital: Option<Digital<N, M>>,
+        integrator: Integrator,
+    ) -> Self {
+        let Some(mut digital) = digital else { return Self::new(model, x, law, integrator) };
+        let u = digital.sample(0.0, x, |p| model.to_internal(p));
+        let mut sim = Self::new(model, x, Controller::constant(u), integrator);
+        sim.digital = Some(Box::new(digital));
+        sim
+    }
+
+    /// The discrete part of the loop, where it is sampled.
+    pub fn digital(&self) -> Option<&Digital<N, M>> {
+        self.digital.as_deref()
+    }
+
+    /// The law the controller evaluates (at each sample, where the loop is sampled).
+    pub fn law(&self) -> &Controller<N, M> {
+        self.digital.as_ref().map_or(&self.controller, |d| d.law())
+    }
+
+    /// Swaps the law and the loop's discrete part; the state carries on, and so do the noise,
+    /// the estimate and the inputs on their way when the loop stays sampled.
+    pub fn set_loop(&mut self, law: Controller<N, M>, digital: Option<Digital<N, M>>) {
+        match digital {
+            None => {
+                self.digital = None;
+                self.set_controller(law);
+            }
+            Some(mut d) => {
+                match &self.digital {
+                    Some(old) => d.carry_on_from(old, self.t),
+                    None => d.start_at(self.t),
+                }
+                // The input applied now stays until the next sample.
+                let held = self.input_now();
+                self.digital = Some(Box::new(d));
+                self.set_controller(Controller::constant(held));
+            }
+        }
+    }
+
+    /// Takes the sample that is due: the controller's new input is held from now.
+    fn take_sample(&mut self) {
+        let Some(digital) = self.digital.as_mut() else { return };
+        let mut x = vec![0.0; S::SPEC.states.len()];
+        self.model.to_public(&self.y, &self.aux, &mut x);
+        let model = &self.model;
+        let t = digital.next_time();
+        let u = digital.sample(t, &x, |p| model.to_internal(p));
+        self.controller = Controller::constant(u);
+        self.resync_mode();
     }
 
     pub fn time(&self) -> f64 {
@@ -213,6 +276,9 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
     pub fn start_at(&mut self, t: f64) {
         self.t = t;
         self.chatter_since = t;
+        if let Some(d) = self.digital.as_mut() {
+            d.start_at(t);
+        }
     }
 
     /// The part of the state a batch keeps in its arrays while a lane steps there: time,
@@ -325,6 +391,25 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
     /// Dormand–Prince adapts its step to the tolerances. When the run leaves its domain the
     /// state stays at the last good step and the error says when and why.
     pub fn advance_to(&mut self, t_end: f64) -> Result<()> {
+        if self.digital.is_none() {
+            return self.advance_continuous(t_end);
+        }
+        if t_end.is_nan() || t_end <= self.t {
+            return Ok(());
+        }
+        // The integration stops at every sample time, where the held input changes.
+        loop {
+            let next = self.digital.as_ref().map_or(f64::INFINITY, |d| d.next_time());
+            if next > t_end {
+                return self.advance_continuous(t_end);
+            }
+            self.advance_continuous(next)?;
+            self.take_sample();
+        }
+    }
+
+    /// [`Sim::advance_to`] with the input as the controller gives it, no sample in between.
+    fn advance_continuous(&mut self, t_end: f64) -> Result<()> {
         if t_end.is_nan() || t_end <= self.t {
             return Ok(());
         }
@@ -348,6 +433,14 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
     /// One step of the configured integrator (RK4: `dt`; Dormand–Prince: one accepted step of
     /// at most `dt`).
     pub fn step(&mut self) -> Result<()> {
+        if let Some(d) = &self.digital {
+            // Up to the next sample at most, and that sample taken.
+            if d.next_time() <= self.t {
+                self.take_sample();
+            }
+            let next = self.digital.as_ref().map_or(f64::INFINITY, |d| d.next_time());
+            return self.advance_to((self.t + self.integrator.dt).min(next));
+        }
         match self.integrator.method {
             Method::Rk4 => self.rk4_step_with_events(self.integrator.dt),
             Method::Dopri5 => {
@@ -600,6 +693,15 @@ pub trait Simulation: Send + Sync + std::fmt::Debug {
     fn advance_to(&mut self, t_end: f64) -> Result<()>;
     /// One step of the configured integrator.
     fn step(&mut self) -> Result<()>;
+    /// The observer's estimate of the public state, where one runs.
+    fn estimate(&self) -> Option<Vec<f64>> {
+        None
+    }
+    /// The controller's last measurement (public states, NaN where not measured), where the
+    /// loop is sampled.
+    fn measurement(&self) -> Option<Vec<f64>> {
+        None
+    }
     /// Swaps the controller (designing the LQR gain if asked); on error the old one stays.
     fn set_control(&mut self, control: &ControlConfig) -> Result<()>;
     /// Replaces the parameters (validated), keeping the state; the controller is redesigned.

@@ -2,7 +2,7 @@
 //! included (kept apart from `sim.rs` because the batch engine builds on `Sim`).
 
 use super::batch;
-use super::design::{ControlConfig, build_controller};
+use super::design::{ControlConfig, build_loop};
 use super::error::Result;
 use super::integrate::Integrator;
 use super::model::{Event, Model};
@@ -85,18 +85,26 @@ where
     }
 
     fn set_control(&mut self, control: &ControlConfig) -> Result<()> {
-        let controller = build_controller(self.model(), control)?;
-        self.set_controller(controller);
+        let (law, digital) = build_loop(self.model(), control)?;
+        self.set_loop(law, digital);
         Ok(())
     }
 
     fn set_params(&mut self, params: &[f64], control: &ControlConfig) -> Result<()> {
         check_values(S::SPEC, QuantityKind::Parameter, params)?;
         let model = S::from_params(params);
-        let controller = build_controller(&model, control)?;
+        let (law, digital) = build_loop(&model, control)?;
         self.set_model(model);
-        self.set_controller(controller);
+        self.set_loop(law, digital);
         Ok(())
+    }
+
+    fn estimate(&self) -> Option<Vec<f64>> {
+        self.digital().and_then(|d| d.estimate()).map(<[f64]>::to_vec)
+    }
+
+    fn measurement(&self) -> Option<Vec<f64>> {
+        self.digital().map(|d| d.measurement().to_vec())
     }
 
     fn set_integrator(&mut self, integrator: Integrator) {
@@ -108,7 +116,8 @@ where
     }
 
     fn restarted_at(&self, x: &[f64]) -> Box<dyn Simulation> {
-        Box::new(Sim::new(self.model().clone(), x, *self.controller(), Sim::integrator(self)))
+        let digital = self.digital().map(|d| d.fresh());
+        Box::new(Sim::with_loop(self.model().clone(), x, *self.law(), digital, Sim::integrator(self)))
     }
 
     fn run_batch(

@@ -1,0 +1,274 @@
+//! The controller as a real one runs: at sample instants only, seeing a measurement with
+//! noise and quantization (or an observer's estimate built from it), its output held between
+//! samples (zero-order hold) and applied a whole number of samples late.
+//!
+//! [`Digital`] is the discrete part of the loop. The simulation stops its integration at each
+//! sample time `k / rate` (k from 0, computed from the integer so it does not drift), calls
+//! [`Digital::sample`] with the plant's true state, and holds what it returns until the next
+//! one. Everything here is plain arithmetic, `libm` and the core's own `sin`/`cos`, with a
+//! seeded generator of our own: a seeded run is the same bits natively and in wasm.
+
+use std::collections::VecDeque;
+
+use super::control::Controller;
+use super::trig;
+
+/// Without a sample rate, the sensor (and the observer) still sample: at this rate [Hz].
+pub const SENSOR_RATE: f64 = 1000.0;
+
+/// SplitMix64 (Steele, Lea, Flood 2014): a 64-bit state, one addition and a mixing function
+/// per number; good enough for noise, and exactly reproducible from its seed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Rng {
+    state: u64,
+    /// The second value of the last Box–Muller pair.
+    spare: Option<f64>,
+}
+
+impl Rng {
+    pub fn new(seed: u64) -> Self {
+        Self { state: seed, spare: None }
+    }
+
+    pub fn next_u64(&mut self) -> u64 {
+        self.state = self.state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in `(0, 1]`: 53 random bits, never 0 (the logarithm below needs that).
+    fn uniform_open(&mut self) -> f64 {
+        ((self.next_u64() >> 11) + 1) as f64 * (1.0 / (1u64 << 53) as f64)
+    }
+
+    /// A standard normal number (Box–Muller, both values of each pair used).
+    pub fn gaussian(&mut self) -> f64 {
+        if let Some(z) = self.spare.take() {
+            return z;
+        }
+        let r = libm::sqrt(-2.0 * libm::log(self.uniform_open()));
+        let angle = std::f64::consts::TAU * (self.uniform_open() - 0.5);
+        let (s, c) = trig::sincos(angle);
+        self.spare = Some(r * s);
+        r * c
+    }
+}
+
+/// How one measured state is read: noise, then quantization.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Channel {
+    /// Public state index.
+    pub state: usize,
+    /// Standard deviation of the Gaussian noise, in the state's unit (0 for none).
+    pub noise: f64,
+    /// Quantization step in the state's unit (0 for none): `2 pi / counts` for an encoder.
+    pub quantum: f64,
+}
+
+/// A steady-state discrete Kalman filter on the linear model about `x_eq`, in the public
+/// states: predict `x_pred = x_eq + Ad (x_hat - x_eq) + Bd (u - u_eq)`, update
+/// `x_hat = x_pred + L (y - C x_pred)`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Observer {
+    pub x_eq: Vec<f64>,
+    pub u_eq: Vec<f64>,
+    /// Row-major `n x n`.
+    pub ad: Vec<Vec<f64>>,
+    /// Row-major `n x m`.
+    pub bd: Vec<Vec<f64>>,
+    /// Row-major `n x p`, columns in the order of the measured channels.
+    pub l: Vec<Vec<f64>>,
+    /// The estimate it starts from (public states).
+    pub start: Vec<f64>,
+}
+
+/// The discrete part of a sampled loop (see the module's documentation).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Digital<const N: usize, const M: usize> {
+    /// Samples per second [Hz]; sample `k` is taken at `k / rate`, computed from the integer.
+    rate: f64,
+    /// The next sample's number; it is taken at `next * period`.
+    next: u64,
+    /// The law evaluated at each sample (saturation included).
+    law: Controller<N, M>,
+    delay: usize,
+    /// Inputs computed and not yet applied, oldest first.
+    pending: VecDeque<[f64; M]>,
+    /// What is applied before the first computed input arrives (the law at rest).
+    rest: [f64; M],
+    /// The input applied now.
+    applied: [f64; M],
+    channels: Vec<Channel>,
+    seed: u64,
+    rng: Rng,
+    observer: Option<Observer>,
+    /// The estimate (public states), when an observer runs.
+    estimate: Vec<f64>,
+    /// The last measurement (public states, NaN where not measured).
+    measurement: Vec<f64>,
+}
+
+impl<const N: usize, const M: usize> Digital<N, M> {
+    /// A loop that samples `rate` times a second [Hz] over `n` public states.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        rate: f64,
+        delay: usize,
+        law: Controller<N, M>,
+        rest: [f64; M],
+        channels: Vec<Channel>,
+        seed: u64,
+        observer: Option<Observer>,
+        n: usize,
+    ) -> Self {
+        let estimate = observer.as_ref().map(|o| o.start.clone()).unwrap_or_default();
+        Self {
+            rate,
+            next: 0,
+            law,
+            delay,
+            pending: VecDeque::new(),
+            rest,
+            applied: rest,
+            channels,
+            seed,
+            rng: Rng::new(seed),
+            observer,
+            estimate,
+            measurement: vec![f64::NAN; n],
+        }
+    }
+
+    /// The same loop from its start (sample 0, the seed's first number, the observer's
+    /// starting estimate).
+    pub fn fresh(&self) -> Self {
+        let mut d = self.clone();
+        d.next = 0;
+        d.pending.clear();
+        d.applied = d.rest;
+        d.rng = Rng::new(d.seed);
+        d.estimate = d.observer.as_ref().map(|o| o.start.clone()).unwrap_or_default();
+        d.measurement.fill(f64::NAN);
+        d
+    }
+
+    /// Takes over what a running loop has (its noise generator, estimate, delayed inputs and
+    /// applied input), after an edit, so the run carries on rather than starting over. The
+    /// next sample is the first of the new period at or after `t` [s].
+    pub fn carry_on_from(&mut self, old: &Self, t: f64) {
+        if old.seed == self.seed {
+            self.rng = old.rng.clone();
+        }
+        if self.observer.is_some() && old.estimate.len() == self.measurement.len() {
+            self.estimate = old.estimate.clone();
+        }
+        self.pending = old.pending.clone();
+        while self.pending.len() > self.delay {
+            self.pending.pop_front();
+        }
+        self.applied = old.applied;
+        self.measurement = old.measurement.clone();
+        if old.rate == self.rate {
+            self.next = old.next;
+        } else {
+            self.start_at(t);
+        }
+    }
+
+    /// Moves the next sample to the first of the period's grid at or after `t` [s] (a loop
+    /// switched on, or a run moved, mid-way).
+    pub fn start_at(&mut self, t: f64) {
+        self.next = libm::ceil(t * self.rate - 1e-9).max(0.0) as u64;
+    }
+
+    /// The law evaluated at each sample.
+    pub fn law(&self) -> &Controller<N, M> {
+        &self.law
+    }
+
+    /// Samples per second [Hz].
+    pub fn rate(&self) -> f64 {
+        self.rate
+    }
+
+    /// When the next sample is taken [s].
+    pub fn next_time(&self) -> f64 {
+        self.next as f64 / self.rate
+    }
+
+    /// The input applied now.
+    pub fn applied(&self) -> [f64; M] {
+        self.applied
+    }
+
+    /// The observer's estimate (public states), if one runs.
+    pub fn estimate(&self) -> Option<&[f64]> {
+        self.observer.as_ref().map(|_| self.estimate.as_slice())
+    }
+
+    /// The last measurement (public states, NaN where not measured).
+    pub fn measurement(&self) -> &[f64] {
+        &self.measurement
+    }
+
+    /// Takes the sample due now: reads the true public state `x` through the sensor, updates
+    /// the observer, evaluates the law on what the controller knows (`to_internal` turns a
+    /// public state into the law's integrated one) and returns the input to hold from now.
+    pub fn sample(&mut self, t: f64, x: &[f64], to_internal: impl Fn(&[f64]) -> [f64; N]) -> [f64; M] {
+        for ch in &self.channels {
+            let mut v = x[ch.state];
+            if ch.noise > 0.0 {
+                v += ch.noise * self.rng.gaussian();
+            }
+            if ch.quantum > 0.0 {
+                v = libm::round(v / ch.quantum) * ch.quantum;
+            }
+            self.measurement[ch.state] = v;
+        }
+        let known: Vec<f64> = match &self.observer {
+            Some(obs) => {
+                let n = obs.x_eq.len();
+                if self.next > 0 {
+                    // Predict over the period that just ended, with the input that was applied.
+                    let dx: Vec<f64> = (0..n).map(|j| self.estimate[j] - obs.x_eq[j]).collect();
+                    let mut pred = obs.x_eq.clone();
+                    for (i, p) in pred.iter_mut().enumerate() {
+                        for (j, d) in dx.iter().enumerate() {
+                            *p += obs.ad[i][j] * d;
+                        }
+                        for k in 0..M {
+                            *p += obs.bd[i][k] * (self.applied[k] - obs.u_eq[k]);
+                        }
+                    }
+                    self.estimate = pred;
+                }
+                let innovation: Vec<f64> =
+                    self.channels.iter().map(|ch| self.measurement[ch.state] - self.estimate[ch.state]).collect();
+                for i in 0..n {
+                    for (c, e) in innovation.iter().enumerate() {
+                        self.estimate[i] += obs.l[i][c] * e;
+                    }
+                }
+                self.estimate.clone()
+            }
+            None => {
+                let mut known = x.to_vec();
+                for ch in &self.channels {
+                    known[ch.state] = self.measurement[ch.state];
+                }
+                known
+            }
+        };
+        let u = self.law.eval(t, &to_internal(&known));
+        self.pending.push_back(u);
+        self.applied = if self.pending.len() > self.delay {
+            self.pending.pop_front().unwrap_or(self.rest)
+        } else {
+            self.rest
+        };
+        self.next += 1;
+        self.applied
+    }
+}

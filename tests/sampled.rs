@@ -1,0 +1,233 @@
+//! The controller as a real one runs: sampled with zero-order hold and delay, noisy and
+//! quantized sensors, a Kalman observer, and a design on other parameters than the plant's.
+//! Checked against what each of them means, computed here: the held and delayed signal, the
+//! continuous loop as the period shrinks, the separation principle's error dynamics, the
+//! nominal design's gain.
+
+// Tests unwrap freely: a failure is the report.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use lagrange_lab::dynamics::control::Signal;
+use lagrange_lab::dynamics::discrete::{lqe, zoh};
+use lagrange_lab::dynamics::{ControlMode, GainDesign, ObserverKind, Setup, SystemKind, Waveform};
+use nalgebra::{DMatrix, DVector};
+
+fn robot_lqr() -> Setup {
+    let mut s = Setup::new(SystemKind::Robot);
+    s.control.mode = ControlMode::Lqr;
+    s.set_init("theta2", 0.05).unwrap();
+    s
+}
+
+/// The state at each of `times` [s].
+fn trajectory(setup: &Setup, times: &[f64]) -> Vec<Vec<f64>> {
+    let mut sim = setup.build().unwrap();
+    times
+        .iter()
+        .map(|&t| {
+            sim.advance_to(t).unwrap();
+            sim.state()
+        })
+        .collect()
+}
+
+fn times(t_end: f64, n: usize) -> Vec<f64> {
+    (1..=n).map(|k| t_end * k as f64 / n as f64).collect()
+}
+
+#[test]
+fn a_held_and_delayed_open_loop_signal_is_the_signal_at_the_sample_it_was_computed_at() {
+    let mut setup = Setup::new(SystemKind::Robot);
+    setup.set_init("theta2", 0.0).unwrap();
+    let signal = Signal { waveform: Waveform::Sine, amplitude: 0.3, frequency: 0.7, ..Signal::default() };
+    setup.control.signals[0] = Some(signal);
+    setup.control.sampling.sample_rate = Some(10.0);
+    for delay in [0u32, 3] {
+        setup.control.sampling.delay = delay;
+        let mut sim = setup.build().unwrap();
+        for k in 0..20u32 {
+            for frac in [0.25, 0.75] {
+                let t = (f64::from(k) + frac) / 10.0;
+                sim.advance_to(t).unwrap();
+                let want = if k < delay { 0.0 } else { signal.at(f64::from(k - delay) / 10.0) };
+                assert_eq!(sim.input()[0], want, "delay {delay}, t = {t}");
+            }
+        }
+    }
+}
+
+#[test]
+fn the_sampled_loop_tends_to_the_continuous_one_as_the_period_shrinks() {
+    let base = robot_lqr();
+    let ts = times(3.0, 30);
+    let continuous = trajectory(&base, &ts);
+    let mut errors = Vec::new();
+    for rate in [50.0, 500.0, 5000.0] {
+        let mut s = base.clone();
+        s.control.sampling.sample_rate = Some(rate);
+        let sampled = trajectory(&s, &ts);
+        let err = continuous
+            .iter()
+            .zip(&sampled)
+            .flat_map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).abs()))
+            .fold(0.0, f64::max);
+        errors.push(err);
+    }
+    // A zero-order hold lags by half a period: the difference shrinks like the period.
+    assert!(errors[0] < 0.05, "{errors:?}");
+    assert!(errors[1] < errors[0] / 5.0 && errors[2] < errors[1] / 5.0, "{errors:?}");
+}
+
+#[test]
+fn the_discrete_design_holds_the_robot_at_a_rate_where_it_recovers() {
+    let mut s = robot_lqr();
+    s.control.sampling.sample_rate = Some(20.0);
+    s.control.sampling.gain_design = GainDesign::Discrete;
+    let end = trajectory(&s, &[8.0]).pop().unwrap();
+    assert!(end[1].abs() < 1e-3 && end[3].abs() < 1e-3, "{end:?}");
+}
+
+#[test]
+fn the_kalman_estimate_converges_at_the_rate_of_the_observer_poles() {
+    let mut s = robot_lqr();
+    let rate = 100.0;
+    let sampling = &mut s.control.sampling;
+    sampling.sample_rate = Some(rate);
+    sampling.measure = vec![true, true, false, false];
+    sampling.observer = ObserverKind::Kalman;
+    sampling.w = vec![1e-6; 4];
+    sampling.v = vec![1e-4; 4];
+    // The error dynamics the design promises, computed here from the linearization.
+    let lin = s.linearize().unwrap();
+    let kalman = lqe(&lin.a, lin.coordinates, &[0, 1], &[1e-6; 4], &[1e-4, 1e-4], Some(1.0 / rate)).unwrap();
+    let (ad, _) = zoh(&lin.a, &DMatrix::zeros(4, 0), 1.0 / rate);
+    let error_map = (DMatrix::identity(4, 4) - &kalman.l * &kalman.c) * ad;
+
+    let mut sim = s.build().unwrap();
+    // It starts at the equilibrium: the first error is the initial tilt.
+    let mut e = DVector::from_column_slice(&sim.state()) - DVector::from_column_slice(&sim.estimate().unwrap());
+    let first = e.norm();
+    assert!(first > 0.04, "{first}");
+    let slowest = kalman.eigenvalues.iter().map(|l| l.re.hypot(l.im)).fold(0.0, f64::max);
+    for k in 1..=300 {
+        sim.advance_to(k as f64 / rate).unwrap();
+        let actual =
+            DVector::from_column_slice(&sim.state()) - DVector::from_column_slice(&sim.estimate().unwrap());
+        e = &error_map * e;
+        // The linear error map predicts the nonlinear run's estimation error (the tilt is small,
+        // so the model's error is of second order).
+        assert!((&actual - &e).norm() < 2e-3 * first + 1e-9, "sample {k}: {actual} vs {e}");
+    }
+    // And it decays as the slowest observer pole says (up to the eigenvectors' conditioning).
+    let bound = 20.0 * slowest.powi(300) * first;
+    assert!(e.norm() < bound && e.norm() < 0.05 * first, "{} vs {bound} (pole {slowest})", e.norm());
+}
+
+#[test]
+fn a_seeded_noisy_run_repeats_bit_for_bit_and_another_seed_differs() {
+    let mut s = robot_lqr();
+    s.control.sampling.sample_rate = Some(200.0);
+    s.control.sampling.noise = vec![1e-3, 2e-3, 0.0, 5e-3];
+    s.control.sampling.counts = vec![4096, 0, 0, 0];
+    let ts = times(2.0, 20);
+    let a = trajectory(&s, &ts);
+    let b = trajectory(&s, &ts);
+    assert_eq!(a, b);
+    let noiseless = trajectory(&robot_lqr(), &ts);
+    assert_ne!(a, noiseless);
+    s.control.sampling.seed = 2;
+    assert_ne!(trajectory(&s, &ts), a);
+}
+
+#[test]
+fn sensor_noise_has_the_set_spread_and_quantization_its_steps() {
+    let mut s = robot_lqr();
+    s.control.sampling.sample_rate = Some(1000.0);
+    s.control.sampling.noise = vec![0.0, 0.01, 0.0, 0.0];
+    s.control.sampling.counts = vec![1000, 0, 0, 0];
+    s.set_init("theta1", 0.3).unwrap();
+    let mut sim = s.build().unwrap();
+    let quantum = std::f64::consts::TAU / 1000.0;
+    let mut errors = Vec::new();
+    for k in 0..4000 {
+        let t = k as f64 / 1000.0;
+        sim.advance_to(t).unwrap();
+        let (x, m) = (sim.state(), sim.measurement().unwrap());
+        let counts = m[0] / quantum;
+        assert!((counts - counts.round()).abs() < 1e-9, "{}", m[0]);
+        assert!((m[0] - x[0]).abs() <= quantum / 2.0 + 1e-12);
+        errors.push(m[1] - x[1]);
+    }
+    let n = errors.len() as f64;
+    let mean = errors.iter().sum::<f64>() / n;
+    let sd = (errors.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / n).sqrt();
+    // 4000 samples: the spread within 5 %, the mean within 4 standard errors.
+    assert!((sd - 0.01).abs() < 5e-4 && mean.abs() < 4.0 * 0.01 / n.sqrt(), "sd {sd}, mean {mean}");
+}
+
+#[test]
+fn a_design_on_nominal_parameters_uses_the_nominal_gain() {
+    let mut plant = robot_lqr();
+    plant.set_param("m2", 5.0).unwrap();
+    let mut mismatched = plant.clone();
+    mismatched.control.sampling.design_params = Some(Setup::new(SystemKind::Robot).params);
+    let nominal = robot_lqr();
+    let (_, nominal_design) = nominal.lqr().unwrap();
+    let (_, plant_design) = plant.lqr().unwrap();
+    let x = plant.initial_state();
+    // At the upright equilibrium (u_eq = 0, x_ref = 0), u = -K x.
+    let u = |k: &DMatrix<f64>| -(0..4).map(|j| k[(0, j)] * x[j]).sum::<f64>();
+    let sim = mismatched.build().unwrap();
+    assert_eq!(sim.input()[0], u(&nominal_design.k));
+    assert_ne!(sim.input()[0], u(&plant_design.k));
+    assert_eq!(sim.params(), plant.params, "the plant keeps its own parameters");
+}
+
+#[test]
+fn impossible_sensing_is_refused_with_what_is_wrong() {
+    let err = |f: &dyn Fn(&mut Setup)| {
+        let mut s = robot_lqr();
+        f(&mut s);
+        s.build().unwrap_err().to_string()
+    };
+    let e = err(&|s| {
+        s.control.sampling.measure = vec![false, false, false, true];
+        s.control.sampling.observer = ObserverKind::Kalman;
+    });
+    assert!(e.contains("not observable") && e.contains("'theta1'"), "{e}");
+    let e = err(&|s| s.control.sampling.measure = vec![true, true, false, false]);
+    assert!(e.contains("needs an observer"), "{e}");
+    let e = err(&|s| {
+        s.control.sampling.measure = vec![true, true, false, false];
+        s.control.sampling.observer = ObserverKind::Kalman;
+        s.control.sampling.noise = vec![0.0, 0.0, 0.1, 0.0];
+    });
+    assert!(e.contains("'theta1_dot', which is not measured"), "{e}");
+    let e = err(&|s| s.control.sampling.counts = vec![0, 0, 100, 0]);
+    assert!(e.contains("for angles") && e.contains("rad/s"), "{e}");
+    let e = err(&|s| s.control.sampling.gain_design = GainDesign::Discrete);
+    assert!(e.contains("needs a sample rate"), "{e}");
+    let e = err(&|s| s.control.sampling.sample_rate = Some(-5.0));
+    assert!(e.contains("sample_rate must be in (0, 100000] Hz, got -5"), "{e}");
+    let e = err(&|s| s.control.sampling.noise = vec![f64::NAN, 0.0, 0.0, 0.0]);
+    assert!(e.contains("noise on 'theta1'"), "{e}");
+}
+
+#[test]
+fn a_sampled_run_can_be_restarted_and_edited_without_starting_over() {
+    let mut s = robot_lqr();
+    s.control.sampling.sample_rate = Some(100.0);
+    s.control.sampling.noise = vec![0.0, 1e-3, 0.0, 0.0];
+    let mut sim = s.build().unwrap();
+    sim.advance_to(0.5).unwrap();
+    // A fresh run from the same start is the same run.
+    let mut again = sim.restarted_at(&s.initial_state());
+    again.advance_to(0.5).unwrap();
+    assert_eq!(again.state(), sim.state());
+    // An edit of the gains carries the noise on: the run goes on from where it is.
+    let mut edited = s.control.clone();
+    edited.q[1] = 200.0;
+    sim.set_control(&edited).unwrap();
+    sim.advance_to(3.0).unwrap();
+    assert!(sim.state()[1].abs() < 0.01, "{:?}", sim.state());
+}
