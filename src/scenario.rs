@@ -20,8 +20,20 @@
 //! offset = 0
 //! amplitude = 0.5
 //! frequency = 1
+//! [control.sampling]     # the controller as a real one runs (omit for the ideal loop)
+//! sample_rate = 100       # Hz, zero-order hold (omit: continuous)
+//! delay = 1               # whole samples
+//! gain_design = "discrete" # or "continuous" (the CARE gain at the sample rate)
+//! measure = ["theta1", "theta2"]
+//! noise = { theta2 = 0.002 }   # standard deviations, in the states' units
+//! counts = { theta1 = 4096 }   # encoder counts per turn (angles)
+//! seed = 7
+//! observer = "kalman"     # or "none"
+//! w = [1e-6, 1e-6, 1e-6, 1e-6] # Kalman process noise per state
+//! v = [1e-4, 1e-4, 1e-6, 1e-6] # Kalman measurement noise per state (measured ones count)
+//! design_params = { m2 = 3.5 } # design on these parameters (the others: the plant's)
 //! [integrator]
-//! method = "rk4"          # or "dopri5"
+//! method = "rk4"         # or "dopri5"
 //! dt = 0.001
 //! [camera]
 //! yaw = 0.5
@@ -45,6 +57,7 @@ use serde::de::{Deserializer, MapAccess, SeqAccess, Visitor};
 use toml::Spanned;
 
 use crate::dynamics::control::check_u_max;
+use crate::dynamics::design::{LoopConfig, MAX_DELAY, MAX_SEED};
 use crate::dynamics::error::{Error, Result};
 use crate::dynamics::format::fmt_num;
 use crate::dynamics::spec::{QuantityKind, check_weights, lookup};
@@ -146,6 +159,43 @@ impl Scenario {
                 let _ = writeln!(s, "amplitude = {}", num(sig.amplitude));
                 let _ = writeln!(s, "frequency = {}", num(sig.frequency));
                 let _ = writeln!(s, "delay = {}", num(sig.delay));
+            }
+        }
+        let sampling = &c.sampling;
+        if *sampling != LoopConfig::new(spec) {
+            let _ = writeln!(s, "\n[control.sampling]");
+            if let Some(rate) = sampling.sample_rate {
+                let _ = writeln!(s, "sample_rate = {}", num(rate));
+            }
+            let _ = writeln!(s, "delay = {}", sampling.delay);
+            let _ = writeln!(s, "gain_design = \"{}\"", sampling.gain_design.as_str());
+            let measured: Vec<String> =
+                sampling.measured().iter().map(|&i| format!("\"{}\"", spec.states[i].name)).collect();
+            let _ = writeln!(s, "measure = [{}]", measured.join(", "));
+            let named = |values: &[String]| -> String {
+                let items: Vec<String> = spec
+                    .states
+                    .iter()
+                    .zip(values)
+                    .filter(|(_, v)| !v.is_empty())
+                    .map(|(q, v)| format!("{} = {v}", q.name))
+                    .collect();
+                format!("{{ {} }}", items.join(", "))
+            };
+            let noise: Vec<String> =
+                sampling.noise.iter().map(|v| if *v == 0.0 { String::new() } else { num(*v) }).collect();
+            let _ = writeln!(s, "noise = {}", named(&noise));
+            let counts: Vec<String> =
+                sampling.counts.iter().map(|c| if *c == 0 { String::new() } else { c.to_string() }).collect();
+            let _ = writeln!(s, "counts = {}", named(&counts));
+            let _ = writeln!(s, "seed = {}", sampling.seed);
+            let _ = writeln!(s, "observer = \"{}\"", sampling.observer.as_str());
+            let _ = writeln!(s, "w = {}", list(&sampling.w));
+            let _ = writeln!(s, "v = {}", list(&sampling.v));
+            if let Some(p) = &sampling.design_params {
+                let items: Vec<String> =
+                    spec.parameters.iter().zip(p).map(|(q, v)| format!("{} = {}", q.name, num(*v))).collect();
+                let _ = writeln!(s, "design_params = {{ {} }}", items.join(", "));
             }
         }
         let i = setup.integrator;
@@ -311,6 +361,23 @@ struct ControlFile {
     u_max: Option<Spanned<Number>>,
     setpoint: Option<Table<Spanned<Number>>>,
     input: Option<Table<Spanned<InputFile>>>,
+    sampling: Option<SamplingFile>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SamplingFile {
+    sample_rate: Option<Spanned<Number>>,
+    delay: Option<Spanned<Number>>,
+    gain_design: Option<Spanned<String>>,
+    measure: Option<Spanned<Vec<String>>>,
+    noise: Option<Table<Spanned<Number>>>,
+    counts: Option<Table<Spanned<Number>>>,
+    seed: Option<Spanned<Number>>,
+    observer: Option<Spanned<String>>,
+    w: Option<Spanned<Numbers>>,
+    v: Option<Spanned<Numbers>>,
+    design_params: Option<Spanned<Table<Spanned<Number>>>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -510,6 +577,88 @@ impl Check<'_> {
                 }
             }
         }
+        if let Some(sampling) = c.sampling {
+            self.sampling(setup, sampling)?;
+        }
+        Ok(())
+    }
+
+    /// A whole number in `[0, max]` at `key`.
+    fn whole(&self, key: &str, v: &Spanned<Number>, max: f64) -> Result<f64> {
+        let value = v.get_ref().0;
+        if value.fract() == 0.0 && (0.0..=max).contains(&value) {
+            Ok(value)
+        } else {
+            Err(self.message_at(
+                key,
+                v.span(),
+                format!("must be a whole number from 0 to {max}, got {}", fmt_num(value)),
+            ))
+        }
+    }
+
+    fn sampling(&self, setup: &mut Setup, f: SamplingFile) -> Result<()> {
+        let spec = setup.spec();
+        let key = |name: &str| format!("control.sampling.{name}");
+        let state = |k: &str, name: &str, span: std::ops::Range<usize>| {
+            lookup(spec, QuantityKind::State, name).map_err(|e| self.at(k, span, e))
+        };
+        let mut sampling = LoopConfig::new(spec);
+        if let Some(rate) = f.sample_rate {
+            sampling.sample_rate = Some(rate.get_ref().0);
+        }
+        if let Some(d) = f.delay {
+            sampling.delay = self.whole(&key("delay"), &d, f64::from(MAX_DELAY))? as u32;
+        }
+        if let Some(g) = f.gain_design {
+            sampling.gain_design =
+                g.get_ref().parse().map_err(|e| self.at(&key("gain_design"), g.span(), e))?;
+        }
+        if let Some(m) = f.measure {
+            let mut measure = vec![false; spec.states.len()];
+            for name in m.get_ref() {
+                measure[state(&key("measure"), name, m.span())?] = true;
+            }
+            sampling.measure = measure;
+        }
+        for (name, v) in f.noise.map(|t| t.0).unwrap_or_default() {
+            let k = format!("{}.{name}", key("noise"));
+            sampling.noise[state(&k, &name, v.span())?] = v.get_ref().0;
+        }
+        for (name, v) in f.counts.map(|t| t.0).unwrap_or_default() {
+            let k = format!("{}.{name}", key("counts"));
+            let i = state(&k, &name, v.span())?;
+            sampling.counts[i] = self.whole(&k, &v, 1e9)? as u32;
+        }
+        if let Some(seed) = f.seed {
+            sampling.seed = self.whole(&key("seed"), &seed, MAX_SEED as f64)? as u64;
+        }
+        if let Some(o) = f.observer {
+            sampling.observer = o.get_ref().parse().map_err(|e| self.at(&key("observer"), o.span(), e))?;
+        }
+        let mut span = 0..0;
+        if let Some(w) = f.w {
+            span = w.span();
+            sampling.w = w.into_inner().0;
+        }
+        if let Some(v) = f.v {
+            span = v.span();
+            sampling.v = v.into_inner().0;
+        }
+        if let Some(p) = f.design_params {
+            span = p.span();
+            let mut params = setup.params.clone();
+            for (name, v) in p.into_inner().0 {
+                let k = format!("{}.{name}", key("design_params"));
+                let i = lookup(spec, QuantityKind::Parameter, &name).map_err(|e| self.at(&k, v.span(), e))?;
+                params[i] = v.get_ref().0;
+            }
+            sampling.design_params = Some(params);
+        }
+        // Checked as a whole (what is measured decides what noise may be on): the error names
+        // the setting.
+        sampling.check(spec).map_err(|e| self.at("control.sampling", span, e))?;
+        setup.control.sampling = sampling;
         Ok(())
     }
 

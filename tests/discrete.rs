@@ -45,7 +45,13 @@ fn zero_order_hold_matches_the_closed_forms() {
 }
 
 /// RK4 with many small steps of `x' = A x + B u` over one period from `x0` with `u` held.
-fn integrate(a: &DMatrix<f64>, b: &DMatrix<f64>, x0: &DVector<f64>, u: &DVector<f64>, t: f64) -> DVector<f64> {
+fn integrate(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    x0: &DVector<f64>,
+    u: &DVector<f64>,
+    t: f64,
+) -> DVector<f64> {
     let steps = 20_000;
     let h = t / steps as f64;
     let f = |x: &DVector<f64>| a * x + b * u;
@@ -156,7 +162,8 @@ fn continuous_kalman_gain_solves_the_filter_riccati_equation() {
     let k = lqe(&lin.a, lin.coordinates, &[0, 1], &w, &v, None).unwrap();
     let c = selection(4, &[0, 1]);
     let p = &k.p;
-    let res = &lin.a * p + p * lin.a.transpose() - p * c.transpose() * diag(&v).try_inverse().unwrap() * &c * p
+    let res = &lin.a * p + p * lin.a.transpose()
+        - p * c.transpose() * diag(&v).try_inverse().unwrap() * &c * p
         + diag(&w);
     assert!(res.norm() < 1e-8 * (p.norm() * lin.a.norm()), "residual {}", res.norm());
     assert!((&k.l - p * c.transpose() * diag(&v).try_inverse().unwrap()).norm() < 1e-9 * k.l.norm());
@@ -171,7 +178,8 @@ fn discrete_kalman_gain_is_the_fixed_point_of_the_covariance_recursion() {
     let lin = setup.linearize().unwrap();
     let n = lin.a.nrows();
     let names: Vec<&str> = lin.coordinates.iter().map(|q| q.name).collect();
-    let measured: Vec<usize> = ["omega", "x_m"].iter().map(|m| names.iter().position(|n| n == m).unwrap()).collect();
+    let measured: Vec<usize> =
+        ["omega", "x_m"].iter().map(|m| names.iter().position(|n| n == m).unwrap()).collect();
     let t = 0.005;
     let w: Vec<f64> = vec![1e-6; n];
     let v = [1e-2, 1e-8];
@@ -206,7 +214,10 @@ fn a_measurement_that_cannot_see_the_wheel_angle_is_refused_naming_it() {
     let hidden = unobservable_modes(&lin.a, &selection(4, &[theta2_dot]));
     assert!(!hidden.is_empty());
     let err = lqe(&lin.a, lin.coordinates, &[theta2_dot], &[1.0; 4], &[1.0], None).unwrap_err().to_string();
-    assert!(err.contains("not observable") && err.contains("'theta1'") && err.contains("theta2_dot"), "{err}");
+    assert!(
+        err.contains("not observable") && err.contains("'theta1'") && err.contains("theta2_dot"),
+        "{err}"
+    );
     // Measuring the angles sees everything.
     assert!(unobservable_modes(&lin.a, &selection(4, &[0, 1])).is_empty());
 }

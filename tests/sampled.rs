@@ -105,7 +105,8 @@ fn the_kalman_estimate_converges_at_the_rate_of_the_observer_poles() {
 
     let mut sim = s.build().unwrap();
     // It starts at the equilibrium: the first error is the initial tilt.
-    let mut e = DVector::from_column_slice(&sim.state()) - DVector::from_column_slice(&sim.estimate().unwrap());
+    let mut e =
+        DVector::from_column_slice(&sim.state()) - DVector::from_column_slice(&sim.estimate().unwrap());
     let first = e.norm();
     assert!(first > 0.04, "{first}");
     let slowest = kalman.eigenvalues.iter().map(|l| l.re.hypot(l.im)).fold(0.0, f64::max);

@@ -5,7 +5,11 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use glam::Vec3;
-use lagrange_lab::dynamics::{ControlMode, Integrator, Quantity, Setup, Signal, SystemKind, Waveform};
+use lagrange_lab::dynamics::design::MAX_SEED;
+use lagrange_lab::dynamics::{
+    ControlMode, GainDesign, Integrator, LoopConfig, ObserverKind, Quantity, Setup, Signal, SystemKind,
+    Waveform,
+};
 use lagrange_lab::platform::{percent_decode, percent_encode};
 use lagrange_lab::render::camera::OrbitCamera;
 use lagrange_lab::scenario::{Scenario, TimeSpec};
@@ -75,6 +79,49 @@ fn time() -> impl Strategy<Value = TimeSpec> {
     })
 }
 
+/// Any valid sampled loop for one system (noise and counts only where measured, counts only
+/// on angles, an observer where not everything is measured).
+fn sampling(kind: SystemKind) -> impl Strategy<Value = LoopConfig> {
+    let spec = kind.spec();
+    let n = spec.states.len();
+    let rate = prop::option::of(log_uniform(0.5, 1e4));
+    let measure = prop::collection::vec(any::<bool>(), n);
+    let noise = prop::collection::vec(prop::option::of(log_uniform(1e-6, 0.1)), n);
+    let counts = prop::collection::vec(prop::option::of(1u32..100_000), n);
+    let weights =
+        (prop::collection::vec(log_uniform(1e-9, 1.0), n), prop::collection::vec(log_uniform(1e-9, 1.0), n));
+    let design = prop::option::of(values(spec.parameters));
+    let choices = (0u32..5, any::<bool>(), any::<bool>(), 0u64..=MAX_SEED);
+    (rate, measure, noise, counts, weights, design, choices).prop_map(
+        move |(rate, mut measure, noise, counts, (w, v), design_params, (delay, discrete, kalman, seed))| {
+            if measure.iter().all(|m| !m) {
+                measure[0] = true;
+            }
+            let mut c = LoopConfig::new(spec);
+            c.sample_rate = rate;
+            c.delay = delay;
+            c.gain_design =
+                if discrete && rate.is_some() { GainDesign::Discrete } else { GainDesign::Continuous };
+            c.observer =
+                if kalman || measure.iter().any(|m| !m) { ObserverKind::Kalman } else { ObserverKind::None };
+            c.noise =
+                noise.iter().zip(&measure).map(|(v, m)| if *m { v.unwrap_or(0.0) } else { 0.0 }).collect();
+            c.counts = counts
+                .iter()
+                .zip(&measure)
+                .zip(spec.states)
+                .map(|((k, m), q)| if *m && q.unit == "rad" { k.unwrap_or(0) } else { 0 })
+                .collect();
+            c.measure = measure;
+            c.seed = seed;
+            c.w = w;
+            c.v = v;
+            c.design_params = design_params;
+            c
+        },
+    )
+}
+
 /// Any valid scenario of one system.
 fn scenario(kind: SystemKind) -> impl Strategy<Value = Scenario> {
     let spec = kind.spec();
@@ -84,22 +131,44 @@ fn scenario(kind: SystemKind) -> impl Strategy<Value = Scenario> {
     let r = prop::collection::vec(log_uniform(1e-3, 1e3), spec.inputs.len());
     let mode = prop_oneof![Just(ControlMode::OpenLoop), Just(ControlMode::Lqr)];
     let control = (mode, signals, q, r, values(spec.setpoints), prop::option::of(log_uniform(1e-3, 1e3)));
-    (values(spec.parameters), init, control, integrator(spec.default_dt), prop::option::of(camera()), time())
-        .prop_map(move |(params, init, (mode, signals, q, r, setpoint, u_max), integrator, camera, time)| {
-            let mut setup = Setup::new(kind);
-            setup.params = params;
-            setup.init = init;
-            setup.control.mode = mode;
-            setup.control.signals = signals;
-            if !spec.inputs.is_empty() {
-                setup.control.q = q;
-                setup.control.r = r;
-                setup.control.u_max = u_max;
-            }
-            setup.control.setpoint = setpoint;
-            setup.integrator = integrator;
-            Scenario { setup, camera, time }
-        })
+    let loop_config = prop::option::of(sampling(kind));
+    (
+        values(spec.parameters),
+        init,
+        control,
+        integrator(spec.default_dt),
+        prop::option::of(camera()),
+        time(),
+        loop_config,
+    )
+        .prop_map(
+            move |(
+                params,
+                init,
+                (mode, signals, q, r, setpoint, u_max),
+                integrator,
+                camera,
+                time,
+                sampling,
+            )| {
+                let mut setup = Setup::new(kind);
+                setup.params = params;
+                setup.init = init;
+                setup.control.mode = mode;
+                setup.control.signals = signals;
+                if !spec.inputs.is_empty() {
+                    setup.control.q = q;
+                    setup.control.r = r;
+                    setup.control.u_max = u_max;
+                }
+                setup.control.setpoint = setpoint;
+                if let Some(sampling) = sampling {
+                    setup.control.sampling = sampling;
+                }
+                setup.integrator = integrator;
+                Scenario { setup, camera, time }
+            },
+        )
 }
 
 fn any_scenario() -> impl Strategy<Value = Scenario> {
@@ -220,6 +289,40 @@ fn bad_scenarios_name_the_key_and_what_is_allowed() {
         ("system = \"robot\"\n[camera]\nzoom = 2", &["'camera.zoom'", "distance"]),
         ("system = \"robot\"\n[time]\nt = -1", &["'time.t'", ">= 0"]),
         ("system = \"robot\"\n[time]\nstart = 1", &["'time.start'", "t_end"]),
+        ("system = \"robot\"\n[control.sampling]\nrate = 1", &["'control.sampling.rate'", "sample_rate"]),
+        (
+            "system = \"robot\"\n[control.sampling]\nsample_rate = 0",
+            &["'control.sampling'", "(0, 100000] Hz"],
+        ),
+        (
+            "system = \"robot\"\n[control.sampling]\ndelay = 1.5",
+            &["'control.sampling.delay'", "whole number"],
+        ),
+        (
+            "system = \"robot\"\n[control.sampling]\nmeasure = [\"x\"]",
+            &["'control.sampling.measure'", "theta1"],
+        ),
+        (
+            "system = \"robot\"\n[control.sampling]\nmeasure = [\"theta1\"]",
+            &["'control.sampling'", "needs an observer"],
+        ),
+        (
+            "system = \"robot\"\n[control.sampling]\nnoise = { theta2 = -1 }",
+            &["'control.sampling'", "noise on 'theta2'"],
+        ),
+        (
+            "system = \"robot\"\n[control.sampling]\ncounts = { theta1_dot = 10 }",
+            &["'control.sampling'", "for angles"],
+        ),
+        ("system = \"robot\"\n[control.sampling]\nseed = -1", &["'control.sampling.seed'", "whole number"]),
+        (
+            "system = \"robot\"\n[control.sampling]\nobserver = \"luenberger\"",
+            &["'control.sampling.observer'", "kalman"],
+        ),
+        (
+            "system = \"robot\"\n[control.sampling]\ndesign_params = { m9 = 1 }",
+            &["'control.sampling.design_params.m9'", "m1"],
+        ),
     ];
     for (text, needles) in cases {
         let e = match Scenario::from_toml(text) {

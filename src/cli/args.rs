@@ -7,7 +7,10 @@ use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
 use crate::dynamics::error::parse_number;
-use crate::dynamics::{ControlMode, Error, Method, ModelKind, Result, Setup, SystemKind};
+use crate::dynamics::spec::lookup;
+use crate::dynamics::{
+    ControlMode, Error, GainDesign, Method, ModelKind, ObserverKind, QuantityKind, Result, Setup, SystemKind,
+};
 
 /// A flag that takes one of an enum's spellings: `--help` lists them, and the enum's own
 /// `FromStr` (the one scenario files and the page use) reads them.
@@ -31,6 +34,10 @@ Examples:
   lagrange-lab linearize robot --format matlab
   lagrange-lab simulate robot --control lqr --init theta2=0.3 --u-max 5 --model linear --t-end 3
   lagrange-lab response robot --control lqr --init theta1=-1 --init theta2=0 --t-end 20
+  lagrange-lab simulate robot --control lqr --sample-rate 50 --delay 1 --noise theta2=0.002 --seed 7 --t-end 5
+  lagrange-lab simulate robot --control lqr --measure theta1,theta2 --observer kalman --t-end 5
+  lagrange-lab dlqr robot --sample-rate 100
+  lagrange-lab lqe robot --measure theta1,theta2 --v 1e-4,1e-4 --sample-rate 100
   lagrange-lab roa robot --control lqr --u-max 5 --x theta2=-0.6:0.6:121 --y theta2_dot=0:0:1 --refine
   lagrange-lab snapshot robot --control lqr --t 1.5 --out robot.png
   lagrange-lab record pendulum --duration 4 --fps 25 --out pendulum.gif";
@@ -62,6 +69,12 @@ pub enum Command {
     Linearize(LinearizeArgs),
     /// Design an LQR controller about the equilibrium.
     Lqr(LqrArgs),
+    /// Discrete LQR for the zero-order-hold model at a sample rate: Ad, Bd, K and the
+    /// closed-loop eigenvalues (discrete Riccati equation).
+    Dlqr(DlqrArgs),
+    /// Steady-state Kalman filter from the measured states: C, the gain L, observability and
+    /// the estimator's eigenvalues (continuous, or discrete with --sample-rate).
+    Lqe(LqeArgs),
     /// Step-response metrics of the setpoint's state, for the nonlinear model and its
     /// linearization: rise time, overshoot, settling time, peak input.
     Response(ResponseArgs),
@@ -152,6 +165,169 @@ pub struct LqrArgs {
     pub format: String,
 }
 
+#[derive(Args, Debug, Clone)]
+pub struct DlqrArgs {
+    #[command(flatten)]
+    pub system: SystemArgs,
+    /// Diagonal state weights, in state order (default: the system's).
+    #[arg(long, value_name = "W,W,...", allow_hyphen_values = true)]
+    pub q: Option<String>,
+    /// Diagonal input weights, in input order (default: the system's).
+    #[arg(long, value_name = "W,...", allow_hyphen_values = true)]
+    pub r: Option<String>,
+    /// The controller's sample rate [Hz].
+    #[arg(long = "sample-rate", value_name = "HZ", allow_hyphen_values = true, required = true)]
+    pub sample_rate: String,
+    /// Output format (JSON is the one there is).
+    #[arg(long, value_parser = ["json"], default_value = "json")]
+    pub format: String,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct LqeArgs {
+    #[command(flatten)]
+    pub system: SystemArgs,
+    /// The measured states, by name.
+    #[arg(long, value_name = "NAME,NAME,...", allow_hyphen_values = true, required = true)]
+    pub measure: String,
+    /// Process noise covariance diag(w) on the state equations, one per state (default 1e-6).
+    #[arg(long, value_name = "W,W,...", allow_hyphen_values = true)]
+    pub w: Option<String>,
+    /// Measurement noise covariance diag(v), one per measured state in --measure order
+    /// (default 1e-6).
+    #[arg(long, value_name = "V,...", allow_hyphen_values = true)]
+    pub v: Option<String>,
+    /// Discrete filter at this rate [Hz] (w and v then per sample); continuous without it.
+    #[arg(long = "sample-rate", value_name = "HZ", allow_hyphen_values = true)]
+    pub sample_rate: Option<String>,
+    /// Output format (JSON is the one there is).
+    #[arg(long, value_parser = ["json"], default_value = "json")]
+    pub format: String,
+}
+
+/// How the controller meets the plant: sampling, sensors, observer, design parameters.
+#[derive(Args, Debug, Clone, Default)]
+pub struct SamplingArgs {
+    /// Run the controller at this rate [Hz] with zero-order hold (continuous without it).
+    #[arg(long = "sample-rate", value_name = "HZ", allow_hyphen_values = true)]
+    pub sample_rate: Option<String>,
+    /// Apply each computed input this many whole samples late.
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
+    pub delay: Option<String>,
+    /// With --sample-rate and LQR: the continuous gain at the sample rate, or the discrete
+    /// design (DARE) for that rate.
+    #[arg(long = "gain-design", value_name = "DESIGN", value_parser = choice::<GainDesign>(GainDesign::ALL.iter().map(|m| m.as_str())))]
+    pub gain_design: Option<GainDesign>,
+    /// The measured states (default all); measuring fewer needs --observer kalman.
+    #[arg(long, value_name = "NAME,NAME,...", allow_hyphen_values = true)]
+    pub measure: Option<String>,
+    /// Gaussian sensor noise on a measured state: its standard deviation (repeatable).
+    #[arg(long, value_name = "NAME=STD", allow_hyphen_values = true)]
+    pub noise: Vec<String>,
+    /// Quantize a measured angle like an encoder with this many counts per turn (repeatable).
+    #[arg(long, value_name = "NAME=COUNTS", allow_hyphen_values = true)]
+    pub counts: Vec<String>,
+    /// Seed of the sensor noise (default 1).
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
+    pub seed: Option<String>,
+    /// What the controller sees: the measurement itself, or a Kalman filter's estimate (LQG).
+    #[arg(long, value_name = "OBSERVER", value_parser = choice::<ObserverKind>(ObserverKind::ALL.iter().map(|m| m.as_str())))]
+    pub observer: Option<ObserverKind>,
+    /// The Kalman filter's process noise covariance per sample, one per state.
+    #[arg(long, value_name = "W,W,...", allow_hyphen_values = true)]
+    pub w: Option<String>,
+    /// The Kalman filter's measurement noise covariance per sample, one per measured state.
+    #[arg(long, value_name = "V,...", allow_hyphen_values = true)]
+    pub v: Option<String>,
+    /// Design the controller and observer on the system's nominal (default) parameters while
+    /// the plant uses --set, or on the current ones (default).
+    #[arg(long = "design-params", value_name = "PARAMS", value_parser = ["current", "nominal"])]
+    pub design_params: Option<String>,
+}
+
+/// A whole number in `[0, max]` for `flag`.
+fn parse_count(flag: &str, text: &str, max: f64) -> Result<u64> {
+    let v = parse_number(flag, text)?;
+    if v.fract() != 0.0 || !(0.0..=max).contains(&v) {
+        return Err(Error::Malformed {
+            what: flag.to_string(),
+            text: text.trim().to_string(),
+            expected: format!("a whole number from 0 to {max}"),
+        });
+    }
+    Ok(v as u64)
+}
+
+/// State names into indices.
+fn parse_states(setup: &Setup, text: &str) -> Result<Vec<usize>> {
+    text.split(',').map(|name| lookup(setup.spec(), QuantityKind::State, name.trim())).collect()
+}
+
+impl SamplingArgs {
+    /// Applies the flags to `setup`'s loop.
+    pub fn apply(&self, setup: &mut Setup) -> Result<()> {
+        let n = setup.spec().states.len();
+        let measured = self.measure.as_deref().map(|m| parse_states(setup, m)).transpose()?;
+        let spec = setup.spec();
+        let sampling = &mut setup.control.sampling;
+        if let Some(rate) = parse_opt("--sample-rate", &self.sample_rate)? {
+            sampling.sample_rate = Some(rate);
+        }
+        if let Some(d) = &self.delay {
+            sampling.delay = parse_count("--delay", d, f64::from(crate::dynamics::design::MAX_DELAY))? as u32;
+        }
+        if let Some(g) = self.gain_design {
+            sampling.gain_design = g;
+        }
+        if let Some(m) = &measured {
+            sampling.measure = (0..n).map(|i| m.contains(&i)).collect();
+        }
+        for text in &self.noise {
+            let (name, value) = split_assignment("--noise", text)?;
+            sampling.noise[lookup(spec, QuantityKind::State, &name)?] = value;
+        }
+        for text in &self.counts {
+            let (name, _) = split_assignment("--counts", text)?;
+            let count = text.split_once('=').map_or("", |(_, c)| c);
+            sampling.counts[lookup(spec, QuantityKind::State, &name)?] =
+                parse_count(&format!("--counts {name}"), count, 1e9)? as u32;
+        }
+        if let Some(seed) = &self.seed {
+            sampling.seed = seed.trim().parse().map_err(|_| Error::Malformed {
+                what: "--seed".into(),
+                text: seed.clone(),
+                expected: "a whole number from 0 to 18446744073709551615".into(),
+            })?;
+        }
+        if let Some(o) = self.observer {
+            sampling.observer = o;
+        }
+        if let Some(w) = &self.w {
+            sampling.w = parse_list("--w", w)?;
+        }
+        if let Some(v) = &self.v {
+            let values = parse_list("--v", v)?;
+            let order = measured.clone().unwrap_or_else(|| (0..n).collect());
+            if values.len() != order.len() {
+                return Err(Error::Unsupported(format!(
+                    "--v needs one value per measured state ({}), got {}",
+                    order.len(),
+                    values.len()
+                )));
+            }
+            for (i, v) in order.into_iter().zip(values) {
+                sampling.v[i] = v;
+            }
+        }
+        match self.design_params.as_deref() {
+            Some("nominal") => sampling.design_params = Some(spec.default_params()),
+            Some(_) => sampling.design_params = None,
+            None => {}
+        }
+        Ok(())
+    }
+}
+
 /// Everything that defines a run.
 #[derive(Args, Debug, Clone)]
 pub struct RunArgs {
@@ -187,6 +363,8 @@ pub struct RunArgs {
     /// Absolute tolerance of dopri5.
     #[arg(long, value_name = "A", allow_hyphen_values = true)]
     pub atol: Option<String>,
+    #[command(flatten)]
+    pub sampling: SamplingArgs,
 }
 
 /// How long a run goes and how often it is sampled.
@@ -428,6 +606,8 @@ impl RunArgs {
             integrator.atol = atol;
         }
         setup.set_integrator(integrator)?;
+        self.sampling.apply(&mut setup)?;
+        setup.control.sampling.check(setup.spec())?;
         Ok((setup, scenario))
     }
 }

@@ -70,6 +70,54 @@ pub fn dispatch(command: Command, out: &mut impl Write) -> Result<(), Failure> {
             }
             write_json(out, &Value::Object(doc))
         }
+        Command::Dlqr(args) => {
+            let (mut setup, _) = args.system.setup()?;
+            if let Some(q) = &args.q {
+                setup.control.q = parse_list("--q", q)?;
+            }
+            if let Some(r) = &args.r {
+                setup.control.r = parse_list("--r", r)?;
+            }
+            let rate = crate::dynamics::error::parse_number("--sample-rate", &args.sample_rate)?;
+            let (lin, design) = setup.dlqr(rate)?;
+            let mut doc = linearization_json(&setup, &lin);
+            doc.insert("sample_rate".into(), json!(rate));
+            doc.insert("Q".into(), json!(setup.control.q));
+            doc.insert("R".into(), json!(setup.control.r));
+            doc.insert("Ad".into(), rows(&design.ad));
+            doc.insert("Bd".into(), rows(&design.bd));
+            doc.insert("K".into(), rows(&design.k));
+            doc.insert("P".into(), rows(&design.p));
+            doc.insert("closed_loop_eigenvalues".into(), complex_list(&design.closed_loop));
+            write_json(out, &Value::Object(doc))
+        }
+        Command::Lqe(args) => {
+            let (mut setup, _) = args.system.setup()?;
+            let sampling = super::args::SamplingArgs {
+                measure: Some(args.measure.clone()),
+                w: args.w.clone(),
+                v: args.v.clone(),
+                sample_rate: args.sample_rate.clone(),
+                ..Default::default()
+            };
+            sampling.apply(&mut setup)?;
+            let (lin, kalman) = setup.lqe()?;
+            let mut doc = linearization_json(&setup, &lin);
+            let measured: Vec<&str> =
+                setup.control.sampling.measured().iter().map(|&i| setup.spec().states[i].name).collect();
+            doc.insert("measure".into(), json!(measured));
+            doc.insert("sample_rate".into(), json!(setup.control.sampling.sample_rate));
+            doc.insert("W".into(), json!(setup.control.sampling.w));
+            let v: Vec<f64> =
+                setup.control.sampling.measured().iter().map(|&i| setup.control.sampling.v[i]).collect();
+            doc.insert("V".into(), json!(v));
+            doc.insert("C".into(), rows(&kalman.c));
+            doc.insert("L".into(), rows(&kalman.l));
+            doc.insert("P".into(), rows(&kalman.p));
+            doc.insert("observable".into(), json!(kalman.observable));
+            doc.insert("estimator_eigenvalues".into(), complex_list(&kalman.eigenvalues));
+            write_json(out, &Value::Object(doc))
+        }
         Command::Response(args) => response(&args, out),
         Command::Roa(args) => roa(&args, out),
         Command::Snapshot(args) => super::render::snapshot(&args),
@@ -322,6 +370,7 @@ fn simulate(args: &SimulateArgs, out: &mut impl Write) -> Result<(), Failure> {
     let spec = setup.spec();
 
     let mut samples = Vec::new();
+    let mut sensed = Vec::new();
     let mut failure = None;
     for t in sample_times(t_end, every) {
         if let Err(e) = sim.advance_to(t) {
@@ -329,7 +378,12 @@ fn simulate(args: &SimulateArgs, out: &mut impl Write) -> Result<(), Failure> {
             break;
         }
         samples.push((sim.t(), sim.state(), sim.input(), [sim.mechanical_energy(), sim.input_work()]));
+        sensed.push((sim.measurement(), sim.estimate()));
     }
+    // A sampled loop's measurement and estimate, beside the true state.
+    let measured =
+        if setup.control.sampling.is_sampled() { setup.control.sampling.measured() } else { Vec::new() };
+    let observed = sim.estimate().is_some();
 
     match args.format {
         SimulateFormat::Json => {
@@ -345,11 +399,21 @@ fn simulate(args: &SimulateArgs, out: &mut impl Write) -> Result<(), Failure> {
                 Value::Array(
                     samples
                         .iter()
-                        .map(|(t, x, u, e)| {
+                        .zip(&sensed)
+                        .map(|((t, x, u, e), (measurement, estimate))| {
                             let mut sample = json!({ "t": t, "x": x, "u": u });
                             if args.energy {
                                 sample["T+V"] = json!(e[0]);
                                 sample["W_in"] = json!(e[1]);
+                            }
+                            if let Some(m) = measurement {
+                                // NaN (not measured) is not JSON: null there.
+                                let m: Vec<Option<f64>> =
+                                    m.iter().map(|v| v.is_finite().then_some(*v)).collect();
+                                sample["measured"] = json!(m);
+                            }
+                            if let Some(e) = estimate {
+                                sample["estimate"] = json!(e);
                             }
                             sample
                         })
@@ -374,9 +438,14 @@ fn simulate(args: &SimulateArgs, out: &mut impl Write) -> Result<(), Failure> {
         }
         SimulateFormat::Csv => {
             // The same table the app's Export writes.
-            let mut table = crate::dynamics::Table::new(spec, args.energy);
-            for (t, x, u, e) in &samples {
-                table.push(*t, x, u, *e);
+            let mut table =
+                crate::dynamics::Table::new(spec, args.energy).with_sensing(spec, &measured, observed);
+            for ((t, x, u, e), (measurement, estimate)) in samples.iter().zip(&sensed) {
+                let sensed = crate::dynamics::table::Sensed {
+                    measurement: measurement.as_deref(),
+                    estimate: estimate.as_deref(),
+                };
+                table.push_sensed(*t, x, u, *e, sensed);
             }
             table.events = sim.events().to_vec();
             write!(out, "{}", table.to_csv()).map_err(io)?;

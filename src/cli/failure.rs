@@ -24,6 +24,10 @@ pub fn message(e: &Error) -> String {
                 Field::Rtol => "--rtol".to_string(),
                 Field::Atol => "--atol".to_string(),
                 Field::UMax => "--u-max".to_string(),
+                Field::SampleRate => "--sample-rate".to_string(),
+                Field::Delay => "--delay".to_string(),
+                Field::Seed => "--seed".to_string(),
+                Field::Noise { state } => format!("--noise {state}"),
                 other => other.to_string(),
             };
             format!("{flag} must be {requirement}, got {}", crate::dynamics::format::fmt_num(*value))

@@ -82,6 +82,8 @@ pub struct LoopConfig {
 
 /// Most samples of delay.
 pub const MAX_DELAY: u32 = 1000;
+/// The largest noise seed: `2^53 - 1`, so that it is exact in JSON, TOML and the page's links.
+pub const MAX_SEED: u64 = (1 << 53) - 1;
 
 impl LoopConfig {
     pub fn new(spec: &SystemSpec) -> Self {
@@ -144,7 +146,18 @@ impl LoopConfig {
             return Err(Error::setting(Field::SampleRate, "in (0, 100000] Hz", rate));
         }
         if self.delay > MAX_DELAY {
-            return Err(Error::setting(Field::Delay, format!("a whole number of samples in [0, {MAX_DELAY}]"), self.delay as f64));
+            return Err(Error::setting(
+                Field::Delay,
+                format!("a whole number of samples in [0, {MAX_DELAY}]"),
+                self.delay as f64,
+            ));
+        }
+        if self.seed > MAX_SEED {
+            return Err(Error::setting(
+                Field::Seed,
+                format!("a whole number from 0 to {MAX_SEED}"),
+                self.seed as f64,
+            ));
         }
         if self.gain_design == GainDesign::Discrete && self.sample_rate.is_none() {
             return Err(Error::Control("a discrete LQR design needs a sample rate".into()));
@@ -157,10 +170,17 @@ impl LoopConfig {
             let noise = self.noise[i];
             let bound = 10.0 * q.range.max.abs().max(q.range.min.abs()).min(1e6);
             if !(noise.is_finite() && noise >= 0.0 && noise <= bound) {
-                return Err(Error::setting(Field::Noise { state: q.name }, format!("in [0, {bound}] {}", q.unit), noise));
+                return Err(Error::setting(
+                    Field::Noise { state: q.name },
+                    format!("in [0, {bound}] {}", q.unit),
+                    noise,
+                ));
             }
             let unmeasured = |what: &str| {
-                Error::Control(format!("{what} on '{}', which is not measured: measure it or set it to 0", q.name))
+                Error::Control(format!(
+                    "{what} on '{}', which is not measured: measure it or set it to 0",
+                    q.name
+                ))
             };
             if noise > 0.0 && !self.measure[i] {
                 return Err(unmeasured("sensor noise"));
@@ -488,6 +508,15 @@ pub fn build_loop<S: Model<N, M>, const N: usize, const M: usize>(
         }
     };
     let rest = law.rest(0.0);
-    let digital = Digital::new(rate, sampling.delay as usize, law, rest, channels, sampling.seed, observer, spec.states.len());
+    let digital = Digital::new(
+        rate,
+        sampling.delay as usize,
+        law,
+        rest,
+        channels,
+        sampling.seed,
+        observer,
+        spec.states.len(),
+    );
     Ok((law, Some(digital)))
 }

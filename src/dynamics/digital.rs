@@ -244,8 +244,11 @@ impl<const N: usize, const M: usize> Digital<N, M> {
                     }
                     self.estimate = pred;
                 }
-                let innovation: Vec<f64> =
-                    self.channels.iter().map(|ch| self.measurement[ch.state] - self.estimate[ch.state]).collect();
+                let innovation: Vec<f64> = self
+                    .channels
+                    .iter()
+                    .map(|ch| self.measurement[ch.state] - self.estimate[ch.state])
+                    .collect();
                 for i in 0..n {
                     for (c, e) in innovation.iter().enumerate() {
                         self.estimate[i] += obs.l[i][c] * e;

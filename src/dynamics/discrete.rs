@@ -219,7 +219,9 @@ pub fn selection(n: usize, measured: &[usize]) -> DMatrix<f64> {
 /// estimated, naming the mode by its eigenvalue and dominant coordinate.
 fn undetectable(hidden: &HiddenMode, coordinates: &[Quantity], measured: &[usize]) -> Error {
     let names: Vec<&str> = measured.iter().map(|&i| coordinates[i].name).collect();
-    let l = hidden.eigenvalue;
+    // Rounding leaves a zero eigenvalue at 1e-16 or so: say 0.
+    let snap = |v: f64| if v.abs() < 1e-9 { 0.0 } else { v };
+    let l = Complex::new(snap(hidden.eigenvalue.re), snap(hidden.eigenvalue.im));
     Error::Control(format!(
         "not observable: measuring only {} leaves the mode with eigenvalue {} (mostly '{}') unseen, and it does \
          not decay by itself, so no observer can estimate it; measure '{}' too",

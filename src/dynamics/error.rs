@@ -25,6 +25,8 @@ pub enum Field {
     SampleRate,
     /// The controller's delay in samples.
     Delay,
+    /// The sensor noise's seed.
+    Seed,
     /// The standard deviation of a state's sensor noise.
     Noise { state: &'static str },
     /// The Kalman filter's process noise on a state.
@@ -44,6 +46,7 @@ impl fmt::Display for Field {
             Self::Signal { system, input, part } => write!(f, "{part} of input '{input}' of '{system}'"),
             Self::SampleRate => f.write_str("sample_rate"),
             Self::Delay => f.write_str("delay"),
+            Self::Seed => f.write_str("seed"),
             Self::Noise { state } => write!(f, "noise on '{state}'"),
             Self::ProcessNoise { state } => write!(f, "process noise w on '{state}'"),
             Self::MeasurementNoise { state } => write!(f, "measurement noise v on '{state}'"),

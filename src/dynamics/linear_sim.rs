@@ -320,7 +320,8 @@ where
 
     fn restarted_at(&self, x: &[f64]) -> Box<dyn Simulation> {
         let digital = self.sim.digital().map(|d| d.fresh());
-        let sim = Sim::with_loop(self.sim.model().clone(), x, *self.sim.law(), digital, self.sim.integrator());
+        let sim =
+            Sim::with_loop(self.sim.model().clone(), x, *self.sim.law(), digital, self.sim.integrator());
         Box::new(Self { sim })
     }
 

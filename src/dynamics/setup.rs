@@ -5,8 +5,9 @@
 
 use super::control::Signal;
 use super::design::ControlMode;
-use super::design::{ControlConfig, build_loop, design_lqr, linearize_model};
-use super::error::{Error, MAX_STEPS_PER_SECOND, Result, spelled_enum};
+use super::design::{ControlConfig, LoopConfig, ObserverKind, build_loop, design_lqr, linearize_model};
+use super::discrete::{DlqrDesign, KalmanDesign, dlqr, lqe};
+use super::error::{Error, Field, MAX_STEPS_PER_SECOND, Result, spelled_enum};
 use super::integrate::{Integrator, Method, rk4_step_limit};
 use super::linear_sim::LinearSim;
 use super::linearize::Linearization;
@@ -14,7 +15,7 @@ use super::lqr::LqrDesign;
 use super::model::Model as _;
 use super::response::{StepMetrics, StepTracker};
 use super::sim::{Sim, Simulation};
-use super::spec::{QuantityKind, SystemSpec, check_value, check_values, lookup};
+use super::spec::{QuantityKind, SystemSpec, check_value, check_values, check_weights, lookup};
 use super::spectrum::eigenvalues;
 use super::systems::{SystemKind, with_model};
 
@@ -144,7 +145,8 @@ impl Setup {
                 .check_state(&x)
                 .map_err(|reason| Error::ImpossibleState { system: self.spec().name, reason })?;
             let (law, digital) = build_loop(&model, &self.control)?;
-            Ok(Box::new(Sim::<S, N, M>::with_loop(model, &x, law, digital, self.integrator)) as Box<dyn Simulation>)
+            Ok(Box::new(Sim::<S, N, M>::with_loop(model, &x, law, digital, self.integrator))
+                as Box<dyn Simulation>)
         })
     }
 
@@ -269,6 +271,40 @@ impl Setup {
             &S::from_params(&self.params),
             &self.control.setpoint
         ))
+    }
+
+    /// The discrete LQR at `rate` [Hz] for the zero-order-hold model at the setpoint's
+    /// equilibrium, with the configured weights.
+    pub fn dlqr(&self, rate: f64) -> Result<(Linearization, DlqrDesign)> {
+        if !(rate.is_finite() && rate > 0.0 && rate <= 1e5) {
+            return Err(Error::setting(Field::SampleRate, "in (0, 100000] Hz", rate));
+        }
+        check_weights(self.spec(), &self.control.q, &self.control.r)?;
+        let lin = self.linearize()?;
+        let design = dlqr(&lin.a, &lin.b, &self.control.q, &self.control.r, 1.0 / rate)
+            .map_err(|e| Error::Control(format!("discrete LQR for '{}': {e}", self.spec().name)))?;
+        Ok((lin, design))
+    }
+
+    /// The steady-state Kalman filter for the configured measurement and noise weights
+    /// (`control.sampling`): discrete at its sample rate, continuous without one.
+    pub fn lqe(&self) -> Result<(Linearization, KalmanDesign)> {
+        // What is designed here is the observer, whether or not a run would use it.
+        let sampling = &LoopConfig { observer: ObserverKind::Kalman, ..self.control.sampling.clone() };
+        sampling.check(self.spec())?;
+        let lin = self.linearize()?;
+        if lin.coordinates != self.spec().states {
+            return Err(Error::Unsupported(format!(
+                "a Kalman filter for '{}' at this equilibrium is not available: its linear model is not in the \
+                 public states",
+                self.spec().name
+            )));
+        }
+        let measured = sampling.measured();
+        let v: Vec<f64> = measured.iter().map(|&i| sampling.v[i]).collect();
+        let kalman =
+            lqe(&lin.a, lin.coordinates, &measured, &sampling.w, &v, sampling.sample_rate.map(|r| 1.0 / r))?;
+        Ok((lin, kalman))
     }
 
     /// LQR design at the setpoint's equilibrium with the configured weights.
