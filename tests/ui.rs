@@ -563,3 +563,66 @@ fn the_map_settings_refuse_junk_inline_and_keep_the_last_good_value() {
     h.run_steps(3);
     assert_eq!(h.state().lab.session().map().settings.x_span, 0.3);
 }
+
+fn sampling(h: &Harness<'static, App>) -> lagrange_lab::dynamics::LoopConfig {
+    h.state().lab.session().setup().control.sampling.clone()
+}
+
+#[test]
+fn the_sampling_panel_samples_designs_discretely_observes_and_refuses_what_it_cannot_see() {
+    let (lab, _) = Lab::new(StartOptions { system: SystemKind::Robot, paused: true, ..StartOptions::default() });
+    let app = App::new(lab, UiState::new(Backend::None, false));
+    // Tall enough that the whole panel is on screen.
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1280.0, 2000.0))
+        .build_ui_state(|ui, app: &mut App| app.show(ui), app);
+    h.run_steps(2);
+    h.get_by_label("LQR").click();
+    h.run_steps(2);
+    h.get_by_label("Sampling, sensors, observer").click();
+    h.run_steps(2);
+    h.get_by_label("sampled controller (zero-order hold)").click();
+    h.run_steps(2);
+    assert_eq!(h.state().lab.session().setup().control.sampling.sample_rate, Some(100.0));
+    slider(&h, "sample rate [Hz]").set_value_accesskit(20.0);
+    h.run_steps(2);
+    assert_eq!(sampling(&h).sample_rate, Some(20.0));
+    let continuous_k = h.state().lab.session().lqr().unwrap().k.clone();
+    h.get_by_label("discrete (DARE)").click();
+    h.run_steps(2);
+    assert_eq!(sampling(&h).gain_design, lagrange_lab::dynamics::GainDesign::Discrete, "{:?}", h.state().lab.session().error());
+    assert_ne!(h.state().lab.session().lqr().unwrap().k, continuous_k, "the discrete gain is in use");
+
+    // Measuring only the angles needs an observer: refused inline, the last good loop kept.
+    h.get_by_label("theta1_dot").click();
+    h.run_steps(2);
+    assert!(h.query_by_label_contains("needs an observer").is_some(), "the refusal is shown");
+    assert!(sampling(&h).measure[2], "the last good measurement stays");
+    h.get_by_label("a Kalman estimate").click();
+    h.run_steps(2);
+    h.get_by_label("theta1_dot").click();
+    h.run_steps(2);
+    h.get_by_label("theta2_dot").click();
+    h.run_steps(2);
+    assert_eq!(sampling(&h).measure, vec![true, true, false, false]);
+    assert!(h.state().lab.session().error().is_none(), "{:?}", h.state().lab.session().error());
+    assert!(h.query_by_label_contains("estimator poles (z)").is_some());
+    assert!(h.state().lab.session().sim().estimate().is_some(), "the observer runs");
+    // Measuring only the body's angle cannot see where the wheel is: refused, naming the mode.
+    h.get_by_label("theta1").click();
+    h.run_steps(2);
+    let error = h.state().lab.session().error().unwrap_or_default().to_string();
+    assert!(error.contains("not observable") && error.contains("'theta1'"), "{error}");
+    assert!(h.query_by_label_contains("not observable").is_some(), "shown inline");
+    assert_eq!(sampling(&h).measure, vec![true, true, false, false], "the last good measurement stays");
+
+    // A design on a frozen copy keeps its gain while the plant's mass changes.
+    h.get_by_label("a frozen copy").click();
+    h.run_steps(2);
+    assert!(sampling(&h).design_params.is_some());
+    let k_frozen = h.state().lab.session().lqr().unwrap().k.clone();
+    slider(&h, "m2 [kg]").set_value_accesskit(6.0);
+    h.run_steps(2);
+    assert_eq!(h.state().lab.session().lqr().unwrap().k, k_frozen);
+    assert!(h.query_by_label_contains("plant differs from the design: m2 3.5 (plant 6)").is_some());
+}

@@ -5,8 +5,11 @@
 
 use super::control::Signal;
 use super::design::ControlMode;
-use super::design::{ControlConfig, LoopConfig, ObserverKind, build_loop, design_lqr, linearize_model};
-use super::discrete::{DlqrDesign, KalmanDesign, dlqr, lqe};
+use super::design::{ControlConfig, GainDesign, LoopConfig, ObserverKind, build_loop, design_lqr, linearize_model};
+use nalgebra::{Complex, DMatrix};
+
+use super::discrete::{DlqrDesign, KalmanDesign, dlqr, lqe, zoh};
+use super::lqr::lqr;
 use super::error::{Error, Field, MAX_STEPS_PER_SECOND, Result, spelled_enum};
 use super::integrate::{Integrator, Method, rk4_step_limit};
 use super::linear_sim::LinearSim;
@@ -305,6 +308,40 @@ impl Setup {
         let kalman =
             lqe(&lin.a, lin.coordinates, &measured, &sampling.w, &v, sampling.sample_rate.map(|r| 1.0 / r))?;
         Ok((lin, kalman))
+    }
+
+    /// The LQR gain the loop uses and the closed loop's poles with it, on this plant: designed
+    /// on the design parameters where the loop has them (model mismatch), discrete where the
+    /// loop asks for it; where the loop is sampled, the poles are those of the sampled closed
+    /// loop `Ad - Bd K` (without the delay), given as the s-plane poles `ln(z) / T` so they sit
+    /// on the same map as continuous ones.
+    pub fn loop_gain(&self) -> Result<(DMatrix<f64>, Vec<Complex<f64>>)> {
+        let sampling = &self.control.sampling;
+        sampling.check(self.spec())?;
+        check_weights(self.spec(), &self.control.q, &self.control.r)?;
+        let plant = self.linearize()?;
+        let designed = match &sampling.design_params {
+            Some(p) => Setup { params: p.clone(), ..self.clone() }.linearize()?,
+            None => plant.clone(),
+        };
+        let rate = sampling.sample_rate;
+        let k = match (sampling.gain_design, rate) {
+            (GainDesign::Discrete, Some(rate)) => {
+                dlqr(&designed.a, &designed.b, &self.control.q, &self.control.r, 1.0 / rate)?.k
+            }
+            _ => lqr(&designed.a, &designed.b, &self.control.q, &self.control.r)?.k,
+        };
+        let poles = match rate {
+            Some(rate) => {
+                let (ad, bd) = zoh(&plant.a, &plant.b, 1.0 / rate);
+                let z = eigenvalues(&(ad - bd * &k)).unwrap_or_default();
+                z.iter()
+                    .map(|z| Complex::new(libm::log(libm::hypot(z.re, z.im)) * rate, libm::atan2(z.im, z.re) * rate))
+                    .collect()
+            }
+            None => eigenvalues(&(&plant.a - &plant.b * &k)).unwrap_or_default(),
+        };
+        Ok((k, poles))
     }
 
     /// LQR design at the setpoint's equilibrium with the configured weights.

@@ -41,6 +41,10 @@ pub struct Sample {
     pub segment: u32,
     /// The linear ghost's state and inputs at the same time, while it runs.
     pub ghost: Option<(Vec<f64>, Vec<f64>)>,
+    /// The controller's last measurement (NaN where not measured), where the loop is sampled.
+    pub measured: Option<Vec<f64>>,
+    /// The observer's estimate, where one runs.
+    pub estimate: Option<Vec<f64>>,
 }
 
 /// A moment worth a mark in the energy plot: an edit that began a new segment, or an impact.
@@ -142,6 +146,8 @@ pub type PoleMap = (Vec<(f64, f64)>, Vec<(f64, f64)>);
 
 /// The linear ghost in the 3D view: translucent pale blue (linear RGBA).
 const GHOST_COLOR: crate::render::Color = [0.15, 0.4, 1.0, 0.45];
+/// The observer's estimate in the 3D view: translucent orange.
+const ESTIMATE_COLOR: crate::render::Color = [1.0, 0.45, 0.05, 0.45];
 
 /// How many points the root locus has over its four decades.
 pub const LOCUS_POINTS: usize = 81;
@@ -475,8 +481,14 @@ impl Session {
             propeller_angle: self.visuals.propeller_angle,
         };
         let mut scene = crate::scene::build(&view, self.camera);
+        let mut ghosts = Vec::new();
         if let Some(ghost) = self.ghost.as_ref().filter(|g| g.halted.is_none()) {
-            let (gx, gu) = (ghost.sim.state(), ghost.sim.input());
+            ghosts.push((ghost.sim.state(), ghost.sim.input(), GHOST_COLOR));
+        }
+        if let Some(estimate) = self.sim.estimate() {
+            ghosts.push((estimate, u.clone(), ESTIMATE_COLOR));
+        }
+        for (gx, gu, color) in ghosts {
             let view = View { state: &gx, input: &gu, trail: &[], ..view };
             let ghost_scene = crate::scene::build(&view, self.camera);
             // Only what moved: the fixed parts would be drawn twice in the same place.
@@ -490,7 +502,7 @@ impl Session {
                         .any(|i| i.shape == g.shape && i.world_from_local == g.world_from_local)
                 })
                 .map(|mut g| {
-                    g.color = GHOST_COLOR;
+                    g.color = color;
                     g
                 })
                 .collect();
@@ -520,9 +532,17 @@ impl Session {
     /// The plotted history as a table (time, states, inputs, `T+V`, `W_in`, and the events
     /// within it), as "Export" writes it.
     pub fn history_table(&self) -> crate::dynamics::Table {
-        let mut table = crate::dynamics::Table::new(self.setup.spec(), true);
+        let spec = self.setup.spec();
+        let sampling = &self.setup.control.sampling;
+        let measured = if sampling.is_sampled() { sampling.measured() } else { Vec::new() };
+        let observed = self.history.iter().any(|s| s.estimate.is_some());
+        let mut table = crate::dynamics::Table::new(spec, true).with_sensing(spec, &measured, observed);
         for sample in &self.history {
-            table.push(sample.t, &sample.x, &sample.u, [sample.mechanical, sample.work]);
+            let sensed = crate::dynamics::table::Sensed {
+                measurement: sample.measured.as_deref(),
+                estimate: sample.estimate.as_deref(),
+            };
+            table.push_sensed(sample.t, &sample.x, &sample.u, [sample.mechanical, sample.work], sensed);
         }
         let span = match (self.history.front(), self.history.back()) {
             (Some(first), Some(last)) => first.t..=last.t,
@@ -580,9 +600,9 @@ impl Session {
             self.linear.as_ref().map(|m| (m.analysis.stability, m.analysis.stability_reason.clone()));
         self.check_step();
         self.lqr = match self.setup.control.mode {
-            ControlMode::Lqr => self.setup.lqr().ok().map(|(_, design)| LqrSummary {
-                k: (0..design.k.nrows()).map(|i| design.k.row(i).iter().copied().collect()).collect(),
-                poles: design.closed_loop.iter().map(|l| (l.re, l.im)).collect(),
+            ControlMode::Lqr => self.setup.loop_gain().ok().map(|(k, poles)| LqrSummary {
+                k: (0..k.nrows()).map(|i| k.row(i).iter().copied().collect()).collect(),
+                poles: poles.iter().map(|l| (l.re, l.im)).collect(),
             }),
             ControlMode::OpenLoop => None,
         };
@@ -777,6 +797,8 @@ impl Session {
                     .as_ref()
                     .filter(|g| g.halted.is_none())
                     .map(|g| (g.sim.state(), g.sim.input())),
+                measured: self.sim.measurement(),
+                estimate: self.sim.estimate(),
             });
         }
         while self.history.front().is_some_and(|s| t - s.t > HISTORY_SECONDS) {

@@ -52,6 +52,9 @@ pub fn controls_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
         .show(ui, |ui| initial_ui(session, ui, actions));
     if !spec.inputs.is_empty() {
         CollapsingHeader::new("Control").default_open(true).show(ui, |ui| control_ui(session, ui, actions));
+        CollapsingHeader::new("Sampling, sensors, observer")
+            .default_open(session.setup().control.sampling.is_sampled())
+            .show(ui, |ui| super::sampling::sampling_ui(session, ui, actions));
     }
     CollapsingHeader::new("Integrator")
         .default_open(false)

@@ -10,6 +10,7 @@ mod controls;
 mod equations;
 mod plots;
 pub mod portrait;
+mod sampling;
 mod shell;
 mod style;
 mod view;

@@ -110,6 +110,7 @@ pub fn plots_ui(session: &Session, ui: &mut Ui) {
                         plot.line(Line::new(super::widgets::label(q), points).color(color(i)));
                     }
                     ghost_lines(plot, session, |g| g.0[i], jump, color(i));
+                    sensed_lines(plot, session, i, jump, color(i));
                 }
             });
         }
@@ -175,6 +176,26 @@ fn ghost_lines(
     let series = |s: &Sample| s.ghost.as_ref().map_or(f64::NAN, &value);
     for points in pieces(session.history(), series, jump) {
         plot.line(Line::new("linear model (dashed)", points).color(color).style(LineStyle::dashed_dense()));
+    }
+}
+
+/// What a sampled loop's controller had of state `i`: the measurement as dots, the observer's
+/// estimate dotted, in the colour of the state (one legend entry each).
+fn sensed_lines(plot: &mut PlotUi<'_>, session: &Session, i: usize, jump: f64, color: Color32) {
+    let history = session.history();
+    let measured: Vec<[f64; 2]> = history
+        .iter()
+        .filter_map(|s| s.measured.as_ref().and_then(|m| m.get(i).copied()).filter(|v| plottable(*v)).map(|v| [s.t, v]))
+        .collect();
+    if !measured.is_empty() {
+        let faded = color.gamma_multiply(0.6);
+        plot.points(egui_plot::Points::new("measured (dots)", measured).color(faded).radius(1.5));
+    }
+    if history.iter().any(|s| s.estimate.is_some()) {
+        let series = |s: &Sample| s.estimate.as_ref().map_or(f64::NAN, |e| e[i]);
+        for points in pieces(history, series, jump) {
+            plot.line(Line::new("estimate (dotted)", points).color(color).style(LineStyle::dotted_dense()));
+        }
     }
 }
 

@@ -1,0 +1,183 @@
+//! The controller as a real one runs: sample rate and delay, the gain design, what is measured
+//! and how well, the Kalman observer, and the parameters the design was made on. Every widget
+//! edits a copy of the control configuration and returns it as one action; the core checks it
+//! (an unobservable choice is refused with the mode it cannot see, shown here and at the top).
+
+use egui::{DragValue, RichText, Ui};
+
+use super::style::{ERROR_COLOR, WARNING_COLOR};
+use super::widgets::{log_slider, number_slider, track};
+use crate::dynamics::design::{MAX_DELAY, MAX_SEED};
+use crate::dynamics::digital::SENSOR_RATE;
+use crate::dynamics::format::{fmt_complex, fmt_num};
+use crate::dynamics::{ControlMode, Error, Field, GainDesign, ObserverKind};
+use crate::lab::{Action, Session};
+
+/// The check a typed sample rate must pass (the core's own message).
+fn check_rate(v: f64) -> Result<(), String> {
+    if v.is_finite() && v > 0.0 && v <= 1e5 {
+        Ok(())
+    } else {
+        Err(Error::setting(Field::SampleRate, "in (0, 100000] Hz", v).to_string())
+    }
+}
+
+pub fn sampling_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
+    let setup = session.setup();
+    let spec = setup.spec();
+    let mut control = setup.control.clone();
+    let lqr = control.mode == ControlMode::Lqr;
+    let mut changed = false;
+    let s = &mut control.sampling;
+
+    let mut sampled = s.sample_rate.is_some();
+    let response = ui.checkbox(&mut sampled, "sampled controller (zero-order hold)");
+    track(ui, "sampled controller", &response);
+    if response.changed() {
+        s.sample_rate = sampled.then_some(100.0);
+        if !sampled {
+            s.gain_design = GainDesign::Continuous;
+        }
+        changed = true;
+    }
+    if let Some(rate) = s.sample_rate.as_mut() {
+        changed |= log_slider(ui, "sample rate [Hz]", rate, 1.0, 1e4, &check_rate);
+        let period = 1.0 / *rate;
+        ui.horizontal(|ui| {
+            ui.label("delay");
+            let response =
+                ui.add(DragValue::new(&mut s.delay).range(0..=MAX_DELAY).speed(0.05).suffix(" samples"));
+            track(ui, "delay", &response);
+            changed |= response.changed();
+            ui.label(RichText::new(format!("= {} ms", fmt_num(1e3 * period * f64::from(s.delay)))).weak());
+        });
+        if lqr {
+            ui.horizontal_wrapped(|ui| {
+                ui.label("gain");
+                let c = ui.radio_value(&mut s.gain_design, GainDesign::Continuous, "continuous design");
+                track(ui, "continuous design", &c);
+                let d = ui.radio_value(&mut s.gain_design, GainDesign::Discrete, "discrete (DARE)");
+                track(ui, "discrete design", &d);
+                changed |= c.changed() || d.changed();
+            });
+        }
+    } else if s.is_sampled() {
+        ui.label(RichText::new(format!("the sensor samples at {} Hz", fmt_num(SENSOR_RATE))).weak());
+    }
+
+    ui.label("Sensors: measured states, noise σ, encoder counts per turn");
+    for (i, q) in spec.states.iter().enumerate() {
+        ui.horizontal(|ui| {
+            let response = ui.checkbox(&mut s.measure[i], q.name);
+            track(ui, &format!("measure {}", q.name), &response);
+            if response.changed() {
+                if !s.measure[i] {
+                    s.noise[i] = 0.0;
+                    s.counts[i] = 0;
+                }
+                changed = true;
+            }
+            if q.unit == "rad" && s.measure[i] {
+                let response = ui.add(DragValue::new(&mut s.counts[i]).range(0..=1_000_000).speed(8.0));
+                track(ui, &format!("counts {}", q.name), &response);
+                changed |= response.changed();
+                ui.label(RichText::new(if s.counts[i] == 0 { "counts (0: exact)" } else { "counts" }).weak());
+            }
+        });
+        if s.measure[i] {
+            let hi = 0.05 * q.slider_range().1.abs().max(q.slider_range().0.abs()).max(1e-3);
+            let bound = 10.0 * q.range.max.abs().max(q.range.min.abs()).min(1e6);
+            let check = move |v: f64| {
+                if v.is_finite() && (0.0..=bound).contains(&v) {
+                    Ok(())
+                } else {
+                    Err(Error::setting(Field::Noise { state: q.name }, format!("in [0, {bound}] {}", q.unit), v)
+                        .to_string())
+                }
+            };
+            let text = format!("σ {} [{}]", q.name, q.unit);
+            changed |= number_slider(ui, &text, &mut s.noise[i], (0.0, hi), false, Some(0.0), None, &check);
+        }
+    }
+    if s.noise.iter().any(|v| *v > 0.0) {
+        ui.horizontal(|ui| {
+            ui.label("noise seed");
+            let response = ui.add(DragValue::new(&mut s.seed).range(0..=MAX_SEED));
+            track(ui, "seed", &response);
+            changed |= response.changed();
+        });
+    }
+
+    ui.horizontal_wrapped(|ui| {
+        ui.label("the controller sees");
+        let none = ui.radio_value(&mut s.observer, ObserverKind::None, "the measurement");
+        track(ui, "no observer", &none);
+        let kalman = ui.radio_value(&mut s.observer, ObserverKind::Kalman, "a Kalman estimate");
+        track(ui, "Kalman observer", &kalman);
+        changed |= none.changed() || kalman.changed();
+    });
+    if s.observer == ObserverKind::Kalman {
+        // One weight for every state and one for every measurement (a scenario may hold more).
+        ui.label(RichText::new("w: process noise per state, v: measurement noise (covariances per sample)").weak());
+        let check = |v: f64| if v.is_finite() && v > 0.0 && v <= 1e6 { Ok(()) } else { Err("in (0, 1e6]".to_string()) };
+        let mut w = s.w.first().copied().unwrap_or(1e-6);
+        if log_slider(ui, "Kalman w", &mut w, 1e-12, 1.0, &check) {
+            s.w.fill(w);
+            changed = true;
+        }
+        let mut v = s.measured().first().map_or(1e-6, |&i| s.v[i]);
+        if log_slider(ui, "Kalman v", &mut v, 1e-12, 1.0, &check) {
+            s.v.fill(v);
+            changed = true;
+        }
+        match setup.lqe() {
+            Ok((_, kalman)) => {
+                let poles: Vec<String> = kalman.eigenvalues.iter().map(|l| fmt_complex(l.re, l.im, 3)).collect();
+                ui.label(format!("estimator poles (z): {}", poles.join(", ")));
+                if !kalman.observable {
+                    ui.colored_label(WARNING_COLOR, "not every mode is observable (the hidden ones decay)");
+                }
+                ui.label(RichText::new("the estimate is drawn orange in the view, dotted in the plots").weak());
+            }
+            Err(e) => {
+                ui.colored_label(ERROR_COLOR, e.to_string());
+            }
+        }
+    }
+
+    if lqr {
+        ui.horizontal_wrapped(|ui| {
+            ui.label("design on");
+            let mut frozen = s.design_params.is_some();
+            let current = ui.radio_value(&mut frozen, false, "the plant's parameters");
+            track(ui, "design on current", &current);
+            let nominal = ui.radio_value(&mut frozen, true, "a frozen copy");
+            track(ui, "design on frozen copy", &nominal);
+            if current.changed() || nominal.changed() {
+                s.design_params = frozen.then(|| setup.params.clone());
+                changed = true;
+            }
+        });
+        if let Some(p) = &s.design_params {
+            let differ: Vec<String> = spec
+                .parameters
+                .iter()
+                .zip(p.iter().zip(&setup.params))
+                .filter(|(_, (a, b))| a != b)
+                .map(|(q, (a, b))| format!("{} {} (plant {})", q.name, fmt_num(*a), fmt_num(*b)))
+                .collect();
+            if differ.is_empty() {
+                ui.label(RichText::new("frozen; now drag a parameter: the plant changes, the design does not").weak());
+            } else {
+                ui.colored_label(WARNING_COLOR, format!("plant differs from the design: {}", differ.join(", ")));
+            }
+            if super::widgets::button(ui, "freeze the current parameters").clicked() {
+                s.design_params = Some(setup.params.clone());
+                changed = true;
+            }
+        }
+    }
+    if changed {
+        actions.push(Action::SetControl(control));
+    }
+}
