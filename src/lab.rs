@@ -188,7 +188,7 @@ impl Lab {
             }
             Action::SetParams(params) => self.session_mut().set_params(params),
             Action::SetInit(init) => self.session_mut().set_init(init),
-            Action::SetControl(control) => self.session_mut().set_control(control),
+            Action::SetControl(control) => self.session_mut().set_control(*control),
             Action::SetIntegrator(integrator) => self.session_mut().set_integrator(integrator),
             Action::SetFollow(follow) => self.session_mut().set_follow(follow),
             Action::ResetCamera => self.session_mut().reset_camera(),

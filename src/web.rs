@@ -284,7 +284,8 @@ pub async fn start(canvas_id: String) -> Result<(), JsValue> {
     result
 }
 
-/// Runs a scenario headless in the page to `t_end` and returns `{"t", "x": [...]}` (or
+/// Runs a scenario headless in the page to `t_end` and returns `{"t", "x": [...], "u",
+/// "estimate"}` (or
 /// `{"error"}`): the same computation as `lagrange-lab simulate --every T --t-end T`, so tests
 /// can check that wasm and native give bit-identical trajectories.
 #[wasm_bindgen]
@@ -293,7 +294,9 @@ pub fn lagrange_lab_simulate(scenario: &str, t_end: f64) -> String {
         let scenario = crate::scenario::Scenario::from_toml(scenario).map_err(|e| e.to_string())?;
         let mut sim = scenario.setup.build().map_err(|e| e.to_string())?;
         sim.advance_to(t_end).map_err(|e| e.to_string())?;
-        Ok(serde_json::json!({ "t": sim.t(), "x": sim.state(), "u": sim.input() }))
+        Ok(
+            serde_json::json!({ "t": sim.t(), "x": sim.state(), "u": sim.input(), "estimate": sim.estimate() }),
+        )
     };
     match run() {
         Ok(v) => v.to_string(),

@@ -278,8 +278,12 @@ fn scenario_files_and_the_flags_that_override_them() {
 }
 
 fn matrix(v: &Value) -> nalgebra::DMatrix<f64> {
-    let rows: Vec<Vec<f64>> =
-        v.as_array().unwrap().iter().map(|r| r.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()).collect();
+    let rows: Vec<Vec<f64>> = v
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect())
+        .collect();
     let (n, m) = (rows.len(), rows.first().map_or(0, Vec::len));
     nalgebra::DMatrix::from_fn(n, m, |i, j| rows[i][j])
 }
@@ -320,39 +324,78 @@ fn dlqr_prints_the_gain_of_the_riccati_recursion_for_its_discretization() {
 
 #[test]
 fn lqe_prints_the_kalman_gain_and_refuses_what_it_cannot_see() {
-    let v = json(&["lqe", "robot", "--measure", "theta1,theta2", "--w", "1e-3,1e-3,1e-2,1e-2", "--v", "1e-4,2e-4"]);
+    let v = json(&[
+        "lqe",
+        "robot",
+        "--measure",
+        "theta1,theta2",
+        "--w",
+        "1e-3,1e-3,1e-2,1e-2",
+        "--v",
+        "1e-4,2e-4",
+    ]);
     let (a, c, l, p) = (matrix(&v["A"]), matrix(&v["C"]), matrix(&v["L"]), matrix(&v["P"]));
     assert_eq!(c, nalgebra::dmatrix![1.0, 0.0, 0.0, 0.0; 0.0, 1.0, 0.0, 0.0]);
     let v_inv = nalgebra::DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(&[1e4, 5e3]));
-    let w = nalgebra::DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(&[1e-3, 1e-3, 1e-2, 1e-2]));
+    let w =
+        nalgebra::DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(&[1e-3, 1e-3, 1e-2, 1e-2]));
     let residual = &a * &p + &p * a.transpose() - &p * c.transpose() * &v_inv * &c * &p + w;
     assert!(residual.norm() < 1e-8 * p.norm() * a.norm(), "{residual}");
     assert!((&l - &p * c.transpose() * &v_inv).norm() < 1e-9 * l.norm());
     assert_eq!(v["observable"], true);
     let discrete = json(&["lqe", "robot", "--measure", "theta1", "--sample-rate", "200"]);
-    assert!(discrete["estimator_eigenvalues"].as_array().unwrap().iter().all(|l| {
-        l["re"].as_f64().unwrap().hypot(l["im"].as_f64().unwrap()) < 1.0
-    }));
+    assert!(
+        discrete["estimator_eigenvalues"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|l| { l["re"].as_f64().unwrap().hypot(l["im"].as_f64().unwrap()) < 1.0 })
+    );
     rejects(&["lqe", "robot", "--measure", "theta2_dot"], "not observable: measuring only theta2_dot");
     rejects(&["lqe", "robot", "--measure", "theta2_dot"], "(mostly 'theta1')");
     rejects(&["lqe", "robot", "--measure", "theta3"], "unknown state 'theta3'");
-    rejects(&["lqe", "robot", "--measure", "theta1", "--v", "1,2"], "--v needs one value per measured state (1), got 2");
+    rejects(
+        &["lqe", "robot", "--measure", "theta1", "--v", "1,2"],
+        "--v needs one value per measured state (1), got 2",
+    );
     rejects(&["dlqr", "robot", "--sample-rate", "0"], "--sample-rate must be in (0, 100000] Hz, got 0");
 }
 
 #[test]
 fn a_noisy_sampled_lqg_run_repeats_and_reports_what_it_measured() {
     let args = [
-        "simulate", "robot", "--control", "lqr", "--sample-rate", "100", "--delay", "1", "--measure", "theta1,theta2",
-        "--observer", "kalman", "--noise", "theta2=0.001", "--counts", "theta1=2048", "--seed", "42", "--t-end", "3",
-        "--format", "csv",
+        "simulate",
+        "robot",
+        "--control",
+        "lqr",
+        "--sample-rate",
+        "100",
+        "--delay",
+        "1",
+        "--measure",
+        "theta1,theta2",
+        "--observer",
+        "kalman",
+        "--noise",
+        "theta2=0.001",
+        "--counts",
+        "theta1=2048",
+        "--seed",
+        "42",
+        "--t-end",
+        "3",
+        "--format",
+        "csv",
     ];
     let (code, first, err) = run(&args);
     assert_eq!(code, 0, "{err}");
     let (_, second, _) = run(&args);
     assert_eq!(first, second, "a seeded run repeats bit for bit");
     let header = first.lines().next().unwrap();
-    assert!(header.contains("theta2_measured [rad]") && header.contains("theta2_dot_estimate [rad/s]"), "{header}");
+    assert!(
+        header.contains("theta2_measured [rad]") && header.contains("theta2_dot_estimate [rad/s]"),
+        "{header}"
+    );
     assert!(!header.contains("theta1_dot_measured"), "{header}");
     let mut other = args.to_vec();
     let seed = other.iter().position(|a| *a == "42").unwrap();
@@ -362,7 +405,10 @@ fn a_noisy_sampled_lqg_run_repeats_and_reports_what_it_measured() {
     rejects(&["simulate", "robot", "--delay", "1.5", "--t-end", "1"], "--delay: expected a whole number");
     rejects(&["simulate", "robot", "--seed", "-1", "--t-end", "1"], "--seed: expected a whole number");
     rejects(&["simulate", "robot", "--noise", "x=1", "--t-end", "1"], "unknown state 'x'");
-    rejects(&["simulate", "robot", "--sample-rate", "abc", "--t-end", "1"], "--sample-rate: expected a number");
+    rejects(
+        &["simulate", "robot", "--sample-rate", "abc", "--t-end", "1"],
+        "--sample-rate: expected a number",
+    );
     rejects(&["simulate", "robot", "--gain-design", "discrete", "--t-end", "1"], "needs a sample rate");
     rejects(&["simulate", "robot", "--measure", "theta1", "--t-end", "1"], "needs an observer");
     rejects(&["simulate", "robot", "--noise", "theta2=-1", "--t-end", "1"], "--noise theta2 must be in [0,");

@@ -122,7 +122,7 @@ fn plots_recover_after_a_divergence_through_reset_and_switches() {
     let mut control = lab.session().setup().control.clone();
     control.mode = ControlMode::Lqr;
     control.r = vec![3e-6];
-    lab.apply(Action::SetControl(control)).unwrap();
+    lab.apply(Action::SetControl(Box::new(control))).unwrap();
     assert!(lab.session().warning().is_some(), "the step is beyond RK4's limit: say so");
     for _ in 0..200 {
         h.state_mut().lab.tick(0.05);
@@ -275,7 +275,7 @@ fn a_model_driven_past_its_validity_says_so() {
     let lab = &mut h.state_mut().lab;
     let mut control = lab.session().setup().control.clone();
     control.signals[0] = Some(lagrange_lab::dynamics::Signal::constant(1.5));
-    lab.apply(Action::SetControl(control)).unwrap();
+    lab.apply(Action::SetControl(Box::new(control))).unwrap();
     for _ in 0..60 {
         h.state_mut().lab.tick(0.05);
     }

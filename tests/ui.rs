@@ -93,7 +93,7 @@ fn an_invalid_edit_is_explained_inline_and_the_last_good_state_kept() {
     let control = h.state().lab.session().setup().control.clone();
     let mut bad = control.clone();
     bad.r = vec![0.0];
-    h.state_mut().lab.apply(Action::SetControl(bad)).unwrap();
+    h.state_mut().lab.apply(Action::SetControl(Box::new(bad))).unwrap();
     h.run_steps(2);
     assert_eq!(h.state().lab.session().setup().control, control);
     assert_eq!(h.state().lab.session().lqr().unwrap().k, k);
@@ -518,7 +518,7 @@ fn the_map_fills_coarse_first_and_a_click_restarts_from_the_cell() {
     let generation = session.map().generation;
     let mut control = session.setup().control.clone();
     control.q[1] *= 2.0;
-    h.state_mut().lab.apply(Action::SetControl(control)).unwrap();
+    h.state_mut().lab.apply(Action::SetControl(Box::new(control))).unwrap();
     h.state_mut().lab.tick(0.016);
     assert_eq!(h.state().lab.session().map().generation, generation + 1);
 }
@@ -570,7 +570,8 @@ fn sampling(h: &Harness<'static, App>) -> lagrange_lab::dynamics::LoopConfig {
 
 #[test]
 fn the_sampling_panel_samples_designs_discretely_observes_and_refuses_what_it_cannot_see() {
-    let (lab, _) = Lab::new(StartOptions { system: SystemKind::Robot, paused: true, ..StartOptions::default() });
+    let (lab, _) =
+        Lab::new(StartOptions { system: SystemKind::Robot, paused: true, ..StartOptions::default() });
     let app = App::new(lab, UiState::new(Backend::None, false));
     // Tall enough that the whole panel is on screen.
     let mut h = Harness::builder()
@@ -590,7 +591,12 @@ fn the_sampling_panel_samples_designs_discretely_observes_and_refuses_what_it_ca
     let continuous_k = h.state().lab.session().lqr().unwrap().k.clone();
     h.get_by_label("discrete (DARE)").click();
     h.run_steps(2);
-    assert_eq!(sampling(&h).gain_design, lagrange_lab::dynamics::GainDesign::Discrete, "{:?}", h.state().lab.session().error());
+    assert_eq!(
+        sampling(&h).gain_design,
+        lagrange_lab::dynamics::GainDesign::Discrete,
+        "{:?}",
+        h.state().lab.session().error()
+    );
     assert_ne!(h.state().lab.session().lqr().unwrap().k, continuous_k, "the discrete gain is in use");
 
     // Measuring only the angles needs an observer: refused inline, the last good loop kept.

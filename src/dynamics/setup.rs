@@ -5,16 +5,18 @@
 
 use super::control::Signal;
 use super::design::ControlMode;
-use super::design::{ControlConfig, GainDesign, LoopConfig, ObserverKind, build_loop, design_lqr, linearize_model};
+use super::design::{
+    ControlConfig, GainDesign, LoopConfig, ObserverKind, build_loop, design_lqr, linearize_model,
+};
 use nalgebra::{Complex, DMatrix};
 
 use super::discrete::{DlqrDesign, KalmanDesign, dlqr, lqe, zoh};
-use super::lqr::lqr;
 use super::error::{Error, Field, MAX_STEPS_PER_SECOND, Result, spelled_enum};
 use super::integrate::{Integrator, Method, rk4_step_limit};
 use super::linear_sim::LinearSim;
 use super::linearize::Linearization;
 use super::lqr::LqrDesign;
+use super::lqr::lqr;
 use super::model::Model as _;
 use super::response::{StepMetrics, StepTracker};
 use super::sim::{Sim, Simulation};
@@ -336,7 +338,12 @@ impl Setup {
                 let (ad, bd) = zoh(&plant.a, &plant.b, 1.0 / rate);
                 let z = eigenvalues(&(ad - bd * &k)).unwrap_or_default();
                 z.iter()
-                    .map(|z| Complex::new(libm::log(libm::hypot(z.re, z.im)) * rate, libm::atan2(z.im, z.re) * rate))
+                    .map(|z| {
+                        Complex::new(
+                            libm::log(libm::hypot(z.re, z.im)) * rate,
+                            libm::atan2(z.im, z.re) * rate,
+                        )
+                    })
                     .collect()
             }
             None => eigenvalues(&(&plant.a - &plant.b * &k)).unwrap_or_default(),

@@ -24,7 +24,7 @@ pub enum Action {
     /// New initial-state overrides (`None`: the default); restarts from them.
     SetInit(Vec<Option<f64>>),
     /// A new control configuration, applied while the simulation runs.
-    SetControl(ControlConfig),
+    SetControl(Box<ControlConfig>),
     /// New integrator settings.
     SetIntegrator(Integrator),
     /// Whether the camera follows the moving subject.

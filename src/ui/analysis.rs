@@ -291,7 +291,7 @@ fn step_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
                 Ok(v) => {
                     let mut control = setup.control.clone();
                     control.setpoint[0] = v;
-                    actions.push(Action::SetControl(control));
+                    actions.push(Action::SetControl(Box::new(control)));
                     // Next time, one more step of the same size.
                     text = fmt_num(2.0 * v - setup.control.setpoint[0]);
                     error = None;

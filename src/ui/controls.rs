@@ -194,7 +194,7 @@ fn control_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
         }
     });
     if changed {
-        actions.push(Action::SetControl(control));
+        actions.push(Action::SetControl(Box::new(control)));
     }
 }
 

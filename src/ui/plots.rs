@@ -185,7 +185,9 @@ fn sensed_lines(plot: &mut PlotUi<'_>, session: &Session, i: usize, jump: f64, c
     let history = session.history();
     let measured: Vec<[f64; 2]> = history
         .iter()
-        .filter_map(|s| s.measured.as_ref().and_then(|m| m.get(i).copied()).filter(|v| plottable(*v)).map(|v| [s.t, v]))
+        .filter_map(|s| {
+            s.measured.as_ref().and_then(|m| m.get(i).copied()).filter(|v| plottable(*v)).map(|v| [s.t, v])
+        })
         .collect();
     if !measured.is_empty() {
         let faded = color.gamma_multiply(0.6);

@@ -91,8 +91,12 @@ pub fn sampling_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
                 if v.is_finite() && (0.0..=bound).contains(&v) {
                     Ok(())
                 } else {
-                    Err(Error::setting(Field::Noise { state: q.name }, format!("in [0, {bound}] {}", q.unit), v)
-                        .to_string())
+                    Err(Error::setting(
+                        Field::Noise { state: q.name },
+                        format!("in [0, {bound}] {}", q.unit),
+                        v,
+                    )
+                    .to_string())
                 }
             };
             let text = format!("σ {} [{}]", q.name, q.unit);
@@ -118,8 +122,12 @@ pub fn sampling_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
     });
     if s.observer == ObserverKind::Kalman {
         // One weight for every state and one for every measurement (a scenario may hold more).
-        ui.label(RichText::new("w: process noise per state, v: measurement noise (covariances per sample)").weak());
-        let check = |v: f64| if v.is_finite() && v > 0.0 && v <= 1e6 { Ok(()) } else { Err("in (0, 1e6]".to_string()) };
+        ui.label(
+            RichText::new("w: process noise per state, v: measurement noise (covariances per sample)").weak(),
+        );
+        let check = |v: f64| {
+            if v.is_finite() && v > 0.0 && v <= 1e6 { Ok(()) } else { Err("in (0, 1e6]".to_string()) }
+        };
         let mut w = s.w.first().copied().unwrap_or(1e-6);
         if log_slider(ui, "Kalman w", &mut w, 1e-12, 1.0, &check) {
             s.w.fill(w);
@@ -132,12 +140,15 @@ pub fn sampling_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
         }
         match setup.lqe() {
             Ok((_, kalman)) => {
-                let poles: Vec<String> = kalman.eigenvalues.iter().map(|l| fmt_complex(l.re, l.im, 3)).collect();
+                let poles: Vec<String> =
+                    kalman.eigenvalues.iter().map(|l| fmt_complex(l.re, l.im, 3)).collect();
                 ui.label(format!("estimator poles (z): {}", poles.join(", ")));
                 if !kalman.observable {
                     ui.colored_label(WARNING_COLOR, "not every mode is observable (the hidden ones decay)");
                 }
-                ui.label(RichText::new("the estimate is drawn orange in the view, dotted in the plots").weak());
+                ui.label(
+                    RichText::new("the estimate is drawn orange in the view, dotted in the plots").weak(),
+                );
             }
             Err(e) => {
                 ui.colored_label(ERROR_COLOR, e.to_string());
@@ -167,9 +178,15 @@ pub fn sampling_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
                 .map(|(q, (a, b))| format!("{} {} (plant {})", q.name, fmt_num(*a), fmt_num(*b)))
                 .collect();
             if differ.is_empty() {
-                ui.label(RichText::new("frozen; now drag a parameter: the plant changes, the design does not").weak());
+                ui.label(
+                    RichText::new("frozen; now drag a parameter: the plant changes, the design does not")
+                        .weak(),
+                );
             } else {
-                ui.colored_label(WARNING_COLOR, format!("plant differs from the design: {}", differ.join(", ")));
+                ui.colored_label(
+                    WARNING_COLOR,
+                    format!("plant differs from the design: {}", differ.join(", ")),
+                );
             }
             if super::widgets::button(ui, "freeze the current parameters").clicked() {
                 s.design_params = Some(setup.params.clone());
@@ -178,6 +195,6 @@ pub fn sampling_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
         }
     }
     if changed {
-        actions.push(Action::SetControl(control));
+        actions.push(Action::SetControl(Box::new(control)));
     }
 }

@@ -649,6 +649,25 @@ describe('wasm and native agree', () => {
         assert.deepEqual(wasm.x, native.samples.at(-1).x, `${system} ${control}: wasm and native differ`);
       }
     }
+    // A seeded noisy, quantized, delayed LQG loop: the same noise, the same estimate, the same bits.
+    const noisy = [
+      'system = "robot"\n[initial]\ntheta2 = 0.15\n[control]\nmode = "lqr"\n[control.sampling]\nsample_rate = 200\n'
+        + 'delay = 1\nmeasure = ["theta1", "theta2"]\nnoise = { theta2 = 0.002 }\ncounts = { theta1 = 2048 }\n'
+        + 'seed = 12345\nobserver = "kalman"\nv = [1e-6, 4e-6, 1, 1]\n',
+      'system = "drone"\n[control]\nmode = "lqr"\n[control.sampling]\nsample_rate = 100\ngain_design = "discrete"\n'
+        + 'measure = ["omega", "x_m"]\nnoise = { omega = 0.5, x_m = 0.001 }\nseed = 9\nobserver = "kalman"\n',
+    ];
+    for (const scenario of noisy) {
+      const file = join(mkdtempSync(join(tmpdir(), 'lagrange-')), 's.toml');
+      writeFileSync(file, scenario);
+      const native = JSON.parse(execFileSync(bin, ['simulate', '--scenario', file, '--t-end', '2', '--every', '2']));
+      const wasm = await page.evaluate(([s, t]) => window.lagrangeLab.simulate(s, t), [scenario, 2]);
+      assert.equal(wasm.error, undefined, wasm.error);
+      const last = native.samples.at(-1);
+      assert.deepEqual(wasm.x, last.x, `noisy run: wasm and native differ\n${scenario}`);
+      assert.deepEqual(wasm.estimate, last.estimate, `noisy run: the estimates differ\n${scenario}`);
+      assert.ok(Array.isArray(wasm.estimate) && wasm.estimate.length > 0, 'the observer ran');
+    }
     await browser.close();
   });
 });
