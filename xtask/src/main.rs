@@ -292,8 +292,17 @@ fn docs() -> Result<(), String> {
     // The app with its panels, and the control lab: the saturated robot from 0.4 rad falls
     // while its linear ghost swings through the floor, the pole map with the root locus of
     // Q theta2.
-    let app_pictures: [(&str, &[&str]); 2] = [
+    let app_pictures: [(&str, &[&str]); 3] = [
         ("app.png", &["--t", "1.5"]),
+        // LQG: a 50 Hz controller that measures the angles only, with a noisy tilt sensor,
+        // acting on a Kalman filter's estimate (dotted in the plots, orange in the view).
+        (
+            "lqg.png",
+            &[
+                "--init", "theta2=0.2", "--sample-rate", "50", "--delay", "1", "--measure", "theta1,theta2",
+                "--observer", "kalman", "--noise", "theta2=0.005", "--v", "1e-6,2.5e-5", "--t", "2",
+            ],
+        ),
         (
             "analysis.png",
             &["--init", "theta2=0.4", "--u-max", "5", "--t", "1.9", "--ghost", "--analysis", "--locus", "q2"],
