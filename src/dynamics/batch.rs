@@ -71,7 +71,10 @@ pub fn run<S: Model<N, M>, const N: usize, const M: usize>(
     width: usize,
     jobs: Jobs<'_, S, N, M>,
 ) {
-    if template.integrator().method != Method::Rk4 || template.digital().is_some() {
+    if template.integrator().method != Method::Rk4
+        || template.digital().is_some()
+        || template.disturbance().is_some()
+    {
         // The adaptive integrator's steps differ per run, and a sampled loop stops at its
         // samples: one at a time.
         return run_scalar(template, t_end, jobs);
@@ -134,7 +137,10 @@ fn run_avx2<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
 /// A fresh run of `template`'s model, controller and integrator from public state `x`.
 fn fresh<S: Model<N, M>, const N: usize, const M: usize>(template: &Sim<S, N, M>, x: &[f64]) -> Sim<S, N, M> {
     let digital = template.digital().map(|d| d.fresh());
-    Sim::with_loop(template.model().clone(), x, *template.law(), digital, template.integrator())
+    let mut sim =
+        Sim::with_loop(template.model().clone(), x, *template.law(), digital, template.integrator());
+    sim.set_disturbance(template.disturbance().copied());
+    sim
 }
 
 /// One run at a time (the reference the lanes are tested against, and the adaptive path).

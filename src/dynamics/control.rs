@@ -5,6 +5,7 @@ use std::f64::consts::TAU;
 use super::trig::sin;
 
 use super::error::{Error, Field, Result, spelled_enum};
+use super::noise::gaussian_at;
 use super::spec::SystemSpec;
 
 spelled_enum! {
@@ -19,6 +20,9 @@ spelled_enum! {
         Sine = "sine",
         /// `offset ± amplitude`, starting high, switching every half period.
         Square = "square",
+        /// `offset + amplitude n_k`, `n_k` standard normal numbers from `seed`, a new one every
+        /// `1 / frequency` seconds (held in between): band-limited white noise.
+        Noise = "noise",
     }
 }
 
@@ -34,13 +38,25 @@ pub struct Signal {
     pub frequency: f64,
     /// Time of the step [s] (default 1).
     pub delay: f64,
+    /// The noise's seed (default 1; up to 2^53 - 1).
+    pub seed: u64,
 }
 
 impl Default for Signal {
     fn default() -> Self {
-        Self { waveform: Waveform::Constant, offset: 0.0, amplitude: 0.0, frequency: 1.0, delay: 1.0 }
+        Self {
+            waveform: Waveform::Constant,
+            offset: 0.0,
+            amplitude: 0.0,
+            frequency: 1.0,
+            delay: 1.0,
+            seed: 1,
+        }
     }
 }
+
+/// The largest seed a signal or a sensor takes: `2^53 - 1`, exact in JSON, TOML and links.
+pub const MAX_SEED: u64 = (1 << 53) - 1;
 
 impl Signal {
     pub fn constant(value: f64) -> Self {
@@ -70,6 +86,10 @@ impl Signal {
                     self.offset - self.amplitude
                 }
             }
+            Waveform::Noise => {
+                let k = libm::floor(self.frequency * t).max(0.0) as u64;
+                self.offset + self.amplitude * gaussian_at(self.seed, k)
+            }
         }
     }
 
@@ -87,6 +107,7 @@ impl Signal {
             _ if self.is_constant() => f64::INFINITY,
             Waveform::Sine => 1.0 / (16.0 * self.frequency),
             Waveform::Square => 0.5 / self.frequency,
+            Waveform::Noise => 1.0 / self.frequency,
             Waveform::Step | Waveform::Constant => f64::INFINITY,
         }
     }
@@ -100,6 +121,20 @@ impl Signal {
         }
         match self.waveform {
             Waveform::Step => (self.delay > t).then_some(self.delay),
+            Waveform::Noise => {
+                // A new value at every multiple of 1 / f: the same search as the square's.
+                let f = self.frequency;
+                let mut k = libm::floor(f * t) + 1.0;
+                let mut edge = k / f;
+                if edge <= t {
+                    k += 1.0;
+                    edge = k / f;
+                }
+                while libm::floor(f * edge) < k {
+                    edge = f64::from_bits(edge.to_bits() + 1);
+                }
+                Some(edge)
+            }
             Waveform::Square => {
                 let two_f = 2.0 * self.frequency;
                 let mut k = libm::floor(two_f * t) + 1.0;
@@ -129,13 +164,52 @@ impl Signal {
                 return Err(Error::setting(field(part), allowed, v));
             }
         }
+        self.check_timing(field)
+    }
+
+    /// The checks of the frequency, the delay and the seed, which do not depend on the unit.
+    fn check_timing(&self, field: impl Fn(&'static str) -> Field) -> Result<()> {
         if !(self.frequency.is_finite() && self.frequency > 0.0 && self.frequency <= 1e4) {
             return Err(Error::setting(field("frequency"), "in (0, 10000] Hz", self.frequency));
         }
         if !self.delay.is_finite() || self.delay < 0.0 {
             return Err(Error::setting(field("delay"), "a finite number >= 0 s", self.delay));
         }
+        if self.seed > MAX_SEED {
+            return Err(Error::setting(
+                field("seed"),
+                format!("a whole number from 0 to {MAX_SEED}"),
+                self.seed as f64,
+            ));
+        }
         Ok(())
+    }
+}
+
+/// A force or torque from outside on one of a model's forced coordinates
+/// ([`super::model::Model::FORCED`]), following a signal: a disturbance, separate from the
+/// control input.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Disturbance {
+    /// Index into the model's forced coordinates.
+    pub coordinate: usize,
+    /// The generalized force over time, in the coordinate's force unit (`N` or `N m`).
+    pub signal: Signal,
+}
+
+/// The largest disturbance a signal may reach, in its unit.
+pub const MAX_DISTURBANCE: f64 = 1e6;
+
+impl Disturbance {
+    /// Checks the signal: finite values within [`MAX_DISTURBANCE`], and its timing.
+    pub fn check(&self, system: &'static str, coordinate: &'static str) -> Result<()> {
+        let field = |part| Field::Disturbance { system, coordinate, part };
+        for (part, v) in [("offset", self.signal.offset), ("amplitude", self.signal.amplitude)] {
+            if !v.is_finite() || v.abs() > MAX_DISTURBANCE {
+                return Err(Error::setting(field(part), format!("finite, within ±{MAX_DISTURBANCE:e}"), v));
+            }
+        }
+        self.signal.check_timing(field)
     }
 }
 

@@ -2,7 +2,7 @@
 //! [`Controller`] for a model: open-loop signals as they are, LQR designed on the linearization
 //! at the setpoint's equilibrium.
 
-use super::control::{Controller, Feedback, Law, Signal, check_u_max};
+use super::control::{Controller, Disturbance, Feedback, Law, Signal, check_u_max};
 use super::digital::{Channel, Digital, Observer, SENSOR_RATE};
 use super::discrete::{dlqr, lqe, zoh};
 use super::error::{Error, Field, Result, spelled_enum};
@@ -82,8 +82,7 @@ pub struct LoopConfig {
 
 /// Most samples of delay.
 pub const MAX_DELAY: u32 = 1000;
-/// The largest noise seed: `2^53 - 1`, so that it is exact in JSON, TOML and the page's links.
-pub const MAX_SEED: u64 = (1 << 53) - 1;
+pub use super::control::MAX_SEED;
 
 impl LoopConfig {
     pub fn new(spec: &SystemSpec) -> Self {
@@ -235,6 +234,10 @@ pub struct ControlConfig {
     pub u_max: Option<f64>,
     /// Sampling, sensing, observer and design parameters (default: the ideal loop).
     pub sampling: LoopConfig,
+    /// A force from outside on one of the system's forced coordinates, separate from the
+    /// control input (default none). Kept here because it changes with the controls while a
+    /// run goes on.
+    pub disturbance: Option<Disturbance>,
 }
 
 impl ControlConfig {
@@ -248,6 +251,7 @@ impl ControlConfig {
             setpoint: spec.setpoints.iter().map(|q| q.default).collect(),
             u_max: None,
             sampling: LoopConfig::new(spec),
+            disturbance: None,
         }
     }
 }
@@ -430,6 +434,19 @@ pub fn lqr_locus(
         .collect()
 }
 
+/// Checks a disturbance for model `S`: a forced coordinate of it, a sound signal.
+pub fn check_disturbance<S: Model<N, M>, const N: usize, const M: usize>(d: &Disturbance) -> Result<()> {
+    let Some(forced) = S::FORCED.get(d.coordinate) else {
+        return Err(Error::Unsupported(format!(
+            "'{}' has no forced coordinate number {}: it has {}",
+            S::SPEC.name,
+            d.coordinate,
+            S::FORCED.iter().map(|f| f.name).collect::<Vec<_>>().join(", ")
+        )));
+    };
+    d.check(S::SPEC.name, forced.name)
+}
+
 /// The controller a configuration asks for, as the simulation runs it: the law, and where the
 /// loop is sampled ([`LoopConfig::is_sampled`]) its discrete part. The law is designed on
 /// [`LoopConfig::design_params`] where set (model mismatch), else on `model`.
@@ -439,6 +456,9 @@ pub fn build_loop<S: Model<N, M>, const N: usize, const M: usize>(
 ) -> Result<(Controller<N, M>, Option<Digital<N, M>>)> {
     let sampling = &control.sampling;
     sampling.check(S::SPEC)?;
+    if let Some(d) = &control.disturbance {
+        check_disturbance::<S, N, M>(d)?;
+    }
     let designed_on = sampling.design_params.as_ref().map(|p| S::from_params(p));
     let design_model = designed_on.as_ref().unwrap_or(model);
     let mut law = match control.mode {

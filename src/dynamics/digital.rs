@@ -11,50 +11,10 @@
 use std::collections::VecDeque;
 
 use super::control::Controller;
-use super::trig;
+use super::noise::Rng;
 
 /// Without a sample rate, the sensor (and the observer) still sample: at this rate [Hz].
 pub const SENSOR_RATE: f64 = 1000.0;
-
-/// SplitMix64 (Steele, Lea, Flood 2014): a 64-bit state, one addition and a mixing function
-/// per number; good enough for noise, and exactly reproducible from its seed.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Rng {
-    state: u64,
-    /// The second value of the last Box–Muller pair.
-    spare: Option<f64>,
-}
-
-impl Rng {
-    pub fn new(seed: u64) -> Self {
-        Self { state: seed, spare: None }
-    }
-
-    pub fn next_u64(&mut self) -> u64 {
-        self.state = self.state.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in `(0, 1]`: 53 random bits, never 0 (the logarithm below needs that).
-    fn uniform_open(&mut self) -> f64 {
-        ((self.next_u64() >> 11) + 1) as f64 * (1.0 / (1u64 << 53) as f64)
-    }
-
-    /// A standard normal number (Box–Muller, both values of each pair used).
-    pub fn gaussian(&mut self) -> f64 {
-        if let Some(z) = self.spare.take() {
-            return z;
-        }
-        let r = libm::sqrt(-2.0 * libm::log(self.uniform_open()));
-        let angle = std::f64::consts::TAU * (self.uniform_open() - 0.5);
-        let (s, c) = trig::sincos(angle);
-        self.spare = Some(r * s);
-        r * c
-    }
-}
 
 /// How one measured state is read: noise, then quantization.
 #[derive(Clone, Debug, PartialEq)]

@@ -21,6 +21,8 @@ pub enum Field {
     UMax,
     /// One part (`offset`, `amplitude`, `frequency`, `delay`) of an input's open-loop signal.
     Signal { system: &'static str, input: &'static str, part: &'static str },
+    /// One part of a disturbance's signal.
+    Disturbance { system: &'static str, coordinate: &'static str, part: &'static str },
     /// The controller's sample rate [Hz].
     SampleRate,
     /// The controller's delay in samples.
@@ -44,6 +46,9 @@ impl fmt::Display for Field {
             Self::Atol => f.write_str("atol"),
             Self::UMax => f.write_str("u_max"),
             Self::Signal { system, input, part } => write!(f, "{part} of input '{input}' of '{system}'"),
+            Self::Disturbance { system, coordinate, part } => {
+                write!(f, "{part} of the disturbance on '{coordinate}' of '{system}'")
+            }
             Self::SampleRate => f.write_str("sample_rate"),
             Self::Delay => f.write_str("delay"),
             Self::Seed => f.write_str("seed"),

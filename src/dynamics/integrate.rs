@@ -3,9 +3,9 @@
 //!
 //! The input is evaluated at every stage, so feedback acts continuously, as the design assumed.
 
-use super::control::Controller;
+use super::control::{Controller, Disturbance};
 use super::error::{Error, Field, Result, spelled_enum};
-use super::model::Model;
+use super::model::{External, Model};
 
 spelled_enum! {
     /// Which integrator steps the simulation.
@@ -76,14 +76,24 @@ pub struct ClosedLoop<'a, S: Model<N, M>, const N: usize, const M: usize> {
     pub model: &'a S,
     pub mode: S::Mode,
     pub controller: &'a Controller<N, M>,
+    /// A force from outside, where one acts.
+    pub disturbance: Option<&'a Disturbance>,
 }
 
 impl<S: Model<N, M>, const N: usize, const M: usize> ClosedLoop<'_, S, N, M> {
-    /// `dy/dt` at time `t` [s], and the power the inputs put in [W].
+    /// `dy/dt` at time `t` [s], and the power the inputs (and a disturbance) put in [W].
     #[inline(always)]
     pub fn derivative(&self, t: f64, y: &[f64; N]) -> ([f64; N], f64) {
         let u = self.controller.eval(t, y);
-        (self.model.rhs(self.mode, y, &u), self.model.input_power(y, &u))
+        match self.disturbance {
+            None => (self.model.rhs(self.mode, y, &u), self.model.input_power(y, &u)),
+            Some(d) => {
+                let external = External { coordinate: d.coordinate, force: d.signal.at(t) };
+                let model = self.model.with_external(external);
+                let power = model.input_power(y, &u) + model.external_power(y, external);
+                (model.rhs(self.mode, y, &u), power)
+            }
+        }
     }
 }
 

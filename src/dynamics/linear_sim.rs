@@ -11,7 +11,7 @@
 use super::design::{ControlConfig, build_loop, linearize_model};
 use super::error::{Error, Result};
 use super::integrate::Integrator;
-use super::model::{Event, Model};
+use super::model::{Event, External, Forced, Model};
 use super::quantity::Quantity;
 use super::sim::{Sim, Simulation, Stats};
 use super::spec::{Parameters, QuantityKind, SystemSpec, check_values};
@@ -29,6 +29,10 @@ pub struct Linear<S: Model<N, M>, const N: usize, const M: usize> {
     u_eq: [f64; M],
     /// Which integrated values the linear model moves; the others stay at `y_eq`.
     moved: [bool; N],
+    /// Per forced coordinate, `dy/dt` per unit of external force at the equilibrium.
+    forced: Vec<[f64; N]>,
+    /// The external force acting (see [`Model::with_external`]).
+    external: External,
 }
 
 impl<S: Model<N, M>, const N: usize, const M: usize> Linear<S, N, M> {
@@ -56,7 +60,18 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Linear<S, N, M> {
         }
         let mut u_eq = [0.0; M];
         u_eq.copy_from_slice(&lin.u_eq);
-        Ok(Self { nominal, a, b, y_eq, u_eq, moved })
+        // The force enters the equations linearly: its column is the change it makes at the
+        // equilibrium, in the values the linear model moves.
+        let mode = nominal.mode_at(&y_eq, &u_eq);
+        let base = nominal.rhs(mode, &y_eq, &u_eq);
+        let forced = (0..S::FORCED.len())
+            .map(|coordinate| {
+                let pushed =
+                    nominal.with_external(External { coordinate, force: 1.0 }).rhs(mode, &y_eq, &u_eq);
+                std::array::from_fn(|i| if moved[i] { pushed[i] - base[i] } else { 0.0 })
+            })
+            .collect();
+        Ok(Self { nominal, a, b, y_eq, u_eq, moved, forced, external: External::default() })
     }
 
     pub fn nominal(&self) -> &S {
@@ -72,7 +87,16 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Parameters for Linear<S, N,
         let setpoint: Vec<f64> = S::SPEC.setpoints.iter().map(|q| q.default).collect();
         Self::new(nominal.clone(), &setpoint).unwrap_or_else(|_| {
             let y_eq = nominal.to_internal(&nominal.default_state());
-            Self { nominal, a: [[0.0; N]; N], b: [[0.0; M]; N], y_eq, u_eq: [0.0; M], moved: [false; N] }
+            Self {
+                nominal,
+                a: [[0.0; N]; N],
+                b: [[0.0; M]; N],
+                y_eq,
+                u_eq: [0.0; M],
+                moved: [false; N],
+                forced: Vec::new(),
+                external: External::default(),
+            }
         })
     }
 
@@ -87,6 +111,11 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Model<N, M> for Linear<S, N
     const SPEC: &'static SystemSpec = S::SPEC;
     const HYBRID: bool = false;
     const LINEARIZED: bool = true;
+    const FORCED: &'static [Forced] = S::FORCED;
+
+    fn with_external(&self, external: External) -> Self {
+        Self { external, ..self.clone() }
+    }
 
     /// The nominal model's map, with the values the linear model does not move at the
     /// equilibrium (the pendulum's bob height and vertical speed).
@@ -130,6 +159,13 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Model<N, M> for Linear<S, N
                 sum += bik * (uk - eq);
             }
             *dyi = sum;
+        }
+        if self.external.force != 0.0
+            && let Some(column) = self.forced.get(self.external.coordinate)
+        {
+            for (dyi, c) in dy.iter_mut().zip(column) {
+                *dyi += c * self.external.force;
+            }
         }
         dy
     }
@@ -203,6 +239,7 @@ impl<S: Model<N, M>, const N: usize, const M: usize> LinearSim<S, N, M> {
         let (law, digital) = build_loop(&nominal, control)?;
         let linear = Linear::new(nominal, &control.setpoint)?;
         let mut sim = Sim::with_loop(linear, x, law, digital, integrator);
+        sim.set_disturbance(control.disturbance);
         sim.start_at(t0);
         Ok(Self { sim })
     }
@@ -289,6 +326,7 @@ where
         let linear = Linear::new(nominal, &control.setpoint)?;
         self.sim.set_model_keeping_internal(linear);
         self.sim.set_loop(law, digital);
+        self.sim.set_disturbance(control.disturbance);
         Ok(())
     }
 
@@ -299,11 +337,16 @@ where
         let linear = Linear::new(nominal, &control.setpoint)?;
         self.sim.set_model_keeping_internal(linear);
         self.sim.set_loop(law, digital);
+        self.sim.set_disturbance(control.disturbance);
         Ok(())
     }
 
     fn set_integrator(&mut self, integrator: Integrator) {
         self.sim.set_integrator(integrator);
+    }
+
+    fn disturbance_now(&self) -> Option<f64> {
+        self.sim.disturbance_now()
     }
 
     fn estimate(&self) -> Option<Vec<f64>> {
@@ -320,8 +363,9 @@ where
 
     fn restarted_at(&self, x: &[f64]) -> Box<dyn Simulation> {
         let digital = self.sim.digital().map(|d| d.fresh());
-        let sim =
+        let mut sim =
             Sim::with_loop(self.sim.model().clone(), x, *self.sim.law(), digital, self.sim.integrator());
+        sim.set_disturbance(self.sim.disturbance().copied());
         Box::new(Self { sim })
     }
 

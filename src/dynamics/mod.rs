@@ -2,7 +2,7 @@
 //! (a test keeps it that way), so the app, the CLI and the tests share it unchanged.
 //!
 //! Layers, each importing only from those above it in this list: `format`, `trig` (`sin` and
-//! `cos` of our own, the same bits on one value and on lanes), `quantity`,
+//! `cos` of our own, the same bits on one value and on lanes), `noise` (seeded normal numbers), `quantity`,
 //! `error`, `spec` (declarations and their checks), `model` (the trait systems implement),
 //! `control`, `digital` (the sampled loop's discrete part: sensor, observer, hold, delay), `integrate`, `spectrum`, `lqr`, `discrete` (sampled design: ZOH, DARE, Kalman), `linearize`, `systems` (the four systems and their registry),
 //! `design` (controllers from configurations), `sim` (stepping with events), `batch` (many runs side by side), `simulation` (`Simulation` for `Sim`), `linear_sim`
@@ -22,6 +22,7 @@ pub mod linear_sim;
 pub mod linearize;
 pub mod lqr;
 pub mod model;
+pub mod noise;
 pub mod quantity;
 pub mod response;
 pub mod roa;

@@ -56,6 +56,34 @@ impl Event {
     }
 }
 
+/// A coordinate an external generalized force can act on (a disturbance, a push).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Forced {
+    /// The coordinate, as the rest of the project names it (`theta2`; the pendulum's bob `x`).
+    pub name: &'static str,
+    /// The force's unit: `N` on a length, `N m` on an angle.
+    pub unit: &'static str,
+    /// What the force is, in words.
+    pub description: &'static str,
+    /// The integrated value that is the coordinate's rate (the force's power is force times it).
+    pub rate: usize,
+}
+
+/// An external generalized force on forced coordinate `coordinate` ([`Model::FORCED`]) [N or
+/// N m]; none by default.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct External {
+    pub coordinate: usize,
+    pub force: f64,
+}
+
+impl External {
+    /// No force (a model's field starts so).
+    pub fn none<T>(_model: &T) -> Self {
+        Self::default()
+    }
+}
+
 /// A linearization in the coordinates a model chooses for it: `(coordinates, x_eq, A, B)`.
 /// Usually the public states; where those are singular at the equilibrium (the pendulum's
 /// `theta, phi` at the bottom), coordinates that are regular there.
@@ -86,6 +114,18 @@ pub trait Model<const N: usize, const M: usize>:
     const LINEARIZED: bool = false;
     /// Whether [`Model::project`] does anything (the batched path skips it otherwise).
     const PROJECTS: bool = false;
+    /// The coordinates an external force can act on (disturbances, pushes); none by default.
+    const FORCED: &'static [Forced] = &[];
+
+    /// The model with an external force acting (every equation, guard and mode decision
+    /// includes it). The default ignores it: for a model without [`Model::FORCED`] coordinates.
+    fn with_external(&self, _external: External) -> Self {
+        self.clone()
+    }
+    /// The external force's power [W]: the force times its coordinate's rate.
+    fn external_power(&self, y: &[f64; N], external: External) -> f64 {
+        Self::FORCED.get(external.coordinate).map_or(0.0, |f| external.force * y[f.rate])
+    }
 
     /// Integrated state from public state (`SPEC.states` order).
     fn to_internal(&self, x: &[f64]) -> [f64; N];

@@ -150,8 +150,9 @@ impl Setup {
                 .check_state(&x)
                 .map_err(|reason| Error::ImpossibleState { system: self.spec().name, reason })?;
             let (law, digital) = build_loop(&model, &self.control)?;
-            Ok(Box::new(Sim::<S, N, M>::with_loop(model, &x, law, digital, self.integrator))
-                as Box<dyn Simulation>)
+            let mut sim = Sim::<S, N, M>::with_loop(model, &x, law, digital, self.integrator);
+            sim.set_disturbance(self.control.disturbance);
+            Ok(Box::new(sim) as Box<dyn Simulation>)
         })
     }
 

@@ -7,12 +7,14 @@
 //! far, when the model finds the state outside its domain (a body below the ground), or when
 //! events chatter.
 
-use super::control::Controller;
+use std::borrow::Cow;
+
+use super::control::{Controller, Disturbance};
 use super::design::ControlConfig;
 use super::digital::Digital;
 use super::error::{Breakdown, Error, Result};
 use super::integrate::{ClosedLoop, Integrator, Method, Step, dopri5_step, error_norm, rk4_step};
-use super::model::{Event, Model};
+use super::model::{Event, External, Model};
 use super::spec::SystemSpec;
 use super::systems::SystemKind;
 
@@ -75,6 +77,20 @@ pub(crate) fn flush_tiny<const N: usize>(y: &mut [f64; N]) {
             if v.abs() < NEAR_ZERO {
                 *v = 0.0;
             }
+        }
+    }
+}
+
+/// `model` as it acts at time `t` [s]: with `disturbance`'s force then, where one acts.
+fn acting<'a, S: Model<N, M>, const N: usize, const M: usize>(
+    model: &'a S,
+    disturbance: Option<&Disturbance>,
+    t: f64,
+) -> Cow<'a, S> {
+    match disturbance {
+        None => Cow::Borrowed(model),
+        Some(d) => {
+            Cow::Owned(model.with_external(External { coordinate: d.coordinate, force: d.signal.at(t) }))
         }
     }
 }
@@ -145,6 +161,8 @@ pub struct Sim<S: Model<N, M>, const N: usize, const M: usize> {
     chatter_base: usize,
     /// The discrete part of a sampled loop; then `controller` holds its output.
     digital: Option<Box<Digital<N, M>>>,
+    /// A force from outside on one of the model's forced coordinates.
+    disturbance: Option<Disturbance>,
 }
 
 impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
@@ -178,7 +196,32 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
             chatter_since: 0.0,
             chatter_base: 0,
             digital: None,
+            disturbance: None,
         }
+    }
+
+    /// Sets the force from outside (validated by the caller), or none; the mode is re-derived
+    /// with it (a push that lifts a grounded body).
+    pub fn set_disturbance(&mut self, disturbance: Option<Disturbance>) {
+        if self.disturbance != disturbance {
+            self.disturbance = disturbance;
+            self.resync_mode();
+        }
+    }
+
+    /// The force from outside, where one acts.
+    pub fn disturbance(&self) -> Option<&Disturbance> {
+        self.disturbance.as_ref()
+    }
+
+    /// The disturbance's force now, where one acts (in its coordinate's unit).
+    pub fn disturbance_now(&self) -> Option<f64> {
+        self.disturbance.map(|d| d.signal.at(self.t))
+    }
+
+    /// The model as it acts at time `t` [s]: with the disturbance's force then, where one acts.
+    fn model_at(&self, t: f64) -> Cow<'_, S> {
+        acting(&self.model, self.disturbance.as_ref(), t)
     }
 
     /// Starts at public state `x` at `t = 0` under `law`, sampled by `digital` where given
@@ -269,7 +312,8 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
     pub fn set_model_keeping_internal(&mut self, model: S) {
         self.model = model;
         let u = self.controller.eval(self.t, &self.y);
-        self.mode = self.model.settle(Some(self.mode), &mut self.y, &u);
+        self.mode =
+            acting(&self.model, self.disturbance.as_ref(), self.t).settle(Some(self.mode), &mut self.y, &u);
     }
 
     /// Moves the start to time `t` [s] (a run begun where another one is).
@@ -329,14 +373,15 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
         self.y = model.to_internal(&x);
         self.model = model;
         let u = self.controller.eval(self.t, &self.y);
-        self.mode = self.model.settle(Some(self.mode), &mut self.y, &u);
+        self.mode =
+            acting(&self.model, self.disturbance.as_ref(), self.t).settle(Some(self.mode), &mut self.y, &u);
     }
 
     /// Re-derives the mode after an edit, so a change of input or parameters takes effect
     /// (a rotor that the new voltage frees, say) at the next step's event check.
     fn resync_mode(&mut self) {
         let u = self.controller.eval(self.t, &self.y);
-        if self.model.guard(self.mode, &self.y, &u) < 0.0 {
+        if self.model_at(self.t).guard(self.mode, &self.y, &u) < 0.0 {
             self.switch(&u);
         }
     }
@@ -375,7 +420,12 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
     }
 
     pub(crate) fn closed_loop(&self) -> ClosedLoop<'_, S, N, M> {
-        ClosedLoop { model: &self.model, mode: self.mode, controller: &self.controller }
+        ClosedLoop {
+            model: &self.model,
+            mode: self.mode,
+            controller: &self.controller,
+            disturbance: self.disturbance.as_ref(),
+        }
     }
 
     /// Takes `n` RK4 steps of the configured `dt`. The hot loop of the benchmarks.
@@ -476,10 +526,18 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
             let remaining = t_end - self.t;
             // The error estimate cannot see an input that the state has not felt yet: no step
             // longer than the inputs' time scale, and none across a jump of a signal.
-            let longest = remaining.min(self.controller.time_scale());
+            let pushed = self.disturbance.as_ref().map(|d| d.signal);
+            let longest = remaining
+                .min(self.controller.time_scale())
+                .min(pushed.map_or(f64::INFINITY, |s| s.time_scale()));
             let mut h = self.h_next.min(longest);
             let truncated = h < self.h_next;
-            let edge = self.controller.next_edge(self.t).filter(|e| e - self.t <= h);
+            let next_edge =
+                match (self.controller.next_edge(self.t), pushed.and_then(|s| s.next_edge(self.t))) {
+                    (Some(a), Some(b)) => Some(a.min(b)),
+                    (a, b) => a.or(b),
+                };
+            let edge = next_edge.filter(|e| e - self.t <= h);
             if let Some(e) = edge {
                 h = e - self.t;
             }
@@ -539,7 +597,7 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
             } else {
                 [0.0; M]
             };
-            if self.model.guard(self.mode, &stepped.0, &u_new) >= 0.0 {
+            if self.model_at(self.t + remaining).guard(self.mode, &stepped.0, &u_new) >= 0.0 {
                 self.accept(remaining, stepped)?;
                 return Ok(remaining < h);
             }
@@ -548,7 +606,7 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
                 let mid = 0.5 * (lo + hi);
                 let at_mid = step(self, mid);
                 let u_mid = self.controller.eval(self.t + mid, &at_mid.0);
-                if self.model.guard(self.mode, &at_mid.0, &u_mid) < 0.0 {
+                if self.model_at(self.t + mid).guard(self.mode, &at_mid.0, &u_mid) < 0.0 {
                     hi = mid;
                     at_hi = at_mid;
                 } else {
@@ -580,7 +638,8 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
     fn switch(&mut self, u: &[f64; M]) {
         let before = self.events.len();
         let energy = self.model.energy(&self.y);
-        self.mode = self.model.switch(self.mode, self.t, &mut self.y, u, &mut self.events);
+        let model = acting(&self.model, self.disturbance.as_ref(), self.t);
+        self.mode = model.switch(self.mode, self.t, &mut self.y, u, &mut self.events);
         if let Some(first) = self.events.get_mut(before) {
             first.energy_change = self.model.energy(&self.y) - energy;
         }
@@ -693,6 +752,10 @@ pub trait Simulation: Send + Sync + std::fmt::Debug {
     fn advance_to(&mut self, t_end: f64) -> Result<()>;
     /// One step of the configured integrator.
     fn step(&mut self) -> Result<()>;
+    /// The disturbance's force now, where one acts.
+    fn disturbance_now(&self) -> Option<f64> {
+        None
+    }
     /// The observer's estimate of the public state, where one runs.
     fn estimate(&self) -> Option<Vec<f64>> {
         None

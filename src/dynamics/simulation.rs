@@ -87,6 +87,7 @@ where
     fn set_control(&mut self, control: &ControlConfig) -> Result<()> {
         let (law, digital) = build_loop(self.model(), control)?;
         self.set_loop(law, digital);
+        self.set_disturbance(control.disturbance);
         Ok(())
     }
 
@@ -96,7 +97,12 @@ where
         let (law, digital) = build_loop(&model, control)?;
         self.set_model(model);
         self.set_loop(law, digital);
+        self.set_disturbance(control.disturbance);
         Ok(())
+    }
+
+    fn disturbance_now(&self) -> Option<f64> {
+        Sim::disturbance_now(self)
     }
 
     fn estimate(&self) -> Option<Vec<f64>> {
@@ -117,7 +123,9 @@ where
 
     fn restarted_at(&self, x: &[f64]) -> Box<dyn Simulation> {
         let digital = self.digital().map(|d| d.fresh());
-        Box::new(Sim::with_loop(self.model().clone(), x, *self.law(), digital, Sim::integrator(self)))
+        let mut sim = Sim::with_loop(self.model().clone(), x, *self.law(), digital, Sim::integrator(self));
+        sim.set_disturbance(self.disturbance().copied());
+        Box::new(sim)
     }
 
     fn run_batch(

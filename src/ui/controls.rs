@@ -205,6 +205,21 @@ fn pole_text(re: f64, im: f64) -> String {
 /// The signal generator of input `input`. Returns whether it changed.
 fn signal_ui(ui: &mut Ui, spec: &'static SystemSpec, input: usize, s: &mut Signal, default: f64) -> bool {
     let q = &spec.inputs[input];
+    let check = |candidate: &Signal| candidate.check(spec, input).map_err(|e| e.to_string());
+    signal_editor(ui, q, (q.range.min, q.range.max), s, default, &check)
+}
+
+/// A signal generator for a quantity `q` (its name and unit label the widgets) over `range`:
+/// waveform, offset, amplitude, frequency, step time, seed. Each typed part is checked as the
+/// signal would be with it. Returns whether it changed.
+pub fn signal_editor(
+    ui: &mut Ui,
+    q: &crate::dynamics::Quantity,
+    range: (f64, f64),
+    s: &mut Signal,
+    default: f64,
+    check: &dyn Fn(&Signal) -> Result<(), String>,
+) -> bool {
     let mut changed = false;
     ui.horizontal(|ui| {
         egui::ComboBox::from_label(format!("{} waveform", label(q)))
@@ -216,38 +231,46 @@ fn signal_ui(ui: &mut Ui, spec: &'static SystemSpec, input: usize, s: &mut Signa
             });
     });
     // A waveform other than constant with no amplitude would do nothing: start it at a
-    // twentieth of the input's range.
+    // twentieth of the range.
     if changed && s.waveform != Waveform::Constant && s.amplitude == 0.0 {
-        s.amplitude = 0.05 * q.range.max.abs().max(q.range.min.abs());
+        s.amplitude = 0.05 * range.1.abs().max(range.0.abs());
     }
     let now = *s;
-    // Each part checked as the signal would be with it.
     let check_with = |set: fn(&mut Signal, f64)| {
         move |v: f64| {
             let mut candidate = now;
             set(&mut candidate, v);
-            candidate.check(spec, input).map_err(|e| e.to_string())
+            check(&candidate)
         }
     };
-    let range = (q.range.min, q.range.max);
     let offset_label = crate::dynamics::Quantity { name: "offset", ..*q };
-    let check = check_with(|s, v| s.offset = v);
-    changed |= quantity_slider(ui, &offset_label, &mut s.offset, range, false, Some(default), &check);
+    let c = check_with(|s, v| s.offset = v);
+    changed |= quantity_slider(ui, &offset_label, &mut s.offset, range, false, Some(default), &c);
     if s.waveform != Waveform::Constant {
         let amplitude_label = crate::dynamics::Quantity { name: "amplitude", ..*q };
-        let check = check_with(|s, v| s.amplitude = v);
+        let c = check_with(|s, v| s.amplitude = v);
         let span = (-range.1, range.1);
-        changed |= quantity_slider(ui, &amplitude_label, &mut s.amplitude, span, false, Some(0.0), &check);
+        changed |= quantity_slider(ui, &amplitude_label, &mut s.amplitude, span, false, Some(0.0), &c);
     }
     match s.waveform {
         Waveform::Sine | Waveform::Square => {
-            let check = check_with(|s, v| s.frequency = v);
-            changed |= log_slider(ui, "frequency [Hz]", &mut s.frequency, 0.01, 50.0, &check);
+            let c = check_with(|s, v| s.frequency = v);
+            changed |= log_slider(ui, "frequency [Hz]", &mut s.frequency, 0.01, 50.0, &c);
+        }
+        Waveform::Noise => {
+            let c = check_with(|s, v| s.frequency = v);
+            changed |= log_slider(ui, "new value every 1/f, f [Hz]", &mut s.frequency, 0.1, 1000.0, &c);
+            ui.horizontal(|ui| {
+                ui.label("seed");
+                let response =
+                    ui.add(egui::DragValue::new(&mut s.seed).range(0..=crate::dynamics::control::MAX_SEED));
+                super::widgets::track(ui, &format!("{} seed", q.name), &response);
+                changed |= response.changed();
+            });
         }
         Waveform::Step => {
-            let check = check_with(|s, v| s.delay = v);
-            changed |=
-                number_slider(ui, "step time [s]", &mut s.delay, (0.0, 20.0), false, None, None, &check);
+            let c = check_with(|s, v| s.delay = v);
+            changed |= number_slider(ui, "step time [s]", &mut s.delay, (0.0, 20.0), false, None, None, &c);
         }
         Waveform::Constant => {}
     }

@@ -11,14 +11,14 @@ use nalgebra::DMatrix;
 
 use crate::dynamics::error::{Error, Result};
 use crate::dynamics::format::{fmt_num, fmt_short};
-use crate::dynamics::model::{Event, EventKind, Model};
+use crate::dynamics::model::{Event, EventKind, External, Forced, Model};
 use crate::dynamics::spec::{Quantity, Range, SystemSpec, declare_system};
 
 use self::state::{OMEGA, X_M, X_M_DOT, X_P, X_P_DOT};
 
 declare_system! {
     /// Parameters of the drone (SI units).
-    pub struct Drone {}
+    pub struct Drone { external: External = External::none }
     "drone": "a DC motor and propeller on a platform, tied to a load by a spring-damper";
     states {
         OMEGA "omega": "rad/s" = 0.0, Range::closed(-1e5, 1e5), "rotor speed";
@@ -99,7 +99,11 @@ impl Drone {
         let w = y[OMEGA];
         let link = self.link_force(y);
         let thrust = self.kt * w * w.abs();
-        (-self.m * self.g - link + thrust, -self.big_m * self.g + link)
+        let (on_platform, on_load) = match self.external.coordinate {
+            0 => (self.external.force, 0.0),
+            _ => (0.0, self.external.force),
+        };
+        (-self.m * self.g - link + thrust + on_platform, -self.big_m * self.g + link + on_load)
     }
 
     /// Rotor acceleration [rad/s^2] with Coulomb friction of sign `direction`.
@@ -132,6 +136,24 @@ impl Model<5, 1> for Drone {
     type Aux = ();
     const SPEC: &'static SystemSpec = &SPEC;
     const HYBRID: bool = true;
+    const FORCED: &'static [Forced] = &[
+        Forced {
+            name: "x_p",
+            unit: "N",
+            description: "vertical force on the platform from outside",
+            rate: X_P_DOT,
+        },
+        Forced {
+            name: "x_m",
+            unit: "N",
+            description: "vertical force on the load from outside",
+            rate: X_M_DOT,
+        },
+    ];
+
+    fn with_external(&self, external: External) -> Self {
+        Self { external, ..self.clone() }
+    }
 
     fn to_internal(&self, x: &[f64]) -> [f64; 5] {
         [x[0], x[1], x[2], x[3], x[4]]

@@ -94,6 +94,24 @@ impl SystemKind {
     pub fn default_input(self, params: &[f64]) -> Vec<f64> {
         with_model!(self, |S, _N, _M| S::from_params(params).default_input().to_vec())
     }
+
+    /// The coordinates a force from outside can act on (a disturbance, a push).
+    pub fn forced(self) -> &'static [crate::dynamics::model::Forced] {
+        with_model!(self, |S, _N, _M| <S as crate::dynamics::model::Model<_N, _M>>::FORCED)
+    }
+
+    /// The forced coordinate called `name`, or an error listing them.
+    pub fn forced_coordinate(self, name: &str) -> crate::dynamics::Result<usize> {
+        let forced = self.forced();
+        forced.iter().position(|f| f.name == name.trim()).ok_or_else(|| {
+            crate::dynamics::Error::Unsupported(format!(
+                "no force from outside can act on '{}' of '{}': it takes one on {}",
+                name.trim(),
+                self.name(),
+                forced.iter().map(|f| f.name).collect::<Vec<_>>().join(", ")
+            ))
+        })
+    }
 }
 
 /// Ties a model type to its [`SystemKind`].

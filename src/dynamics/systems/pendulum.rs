@@ -11,13 +11,13 @@ use libm::{atan2, sqrt};
 use nalgebra::DMatrix;
 
 use crate::dynamics::error::Result;
-use crate::dynamics::model::{LinearModel, Model};
+use crate::dynamics::model::{External, Forced, LinearModel, Model};
 use crate::dynamics::spec::{Quantity, Range, SystemSpec, declare_system};
 use crate::dynamics::trig::{cos, sin};
 
 declare_system! {
     /// Parameters of the spherical pendulum (SI units).
-    pub struct Pendulum {}
+    pub struct Pendulum { external: External = External::none }
     "pendulum": "a spherical pendulum: a bob on a taut string, free to swing in 3D";
     states {
         THETA "theta": "rad" = 0.8, Range::closed(0.0, PI), "angle from the downward vertical";
@@ -80,6 +80,16 @@ impl Model<6, 0> for Pendulum {
     const SPEC: &'static SystemSpec = &SPEC;
     const HYBRID: bool = false;
     const PROJECTS: bool = true;
+    // The bob's horizontal position (its integrated state is Cartesian): a force on `theta`
+    // or `phi` would be singular at the poles.
+    const FORCED: &'static [Forced] = &[
+        Forced { name: "x", unit: "N", description: "horizontal force on the bob along x", rate: 3 },
+        Forced { name: "y", unit: "N", description: "horizontal force on the bob along y", rate: 4 },
+    ];
+
+    fn with_external(&self, external: External) -> Self {
+        Self { external, ..self.clone() }
+    }
 
     fn to_internal(&self, x: &[f64]) -> [f64; 6] {
         let [theta, phi, theta_dot, phi_dot] = [x[0], x[1], x[2], x[3]];
@@ -133,8 +143,13 @@ impl Model<6, 0> for Pendulum {
         // Tension per unit mass and length, from keeping d^2/dt^2 |r|^2 = 0:
         // r . a + v . v = 0 with a = g + lambda r.
         let r_sq = rx * rx + ry * ry + rz * rz;
-        let lambda = -(vx * vx + vy * vy + vz * vz - self.g * rz) / r_sq;
-        [vx, vy, vz, lambda * rx, lambda * ry, lambda * rz - self.g]
+        // A horizontal force from outside, per unit mass; the string takes its radial part.
+        let (fx, fy) = match (self.external.coordinate, self.external.force / self.m) {
+            (0, f) => (f, 0.0),
+            (_, f) => (0.0, f),
+        };
+        let lambda = -(vx * vx + vy * vy + vz * vz - self.g * rz + rx * fx + ry * fy) / r_sq;
+        [vx, vy, vz, lambda * rx + fx, lambda * ry + fy, lambda * rz - self.g]
     }
 
     fn caveats(&self, y: &[f64; 6]) -> Vec<String> {

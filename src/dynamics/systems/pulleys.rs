@@ -4,14 +4,14 @@
 use nalgebra::DMatrix;
 
 use crate::dynamics::error::{Error, Result};
-use crate::dynamics::model::Model;
+use crate::dynamics::model::{External, Forced, Model};
 use crate::dynamics::spec::{Quantity, Range, SystemSpec, declare_system};
 
 const G: f64 = 9.81;
 
 declare_system! {
     /// Parameters of the pulley system (SI units).
-    pub struct Pulleys {}
+    pub struct Pulleys { external: External = External::none }
     "pulleys": "a mass on a spring below pulley 1, tied by an elastic string to a driven pulley 2";
     states {
         X "x": "m" = 0.0, Range::any(), "mass height (up positive)";
@@ -59,6 +59,15 @@ impl Model<6, 1> for Pulleys {
     type Aux = ();
     const SPEC: &'static SystemSpec = &SPEC;
     const HYBRID: bool = false;
+    const FORCED: &'static [Forced] = &[
+        Forced { name: "x", unit: "N", description: "vertical force on the mass from outside", rate: 3 },
+        Forced { name: "theta1", unit: "N m", description: "torque on pulley 1 from outside", rate: 4 },
+        Forced { name: "theta2", unit: "N m", description: "torque on pulley 2 from outside", rate: 5 },
+    ];
+
+    fn with_external(&self, external: External) -> Self {
+        Self { external, ..self.clone() }
+    }
 
     fn to_internal(&self, x: &[f64]) -> [f64; 6] {
         [x[0], x[1], x[2], x[3], x[4], x[5]]
@@ -75,13 +84,15 @@ impl Model<6, 1> for Pulleys {
         let [x, theta1, theta2, x_dot, theta1_dot, theta2_dot] = *y;
         let spring = x - self.r1 * theta1;
         let string = self.r1 * theta1 - self.r2 * theta2;
+        let mut q = [0.0; 3];
+        q[self.external.coordinate.min(2)] = self.external.force;
         [
             x_dot,
             theta1_dot,
             theta2_dot,
-            (-self.m * self.g - self.k1 * spring) / self.m,
-            (self.k1 * self.r1 * spring - self.k2 * self.r1 * string) / self.j1,
-            (self.k2 * self.r2 * string + u[0]) / self.j2,
+            (-self.m * self.g - self.k1 * spring + q[0]) / self.m,
+            (self.k1 * self.r1 * spring - self.k2 * self.r1 * string + q[1]) / self.j1,
+            (self.k2 * self.r2 * string + u[0] + q[2]) / self.j2,
         ]
     }
 

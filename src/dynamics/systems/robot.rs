@@ -11,7 +11,7 @@ use nalgebra::DMatrix;
 
 use crate::dynamics::error::{Error, Result};
 use crate::dynamics::format::{fmt_num, fmt_short};
-use crate::dynamics::model::{Event, EventKind, Model};
+use crate::dynamics::model::{Event, EventKind, External, Forced, Model};
 use crate::dynamics::spec::{Quantity, Range, SystemSpec, declare_system};
 use crate::dynamics::trig::{MEDIUM_LIMIT, is_small, sincos, sincos_medium, sincos_small};
 
@@ -19,7 +19,7 @@ use self::state::{THETA1_DOT, THETA2, THETA2_DOT};
 
 declare_system! {
     /// The robot: its parameters (SI units) and the constants derived from them.
-    pub struct Robot { derived: Derived = Derived::of }
+    pub struct Robot { derived: Derived = Derived::of, external: External = External::none }
     "robot": "a two-wheeled self-balancing robot (wheel plus a body on a rod)";
     states {
         THETA1 "theta1": "rad" = 0.0, Range::any(), "wheel angle (travel x = r theta1)";
@@ -107,15 +107,25 @@ impl Robot {
         let Derived { h1, h2, m2_r_l, m2_g_l, .. } = self.derived;
         let h3 = m2_r_l * c;
         let loss = self.b * (theta1_dot - theta2_dot);
-        let f1 = tau - loss + m2_r_l * s * theta2_dot * theta2_dot;
-        let f2 = -tau + loss + m2_g_l * s;
+        let (q1, q2) = self.external_torques();
+        let f1 = tau - loss + m2_r_l * s * theta2_dot * theta2_dot + q1;
+        let f2 = -tau + loss + m2_g_l * s + q2;
         let inv_det = 1.0 / (h1 * h2 - h3 * h3);
         ((h2 * f1 - h3 * f2) * inv_det, (h1 * f2 - h3 * f1) * inv_det)
     }
 
     /// Wheel acceleration while the body lies on the floor (body fixed, `theta2_dot = 0`).
     fn fallen_wheel_acceleration(&self, theta1_dot: f64, tau: f64) -> f64 {
-        (tau - self.b * theta1_dot) / self.derived.h1
+        (tau - self.b * theta1_dot + self.external_torques().0) / self.derived.h1
+    }
+
+    /// The generalized forces from outside on `theta1` and `theta2` [N m].
+    #[inline(always)]
+    fn external_torques(&self) -> (f64, f64) {
+        match self.external.coordinate {
+            0 => (self.external.force, 0.0),
+            _ => (0.0, self.external.force),
+        }
     }
 
     /// Wheel travel [m] for a wheel angle [rad].
@@ -147,6 +157,24 @@ impl Model<4, 1> for Robot {
     type Aux = ();
     const SPEC: &'static SystemSpec = &SPEC;
     const HYBRID: bool = true;
+    const FORCED: &'static [Forced] = &[
+        Forced {
+            name: "theta1",
+            unit: "N m",
+            description: "torque on the wheel from outside",
+            rate: THETA1_DOT,
+        },
+        Forced {
+            name: "theta2",
+            unit: "N m",
+            description: "torque on the body from outside (a push)",
+            rate: THETA2_DOT,
+        },
+    ];
+
+    fn with_external(&self, external: External) -> Self {
+        Self { external, ..self.clone() }
+    }
 
     fn to_internal(&self, x: &[f64]) -> [f64; 4] {
         [x[0], x[1], x[2], x[3]]
