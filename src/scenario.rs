@@ -32,6 +32,12 @@
 //! w = [1e-6, 1e-6, 1e-6, 1e-6] # Kalman process noise per state
 //! v = [1e-4, 1e-4, 1e-6, 1e-6] # Kalman measurement noise per state (measured ones count)
 //! design_params = { m2 = 3.5 } # design on these parameters (the others: the plant's)
+//! [control.disturbance]  # a force from outside, separate from the control input
+//! coordinate = "theta2"   # the system's forced coordinates (`systems` lists them)
+//! waveform = "noise"      # constant | step | sine | square | noise
+//! amplitude = 1           # N or N m
+//! frequency = 20          # noise: a new value every 1 / frequency s
+//! seed = 3
 //! [integrator]
 //! method = "rk4"         # or "dopri5"
 //! dt = 0.001
@@ -56,6 +62,7 @@ use serde::Deserialize;
 use serde::de::{Deserializer, MapAccess, SeqAccess, Visitor};
 use toml::Spanned;
 
+use crate::dynamics::control::Disturbance;
 use crate::dynamics::control::check_u_max;
 use crate::dynamics::design::{LoopConfig, MAX_DELAY, MAX_SEED};
 use crate::dynamics::error::{Error, Result};
@@ -159,7 +166,19 @@ impl Scenario {
                 let _ = writeln!(s, "amplitude = {}", num(sig.amplitude));
                 let _ = writeln!(s, "frequency = {}", num(sig.frequency));
                 let _ = writeln!(s, "delay = {}", num(sig.delay));
+                let _ = writeln!(s, "seed = {}", sig.seed);
             }
+        }
+        if let Some(d) = &c.disturbance {
+            let sig = d.signal;
+            let _ = writeln!(s, "\n[control.disturbance]");
+            let _ = writeln!(s, "coordinate = \"{}\"", setup.system.forced()[d.coordinate].name);
+            let _ = writeln!(s, "waveform = \"{}\"", sig.waveform.as_str());
+            let _ = writeln!(s, "offset = {}", num(sig.offset));
+            let _ = writeln!(s, "amplitude = {}", num(sig.amplitude));
+            let _ = writeln!(s, "frequency = {}", num(sig.frequency));
+            let _ = writeln!(s, "delay = {}", num(sig.delay));
+            let _ = writeln!(s, "seed = {}", sig.seed);
         }
         let sampling = &c.sampling;
         if *sampling != LoopConfig::new(spec) {
@@ -362,6 +381,7 @@ struct ControlFile {
     setpoint: Option<Table<Spanned<Number>>>,
     input: Option<Table<Spanned<InputFile>>>,
     sampling: Option<SamplingFile>,
+    disturbance: Option<Spanned<DisturbanceFile>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -388,6 +408,19 @@ struct SignalFile {
     amplitude: Option<Number>,
     frequency: Option<Number>,
     delay: Option<Number>,
+    seed: Option<Spanned<Number>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct DisturbanceFile {
+    coordinate: Spanned<String>,
+    waveform: Option<Spanned<String>>,
+    offset: Option<Number>,
+    amplitude: Option<Number>,
+    frequency: Option<Number>,
+    delay: Option<Number>,
+    seed: Option<Spanned<Number>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -572,6 +605,9 @@ impl Check<'_> {
                     s.amplitude = number(fields.amplitude, s.amplitude);
                     s.frequency = number(fields.frequency, s.frequency);
                     s.delay = number(fields.delay, s.delay);
+                    if let Some(seed) = fields.seed {
+                        s.seed = self.whole(&format!("{key}.seed"), &seed, MAX_SEED as f64)? as u64;
+                    }
                     s.check(spec, index).map_err(|e| self.at(&key, span, e))?;
                     setup.control.signals[index] = Some(s);
                 }
@@ -579,6 +615,32 @@ impl Check<'_> {
         }
         if let Some(sampling) = c.sampling {
             self.sampling(setup, sampling)?;
+        }
+        if let Some(d) = c.disturbance {
+            let span = d.span();
+            let f = d.into_inner();
+            let key = "control.disturbance";
+            let coordinate = setup
+                .system
+                .forced_coordinate(f.coordinate.get_ref())
+                .map_err(|e| self.at(&format!("{key}.coordinate"), f.coordinate.span(), e))?;
+            let mut s = Signal::default();
+            if let Some(w) = f.waveform {
+                s.waveform =
+                    w.get_ref().parse().map_err(|e| self.at(&format!("{key}.waveform"), w.span(), e))?;
+            }
+            let number = |n: Option<Number>, default: f64| n.map_or(default, |n| n.0);
+            s.offset = number(f.offset, s.offset);
+            s.amplitude = number(f.amplitude, s.amplitude);
+            s.frequency = number(f.frequency, s.frequency);
+            s.delay = number(f.delay, s.delay);
+            if let Some(seed) = f.seed {
+                s.seed = self.whole(&format!("{key}.seed"), &seed, MAX_SEED as f64)? as u64;
+            }
+            let d = Disturbance { coordinate, signal: s };
+            let name = setup.system.forced()[coordinate].name;
+            d.check(spec.name, name).map_err(|e| self.at(key, span, e))?;
+            setup.control.disturbance = Some(d);
         }
         Ok(())
     }

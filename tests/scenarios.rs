@@ -5,6 +5,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use glam::Vec3;
+use lagrange_lab::dynamics::control::Disturbance;
 use lagrange_lab::dynamics::design::MAX_SEED;
 use lagrange_lab::dynamics::{
     ControlMode, GainDesign, Integrator, LoopConfig, ObserverKind, Quantity, Setup, Signal, SystemKind,
@@ -36,17 +37,26 @@ fn signal(input: &'static Quantity) -> impl Strategy<Value = Signal> {
         Just(Waveform::Constant),
         Just(Waveform::Step),
         Just(Waveform::Sine),
-        Just(Waveform::Square)
+        Just(Waveform::Square),
+        Just(Waveform::Noise)
     ];
-    (waveform, within(input), within(input), log_uniform(0.01, 100.0), 0.0..10.0_f64).prop_map(
-        |(waveform, offset, amplitude, frequency, delay)| Signal {
+    (waveform, within(input), within(input), log_uniform(0.01, 100.0), 0.0..10.0_f64, 0u64..=MAX_SEED)
+        .prop_map(|(waveform, offset, amplitude, frequency, delay, seed)| Signal {
             waveform,
             offset,
             amplitude,
             frequency,
             delay,
-        },
-    )
+            seed,
+        })
+}
+
+/// Any valid disturbance of one system.
+fn disturbance(kind: SystemKind) -> impl Strategy<Value = Disturbance> {
+    let n = kind.forced().len();
+    let force = Quantity::new("f", "N", 0.0, lagrange_lab::dynamics::Range::closed(-100.0, 100.0), "");
+    let force: &'static Quantity = Box::leak(Box::new(force));
+    (0..n, signal(force)).prop_map(|(coordinate, signal)| Disturbance { coordinate, signal })
 }
 
 fn camera() -> impl Strategy<Value = OrbitCamera> {
@@ -131,7 +141,7 @@ fn scenario(kind: SystemKind) -> impl Strategy<Value = Scenario> {
     let r = prop::collection::vec(log_uniform(1e-3, 1e3), spec.inputs.len());
     let mode = prop_oneof![Just(ControlMode::OpenLoop), Just(ControlMode::Lqr)];
     let control = (mode, signals, q, r, values(spec.setpoints), prop::option::of(log_uniform(1e-3, 1e3)));
-    let loop_config = prop::option::of(sampling(kind));
+    let loop_config = (prop::option::of(sampling(kind)), prop::option::of(disturbance(kind)));
     (
         values(spec.parameters),
         init,
@@ -162,9 +172,11 @@ fn scenario(kind: SystemKind) -> impl Strategy<Value = Scenario> {
                     setup.control.u_max = u_max;
                 }
                 setup.control.setpoint = setpoint;
+                let (sampling, disturbance) = sampling;
                 if let Some(sampling) = sampling {
                     setup.control.sampling = sampling;
                 }
+                setup.control.disturbance = disturbance;
                 setup.integrator = integrator;
                 Scenario { setup, camera, time }
             },
@@ -289,6 +301,18 @@ fn bad_scenarios_name_the_key_and_what_is_allowed() {
         ("system = \"robot\"\n[camera]\nzoom = 2", &["'camera.zoom'", "distance"]),
         ("system = \"robot\"\n[time]\nt = -1", &["'time.t'", ">= 0"]),
         ("system = \"robot\"\n[time]\nstart = 1", &["'time.start'", "t_end"]),
+        (
+            "system = \"robot\"\n[control.disturbance]\ncoordinate = \"x\"",
+            &["'control.disturbance.coordinate'", "theta1, theta2"],
+        ),
+        (
+            "system = \"robot\"\n[control.disturbance]\ncoordinate = \"theta2\"\nwaveform = \"noise\"\nfrequency = 0",
+            &["'control.disturbance'", "(0, 10000] Hz"],
+        ),
+        (
+            "system = \"robot\"\n[control.disturbance]\nwaveform = \"sine\"",
+            &["'control.disturbance'", "missing field `coordinate`"],
+        ),
         ("system = \"robot\"\n[control.sampling]\nrate = 1", &["'control.sampling.rate'", "sample_rate"]),
         (
             "system = \"robot\"\n[control.sampling]\nsample_rate = 0",

@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
+use crate::dynamics::control::{Disturbance, Signal};
 use crate::dynamics::error::parse_number;
 use crate::dynamics::spec::lookup;
 use crate::dynamics::{
@@ -36,6 +37,7 @@ Examples:
   lagrange-lab response robot --control lqr --init theta1=-1 --init theta2=0 --t-end 20
   lagrange-lab simulate robot --control lqr --sample-rate 50 --delay 1 --noise theta2=0.002 --seed 7 --t-end 5
   lagrange-lab simulate robot --control lqr --measure theta1,theta2 --observer kalman --t-end 5
+  lagrange-lab simulate robot --control lqr --disturbance theta2:step:amplitude=-3,delay=1 --t-end 4
   lagrange-lab dlqr robot --sample-rate 100
   lagrange-lab lqe robot --measure theta1,theta2 --v 1e-4,1e-4 --sample-rate 100
   lagrange-lab roa robot --control lqr --u-max 5 --x theta2=-0.6:0.6:121 --y theta2_dot=0:0:1 --refine
@@ -258,6 +260,56 @@ fn parse_count(flag: &str, text: &str, max: f64) -> Result<u64> {
     Ok(v as u64)
 }
 
+/// `--disturbance NAME=VALUE` or `NAME:WAVEFORM[:KEY=V,...]`.
+pub fn parse_disturbance(system: SystemKind, text: &str) -> Result<Disturbance> {
+    let flag = "--disturbance";
+    let malformed = |expected: &str| Error::Malformed {
+        what: flag.to_string(),
+        text: text.to_string(),
+        expected: expected.to_string(),
+    };
+    let mut signal = Signal::default();
+    let name = match text.split_once(':') {
+        None => {
+            let (name, value) = split_assignment(flag, text)?;
+            signal.offset = value;
+            name
+        }
+        Some((name, rest)) => {
+            let (waveform, keys) = rest.split_once(':').unwrap_or((rest, ""));
+            signal.waveform =
+                waveform.trim().parse().map_err(|e| Error::Unsupported(format!("{flag}: {e}")))?;
+            for item in keys.split(',').filter(|k| !k.trim().is_empty()) {
+                let (key, value) =
+                    item.split_once('=').ok_or_else(|| malformed("NAME:WAVEFORM:KEY=VALUE,..."))?;
+                let what = format!("{flag} {}", key.trim());
+                match key.trim() {
+                    "offset" => signal.offset = parse_number(&what, value)?,
+                    "amplitude" => signal.amplitude = parse_number(&what, value)?,
+                    "frequency" => signal.frequency = parse_number(&what, value)?,
+                    "delay" => signal.delay = parse_number(&what, value)?,
+                    "seed" => {
+                        signal.seed = value.trim().parse().map_err(|_| Error::Malformed {
+                            what,
+                            text: value.to_string(),
+                            expected: "a whole number".into(),
+                        })?
+                    }
+                    other => {
+                        return Err(Error::Unsupported(format!(
+                            "{flag}: unknown key '{other}'; expected offset, amplitude, frequency, delay or seed"
+                        )));
+                    }
+                }
+            }
+            name.trim().to_string()
+        }
+    };
+    let d = Disturbance { coordinate: system.forced_coordinate(&name)?, signal };
+    d.check(system.name(), system.forced()[d.coordinate].name)?;
+    Ok(d)
+}
+
 /// State names into indices.
 fn parse_states(setup: &Setup, text: &str) -> Result<Vec<usize>> {
     text.split(',').map(|name| lookup(setup.spec(), QuantityKind::State, name.trim())).collect()
@@ -365,6 +417,11 @@ pub struct RunArgs {
     pub atol: Option<String>,
     #[command(flatten)]
     pub sampling: SamplingArgs,
+    /// A force from outside on a coordinate, separate from the control input: NAME=VALUE
+    /// (constant), or NAME:WAVEFORM[:offset=..,amplitude=..,frequency=..,delay=..,seed=..] with
+    /// WAVEFORM constant, step, sine, square or noise (N or N m, as the coordinate takes).
+    #[arg(long, value_name = "NAME=VALUE | NAME:WAVEFORM:KEY=V,...", allow_hyphen_values = true)]
+    pub disturbance: Option<String>,
 }
 
 /// How long a run goes and how often it is sampled.
@@ -608,6 +665,9 @@ impl RunArgs {
         setup.set_integrator(integrator)?;
         self.sampling.apply(&mut setup)?;
         setup.control.sampling.check(setup.spec())?;
+        if let Some(text) = &self.disturbance {
+            setup.control.disturbance = Some(parse_disturbance(setup.system, text)?);
+        }
         Ok((setup, scenario))
     }
 }

@@ -197,6 +197,12 @@ fn systems(format: SystemsFormat, out: &mut impl Write) -> Result<(), Failure> {
                     let items = quantities.iter().map(|(q, c)| quantity_json(q, *c, *description));
                     m.insert((*name).into(), Value::Array(items.collect()));
                 }
+                let forced: Vec<Value> = kind
+                    .forced()
+                    .iter()
+                    .map(|f| json!({ "name": f.name, "unit": f.unit, "description": f.description }))
+                    .collect();
+                m.insert("disturbances".into(), Value::Array(forced));
                 list.push(Value::Object(m));
             }
             SystemsFormat::Text => {
@@ -207,6 +213,12 @@ fn systems(format: SystemsFormat, out: &mut impl Write) -> Result<(), Failure> {
                     }
                     for (q, c) in quantities {
                         writeln!(out, "{}", quantity_text(q, *c)).map_err(io)?;
+                    }
+                }
+                if !kind.forced().is_empty() {
+                    writeln!(out, "  disturbances (--disturbance NAME=...):").map_err(io)?;
+                    for f in kind.forced() {
+                        writeln!(out, "    {:<12} [{}]  {}", f.name, f.unit, f.description).map_err(io)?;
                     }
                 }
                 writeln!(out).map_err(io)?;
