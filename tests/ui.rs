@@ -632,3 +632,42 @@ fn the_sampling_panel_samples_designs_discretely_observes_and_refuses_what_it_ca
     assert_eq!(h.state().lab.session().lqr().unwrap().k, k_frozen);
     assert!(h.query_by_label_contains("plant differs from the design: m2 3.5 (plant 6)").is_some());
 }
+
+#[test]
+fn the_disturbance_panel_pushes_a_coordinate_with_a_signal_and_refuses_junk() {
+    let (lab, _) =
+        Lab::new(StartOptions { system: SystemKind::Pendulum, paused: true, ..StartOptions::default() });
+    let app = App::new(lab, UiState::new(Backend::None, false));
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1280.0, 2000.0))
+        .build_ui_state(|ui, app: &mut App| app.show(ui), app);
+    h.run_steps(2);
+    h.get_by_label("Disturbance").click();
+    h.run_steps(2);
+    h.get_by_label("acts on").click();
+    h.run_steps(2);
+    h.get_by_label_contains("horizontal force on the bob along x").click();
+    h.run_steps(2);
+    let d = h.state().lab.session().setup().control.disturbance.unwrap();
+    assert_eq!(lagrange_lab::dynamics::SystemKind::Pendulum.forced()[d.coordinate].name, "x");
+    slider(&h, "offset [N]").set_value_accesskit(3.0);
+    h.run_steps(2);
+    assert_eq!(h.state().lab.session().setup().control.disturbance.unwrap().signal.offset, 3.0);
+    // Junk typed into the box is refused inline and the last good value kept.
+    let text = h.get_by_role_and_label(egui::accesskit::Role::TextInput, "offset [N] value");
+    text.focus();
+    h.run_steps(1);
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::A);
+    h.run_steps(1);
+    h.get_by_role_and_label(egui::accesskit::Role::TextInput, "offset [N] value").type_text("1e9");
+    h.run_steps(1);
+    h.key_press(egui::Key::Enter);
+    h.run_steps(2);
+    assert!(h.query_by_label_contains("within ±1e6").is_some(), "the refusal is shown");
+    assert_eq!(h.state().lab.session().setup().control.disturbance.unwrap().signal.offset, 3.0);
+    // The force acts: the bob, released at rest at the bottom, moves along x.
+    h.get_by_label("Play").click();
+    h.run_steps(1);
+    h.state_mut().lab.tick(0.3);
+    assert!(h.state().lab.session().sim().disturbance_now() == Some(3.0));
+}

@@ -45,6 +45,8 @@ pub struct Sample {
     pub measured: Option<Vec<f64>>,
     /// The observer's estimate, where one runs.
     pub estimate: Option<Vec<f64>>,
+    /// The force from outside, where one acts (in its coordinate's unit).
+    pub disturbance: Option<f64>,
 }
 
 /// A moment worth a mark in the energy plot: an edit that began a new segment, or an impact.
@@ -799,6 +801,7 @@ impl Session {
                     .map(|g| (g.sim.state(), g.sim.input())),
                 measured: self.sim.measurement(),
                 estimate: self.sim.estimate(),
+                disturbance: self.sim.disturbance_now(),
             });
         }
         while self.history.front().is_some_and(|s| t - s.t > HISTORY_SECONDS) {

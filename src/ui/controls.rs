@@ -56,6 +56,9 @@ pub fn controls_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
             .default_open(session.setup().control.sampling.is_sampled())
             .show(ui, |ui| super::sampling::sampling_ui(session, ui, actions));
     }
+    CollapsingHeader::new("Disturbance")
+        .default_open(session.setup().control.disturbance.is_some())
+        .show(ui, |ui| disturbance_ui(session, ui, actions));
     CollapsingHeader::new("Integrator")
         .default_open(false)
         .show(ui, |ui| integrator_ui(session, ui, actions));
@@ -275,6 +278,62 @@ pub fn signal_editor(
         Waveform::Constant => {}
     }
     changed
+}
+
+/// A force from outside on one coordinate, with its own signal generator: separate from the
+/// control input, plotted with the inputs.
+fn disturbance_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
+    let setup = session.setup();
+    let system = setup.system;
+    let forced = system.forced();
+    let mut control = setup.control.clone();
+    let mut changed = false;
+    let selected = control.disturbance.map_or("none", |d| forced[d.coordinate].name);
+    ui.horizontal(|ui| {
+        egui::ComboBox::from_label("acts on").selected_text(selected).show_ui(ui, |ui| {
+            if ui.selectable_label(control.disturbance.is_none(), "none").clicked() {
+                changed |= control.disturbance.is_some();
+                control.disturbance = None;
+            }
+            for (i, f) in forced.iter().enumerate() {
+                let on = control.disturbance.is_some_and(|d| d.coordinate == i);
+                if ui.selectable_label(on, format!("{} ({})", f.name, f.description)).clicked() && !on {
+                    let signal = control.disturbance.map_or_else(Signal::default, |d| d.signal);
+                    control.disturbance =
+                        Some(crate::dynamics::control::Disturbance { coordinate: i, signal });
+                    changed = true;
+                }
+            }
+        });
+    });
+    if let Some(d) = control.disturbance.as_mut() {
+        let f = &forced[d.coordinate];
+        let span = if f.unit == "N" { 10.0 } else { 20.0 };
+        let q = crate::dynamics::Quantity::new(
+            "disturbance",
+            f.unit,
+            0.0,
+            crate::dynamics::Range::closed(-span, span),
+            f.description,
+        );
+        let coordinate = d.coordinate;
+        let check = |candidate: &Signal| {
+            let d = crate::dynamics::control::Disturbance { coordinate, signal: *candidate };
+            d.check(system.name(), f.name).map_err(|e| e.to_string())
+        };
+        changed |= signal_editor(ui, &q, (-span, span), &mut d.signal, 0.0, &check);
+        if let Some(now) = session.sim().disturbance_now() {
+            ui.label(RichText::new(format!("now {} {}", fmt_short(now, 4), f.unit)).weak());
+        }
+    } else {
+        ui.label(
+            RichText::new("a force or torque from outside on one coordinate, beside the control input")
+                .weak(),
+        );
+    }
+    if changed {
+        actions.push(Action::SetControl(Box::new(control)));
+    }
 }
 
 fn integrator_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {

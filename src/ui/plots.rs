@@ -114,9 +114,15 @@ pub fn plots_ui(session: &Session, ui: &mut Ui) {
                 }
             });
         }
-        if !spec.inputs.is_empty() {
+        let pushed = session.history().iter().any(|s| s.disturbance.is_some());
+        if !spec.inputs.is_empty() || pushed {
             let mut p = plot("inputs");
-            let values = || session.history().iter().flat_map(|s| s.u.iter().copied());
+            let values = || {
+                session
+                    .history()
+                    .iter()
+                    .flat_map(|s| s.u.iter().copied().chain(s.disturbance.filter(|v| v.is_finite())))
+            };
             for y in min_span(values(), 1e-6) {
                 p = p.include_y(y);
             }
@@ -126,6 +132,19 @@ pub fn plots_ui(session: &Session, ui: &mut Ui) {
                         plot.line(Line::new(super::widgets::label(q), points).color(color(i)));
                     }
                     ghost_lines(plot, session, |g| g.1[i], f64::INFINITY, color(i));
+                }
+                if pushed {
+                    let forced =
+                        session.setup().control.disturbance.map(|d| session.system().forced()[d.coordinate]);
+                    let name = forced.map_or("disturbance".to_string(), |f| {
+                        format!("disturbance on {} [{}]", f.name, f.unit)
+                    });
+                    let series = |s: &Sample| s.disturbance.unwrap_or(f64::NAN);
+                    for points in pieces(session.history(), series, f64::INFINITY) {
+                        plot.line(
+                            Line::new(name.clone(), points).color(color(5)).style(LineStyle::dashed_loose()),
+                        );
+                    }
                 }
             });
         }
