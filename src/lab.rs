@@ -9,7 +9,7 @@ mod session;
 
 pub use action::Action;
 pub use map::{MAX_CELLS, Map, MapSettings};
-pub use session::{Ghost, HISTORY_SECONDS, LOCUS_POINTS, LqrSummary, Sample, Session, StepWatch};
+pub use session::{Drag, Ghost, HISTORY_SECONDS, LOCUS_POINTS, LqrSummary, Sample, Session, StepWatch};
 
 use crate::dynamics::{ControlMode, Method, Setup, SystemKind};
 use crate::scenario::Scenario;
@@ -195,6 +195,7 @@ impl Lab {
             Action::Orbit { yaw, pitch } => self.session_mut().orbit(yaw, pitch),
             Action::Zoom(factor) => self.session_mut().zoom(factor),
             Action::SetGhost(on) => self.session_mut().set_ghost(on),
+            Action::Drag(drag) => self.session_mut().set_drag(drag),
             Action::SetLocus(weight) => self.session_mut().set_locus(weight),
             Action::SetMapSettings(settings) => self.session_mut().set_map_settings(settings),
             Action::SetMapOn(on) => self.session_mut().set_map_on(on),

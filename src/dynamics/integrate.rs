@@ -78,6 +78,8 @@ pub struct ClosedLoop<'a, S: Model<N, M>, const N: usize, const M: usize> {
     pub controller: &'a Controller<N, M>,
     /// A force from outside, where one acts.
     pub disturbance: Option<&'a Disturbance>,
+    /// Constant forces from outside (a drag with the pointer), where they act.
+    pub push: Option<External>,
 }
 
 impl<S: Model<N, M>, const N: usize, const M: usize> ClosedLoop<'_, S, N, M> {
@@ -85,16 +87,23 @@ impl<S: Model<N, M>, const N: usize, const M: usize> ClosedLoop<'_, S, N, M> {
     #[inline(always)]
     pub fn derivative(&self, t: f64, y: &[f64; N]) -> ([f64; N], f64) {
         let u = self.controller.eval(t, y);
-        match self.disturbance {
-            None => (self.model.rhs(self.mode, y, &u), self.model.input_power(y, &u)),
-            Some(d) => {
-                let external = External { coordinate: d.coordinate, force: d.signal.at(t) };
+        match (self.disturbance, self.push) {
+            (None, None) => (self.model.rhs(self.mode, y, &u), self.model.input_power(y, &u)),
+            (d, push) => {
+                let external = external_at(d, push, t);
                 let model = self.model.with_external(external);
                 let power = model.input_power(y, &u) + model.external_power(y, external);
                 (model.rhs(self.mode, y, &u), power)
             }
         }
     }
+}
+
+/// The forces from outside at time `t` [s]: the disturbance's then, plus a constant push.
+#[inline]
+pub fn external_at(disturbance: Option<&Disturbance>, push: Option<External>, t: f64) -> External {
+    let from_signal = disturbance.map_or(External::default(), |d| External::on(d.coordinate, d.signal.at(t)));
+    push.map_or(from_signal, |p| from_signal.plus(p))
 }
 
 /// The result of one step: the new state and the work the inputs did over it [J] (integrated

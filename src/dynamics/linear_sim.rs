@@ -66,8 +66,7 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Linear<S, N, M> {
         let base = nominal.rhs(mode, &y_eq, &u_eq);
         let forced = (0..S::FORCED.len())
             .map(|coordinate| {
-                let pushed =
-                    nominal.with_external(External { coordinate, force: 1.0 }).rhs(mode, &y_eq, &u_eq);
+                let pushed = nominal.with_external(External::on(coordinate, 1.0)).rhs(mode, &y_eq, &u_eq);
                 std::array::from_fn(|i| if moved[i] { pushed[i] - base[i] } else { 0.0 })
             })
             .collect();
@@ -160,11 +159,11 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Model<N, M> for Linear<S, N
             }
             *dyi = sum;
         }
-        if self.external.force != 0.0
-            && let Some(column) = self.forced.get(self.external.coordinate)
-        {
-            for (dyi, c) in dy.iter_mut().zip(column) {
-                *dyi += c * self.external.force;
+        for (column, force) in self.forced.iter().zip(self.external.forces) {
+            if force != 0.0 {
+                for (dyi, c) in dy.iter_mut().zip(column) {
+                    *dyi += c * force;
+                }
             }
         }
         dy
@@ -343,6 +342,12 @@ where
 
     fn set_integrator(&mut self, integrator: Integrator) {
         self.sim.set_integrator(integrator);
+    }
+
+    fn set_push(&mut self, forces: Option<&[f64]>) {
+        let external =
+            forces.map(|f| External { forces: std::array::from_fn(|i| f.get(i).copied().unwrap_or(0.0)) });
+        self.sim.set_push(external);
     }
 
     fn disturbance_now(&self) -> Option<f64> {

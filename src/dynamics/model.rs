@@ -69,18 +69,34 @@ pub struct Forced {
     pub rate: usize,
 }
 
-/// An external generalized force on forced coordinate `coordinate` ([`Model::FORCED`]) [N or
-/// N m]; none by default.
+/// Most forced coordinates a system has.
+pub const MAX_FORCED: usize = 3;
+
+/// External generalized forces, one per forced coordinate ([`Model::FORCED`]) [N or N m];
+/// none by default.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct External {
-    pub coordinate: usize,
-    pub force: f64,
+    pub forces: [f64; MAX_FORCED],
 }
 
 impl External {
     /// No force (a model's field starts so).
     pub fn none<T>(_model: &T) -> Self {
         Self::default()
+    }
+
+    /// `force` on forced coordinate `coordinate` alone.
+    pub fn on(coordinate: usize, force: f64) -> Self {
+        let mut forces = [0.0; MAX_FORCED];
+        if let Some(f) = forces.get_mut(coordinate) {
+            *f = force;
+        }
+        Self { forces }
+    }
+
+    /// The sum of two sets of forces.
+    pub fn plus(self, other: Self) -> Self {
+        Self { forces: std::array::from_fn(|i| self.forces[i] + other.forces[i]) }
     }
 }
 
@@ -124,7 +140,7 @@ pub trait Model<const N: usize, const M: usize>:
     }
     /// The external force's power [W]: the force times its coordinate's rate.
     fn external_power(&self, y: &[f64; N], external: External) -> f64 {
-        Self::FORCED.get(external.coordinate).map_or(0.0, |f| external.force * y[f.rate])
+        Self::FORCED.iter().zip(external.forces).map(|(f, force)| force * y[f.rate]).sum()
     }
 
     /// Integrated state from public state (`SPEC.states` order).

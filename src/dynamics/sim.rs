@@ -13,7 +13,9 @@ use super::control::{Controller, Disturbance};
 use super::design::ControlConfig;
 use super::digital::Digital;
 use super::error::{Breakdown, Error, Result};
-use super::integrate::{ClosedLoop, Integrator, Method, Step, dopri5_step, error_norm, rk4_step};
+use super::integrate::{
+    ClosedLoop, Integrator, Method, Step, dopri5_step, error_norm, external_at, rk4_step,
+};
 use super::model::{Event, External, Model};
 use super::spec::SystemSpec;
 use super::systems::SystemKind;
@@ -85,13 +87,12 @@ pub(crate) fn flush_tiny<const N: usize>(y: &mut [f64; N]) {
 fn acting<'a, S: Model<N, M>, const N: usize, const M: usize>(
     model: &'a S,
     disturbance: Option<&Disturbance>,
+    push: Option<External>,
     t: f64,
 ) -> Cow<'a, S> {
-    match disturbance {
-        None => Cow::Borrowed(model),
-        Some(d) => {
-            Cow::Owned(model.with_external(External { coordinate: d.coordinate, force: d.signal.at(t) }))
-        }
+    match (disturbance, push) {
+        (None, None) => Cow::Borrowed(model),
+        (d, p) => Cow::Owned(model.with_external(external_at(d, p, t))),
     }
 }
 
@@ -163,6 +164,8 @@ pub struct Sim<S: Model<N, M>, const N: usize, const M: usize> {
     digital: Option<Box<Digital<N, M>>>,
     /// A force from outside on one of the model's forced coordinates.
     disturbance: Option<Disturbance>,
+    /// Constant forces from outside, one per forced coordinate (a drag with the pointer).
+    push: Option<External>,
 }
 
 impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
@@ -197,6 +200,7 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
             chatter_base: 0,
             digital: None,
             disturbance: None,
+            push: None,
         }
     }
 
@@ -207,6 +211,21 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
             self.disturbance = disturbance;
             self.resync_mode();
         }
+    }
+
+    /// Sets constant forces from outside (one per forced coordinate, N or N m), or none: what a
+    /// drag with the pointer applies until the next call. Non-finite values count as none.
+    pub fn set_push(&mut self, push: Option<External>) {
+        let push = push.filter(|p| p.forces.iter().all(|f| f.is_finite()));
+        if self.push != push {
+            self.push = push;
+            self.resync_mode();
+        }
+    }
+
+    /// The constant forces from outside, where they act.
+    pub fn push(&self) -> Option<External> {
+        self.push
     }
 
     /// The force from outside, where one acts.
@@ -221,7 +240,7 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
 
     /// The model as it acts at time `t` [s]: with the disturbance's force then, where one acts.
     fn model_at(&self, t: f64) -> Cow<'_, S> {
-        acting(&self.model, self.disturbance.as_ref(), t)
+        acting(&self.model, self.disturbance.as_ref(), self.push, t)
     }
 
     /// Starts at public state `x` at `t = 0` under `law`, sampled by `digital` where given
@@ -312,8 +331,11 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
     pub fn set_model_keeping_internal(&mut self, model: S) {
         self.model = model;
         let u = self.controller.eval(self.t, &self.y);
-        self.mode =
-            acting(&self.model, self.disturbance.as_ref(), self.t).settle(Some(self.mode), &mut self.y, &u);
+        self.mode = acting(&self.model, self.disturbance.as_ref(), self.push, self.t).settle(
+            Some(self.mode),
+            &mut self.y,
+            &u,
+        );
     }
 
     /// Moves the start to time `t` [s] (a run begun where another one is).
@@ -373,8 +395,11 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
         self.y = model.to_internal(&x);
         self.model = model;
         let u = self.controller.eval(self.t, &self.y);
-        self.mode =
-            acting(&self.model, self.disturbance.as_ref(), self.t).settle(Some(self.mode), &mut self.y, &u);
+        self.mode = acting(&self.model, self.disturbance.as_ref(), self.push, self.t).settle(
+            Some(self.mode),
+            &mut self.y,
+            &u,
+        );
     }
 
     /// Re-derives the mode after an edit, so a change of input or parameters takes effect
@@ -425,6 +450,7 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
             mode: self.mode,
             controller: &self.controller,
             disturbance: self.disturbance.as_ref(),
+            push: self.push,
         }
     }
 
@@ -638,7 +664,7 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
     fn switch(&mut self, u: &[f64; M]) {
         let before = self.events.len();
         let energy = self.model.energy(&self.y);
-        let model = acting(&self.model, self.disturbance.as_ref(), self.t);
+        let model = acting(&self.model, self.disturbance.as_ref(), self.push, self.t);
         self.mode = model.switch(self.mode, self.t, &mut self.y, u, &mut self.events);
         if let Some(first) = self.events.get_mut(before) {
             first.energy_change = self.model.energy(&self.y) - energy;
@@ -756,6 +782,9 @@ pub trait Simulation: Send + Sync + std::fmt::Debug {
     fn disturbance_now(&self) -> Option<f64> {
         None
     }
+    /// Sets constant forces from outside, one per forced coordinate of
+    /// [`SystemKind::forced`] (N or N m), until the next call; `None` for none.
+    fn set_push(&mut self, _forces: Option<&[f64]>) {}
     /// The observer's estimate of the public state, where one runs.
     fn estimate(&self) -> Option<Vec<f64>> {
         None

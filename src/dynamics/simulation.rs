@@ -5,7 +5,7 @@ use super::batch;
 use super::design::{ControlConfig, build_loop};
 use super::error::Result;
 use super::integrate::Integrator;
-use super::model::{Event, Model};
+use super::model::{Event, External, Model};
 use super::sim::{RunDone, Sim, Simulation, Stats};
 use super::spec::{QuantityKind, check_values};
 use super::systems::{Kind, SystemKind};
@@ -99,6 +99,12 @@ where
         self.set_loop(law, digital);
         self.set_disturbance(control.disturbance);
         Ok(())
+    }
+
+    fn set_push(&mut self, forces: Option<&[f64]>) {
+        let external =
+            forces.map(|f| External { forces: std::array::from_fn(|i| f.get(i).copied().unwrap_or(0.0)) });
+        Sim::set_push(self, external);
     }
 
     fn disturbance_now(&self) -> Option<f64> {

@@ -44,6 +44,9 @@ pub enum Action {
     SetMapSettings(MapSettings),
     /// Compute and draw the region-of-attraction map behind the phase portrait, or not.
     SetMapOn(bool),
+    /// Pull a body's handle ([`crate::scene::handles`]) towards a point with a spring while the
+    /// pointer holds it, or let go (`None`).
+    Drag(Option<crate::lab::session::Drag>),
     /// Load a scenario into its system's session and switch to it.
     LoadScenario(Box<Scenario>),
 }

@@ -47,6 +47,17 @@ pub struct Sample {
     pub estimate: Option<Vec<f64>>,
     /// The force from outside, where one acts (in its coordinate's unit).
     pub disturbance: Option<f64>,
+    /// The size of a drag's force [N], while a body is dragged.
+    pub drag: Option<f64>,
+}
+
+/// A drag with the pointer: a spring from a body's handle to a point.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Drag {
+    /// Which handle ([`crate::scene::Handle::name`]).
+    pub handle: &'static str,
+    /// Where the pointer holds it [m].
+    pub target: glam::Vec3,
 }
 
 /// A moment worth a mark in the energy plot: an edit that began a new segment, or an impact.
@@ -141,6 +152,9 @@ pub struct Session {
     map: Map,
     /// Whether the map is computed and drawn.
     map_on: bool,
+    /// A body held by the pointer, and the force its spring pulls with [N].
+    drag: Option<Drag>,
+    drag_force: Option<glam::Vec3>,
 }
 
 /// The pole map's points `(re, im)`: open loop, closed loop.
@@ -148,6 +162,8 @@ pub type PoleMap = (Vec<(f64, f64)>, Vec<(f64, f64)>);
 
 /// The linear ghost in the 3D view: translucent pale blue (linear RGBA).
 const GHOST_COLOR: crate::render::Color = [0.15, 0.4, 1.0, 0.45];
+/// A drag's spring in the 3D view: red.
+const DRAG_COLOR: crate::render::Color = [0.85, 0.1, 0.1, 1.0];
 /// The observer's estimate in the 3D view: translucent orange.
 const ESTIMATE_COLOR: crate::render::Color = [1.0, 0.45, 0.05, 0.45];
 
@@ -187,6 +203,8 @@ impl Session {
             locus: Vec::new(),
             map: Map::new(MapSettings::default_for(setup_system)),
             map_on: false,
+            drag: None,
+            drag_force: None,
         };
         session.after_change();
         session.restart_step();
@@ -490,6 +508,16 @@ impl Session {
         if let Some(estimate) = self.sim.estimate() {
             ghosts.push((estimate, u.clone(), ESTIMATE_COLOR));
         }
+        if let (Some(drag), Some(force)) = (&self.drag, self.drag_force) {
+            let handles = crate::scene::handles(self.setup.system, &self.setup.params, &x);
+            if let Some(h) = handles.iter().find(|h| h.name == drag.handle) {
+                // The spring as an arrow along its force, to the point held.
+                scene.sphere(drag.target, 0.012, DRAG_COLOR);
+                if force.length() > 1e-6 {
+                    scene.arrow(h.position, drag.target, 0.006, DRAG_COLOR);
+                }
+            }
+        }
         for (gx, gu, color) in ghosts {
             let view = View { state: &gx, input: &gu, trail: &[], ..view };
             let ghost_scene = crate::scene::build(&view, self.camera);
@@ -722,6 +750,8 @@ impl Session {
         let pieces = (span / piece.max(span * 1e-6)).round().max(1.0);
         for k in 1..=pieces as u64 {
             let t = if k == pieces as u64 { end } else { start + span * k as f64 / pieces };
+            // A drag's spring follows the body piece by piece.
+            self.apply_drag();
             if let Err(e) = self.sim.advance_to(t) {
                 self.halted = Some(e.to_string());
                 break;
@@ -736,6 +766,45 @@ impl Session {
         }
         self.record(false);
         self.sim.t() - start
+    }
+
+    /// Holds a body with the pointer (a spring to the target, updated every few milliseconds
+    /// of simulated time), or lets go.
+    pub fn set_drag(&mut self, drag: Option<Drag>) {
+        self.drag = drag;
+        if self.drag.is_some() {
+            self.apply_drag();
+        } else {
+            self.sim.set_push(None);
+            self.drag_force = None;
+        }
+    }
+
+    /// The body held, where one is.
+    pub fn drag(&self) -> Option<&Drag> {
+        self.drag.as_ref()
+    }
+
+    /// The drag's force now [N], while a body is held.
+    pub fn drag_force(&self) -> Option<glam::Vec3> {
+        self.drag_force
+    }
+
+    /// Sets the drag spring's forces for the state now.
+    fn apply_drag(&mut self) {
+        let Some(drag) = &self.drag else { return };
+        let handles = crate::scene::handles(self.setup.system, &self.setup.params, &self.sim.state());
+        match handles.iter().find(|h| h.name == drag.handle) {
+            Some(h) => {
+                let (forces, force) = crate::scene::drag_forces(h, drag.target, 9.81);
+                self.sim.set_push(Some(&forces));
+                self.drag_force = Some(force);
+            }
+            None => {
+                self.sim.set_push(None);
+                self.drag_force = None;
+            }
+        }
     }
 
     /// One integrator step.
@@ -802,6 +871,7 @@ impl Session {
                 measured: self.sim.measurement(),
                 estimate: self.sim.estimate(),
                 disturbance: self.sim.disturbance_now(),
+                drag: self.drag_force.map(|f| f64::from(f.length())),
             });
         }
         while self.history.front().is_some_and(|s| t - s.t > HISTORY_SECONDS) {

@@ -97,3 +97,9 @@ pub fn labels(view: &View<'_>) -> Vec<(Vec3, String)> {
 pub fn subject(state: &[f64]) -> Vec3 {
     Vec3::new(0.0, 0.0, (state[X_M] + 0.5 * (state[X_P] - state[X_M])) as f32 + 0.05)
 }
+
+/// The middle of the drawn load and of the drawn platform [m].
+pub fn bodies(state: &[f64]) -> (Vec3, Vec3) {
+    let (x_p, x_m) = (state[X_P] as f32, state[X_M] as f32);
+    (Vec3::new(0.0, 0.0, x_m + LOAD_THICKNESS / 2.0), Vec3::new(0.0, 0.0, x_p + LOAD_THICKNESS + 0.004))
+}

@@ -77,6 +77,99 @@ pub fn caveats(view: &View<'_>) -> Vec<String> {
     }
 }
 
+/// A point of a body that a drag with the pointer pulls on.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Handle {
+    /// `body`, `bob`, `load`, `platform`, `mass`.
+    pub name: &'static str,
+    /// Where it is drawn [m].
+    pub position: Vec3,
+    /// How it moves per unit of each forced coordinate ([`SystemKind::forced`]): a force `F`
+    /// on it is the generalized force `J_i . F` on coordinate `i`.
+    pub jacobian: Vec<Vec3>,
+    /// Its velocity [m/s].
+    pub velocity: Vec3,
+    /// The mass that moves with it [kg] (what a drag spring is tuned to).
+    pub mass: f64,
+}
+
+/// The points of a system's bodies that a drag pulls on, in the drawing's world frame.
+pub fn handles(system: SystemKind, params: &[f64], state: &[f64]) -> Vec<Handle> {
+    let up = Vec3::Z;
+    match system {
+        SystemKind::Robot => {
+            let robot = Robot::from_params(params);
+            let (l, r) = (robot.l, robot.r);
+            let (theta1, theta2, w1, w2) = (state[0], state[1], state[2], state[3]);
+            let (s, c) = theta2.sin_cos();
+            let position = Vec3::new((r * theta1 + l * s) as f32, 0.0, (r + l * c) as f32);
+            let jacobian =
+                vec![Vec3::new(r as f32, 0.0, 0.0), Vec3::new((l * c) as f32, 0.0, (-l * s) as f32)];
+            let velocity = Vec3::new((r * w1 + l * c * w2) as f32, 0.0, (-l * s * w2) as f32);
+            vec![Handle { name: "body", position, jacobian, velocity, mass: robot.m2 }]
+        }
+        SystemKind::Drone => {
+            let d = crate::dynamics::systems::Drone::from_params(params);
+            let (load, platform) = drone::bodies(state);
+            let zero = Vec3::ZERO;
+            vec![
+                Handle {
+                    name: "load",
+                    position: load,
+                    jacobian: vec![zero, up],
+                    velocity: up * state[4] as f32,
+                    mass: d.big_m,
+                },
+                Handle {
+                    name: "platform",
+                    position: platform,
+                    jacobian: vec![up, zero],
+                    velocity: up * state[2] as f32,
+                    mass: d.m,
+                },
+            ]
+        }
+        SystemKind::Pulleys => {
+            let p = crate::dynamics::systems::Pulleys::from_params(params);
+            let position = pulleys::mass_centre(params, state);
+            let jacobian = vec![up, Vec3::ZERO, Vec3::ZERO];
+            vec![Handle { name: "mass", position, jacobian, velocity: up * state[3] as f32, mass: p.m }]
+        }
+        SystemKind::Pendulum => {
+            let p = Pendulum::from_params(params);
+            let (theta, phi, wt, wp) = (state[0], state[1], state[2], state[3]);
+            let (st, ct) = theta.sin_cos();
+            let (sp, cp) = phi.sin_cos();
+            let velocity = Vec3::new(
+                (p.l * (ct * cp * wt - st * sp * wp)) as f32,
+                (p.l * (ct * sp * wt + st * cp * wp)) as f32,
+                (p.l * st * wt) as f32,
+            );
+            // Its forced coordinates are the bob's horizontal position itself.
+            let jacobian = vec![Vec3::X, Vec3::Y];
+            vec![Handle { name: "bob", position: bob_position(params, state), jacobian, velocity, mass: p.m }]
+        }
+    }
+}
+
+/// The generalized forces (one per forced coordinate) of a spring-damper that pulls `handle`
+/// towards `target` [m]: stiff enough to move the body within about a tenth of a second, damped
+/// near critically, and at most twenty times the body's weight. Returns the forces and the
+/// Cartesian force [N].
+pub fn drag_forces(handle: &Handle, target: Vec3, g: f64) -> (Vec<f64>, Vec3) {
+    // 1.5 Hz, damping ratio 0.7.
+    let omega = std::f64::consts::TAU * 1.5;
+    let (k, c) = (handle.mass * omega * omega, 2.0 * 0.7 * handle.mass * omega);
+    let stretch = (target - handle.position).as_dvec3();
+    let mut force = stretch * k - handle.velocity.as_dvec3() * c;
+    let limit = 20.0 * handle.mass * g;
+    if force.length() > limit {
+        force *= limit / force.length();
+    }
+    let generalized = handle.jacobian.iter().map(|j| j.as_dvec3().dot(force)).collect();
+    (generalized, force.as_vec3())
+}
+
 /// The pendulum bob's position in the world [m].
 pub fn bob_position(params: &[f64], state: &[f64]) -> Vec3 {
     pendulum::bob(params, state)

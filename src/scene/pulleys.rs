@@ -133,3 +133,8 @@ fn pulley(scene: &mut Scene, center: Vec3, radius: f32, angle: f32, color: [f32;
         );
     }
 }
+
+/// The middle of the drawn mass [m].
+pub fn mass_centre(params: &[f64], state: &[f64]) -> Vec3 {
+    Geometry::new(&Pulleys::from_params(params), state).mass_top - Vec3::new(0.0, 0.0, BLOCK.z / 2.0)
+}

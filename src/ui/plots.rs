@@ -115,13 +115,13 @@ pub fn plots_ui(session: &Session, ui: &mut Ui) {
             });
         }
         let pushed = session.history().iter().any(|s| s.disturbance.is_some());
-        if !spec.inputs.is_empty() || pushed {
+        let dragged = session.history().iter().any(|s| s.drag.is_some());
+        if !spec.inputs.is_empty() || pushed || dragged {
             let mut p = plot("inputs");
             let values = || {
-                session
-                    .history()
-                    .iter()
-                    .flat_map(|s| s.u.iter().copied().chain(s.disturbance.filter(|v| v.is_finite())))
+                session.history().iter().flat_map(|s| {
+                    s.u.iter().copied().chain(s.disturbance.filter(|v| v.is_finite())).chain(s.drag)
+                })
             };
             for y in min_span(values(), 1e-6) {
                 p = p.include_y(y);
@@ -132,6 +132,16 @@ pub fn plots_ui(session: &Session, ui: &mut Ui) {
                         plot.line(Line::new(super::widgets::label(q), points).color(color(i)));
                     }
                     ghost_lines(plot, session, |g| g.1[i], f64::INFINITY, color(i));
+                }
+                if dragged {
+                    let series = |s: &Sample| s.drag.unwrap_or(f64::NAN);
+                    for points in pieces(session.history(), series, f64::INFINITY) {
+                        plot.line(
+                            Line::new("drag force |F| [N]", points)
+                                .color(Color32::from_rgb(200, 20, 20))
+                                .width(2.0),
+                        );
+                    }
                 }
                 if pushed {
                     let forced =

@@ -229,6 +229,13 @@ impl UiState {
             .map(|(label, r)| (label.clone(), serde_json::json!([r.min.x, r.min.y, r.width(), r.height()])))
             .collect();
         value["widgets"] = serde_json::Value::Object(widgets);
+        let handles: serde_json::Map<String, serde_json::Value> = self
+            .view
+            .handles()
+            .iter()
+            .map(|(name, p)| ((*name).to_string(), serde_json::json!([p.x, p.y])))
+            .collect();
+        value["handles"] = serde_json::Value::Object(handles);
         value["backend"] = serde_json::json!(self.backend.as_str());
         value["frame"] = serde_json::json!(ctx.cumulative_frame_nr());
         value["frame_ms"] = serde_json::json!(self.frame_ms);

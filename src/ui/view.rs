@@ -7,6 +7,9 @@ use egui::{Sense, Ui};
 use crate::lab::{Action, Session};
 use crate::render::callback::SceneCallback;
 
+/// How near a body's handle a drag must start to hold it [points].
+const GRAB_RADIUS: f32 = 28.0;
+
 /// A screenshot requested by "Save PNG", delivered by egui a frame later.
 type PendingShot = Arc<Mutex<Option<Arc<egui::ColorImage>>>>;
 
@@ -20,6 +23,10 @@ pub struct ViewState {
     /// The view's rect in the frame the screenshot shows (the layout may move a frame later).
     shot_rect: Option<egui::Rect>,
     pending_shot: PendingShot,
+    /// The handle a drag holds, while the pointer holds one.
+    dragging: Option<&'static str>,
+    /// Where each body's handle was drawn [points] (the page's test hook reports them).
+    handles: Vec<(&'static str, egui::Pos2)>,
 }
 
 impl ViewState {
@@ -27,9 +34,89 @@ impl ViewState {
         self.rect
     }
 
+    /// Where each body's handle was drawn last frame [points].
+    pub fn handles(&self) -> &[(&'static str, egui::Pos2)] {
+        &self.handles
+    }
+
     /// Whether a screenshot is on its way (notices stay out of it).
     pub fn shot_pending(&self) -> bool {
         self.shot_rect.is_some() || self.shot_wanted
+    }
+
+    /// A drag that starts on a body pulls it (a spring to the pointer); anywhere else, or with
+    /// Shift, Ctrl or Alt held, or with another button, it orbits the camera.
+    fn drag_or_orbit(
+        &mut self,
+        session: &Session,
+        rect: egui::Rect,
+        response: &egui::Response,
+        ui: &Ui,
+        actions: &mut Vec<Action>,
+    ) {
+        let setup = session.setup();
+        let camera = session.camera();
+        let clip_from_world = camera.clip_from_world(rect.width() / rect.height().max(1.0));
+        let to_screen = |world: glam::Vec3| -> Option<egui::Pos2> {
+            let clip = clip_from_world * world.extend(1.0);
+            (clip.w > 0.0).then(|| {
+                let ndc = clip.truncate() / clip.w;
+                egui::pos2(
+                    rect.left() + (ndc.x + 1.0) * 0.5 * rect.width(),
+                    rect.top() + (1.0 - ndc.y) * 0.5 * rect.height(),
+                )
+            })
+        };
+        let handles = crate::scene::handles(setup.system, &setup.params, &session.sim().state());
+        self.handles = handles.iter().filter_map(|h| to_screen(h.position).map(|p| (h.name, p))).collect();
+        let modifiers = ui.input(|i| i.modifiers);
+        let plain = !(modifiers.shift || modifiers.ctrl || modifiers.alt || modifiers.command);
+        if response.drag_started_by(egui::PointerButton::Primary)
+            && plain
+            && let Some(pointer) = response.interact_pointer_pos()
+        {
+            self.dragging = self
+                .handles
+                .iter()
+                .map(|(name, p)| (*name, p.distance(pointer)))
+                .filter(|(_, d)| *d <= GRAB_RADIUS)
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .map(|(name, _)| name);
+        }
+        let Some(name) = self.dragging else {
+            if response.dragged() {
+                let d = response.drag_delta();
+                actions.push(Action::Orbit { yaw: -d.x * 0.008, pitch: d.y * 0.008 });
+            }
+            return;
+        };
+        if response.drag_stopped() || !response.dragged() {
+            self.dragging = None;
+            actions.push(Action::Drag(None));
+            return;
+        }
+        let (Some(pointer), Some(h)) =
+            (response.interact_pointer_pos(), handles.iter().find(|h| h.name == name))
+        else {
+            return;
+        };
+        // The point under the pointer in the plane through the body that faces the camera.
+        let inverse = clip_from_world.inverse();
+        let ndc = glam::Vec2::new(
+            (pointer.x - rect.left()) / rect.width() * 2.0 - 1.0,
+            1.0 - (pointer.y - rect.top()) / rect.height() * 2.0,
+        );
+        let near = inverse.project_point3(ndc.extend(0.0));
+        let far = inverse.project_point3(ndc.extend(1.0));
+        let normal = (camera.target - camera.eye()).normalize_or_zero();
+        let direction = far - near;
+        let denominator = direction.dot(normal);
+        if denominator.abs() > 1e-9 {
+            let target = near + direction * ((h.position - near).dot(normal) / denominator);
+            if target.is_finite() {
+                actions.push(Action::Drag(Some(crate::lab::Drag { handle: name, target })));
+            }
+        }
     }
 
     /// Draws the session's scene into the available space; drags orbit, scroll and pinch zoom.
@@ -48,10 +135,7 @@ impl ViewState {
             self.shot_rect = Some(rect);
         }
         super::widgets::track(ui, "3D view", &response);
-        if response.dragged() {
-            let d = response.drag_delta();
-            actions.push(Action::Orbit { yaw: -d.x * 0.008, pitch: d.y * 0.008 });
-        }
+        self.drag_or_orbit(session, rect, &response, ui, actions);
         if response.hovered() {
             let (scroll, zoom) = ui.input(|i| (i.smooth_scroll_delta.y, i.zoom_delta()));
             if scroll != 0.0 {

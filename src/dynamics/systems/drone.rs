@@ -99,10 +99,7 @@ impl Drone {
         let w = y[OMEGA];
         let link = self.link_force(y);
         let thrust = self.kt * w * w.abs();
-        let (on_platform, on_load) = match self.external.coordinate {
-            0 => (self.external.force, 0.0),
-            _ => (0.0, self.external.force),
-        };
+        let [on_platform, on_load, _] = self.external.forces;
         (-self.m * self.g - link + thrust + on_platform, -self.big_m * self.g + link + on_load)
     }
 

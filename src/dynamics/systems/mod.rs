@@ -101,10 +101,10 @@ impl SystemKind {
     }
 
     /// The forced coordinate called `name`, or an error listing them.
-    pub fn forced_coordinate(self, name: &str) -> crate::dynamics::Result<usize> {
+    pub fn forced_coordinate(self, name: &str) -> crate::dynamics::error::Result<usize> {
         let forced = self.forced();
         forced.iter().position(|f| f.name == name.trim()).ok_or_else(|| {
-            crate::dynamics::Error::Unsupported(format!(
+            crate::dynamics::error::Error::Unsupported(format!(
                 "no force from outside can act on '{}' of '{}': it takes one on {}",
                 name.trim(),
                 self.name(),

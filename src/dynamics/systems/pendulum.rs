@@ -144,10 +144,7 @@ impl Model<6, 0> for Pendulum {
         // r . a + v . v = 0 with a = g + lambda r.
         let r_sq = rx * rx + ry * ry + rz * rz;
         // A horizontal force from outside, per unit mass; the string takes its radial part.
-        let (fx, fy) = match (self.external.coordinate, self.external.force / self.m) {
-            (0, f) => (f, 0.0),
-            (_, f) => (0.0, f),
-        };
+        let (fx, fy) = (self.external.forces[0] / self.m, self.external.forces[1] / self.m);
         let lambda = -(vx * vx + vy * vy + vz * vz - self.g * rz + rx * fx + ry * fy) / r_sq;
         [vx, vy, vz, lambda * rx + fx, lambda * ry + fy, lambda * rz - self.g]
     }

@@ -84,8 +84,7 @@ impl Model<6, 1> for Pulleys {
         let [x, theta1, theta2, x_dot, theta1_dot, theta2_dot] = *y;
         let spring = x - self.r1 * theta1;
         let string = self.r1 * theta1 - self.r2 * theta2;
-        let mut q = [0.0; 3];
-        q[self.external.coordinate.min(2)] = self.external.force;
+        let q = self.external.forces;
         [
             x_dot,
             theta1_dot,

@@ -122,10 +122,7 @@ impl Robot {
     /// The generalized forces from outside on `theta1` and `theta2` [N m].
     #[inline(always)]
     fn external_torques(&self) -> (f64, f64) {
-        match self.external.coordinate {
-            0 => (self.external.force, 0.0),
-            _ => (0.0, self.external.force),
-        }
+        (self.external.forces[0], self.external.forces[1])
     }
 
     /// Wheel travel [m] for a wheel angle [rad].
