@@ -271,6 +271,12 @@ impl Lab {
             "history": s.history().len(),
             "analysis": analysis_json(s),
             "camera": { "yaw": s.camera().yaw, "pitch": s.camera().pitch, "distance": s.camera().distance },
+            "drag": s.drag().map(|d| serde_json::json!({
+                "handle": d.handle,
+                "force": s.drag_force().map(|f| f.length()),
+            })),
+            "disturbance": s.sim().disturbance_now(),
+            "estimate": s.sim().estimate(),
         })
     }
 }

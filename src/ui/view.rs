@@ -71,9 +71,11 @@ impl ViewState {
         self.handles = handles.iter().filter_map(|h| to_screen(h.position).map(|p| (h.name, p))).collect();
         let modifiers = ui.input(|i| i.modifiers);
         let plain = !(modifiers.shift || modifiers.ctrl || modifiers.alt || modifiers.command);
+        // Where the press began: a drag is recognised only once the pointer has moved a little.
+        let pressed_at = ui.input(|i| i.pointer.press_origin()).or(response.interact_pointer_pos());
         if response.drag_started_by(egui::PointerButton::Primary)
             && plain
-            && let Some(pointer) = response.interact_pointer_pos()
+            && let Some(pointer) = pressed_at
         {
             self.dragging = self
                 .handles

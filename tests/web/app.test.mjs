@@ -420,6 +420,36 @@ for (const [path, args] of Object.entries(PATHS)) {
       await context.close();
     });
 
+    test('dragging the robot body pushes it, and LQR recovers', async () => {
+      const scenario = 'system = "robot"\n[initial]\ntheta2 = 0\n[control]\nmode = "lqr"\n';
+      const { page, errors } = await open(browser, `?scenario=${encodeURIComponent(scenario)}`);
+      await waitForSimTime(page, 0.5);
+      const before = await state(page);
+      const [hx, hy] = before.handles.body;
+      assert.ok(Number.isFinite(hx) && Number.isFinite(hy), `the body's handle is on screen: ${before.handles}`);
+      await page.mouse.move(hx, hy);
+      await page.mouse.down();
+      await page.mouse.move(hx + 90, hy, { steps: 6 });
+      await page.waitForFunction(() => window.lagrangeLab.state().drag?.force > 0, null, { timeout: 20_000 });
+      const held = await state(page);
+      assert.equal(held.drag.handle, 'body');
+      // Hold it for a second of simulated time: the spring pulls the body and the wheel follows.
+      await waitForSimTime(page, held.t + 1.0);
+      const pulled = await state(page);
+      await page.mouse.up();
+      await page.waitForFunction(() => window.lagrangeLab.state().drag === null, null, { timeout: 20_000 });
+      const moved = Math.abs(pulled.x.theta1 - before.x.theta1);
+      assert.ok(moved > 0.2, `the drag moved the robot: theta1 ${before.x.theta1} -> ${pulled.x.theta1}`);
+      // Let go, LQR brings it back upright: no fall, no halt.
+      await waitForSimTime(page, pulled.t + 8);
+      const after = await state(page);
+      assert.ok(Math.abs(after.x.theta2) < 0.01, `upright again: theta2 = ${after.x.theta2}`);
+      assert.equal(after.halted, null);
+      assert.ok(after.events.every((e) => e.kind !== 'fell'), JSON.stringify(after.events));
+      assert.deepEqual(errors, []);
+      await page.close();
+    });
+
     test('the address follows the setup, and back and forward restore it', async () => {
       const { page, errors } = await open(browser, '?system=pendulum&paused=1', { running: false });
       const search = () => page.evaluate(() => decodeURIComponent(location.search));
