@@ -196,6 +196,7 @@ impl Lab {
             Action::Zoom(factor) => self.session_mut().zoom(factor),
             Action::SetGhost(on) => self.session_mut().set_ghost(on),
             Action::Drag(drag) => self.session_mut().set_drag(drag),
+            Action::Kick { coordinate, impulse } => return self.session_mut().kick(coordinate, impulse),
             Action::SetLocus(weight) => self.session_mut().set_locus(weight),
             Action::SetMapSettings(settings) => self.session_mut().set_map_settings(settings),
             Action::SetMapOn(on) => self.session_mut().set_map_on(on),

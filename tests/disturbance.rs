@@ -166,3 +166,64 @@ fn a_bad_disturbance_is_refused_naming_it() {
     s.control.disturbance = Some(Disturbance { coordinate: 5, signal: Signal::constant(1.0) });
     assert!(s.build().unwrap_err().to_string().contains("no forced coordinate"));
 }
+
+#[test]
+fn a_kick_gives_the_impulse_and_a_drag_pulls_the_body_towards_the_pointer() {
+    use lagrange_lab::lab::{Action, Drag, Lab, StartOptions};
+    // The pendulum at rest at the bottom, kicked sideways by P: the bob leaves at P / m (gravity
+    // takes a part of order (g / l) tau^2 over the 10 ms kick).
+    let (mut lab, _) = Lab::new(StartOptions { system: SystemKind::Pendulum, ..StartOptions::default() });
+    let mut setup = lab.session().setup().clone();
+    for (name, v) in [("theta", 1e-9), ("theta_dot", 0.0), ("phi_dot", 0.0)] {
+        setup.set_init(name, v).unwrap();
+    }
+    lab.apply(Action::SetInit(setup.init.clone())).unwrap();
+    let (m, l) = (setup.params[0], setup.params[1]);
+    let impulse = 0.3;
+    let x = SystemKind::Pendulum.forced_coordinate("x").unwrap();
+    lab.apply(Action::Kick { coordinate: x, impulse }).unwrap();
+    lab.tick(0.02);
+    let v = l * lab.session().sim().state()[2];
+    assert!((v - impulse / m).abs() < 0.01 * impulse / m, "bob speed {v} after a kick of {impulse} N s");
+    assert!(
+        lab.apply(Action::Kick { coordinate: x, impulse: f64::NAN }).unwrap_err().contains("finite impulse")
+    );
+
+    // The robot under LQR: held by the body and pulled 0.2 m forward, the body gives a little (the
+    // controller holds the wheel's setpoint and leans against the pull); let go, it stands again.
+    let (mut lab, _) = Lab::new(StartOptions { system: SystemKind::Robot, ..StartOptions::default() });
+    let mut control = lab.session().setup().control.clone();
+    control.mode = ControlMode::Lqr;
+    lab.apply(Action::SetControl(Box::new(control))).unwrap();
+    let handle = lagrange_lab::scene::handles(
+        SystemKind::Robot,
+        &lab.session().setup().params,
+        &lab.session().sim().state(),
+    )
+    .remove(0);
+    let target = handle.position + glam::Vec3::new(0.2, 0.0, 0.0);
+    lab.apply(Action::Drag(Some(Drag { handle: "body", target }))).unwrap();
+    for _ in 0..100 {
+        lab.tick(0.02);
+    }
+    let pulled = lagrange_lab::scene::handles(
+        SystemKind::Robot,
+        &lab.session().setup().params,
+        &lab.session().sim().state(),
+    )
+    .remove(0);
+    assert!(
+        pulled.position.x - handle.position.x > 0.01,
+        "the body followed the pull: {} -> {}",
+        handle.position,
+        pulled.position
+    );
+    assert!(lab.session().sim().state()[0].abs() > 0.5, "the wheel moved: {:?}", lab.session().sim().state());
+    assert!(lab.session().drag_force().is_some());
+    lab.apply(Action::Drag(None)).unwrap();
+    for _ in 0..400 {
+        lab.tick(0.02);
+    }
+    assert!(lab.session().sim().state()[1].abs() < 0.01, "{:?}", lab.session().sim().state());
+    assert!(lab.session().halted().is_none());
+}

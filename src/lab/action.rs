@@ -47,6 +47,9 @@ pub enum Action {
     /// Pull a body's handle ([`crate::scene::handles`]) towards a point with a spring while the
     /// pointer holds it, or let go (`None`).
     Drag(Option<crate::lab::session::Drag>),
+    /// Give a forced coordinate ([`crate::dynamics::SystemKind::forced`]) a kick: a generalized
+    /// impulse [N s or N m s] over a few milliseconds.
+    Kick { coordinate: usize, impulse: f64 },
     /// Load a scenario into its system's session and switch to it.
     LoadScenario(Box<Scenario>),
 }

@@ -155,6 +155,8 @@ pub struct Session {
     /// A body held by the pointer, and the force its spring pulls with [N].
     drag: Option<Drag>,
     drag_force: Option<glam::Vec3>,
+    /// A kick under way: its forced coordinate, its force and when it ends [s].
+    kick: Option<(usize, f64, f64)>,
 }
 
 /// The pole map's points `(re, im)`: open loop, closed loop.
@@ -162,6 +164,11 @@ pub type PoleMap = (Vec<(f64, f64)>, Vec<(f64, f64)>);
 
 /// The linear ghost in the 3D view: translucent pale blue (linear RGBA).
 const GHOST_COLOR: crate::render::Color = [0.15, 0.4, 1.0, 0.45];
+/// How long a kick's force lasts [s]: short against every system's motion.
+pub const KICK_DURATION: f64 = 0.01;
+/// The largest kick [N s or N m s].
+pub const MAX_KICK: f64 = 1e4;
+
 /// A drag's spring in the 3D view: red.
 const DRAG_COLOR: crate::render::Color = [0.85, 0.1, 0.1, 1.0];
 /// The observer's estimate in the 3D view: translucent orange.
@@ -205,6 +212,7 @@ impl Session {
             map_on: false,
             drag: None,
             drag_force: None,
+            kick: None,
         };
         session.after_change();
         session.restart_step();
@@ -750,8 +758,17 @@ impl Session {
         let pieces = (span / piece.max(span * 1e-6)).round().max(1.0);
         for k in 1..=pieces as u64 {
             let t = if k == pieces as u64 { end } else { start + span * k as f64 / pieces };
-            // A drag's spring follows the body piece by piece.
+            // A drag's spring follows the body piece by piece; a kick ends exactly on time.
             self.apply_drag();
+            if let Some((_, _, until)) = self.kick
+                && until < t
+            {
+                if let Err(e) = self.sim.advance_to(until) {
+                    self.halted = Some(e.to_string());
+                    break;
+                }
+                self.apply_drag();
+            }
             if let Err(e) = self.sim.advance_to(t) {
                 self.halted = Some(e.to_string());
                 break;
@@ -790,21 +807,52 @@ impl Session {
         self.drag_force
     }
 
-    /// Sets the drag spring's forces for the state now.
+    /// Gives forced coordinate `coordinate` a kick: the generalized impulse `impulse` [N s or
+    /// N m s] as a constant force over the next [`KICK_DURATION`] of simulated time.
+    pub fn kick(&mut self, coordinate: usize, impulse: f64) -> Result<(), String> {
+        let forced = self.setup.system.forced();
+        let Some(f) = forced.get(coordinate) else {
+            return Err(format!(
+                "'{}' has no forced coordinate number {coordinate}",
+                self.setup.system.name()
+            ));
+        };
+        if !(impulse.is_finite() && impulse.abs() <= MAX_KICK) {
+            return Err(format!(
+                "a kick must be a finite impulse within ±{MAX_KICK} {} s, got {impulse}",
+                f.unit
+            ));
+        }
+        let t = self.sim.t();
+        self.kick = Some((coordinate, impulse / KICK_DURATION, t + KICK_DURATION));
+        self.log.push(format!("t = {t:.4} s  kick of {} {} s on {}", fmt_short(impulse, 4), f.unit, f.name));
+        self.apply_drag();
+        Ok(())
+    }
+
+    /// Sets the forces from outside for the state now: the drag's spring and a kick under way.
     fn apply_drag(&mut self) {
-        let Some(drag) = &self.drag else { return };
-        let handles = crate::scene::handles(self.setup.system, &self.setup.params, &self.sim.state());
-        match handles.iter().find(|h| h.name == drag.handle) {
-            Some(h) => {
-                let (forces, force) = crate::scene::drag_forces(h, drag.target, 9.81);
-                self.sim.set_push(Some(&forces));
+        let mut forces: Option<Vec<f64>> = None;
+        self.drag_force = None;
+        if let Some(drag) = &self.drag {
+            let handles = crate::scene::handles(self.setup.system, &self.setup.params, &self.sim.state());
+            if let Some(h) = handles.iter().find(|h| h.name == drag.handle) {
+                let (generalized, force) = crate::scene::drag_forces(h, drag.target, 9.81);
+                forces = Some(generalized);
                 self.drag_force = Some(force);
             }
-            None => {
-                self.sim.set_push(None);
-                self.drag_force = None;
+        }
+        if let Some((coordinate, force, until)) = self.kick {
+            if self.sim.t() < until - 1e-12 {
+                let f = forces.get_or_insert_with(|| vec![0.0; self.setup.system.forced().len()]);
+                if let Some(slot) = f.get_mut(coordinate) {
+                    *slot += force;
+                }
+            } else {
+                self.kick = None;
             }
         }
+        self.sim.set_push(forces.as_deref());
     }
 
     /// One integrator step.

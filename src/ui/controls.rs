@@ -334,6 +334,30 @@ fn disturbance_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
     if changed {
         actions.push(Action::SetControl(Box::new(control)));
     }
+    // A kick: an impulse on one coordinate, now.
+    let id = ui.scope_id().with("kick");
+    let (mut coordinate, mut impulse): (usize, f64) = ui.data(|d| d.get_temp(id)).unwrap_or((0, 0.0));
+    coordinate = coordinate.min(forced.len().saturating_sub(1));
+    if let Some(f) = forced.get(coordinate) {
+        ui.horizontal_wrapped(|ui| {
+            egui::ComboBox::from_label("kick on").selected_text(f.name).show_ui(ui, |ui| {
+                for (i, g) in forced.iter().enumerate() {
+                    ui.selectable_value(&mut coordinate, i, g.name);
+                }
+            });
+            if impulse == 0.0 {
+                impulse = if forced[coordinate].unit == "N" { 0.1 } else { 0.5 };
+            }
+            let unit = format!(" {} s", forced[coordinate].unit);
+            let response =
+                ui.add(egui::DragValue::new(&mut impulse).speed(0.01).range(-1e4..=1e4).suffix(unit));
+            super::widgets::track(ui, "kick impulse", &response);
+            if super::widgets::button(ui, "kick").clicked() {
+                actions.push(Action::Kick { coordinate, impulse });
+            }
+        });
+        ui.data_mut(|d| d.insert_temp(id, (coordinate, impulse)));
+    }
 }
 
 fn integrator_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
