@@ -488,6 +488,10 @@ pub struct ImageArgs {
     /// (computed in full before the picture is taken).
     #[arg(long)]
     pub map: bool,
+    /// Kick a coordinate (`systems` lists them) at a time: a generalized impulse [N s or N m s]
+    /// over 10 ms, as the app's Kick button gives (repeatable).
+    #[arg(long, value_name = "NAME=IMPULSE@T", allow_hyphen_values = true)]
+    pub kick: Vec<String>,
 }
 
 #[derive(Args, Debug, Clone)]

@@ -69,6 +69,41 @@ fn session(run: &RunArgs, image: &ImageArgs) -> Result<(Session, Option<Scenario
     Ok((session, scenario))
 }
 
+/// `--kick NAME=IMPULSE@T` for a system: `(t, coordinate, impulse)`, in time order.
+fn kicks(session: &Session, image: &ImageArgs) -> Result<Vec<(f64, usize, f64)>, Failure> {
+    let system = session.system();
+    let mut out = Vec::new();
+    for text in &image.kick {
+        let (what, at) = text
+            .rsplit_once('@')
+            .ok_or_else(|| bad(format!("--kick: expected NAME=IMPULSE@T, got '{text}'")))?;
+        let (name, impulse) = crate::cli::args::split_assignment("--kick", what)?;
+        let t = crate::dynamics::error::parse_number("--kick time", at)?;
+        if !(t.is_finite() && (0.0..=1e5).contains(&t)) {
+            return Err(bad(format!("--kick time must be in [0, 1e5] s, got {}", fmt_num(t))));
+        }
+        out.push((t, system.forced_coordinate(&name)?, impulse));
+    }
+    out.sort_by(|a, b| a.0.total_cmp(&b.0));
+    Ok(out)
+}
+
+/// [`Session::run_to`] that gives each kick due by `t` at its time.
+fn run_to(
+    session: &mut Session,
+    t: f64,
+    fps: f64,
+    kicks: &mut Vec<(f64, usize, f64)>,
+) -> Result<(), Failure> {
+    while let Some(&(at, coordinate, impulse)) = kicks.first().filter(|k| k.0 <= t) {
+        session.run_to(at, fps);
+        session.kick(coordinate, impulse).map_err(bad)?;
+        kicks.remove(0);
+    }
+    session.run_to(t, fps);
+    Ok(())
+}
+
 fn offscreen(w: u32, h: u32) -> Result<Offscreen, Failure> {
     let gpu = Gpu::new().map_err(Failure::Runtime)?;
     Offscreen::new(gpu, w, h).map_err(bad)
@@ -136,7 +171,8 @@ pub fn snapshot(args: &SnapshotArgs) -> Result<(), Failure> {
         return Err(bad(format!("--t must be in [0, 1e5] s, got {}", fmt_num(t))));
     }
     let (w, h) = size(&args.image, if args.image.ui { (1280, 800) } else { (800, 600) })?;
-    session.run_to(t, VISUAL_FPS);
+    let mut kicks = kicks(&session, &args.image)?;
+    run_to(&mut session, t, VISUAL_FPS, &mut kicks)?;
     check_halted(&session)?;
     let mut off = offscreen(w, h)?;
     let frame = render(&mut off, &session, &args.image, &mut None)?;
@@ -227,10 +263,11 @@ pub fn record(args: &RecordArgs) -> Result<(), Failure> {
         )
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
+    let mut kicks = kicks(&session, &args.image)?;
     let mut picture = None;
     let mut rendered = Vec::with_capacity(if matches!(out, Sink::Sequence(_)) { 0 } else { frames });
     for i in 0..frames {
-        session.run_to(i as f64 / fps, VISUAL_FPS.max(fps));
+        run_to(&mut session, i as f64 / fps, VISUAL_FPS.max(fps), &mut kicks)?;
         check_halted(&session)?;
         let frame = render(&mut off, &session, &args.image, &mut picture)?;
         match &out {

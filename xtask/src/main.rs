@@ -292,8 +292,10 @@ fn docs() -> Result<(), String> {
     // The app with its panels, and the control lab: the saturated robot from 0.4 rad falls
     // while its linear ghost swings through the floor, the pole map with the root locus of
     // Q theta2.
-    let app_pictures: [(&str, &[&str]); 3] = [
+    let app_pictures: [(&str, &[&str]); 4] = [
         ("app.png", &["--t", "1.5"]),
+        // A push: the balancing robot kicked on its body at 0.5 s, and LQR bringing it back.
+        ("pushed.png", &["--init", "theta2=0", "--kick", "theta2=-1.5@0.5", "--t", "2.5"]),
         // LQG: a 50 Hz controller that measures the angles only, with a noisy tilt sensor,
         // acting on a Kalman filter's estimate (dotted in the plots, orange in the view).
         (
