@@ -879,7 +879,10 @@ impl Session {
         let x = self.sim.state();
         let u = self.sim.input();
         self.visuals.update(self.setup.system, &self.setup.params, &x, t);
+        // While a body is held the camera stays put: the point under the pointer must not
+        // move with the body it pulls.
         if self.follow
+            && self.drag.is_none()
             && let Some(target) = crate::scene::follow_target(self.setup.system, &self.setup.params, &x)
         {
             self.camera.target = target;

@@ -154,7 +154,7 @@ pub fn handles(system: SystemKind, params: &[f64], state: &[f64]) -> Vec<Handle>
 
 /// The generalized forces (one per forced coordinate) of a spring-damper that pulls `handle`
 /// towards `target` [m]: stiff enough to move the body within about a tenth of a second, damped
-/// near critically, and at most twenty times the body's weight. Returns the forces and the
+/// near critically, and at most three times the body's weight. Returns the forces and the
 /// Cartesian force [N].
 pub fn drag_forces(handle: &Handle, target: Vec3, g: f64) -> (Vec<f64>, Vec3) {
     // 1.5 Hz, damping ratio 0.7.
@@ -162,7 +162,7 @@ pub fn drag_forces(handle: &Handle, target: Vec3, g: f64) -> (Vec<f64>, Vec3) {
     let (k, c) = (handle.mass * omega * omega, 2.0 * 0.7 * handle.mass * omega);
     let stretch = (target - handle.position).as_dvec3();
     let mut force = stretch * k - handle.velocity.as_dvec3() * c;
-    let limit = 20.0 * handle.mass * g;
+    let limit = 3.0 * handle.mass * g;
     if force.length() > limit {
         force *= limit / force.length();
     }
