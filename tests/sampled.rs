@@ -79,6 +79,32 @@ fn the_sampled_loop_tends_to_the_continuous_one_as_the_period_shrinks() {
 }
 
 #[test]
+fn the_observed_loop_with_every_state_measured_tends_to_the_continuous_one_too() {
+    // Every state measured, no noise, a filter that trusts its sensors (v tiny against w): the
+    // estimate is the state, and the loop is the sampled one.
+    let base = robot_lqr();
+    let ts = times(3.0, 30);
+    let continuous = trajectory(&base, &ts);
+    let mut errors = Vec::new();
+    for rate in [50.0, 500.0, 5000.0] {
+        let mut s = base.clone();
+        s.control.sampling.sample_rate = Some(rate);
+        s.control.sampling.observer = ObserverKind::Kalman;
+        s.control.sampling.w = vec![1.0; 4];
+        s.control.sampling.v = vec![1e-12; 4];
+        let observed = trajectory(&s, &ts);
+        let err = continuous
+            .iter()
+            .zip(&observed)
+            .flat_map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).abs()))
+            .fold(0.0, f64::max);
+        errors.push(err);
+    }
+    assert!(errors[0] < 0.05, "{errors:?}");
+    assert!(errors[1] < errors[0] / 5.0 && errors[2] < errors[1] / 5.0, "{errors:?}");
+}
+
+#[test]
 fn the_discrete_design_holds_the_robot_at_a_rate_where_it_recovers() {
     let mut s = robot_lqr();
     s.control.sampling.sample_rate = Some(20.0);
