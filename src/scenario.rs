@@ -158,27 +158,24 @@ impl Scenario {
                 .collect();
             let _ = writeln!(s, "setpoint = {{ {} }}", items.join(", "));
         }
-        for (q, signal) in spec.inputs.iter().zip(&c.signals) {
-            if let Some(sig) = signal {
-                let _ = writeln!(s, "\n[control.input.{}]", q.name);
-                let _ = writeln!(s, "waveform = \"{}\"", sig.waveform.as_str());
-                let _ = writeln!(s, "offset = {}", num(sig.offset));
-                let _ = writeln!(s, "amplitude = {}", num(sig.amplitude));
-                let _ = writeln!(s, "frequency = {}", num(sig.frequency));
-                let _ = writeln!(s, "delay = {}", num(sig.delay));
-                let _ = writeln!(s, "seed = {}", sig.seed);
-            }
-        }
-        if let Some(d) = &c.disturbance {
-            let sig = d.signal;
-            let _ = writeln!(s, "\n[control.disturbance]");
-            let _ = writeln!(s, "coordinate = \"{}\"", setup.system.forced()[d.coordinate].name);
+        let signal_lines = |s: &mut String, sig: &Signal| {
             let _ = writeln!(s, "waveform = \"{}\"", sig.waveform.as_str());
             let _ = writeln!(s, "offset = {}", num(sig.offset));
             let _ = writeln!(s, "amplitude = {}", num(sig.amplitude));
             let _ = writeln!(s, "frequency = {}", num(sig.frequency));
             let _ = writeln!(s, "delay = {}", num(sig.delay));
             let _ = writeln!(s, "seed = {}", sig.seed);
+        };
+        for (q, signal) in spec.inputs.iter().zip(&c.signals) {
+            if let Some(sig) = signal {
+                let _ = writeln!(s, "\n[control.input.{}]", q.name);
+                signal_lines(&mut s, sig);
+            }
+        }
+        if let Some(d) = &c.disturbance {
+            let _ = writeln!(s, "\n[control.disturbance]");
+            let _ = writeln!(s, "coordinate = \"{}\"", setup.system.forced()[d.coordinate].name);
+            signal_lines(&mut s, &d.signal);
         }
         let sampling = &c.sampling;
         if *sampling != LoopConfig::new(spec) {
@@ -595,19 +592,7 @@ impl Check<'_> {
                 InputFile::Signal(fields) => {
                     let index = lookup(spec, QuantityKind::Input, &name)
                         .map_err(|e| self.at(&key, span.clone(), e))?;
-                    let mut s = Signal::default();
-                    if let Some(w) = fields.waveform {
-                        let k = format!("{key}.waveform");
-                        s.waveform = w.get_ref().parse().map_err(|e| self.at(&k, w.span(), e))?;
-                    }
-                    let number = |n: Option<Number>, default: f64| n.map_or(default, |n| n.0);
-                    s.offset = number(fields.offset, s.offset);
-                    s.amplitude = number(fields.amplitude, s.amplitude);
-                    s.frequency = number(fields.frequency, s.frequency);
-                    s.delay = number(fields.delay, s.delay);
-                    if let Some(seed) = fields.seed {
-                        s.seed = self.whole(&format!("{key}.seed"), &seed, MAX_SEED as f64)? as u64;
-                    }
+                    let s = self.signal(&key, fields)?;
                     s.check(spec, index).map_err(|e| self.at(&key, span, e))?;
                     setup.control.signals[index] = Some(s);
                 }
@@ -624,25 +609,37 @@ impl Check<'_> {
                 .system
                 .forced_coordinate(f.coordinate.get_ref())
                 .map_err(|e| self.at(&format!("{key}.coordinate"), f.coordinate.span(), e))?;
-            let mut s = Signal::default();
-            if let Some(w) = f.waveform {
-                s.waveform =
-                    w.get_ref().parse().map_err(|e| self.at(&format!("{key}.waveform"), w.span(), e))?;
-            }
-            let number = |n: Option<Number>, default: f64| n.map_or(default, |n| n.0);
-            s.offset = number(f.offset, s.offset);
-            s.amplitude = number(f.amplitude, s.amplitude);
-            s.frequency = number(f.frequency, s.frequency);
-            s.delay = number(f.delay, s.delay);
-            if let Some(seed) = f.seed {
-                s.seed = self.whole(&format!("{key}.seed"), &seed, MAX_SEED as f64)? as u64;
-            }
-            let d = Disturbance { coordinate, signal: s };
+            let parts = SignalFile {
+                waveform: f.waveform,
+                offset: f.offset,
+                amplitude: f.amplitude,
+                frequency: f.frequency,
+                delay: f.delay,
+                seed: f.seed,
+            };
+            let d = Disturbance { coordinate, signal: self.signal(key, parts)? };
             let name = setup.system.forced()[coordinate].name;
             d.check(spec.name, name).map_err(|e| self.at(key, span, e))?;
             setup.control.disturbance = Some(d);
         }
         Ok(())
+    }
+
+    /// A signal's parts at `key` (checked by the caller, against what the signal drives).
+    fn signal(&self, key: &str, fields: SignalFile) -> Result<Signal> {
+        let mut s = Signal::default();
+        if let Some(w) = fields.waveform {
+            s.waveform = w.get_ref().parse().map_err(|e| self.at(&format!("{key}.waveform"), w.span(), e))?;
+        }
+        let number = |n: Option<Number>, default: f64| n.map_or(default, |n| n.0);
+        s.offset = number(fields.offset, s.offset);
+        s.amplitude = number(fields.amplitude, s.amplitude);
+        s.frequency = number(fields.frequency, s.frequency);
+        s.delay = number(fields.delay, s.delay);
+        if let Some(seed) = fields.seed {
+            s.seed = self.whole(&format!("{key}.seed"), &seed, MAX_SEED as f64)? as u64;
+        }
+        Ok(s)
     }
 
     /// A whole number in `[0, max]` at `key`.

@@ -31,6 +31,11 @@ fn trajectory(setup: &Setup, times: &[f64]) -> Vec<Vec<f64>> {
         .collect()
 }
 
+/// The largest difference of any state at any time between two trajectories.
+fn largest_difference(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
+    a.iter().zip(b).flat_map(|(x, y)| x.iter().zip(y).map(|(p, q)| (p - q).abs())).fold(0.0, f64::max)
+}
+
 fn times(t_end: f64, n: usize) -> Vec<f64> {
     (1..=n).map(|k| t_end * k as f64 / n as f64).collect()
 }
@@ -65,13 +70,7 @@ fn the_sampled_loop_tends_to_the_continuous_one_as_the_period_shrinks() {
     for rate in [50.0, 500.0, 5000.0] {
         let mut s = base.clone();
         s.control.sampling.sample_rate = Some(rate);
-        let sampled = trajectory(&s, &ts);
-        let err = continuous
-            .iter()
-            .zip(&sampled)
-            .flat_map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).abs()))
-            .fold(0.0, f64::max);
-        errors.push(err);
+        errors.push(largest_difference(&continuous, &trajectory(&s, &ts)));
     }
     // A zero-order hold lags by half a period: the difference shrinks like the period.
     assert!(errors[0] < 0.05, "{errors:?}");
@@ -92,13 +91,7 @@ fn the_observed_loop_with_every_state_measured_tends_to_the_continuous_one_too()
         s.control.sampling.observer = ObserverKind::Kalman;
         s.control.sampling.w = vec![1.0; 4];
         s.control.sampling.v = vec![1e-12; 4];
-        let observed = trajectory(&s, &ts);
-        let err = continuous
-            .iter()
-            .zip(&observed)
-            .flat_map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).abs()))
-            .fold(0.0, f64::max);
-        errors.push(err);
+        errors.push(largest_difference(&continuous, &trajectory(&s, &ts)));
     }
     assert!(errors[0] < 0.05, "{errors:?}");
     assert!(errors[1] < errors[0] / 5.0 && errors[2] < errors[1] / 5.0, "{errors:?}");
