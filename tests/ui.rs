@@ -16,6 +16,18 @@ fn slider<'t>(h: &'t Harness<'static, App>, label: &'t str) -> egui_kittest::Nod
     h.get_by_role_and_label(egui::accesskit::Role::Slider, label)
 }
 
+/// A window tall enough that the whole control panel is on screen (a click on a widget scrolled
+/// out of view does not reach it).
+fn tall_harness(system: SystemKind) -> Harness<'static, App> {
+    let (lab, _) = Lab::new(StartOptions { system, paused: true, ..StartOptions::default() });
+    let app = App::new(lab, UiState::new(Backend::None, false));
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1280.0, 2000.0))
+        .build_ui_state(|ui, app: &mut App| app.show(ui), app);
+    h.run_steps(2);
+    h
+}
+
 fn harness(system: SystemKind) -> Harness<'static, App> {
     let (lab, _) = Lab::new(StartOptions { system, paused: true, ..StartOptions::default() });
     let app = App::new(lab, UiState::new(Backend::None, false));
@@ -570,14 +582,7 @@ fn sampling(h: &Harness<'static, App>) -> lagrange_lab::dynamics::LoopConfig {
 
 #[test]
 fn the_sampling_panel_samples_designs_discretely_observes_and_refuses_what_it_cannot_see() {
-    let (lab, _) =
-        Lab::new(StartOptions { system: SystemKind::Robot, paused: true, ..StartOptions::default() });
-    let app = App::new(lab, UiState::new(Backend::None, false));
-    // Tall enough that the whole panel is on screen.
-    let mut h = Harness::builder()
-        .with_size(egui::vec2(1280.0, 2000.0))
-        .build_ui_state(|ui, app: &mut App| app.show(ui), app);
-    h.run_steps(2);
+    let mut h = tall_harness(SystemKind::Robot);
     h.get_by_label("LQR").click();
     h.run_steps(2);
     h.get_by_label("Sampling, sensors, observer").click();
@@ -635,13 +640,7 @@ fn the_sampling_panel_samples_designs_discretely_observes_and_refuses_what_it_ca
 
 #[test]
 fn the_disturbance_panel_pushes_a_coordinate_with_a_signal_and_refuses_junk() {
-    let (lab, _) =
-        Lab::new(StartOptions { system: SystemKind::Pendulum, paused: true, ..StartOptions::default() });
-    let app = App::new(lab, UiState::new(Backend::None, false));
-    let mut h = Harness::builder()
-        .with_size(egui::vec2(1280.0, 2000.0))
-        .build_ui_state(|ui, app: &mut App| app.show(ui), app);
-    h.run_steps(2);
+    let mut h = tall_harness(SystemKind::Pendulum);
     h.get_by_label("Disturbance").click();
     h.run_steps(2);
     h.get_by_label("acts on").click();
