@@ -251,3 +251,34 @@ fn a_sampled_run_can_be_restarted_and_edited_without_starting_over() {
     sim.advance_to(3.0).unwrap();
     assert!(sim.state()[1].abs() < 0.01, "{:?}", sim.state());
 }
+
+#[test]
+fn the_poles_of_a_delayed_loop_are_the_roots_of_its_characteristic_polynomial_and_say_when_it_fails() {
+    use lagrange_lab::dynamics::setup::delayed_loop;
+    use nalgebra::dmatrix;
+    // Scalar, one sample late: x' = a x + b w, w' = -k x, so z^2 - a z + b k = 0.
+    let (a, b, k) = (1.1_f64, 0.5_f64, 0.9_f64);
+    let z = delayed_loop(&dmatrix![a], &dmatrix![b], &dmatrix![k], 1).complex_eigenvalues();
+    // Here a^2 < 4 b k: the pair a/2 ± i sqrt(4 b k - a^2)/2.
+    let (re, im) = (a / 2.0, (4.0 * b * k - a * a).sqrt() / 2.0);
+    for sign in [1.0, -1.0] {
+        assert!(z.iter().any(|l| (l.re - re).abs() < 1e-12 && (l.im - sign * im).abs() < 1e-12), "{z}");
+    }
+    // The robot at 50 Hz: without delay the sampled loop is stable; 100 ms late it is not, and
+    // the run falls over.
+    let mut s = robot_lqr();
+    s.control.sampling.sample_rate = Some(50.0);
+    let (_, poles) = s.loop_gain().unwrap();
+    assert!(poles.iter().all(|l| l.re < 0.0), "{poles:?}");
+    s.control.sampling.delay = 5;
+    let (_, poles) = s.loop_gain().unwrap();
+    assert_eq!(poles.len(), 4 + 5, "the delay line's poles are there (none at z = 0 here)");
+    assert!(poles.iter().any(|l| l.re > 0.0), "{poles:?}");
+    let mut sim = s.build().unwrap();
+    let _ = sim.advance_to(10.0);
+    assert!(
+        sim.events().iter().any(|e| e.kind == lagrange_lab::dynamics::EventKind::Fell),
+        "{:?}",
+        sim.state()
+    );
+}

@@ -316,8 +316,8 @@ impl Setup {
     /// The LQR gain the loop uses and the closed loop's poles with it, on this plant: designed
     /// on the design parameters where the loop has them (model mismatch), discrete where the
     /// loop asks for it; where the loop is sampled, the poles are those of the sampled closed
-    /// loop `Ad - Bd K` (without the delay), given as the s-plane poles `ln(z) / T` so they sit
-    /// on the same map as continuous ones.
+    /// loop with its delay line ([`delayed_loop`]; the delay's own poles at `z = 0` left out),
+    /// given as the s-plane poles `ln(z) / T` so they sit on the same map as continuous ones.
     pub fn loop_gain(&self) -> Result<(DMatrix<f64>, Vec<Complex<f64>>)> {
         let sampling = &self.control.sampling;
         sampling.check(self.spec())?;
@@ -337,8 +337,10 @@ impl Setup {
         let poles = match rate {
             Some(rate) => {
                 let (ad, bd) = zoh(&plant.a, &plant.b, 1.0 / rate);
-                let z = eigenvalues(&(ad - bd * &k)).unwrap_or_default();
+                let z = eigenvalues(&delayed_loop(&ad, &bd, &k, sampling.delay as usize)).unwrap_or_default();
+                // A pure delay's poles sit at z = 0 (no continuous equivalent): left out.
                 z.iter()
+                    .filter(|z| libm::hypot(z.re, z.im) > 1e-12)
                     .map(|z| {
                         Complex::new(
                             libm::log(libm::hypot(z.re, z.im)) * rate,
@@ -360,6 +362,27 @@ impl Setup {
             &self.control
         ))
     }
+}
+
+/// The sampled closed loop with the input applied `delay` samples late: the state `x` and the
+/// inputs on their way, oldest first, `[x; w_1 .. w_d]` with `x' = A_d x + B_d w_1`,
+/// `w_i' = w_(i+1)`, `w_d' = -K x` (`A_d - B_d K` without delay). Beyond 50 samples of delay
+/// the matrix would be too large to take apart every frame: the delay is left out then.
+pub fn delayed_loop(ad: &DMatrix<f64>, bd: &DMatrix<f64>, k: &DMatrix<f64>, delay: usize) -> DMatrix<f64> {
+    let (n, m) = (ad.nrows(), bd.ncols());
+    if delay == 0 || delay > 50 {
+        return ad - bd * k;
+    }
+    let size = n + delay * m;
+    let mut z = DMatrix::zeros(size, size);
+    z.view_mut((0, 0), (n, n)).copy_from(ad);
+    z.view_mut((0, n), (n, m)).copy_from(bd);
+    for i in 0..delay - 1 {
+        let row = n + i * m;
+        z.view_mut((row, row + m), (m, m)).fill_with_identity();
+    }
+    z.view_mut((n + (delay - 1) * m, 0), (m, n)).copy_from(&(-k));
+    z
 }
 
 /// Sample times `0, every, 2 every, ...` up to and including `t_end`, computed from integers so
