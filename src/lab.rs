@@ -9,7 +9,9 @@ mod session;
 
 pub use action::Action;
 pub use map::{MAX_CELLS, Map, MapSettings};
-pub use session::{Drag, Ghost, HISTORY_SECONDS, LOCUS_POINTS, LqrSummary, Sample, Session, StepWatch};
+pub use session::{
+    Drag, Ghost, HISTORY_SECONDS, KICK_DURATION, LOCUS_POINTS, LqrSummary, Sample, Session, StepWatch,
+};
 
 use crate::dynamics::{ControlMode, Method, Setup, SystemKind};
 use crate::scenario::Scenario;

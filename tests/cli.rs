@@ -413,3 +413,31 @@ fn a_noisy_sampled_lqg_run_repeats_and_reports_what_it_measured() {
     rejects(&["simulate", "robot", "--measure", "theta1", "--t-end", "1"], "needs an observer");
     rejects(&["simulate", "robot", "--noise", "theta2=-1", "--t-end", "1"], "--noise theta2 must be in [0,");
 }
+
+#[test]
+fn a_kick_on_the_command_line_gives_its_impulse() {
+    // The bob at rest at the bottom, kicked sideways by 0.3 N s: it leaves at 0.3 m/s (m = 1 kg,
+    // l = 1 m), up to what gravity takes over the 10 ms of the kick.
+    let v = json(&[
+        "simulate",
+        "pendulum",
+        "--init",
+        "theta=1e-9",
+        "--init",
+        "phi_dot=0",
+        "--kick",
+        "x=0.3@0",
+        "--t-end",
+        "0.02",
+        "--every",
+        "0.02",
+    ]);
+    let theta_dot = v["samples"].as_array().unwrap().last().unwrap()["x"][2].as_f64().unwrap();
+    assert!((theta_dot - 0.3).abs() < 0.003, "{theta_dot}");
+    rejects(&["simulate", "robot", "--kick", "theta2=1", "--t-end", "1"], "expected NAME=IMPULSE@T");
+    rejects(&["simulate", "robot", "--kick", "theta9=1@0.5", "--t-end", "1"], "theta1, theta2");
+    rejects(
+        &["simulate", "robot", "--kick", "theta2=1@1", "--kick", "theta1=1@1.005", "--t-end", "2"],
+        "must not overlap",
+    );
+}

@@ -310,6 +310,38 @@ pub fn parse_disturbance(system: SystemKind, text: &str) -> Result<Disturbance> 
     Ok(d)
 }
 
+/// `--kick NAME=IMPULSE@T` (repeatable): `(t, forced coordinate, impulse)` in time order; kicks
+/// must not overlap (each lasts [`crate::lab::KICK_DURATION`]).
+pub fn parse_kicks(system: SystemKind, texts: &[String]) -> Result<Vec<(f64, usize, f64)>> {
+    let mut out = Vec::new();
+    for text in texts {
+        let (what, at) = text.rsplit_once('@').ok_or_else(|| Error::Malformed {
+            what: "--kick".into(),
+            text: text.clone(),
+            expected: "NAME=IMPULSE@T".into(),
+        })?;
+        let (name, impulse) = split_assignment("--kick", what)?;
+        let t = parse_number("--kick time", at)?;
+        if !(t.is_finite() && (0.0..=1e5).contains(&t)) {
+            return Err(Error::Unsupported(format!("--kick time must be in [0, 1e5] s, got {}", at.trim())));
+        }
+        if !(impulse.is_finite() && impulse.abs() <= 1e4) {
+            return Err(Error::Unsupported(format!(
+                "--kick impulse must be finite, within ±1e4, got {impulse}"
+            )));
+        }
+        out.push((t, system.forced_coordinate(&name)?, impulse));
+    }
+    out.sort_by(|a, b| a.0.total_cmp(&b.0));
+    if out.windows(2).any(|w| w[1].0 < w[0].0 + crate::lab::KICK_DURATION) {
+        return Err(Error::Unsupported(format!(
+            "--kick: kicks last {} s each and must not overlap",
+            crate::lab::KICK_DURATION
+        )));
+    }
+    Ok(out)
+}
+
 /// State names into indices.
 fn parse_states(setup: &Setup, text: &str) -> Result<Vec<usize>> {
     text.split(',').map(|name| lookup(setup.spec(), QuantityKind::State, name.trim())).collect()
@@ -447,6 +479,10 @@ pub struct SimulateArgs {
     /// Add the mechanical energy `T+V` and the inputs' work `W_in` [J] to each sample.
     #[arg(long)]
     pub energy: bool,
+    /// Kick a coordinate (`systems` lists them) at a time: a generalized impulse [N s or N m s]
+    /// over 10 ms, as the app's Kick button gives (repeatable).
+    #[arg(long, value_name = "NAME=IMPULSE@T", allow_hyphen_values = true)]
+    pub kick: Vec<String>,
     /// The equations of motion (nonlinear) or their linearization about the setpoint's
     /// equilibrium (linear), with the same controller and integrator.
     #[arg(long, value_name = "MODEL", value_parser = choice::<ModelKind>(ModelKind::ALL.iter().map(|m| m.as_str())))]

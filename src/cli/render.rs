@@ -69,23 +69,9 @@ fn session(run: &RunArgs, image: &ImageArgs) -> Result<(Session, Option<Scenario
     Ok((session, scenario))
 }
 
-/// `--kick NAME=IMPULSE@T` for a system: `(t, coordinate, impulse)`, in time order.
+/// `--kick NAME=IMPULSE@T` for the session's system.
 fn kicks(session: &Session, image: &ImageArgs) -> Result<Vec<(f64, usize, f64)>, Failure> {
-    let system = session.system();
-    let mut out = Vec::new();
-    for text in &image.kick {
-        let (what, at) = text
-            .rsplit_once('@')
-            .ok_or_else(|| bad(format!("--kick: expected NAME=IMPULSE@T, got '{text}'")))?;
-        let (name, impulse) = crate::cli::args::split_assignment("--kick", what)?;
-        let t = crate::dynamics::error::parse_number("--kick time", at)?;
-        if !(t.is_finite() && (0.0..=1e5).contains(&t)) {
-            return Err(bad(format!("--kick time must be in [0, 1e5] s, got {}", fmt_num(t))));
-        }
-        out.push((t, system.forced_coordinate(&name)?, impulse));
-    }
-    out.sort_by(|a, b| a.0.total_cmp(&b.0));
-    Ok(out)
+    Ok(crate::cli::args::parse_kicks(session.system(), &image.kick)?)
 }
 
 /// [`Session::run_to`] that gives each kick due by `t` at its time.
