@@ -75,8 +75,8 @@ pub fn run<S: Model<N, M>, const N: usize, const M: usize>(
         || template.digital().is_some()
         || template.disturbance().is_some()
     {
-        // The adaptive integrator's steps differ per run, and a sampled loop stops at its
-        // samples: one at a time.
+        // The adaptive integrator's steps differ per run, a sampled loop stops at its samples,
+        // and the lanes' equations have no forces from outside: one at a time.
         return run_scalar(template, t_end, jobs);
     }
     let width = if width == 0 { native_width() } else { width };
@@ -136,11 +136,7 @@ fn run_avx2<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
 
 /// A fresh run of `template`'s model, controller and integrator from public state `x`.
 fn fresh<S: Model<N, M>, const N: usize, const M: usize>(template: &Sim<S, N, M>, x: &[f64]) -> Sim<S, N, M> {
-    let digital = template.digital().map(|d| d.fresh());
-    let mut sim =
-        Sim::with_loop(template.model().clone(), x, *template.law(), digital, template.integrator());
-    sim.set_disturbance(template.disturbance().copied());
-    sim
+    template.restarted(x)
 }
 
 /// One run at a time (the reference the lanes are tested against, and the adaptive path).

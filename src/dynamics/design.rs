@@ -4,7 +4,7 @@
 
 use super::control::{Controller, Disturbance, Feedback, Law, Signal, check_u_max};
 use super::digital::{Channel, Digital, Observer, SENSOR_RATE};
-use super::discrete::{dlqr, lqe, zoh};
+use super::discrete::{DlqrDesign, KalmanDesign, dlqr, lqe, zoh};
 use super::error::{Error, Field, Result, spelled_enum};
 use super::linearize::Linearization;
 use super::lqr::{LqrDesign, lqr};
@@ -434,6 +434,46 @@ pub fn lqr_locus(
         .collect()
 }
 
+/// The discrete LQR at `rate` [Hz] for the zero-order-hold model of `model` at the setpoint's
+/// equilibrium, with the configured weights.
+pub fn design_dlqr<S: Model<N, M>, const N: usize, const M: usize>(
+    model: &S,
+    control: &ControlConfig,
+    rate: f64,
+) -> Result<(Linearization, DlqrDesign)> {
+    if !(rate.is_finite() && rate > 0.0 && rate <= 1e5) {
+        return Err(Error::setting(Field::SampleRate, "in (0, 100000] Hz", rate));
+    }
+    check_weights(S::SPEC, &control.q, &control.r)?;
+    let lin = linearize_model(model, &control.setpoint)?;
+    let design = dlqr(&lin.a, &lin.b, &control.q, &control.r, 1.0 / rate)
+        .map_err(|e| Error::Control(format!("discrete LQR for '{}': {e}", S::SPEC.name)))?;
+    Ok((lin, design))
+}
+
+/// The steady-state Kalman filter for `model` at the equilibrium `setpoint` picks, from the
+/// states `sampling` measures with its noise weights: discrete at `period` [s], continuous
+/// without one. The caller has checked `sampling`.
+pub fn design_kalman<S: Model<N, M>, const N: usize, const M: usize>(
+    model: &S,
+    sampling: &LoopConfig,
+    setpoint: &[f64],
+    period: Option<f64>,
+) -> Result<(Linearization, KalmanDesign)> {
+    let lin = linearize_model(model, setpoint)?;
+    if lin.coordinates != S::SPEC.states {
+        return Err(Error::Unsupported(format!(
+            "a Kalman filter for '{}' at this equilibrium is not available: its linear model is not in the \
+             public states",
+            S::SPEC.name
+        )));
+    }
+    let measured = sampling.measured();
+    let v: Vec<f64> = measured.iter().map(|&i| sampling.v[i]).collect();
+    let kalman = lqe(&lin.a, lin.coordinates, &measured, &sampling.w, &v, period)?;
+    Ok((lin, kalman))
+}
+
 /// Checks a disturbance for model `S`: a forced coordinate of it, a sound signal.
 pub fn check_disturbance<S: Model<N, M>, const N: usize, const M: usize>(d: &Disturbance) -> Result<()> {
     let Some(forced) = S::FORCED.get(d.coordinate) else {
@@ -475,9 +515,7 @@ pub fn build_loop<S: Model<N, M>, const N: usize, const M: usize>(
         if control.mode != ControlMode::Lqr {
             return Err(Error::Control("a discrete LQR design needs LQR control".into()));
         }
-        let lin = linearize_model(design_model, &control.setpoint)?;
-        let design = dlqr(&lin.a, &lin.b, &control.q, &control.r, period)
-            .map_err(|e| Error::Control(format!("discrete LQR for '{}': {e}", S::SPEC.name)))?;
+        let (_, design) = design_dlqr(design_model, control, rate)?;
         if let Law::Feedback(fb) = &mut law.law {
             for (i, row) in fb.k.iter_mut().enumerate() {
                 for (j, kij) in row.iter_mut().enumerate() {
@@ -502,17 +540,7 @@ pub fn build_loop<S: Model<N, M>, const N: usize, const M: usize>(
     let observer = match sampling.observer {
         ObserverKind::None => None,
         ObserverKind::Kalman => {
-            let lin = linearize_model(design_model, &control.setpoint)?;
-            if lin.coordinates != spec.states {
-                return Err(Error::Unsupported(format!(
-                    "an observer for '{}' at this equilibrium is not available: its linear model is not in the \
-                     public states",
-                    spec.name
-                )));
-            }
-            let measured = sampling.measured();
-            let v: Vec<f64> = measured.iter().map(|&i| sampling.v[i]).collect();
-            let kalman = lqe(&lin.a, lin.coordinates, &measured, &sampling.w, &v, Some(period))?;
+            let (lin, kalman) = design_kalman(design_model, sampling, &control.setpoint, Some(period))?;
             let (ad, bd) = zoh(&lin.a, &lin.b, period);
             let rows = |m: &nalgebra::DMatrix<f64>| -> Vec<Vec<f64>> {
                 (0..m.nrows()).map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect()).collect()

@@ -345,9 +345,7 @@ where
     }
 
     fn set_push(&mut self, forces: Option<&[f64]>) {
-        let external =
-            forces.map(|f| External { forces: std::array::from_fn(|i| f.get(i).copied().unwrap_or(0.0)) });
-        self.sim.set_push(external);
+        self.sim.set_push(forces);
     }
 
     fn disturbance_now(&self) -> Option<f64> {
@@ -355,11 +353,11 @@ where
     }
 
     fn estimate(&self) -> Option<Vec<f64>> {
-        self.sim.digital().and_then(|d| d.estimate()).map(<[f64]>::to_vec)
+        self.sim.estimate()
     }
 
     fn measurement(&self) -> Option<Vec<f64>> {
-        self.sim.digital().map(|d| d.measurement().to_vec())
+        self.sim.measurement()
     }
 
     fn clone_box(&self) -> Box<dyn Simulation> {
@@ -367,11 +365,7 @@ where
     }
 
     fn restarted_at(&self, x: &[f64]) -> Box<dyn Simulation> {
-        let digital = self.sim.digital().map(|d| d.fresh());
-        let mut sim =
-            Sim::with_loop(self.sim.model().clone(), x, *self.sim.law(), digital, self.sim.integrator());
-        sim.set_disturbance(self.sim.disturbance().copied());
-        Box::new(Self { sim })
+        Box::new(Self { sim: self.sim.restarted(x) })
     }
 
     fn run_batch(

@@ -6,12 +6,13 @@
 use super::control::Signal;
 use super::design::ControlMode;
 use super::design::{
-    ControlConfig, GainDesign, LoopConfig, ObserverKind, build_loop, design_lqr, linearize_model,
+    ControlConfig, GainDesign, LoopConfig, ObserverKind, build_loop, design_dlqr, design_kalman, design_lqr,
+    linearize_model,
 };
 use nalgebra::{Complex, DMatrix};
 
-use super::discrete::{DlqrDesign, KalmanDesign, dlqr, lqe, zoh};
-use super::error::{Error, Field, MAX_STEPS_PER_SECOND, Result, spelled_enum};
+use super::discrete::{DlqrDesign, KalmanDesign, dlqr, zoh};
+use super::error::{Error, MAX_STEPS_PER_SECOND, Result, spelled_enum};
 use super::integrate::{Integrator, Method, rk4_step_limit};
 use super::linear_sim::LinearSim;
 use super::linearize::Linearization;
@@ -282,35 +283,28 @@ impl Setup {
     /// The discrete LQR at `rate` [Hz] for the zero-order-hold model at the setpoint's
     /// equilibrium, with the configured weights.
     pub fn dlqr(&self, rate: f64) -> Result<(Linearization, DlqrDesign)> {
-        if !(rate.is_finite() && rate > 0.0 && rate <= 1e5) {
-            return Err(Error::setting(Field::SampleRate, "in (0, 100000] Hz", rate));
-        }
-        check_weights(self.spec(), &self.control.q, &self.control.r)?;
-        let lin = self.linearize()?;
-        let design = dlqr(&lin.a, &lin.b, &self.control.q, &self.control.r, 1.0 / rate)
-            .map_err(|e| Error::Control(format!("discrete LQR for '{}': {e}", self.spec().name)))?;
-        Ok((lin, design))
+        check_values(self.spec(), QuantityKind::Parameter, &self.params)?;
+        with_model!(self.system, |S, N, M| design_dlqr::<S, N, M>(
+            &S::from_params(&self.params),
+            &self.control,
+            rate
+        ))
     }
 
     /// The steady-state Kalman filter for the configured measurement and noise weights
     /// (`control.sampling`): discrete at its sample rate, continuous without one.
     pub fn lqe(&self) -> Result<(Linearization, KalmanDesign)> {
+        check_values(self.spec(), QuantityKind::Parameter, &self.params)?;
         // What is designed here is the observer, whether or not a run would use it.
-        let sampling = &LoopConfig { observer: ObserverKind::Kalman, ..self.control.sampling.clone() };
+        let sampling = LoopConfig { observer: ObserverKind::Kalman, ..self.control.sampling.clone() };
         sampling.check(self.spec())?;
-        let lin = self.linearize()?;
-        if lin.coordinates != self.spec().states {
-            return Err(Error::Unsupported(format!(
-                "a Kalman filter for '{}' at this equilibrium is not available: its linear model is not in the \
-                 public states",
-                self.spec().name
-            )));
-        }
-        let measured = sampling.measured();
-        let v: Vec<f64> = measured.iter().map(|&i| sampling.v[i]).collect();
-        let kalman =
-            lqe(&lin.a, lin.coordinates, &measured, &sampling.w, &v, sampling.sample_rate.map(|r| 1.0 / r))?;
-        Ok((lin, kalman))
+        let period = sampling.sample_rate.map(|r| 1.0 / r);
+        with_model!(self.system, |S, N, M| design_kalman::<S, N, M>(
+            &S::from_params(&self.params),
+            &sampling,
+            &self.control.setpoint,
+            period
+        ))
     }
 
     /// The LQR gain the loop uses and the closed loop's poles with it, on this plant: designed
@@ -367,7 +361,7 @@ impl Setup {
 /// The sampled closed loop with the input applied `delay` samples late: the state `x` and the
 /// inputs on their way, oldest first, `[x; w_1 .. w_d]` with `x' = A_d x + B_d w_1`,
 /// `w_i' = w_(i+1)`, `w_d' = -K x` (`A_d - B_d K` without delay). Beyond 50 samples of delay
-/// the matrix would be too large to take apart every frame: the delay is left out then.
+/// the matrix would be too large to take apart on every edit: the delay is left out then.
 pub fn delayed_loop(ad: &DMatrix<f64>, bd: &DMatrix<f64>, k: &DMatrix<f64>, delay: usize) -> DMatrix<f64> {
     let (n, m) = (ad.nrows(), bd.ncols());
     if delay == 0 || delay > 50 {

@@ -213,10 +213,13 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
         }
     }
 
-    /// Sets constant forces from outside (one per forced coordinate, N or N m), or none: what a
-    /// drag with the pointer applies until the next call. Non-finite values count as none.
-    pub fn set_push(&mut self, push: Option<External>) {
-        let push = push.filter(|p| p.forces.iter().all(|f| f.is_finite()));
+    /// Sets constant forces from outside (one per forced coordinate, N or N m; missing ones 0),
+    /// or none: what a drag with the pointer applies until the next call. Non-finite values
+    /// count as none.
+    pub fn set_push(&mut self, forces: Option<&[f64]>) {
+        let push = forces
+            .map(|f| External { forces: std::array::from_fn(|i| f.get(i).copied().unwrap_or(0.0)) })
+            .filter(|p| p.forces.iter().all(|f| f.is_finite()));
         if self.push != push {
             self.push = push;
             self.resync_mode();
@@ -257,6 +260,26 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
         let mut sim = Self::new(model, x, Controller::constant(u), integrator);
         sim.digital = Some(Box::new(digital));
         sim
+    }
+
+    /// A fresh run like this one from public state `x` at `t = 0`: the same model, law,
+    /// integrator and disturbance, the sampled loop from its start (no push).
+    pub fn restarted(&self, x: &[f64]) -> Self {
+        let digital = self.digital().map(|d| d.fresh());
+        let mut sim = Self::with_loop(self.model.clone(), x, *self.law(), digital, self.integrator);
+        sim.set_disturbance(self.disturbance);
+        sim
+    }
+
+    /// The observer's estimate of the public state, where one runs.
+    pub fn estimate(&self) -> Option<Vec<f64>> {
+        self.digital().and_then(|d| d.estimate()).map(<[f64]>::to_vec)
+    }
+
+    /// The controller's last measurement (public states, NaN where not measured), where the
+    /// loop is sampled.
+    pub fn measurement(&self) -> Option<Vec<f64>> {
+        self.digital().map(|d| d.measurement().to_vec())
     }
 
     /// The discrete part of the loop, where it is sampled.

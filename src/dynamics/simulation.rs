@@ -5,7 +5,7 @@ use super::batch;
 use super::design::{ControlConfig, build_loop};
 use super::error::Result;
 use super::integrate::Integrator;
-use super::model::{Event, External, Model};
+use super::model::{Event, Model};
 use super::sim::{RunDone, Sim, Simulation, Stats};
 use super::spec::{QuantityKind, check_values};
 use super::systems::{Kind, SystemKind};
@@ -102,9 +102,7 @@ where
     }
 
     fn set_push(&mut self, forces: Option<&[f64]>) {
-        let external =
-            forces.map(|f| External { forces: std::array::from_fn(|i| f.get(i).copied().unwrap_or(0.0)) });
-        Sim::set_push(self, external);
+        Sim::set_push(self, forces);
     }
 
     fn disturbance_now(&self) -> Option<f64> {
@@ -112,11 +110,11 @@ where
     }
 
     fn estimate(&self) -> Option<Vec<f64>> {
-        self.digital().and_then(|d| d.estimate()).map(<[f64]>::to_vec)
+        Sim::estimate(self)
     }
 
     fn measurement(&self) -> Option<Vec<f64>> {
-        self.digital().map(|d| d.measurement().to_vec())
+        Sim::measurement(self)
     }
 
     fn set_integrator(&mut self, integrator: Integrator) {
@@ -128,10 +126,7 @@ where
     }
 
     fn restarted_at(&self, x: &[f64]) -> Box<dyn Simulation> {
-        let digital = self.digital().map(|d| d.fresh());
-        let mut sim = Sim::with_loop(self.model().clone(), x, *self.law(), digital, Sim::integrator(self));
-        sim.set_disturbance(self.disturbance().copied());
-        Box::new(sim)
+        Box::new(self.restarted(x))
     }
 
     fn run_batch(

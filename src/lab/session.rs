@@ -759,7 +759,7 @@ impl Session {
         for k in 1..=pieces as u64 {
             let t = if k == pieces as u64 { end } else { start + span * k as f64 / pieces };
             // A drag's spring follows the body piece by piece; a kick ends exactly on time.
-            self.apply_drag();
+            self.apply_push();
             if let Some((_, _, until)) = self.kick
                 && until < t
             {
@@ -767,7 +767,7 @@ impl Session {
                     self.halted = Some(e.to_string());
                     break;
                 }
-                self.apply_drag();
+                self.apply_push();
             }
             if let Err(e) = self.sim.advance_to(t) {
                 self.halted = Some(e.to_string());
@@ -790,7 +790,7 @@ impl Session {
     pub fn set_drag(&mut self, drag: Option<Drag>) {
         self.drag = drag;
         if self.drag.is_some() {
-            self.apply_drag();
+            self.apply_push();
         } else {
             self.sim.set_push(None);
             self.drag_force = None;
@@ -826,18 +826,22 @@ impl Session {
         let t = self.sim.t();
         self.kick = Some((coordinate, impulse / KICK_DURATION, t + KICK_DURATION));
         self.log.push(format!("t = {t:.4} s  kick of {} {} s on {}", fmt_short(impulse, 4), f.unit, f.name));
-        self.apply_drag();
+        self.apply_push();
         Ok(())
     }
 
     /// Sets the forces from outside for the state now: the drag's spring and a kick under way.
-    fn apply_drag(&mut self) {
+    fn apply_push(&mut self) {
         let mut forces: Option<Vec<f64>> = None;
         self.drag_force = None;
         if let Some(drag) = &self.drag {
             let handles = crate::scene::handles(self.setup.system, &self.setup.params, &self.sim.state());
             if let Some(h) = handles.iter().find(|h| h.name == drag.handle) {
-                let (generalized, force) = crate::scene::drag_forces(h, drag.target, 9.81);
+                // The spring's limit is three times the body's weight under this system's gravity.
+                let spec = self.setup.spec();
+                let g =
+                    spec.parameters.iter().position(|q| q.name == "g").map_or(9.81, |i| self.setup.params[i]);
+                let (generalized, force) = crate::scene::drag_forces(h, drag.target, g);
                 forces = Some(generalized);
                 self.drag_force = Some(force);
             }
