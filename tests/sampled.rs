@@ -9,7 +9,9 @@
 
 use lagrange_lab::dynamics::control::Signal;
 use lagrange_lab::dynamics::discrete::{lqe, zoh};
-use lagrange_lab::dynamics::{ControlMode, GainDesign, ObserverKind, Setup, SystemKind, Waveform};
+use lagrange_lab::dynamics::{
+    ControlMode, GainDesign, ObserverKind, Setup, Simulation, SystemKind, Waveform,
+};
 use nalgebra::{DMatrix, DVector};
 
 fn robot_lqr() -> Setup {
@@ -141,6 +143,82 @@ fn the_kalman_estimate_converges_at_the_rate_of_the_observer_poles() {
     // And it decays as the slowest observer pole says (up to the eigenvectors' conditioning).
     let bound = 20.0 * slowest.powi(300) * first;
     assert!(e.norm() < bound && e.norm() < 0.05 * first, "{} vs {bound} (pole {slowest})", e.norm());
+}
+
+/// The robot under LQR measuring `theta1` and `theta2` through the continuous Kalman filter, its
+/// sensor at `rate` [Hz] with noise `sigma` on `theta2`; and the filter's gain, designed here.
+fn continuous_lqg(rate: f64, sigma: f64) -> (Setup, DMatrix<f64>) {
+    let mut s = robot_lqr();
+    let sampling = &mut s.control.sampling;
+    sampling.sample_rate = Some(rate);
+    sampling.measure = vec![true, true, false, false];
+    sampling.noise = vec![0.0, sigma, 0.0, 0.0];
+    sampling.observer = ObserverKind::KalmanContinuous;
+    sampling.w = vec![1e-4, 1e-4, 1e-2, 1e-2];
+    sampling.v = vec![1e-5; 4];
+    let lin = s.linearize().unwrap();
+    let kalman = lqe(&lin.a, lin.coordinates, &[0, 1], &s.control.sampling.w, &[1e-5, 1e-5], None).unwrap();
+    (s, kalman.l)
+}
+
+#[test]
+fn the_continuous_kalman_estimate_is_its_differential_equation_integrated_between_samples() {
+    let rate = 50.0;
+    let (s, l) = continuous_lqg(rate, 2e-3);
+    let lin = s.linearize().unwrap();
+    let (a, b) = (&lin.a, &lin.b);
+    let (x_eq, u_eq) = (DVector::from_column_slice(&lin.x_eq), DVector::from_column_slice(&lin.u_eq));
+    // dx/dt = A (x - x_eq) + B (u - u_eq) + L (y - C x), with u and y held: RK4 with fine steps.
+    let rhs = |x: &DVector<f64>, u: &DVector<f64>, y: &DVector<f64>| {
+        let cx = DVector::from_vec(vec![x[0], x[1]]);
+        a * (x - &x_eq) + b * (u - &u_eq) + &l * (y - cx)
+    };
+    let mut sim = s.build().unwrap();
+    let mut last: Option<(DVector<f64>, DVector<f64>, DVector<f64>)> = None;
+    for k in 0..150 {
+        // Between samples k and k + 1, everything the sample decided is held.
+        sim.advance_to((k as f64 + 0.5) / rate).unwrap();
+        let estimate = DVector::from_column_slice(&sim.estimate().unwrap());
+        let m = sim.measurement().unwrap();
+        let (y, u) = (DVector::from_vec(vec![m[0], m[1]]), DVector::from_column_slice(&sim.input()));
+        if let Some((mut x, u0, y0)) = last.take() {
+            let h = 1.0 / rate / 400.0;
+            for _ in 0..400 {
+                let k1 = rhs(&x, &u0, &y0);
+                let k2 = rhs(&(&x + &k1 * (h / 2.0)), &u0, &y0);
+                let k3 = rhs(&(&x + &k2 * (h / 2.0)), &u0, &y0);
+                let k4 = rhs(&(&x + &k3 * h), &u0, &y0);
+                x += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
+            }
+            assert!((&x - &estimate).norm() < 1e-9 * (1.0 + x.norm()), "sample {k}: {x} vs {estimate}");
+        }
+        last = Some((estimate, u, y));
+    }
+}
+
+#[test]
+fn the_continuous_kalman_estimate_converges_at_the_rate_of_its_poles() {
+    let (s, _) = continuous_lqg(1000.0, 0.0);
+    let lin = s.linearize().unwrap();
+    let kalman = lqe(&lin.a, lin.coordinates, &[0, 1], &s.control.sampling.w, &[1e-5, 1e-5], None).unwrap();
+    // The estimator's poles, eigenvalues of A - L C (the design's own list is checked against
+    // its Riccati equation in tests/discrete.rs).
+    let slowest = kalman.eigenvalues.iter().map(|p| p.re).fold(f64::MIN, f64::max);
+    assert!(slowest < 0.0, "{slowest}");
+    let mut sim = s.build().unwrap();
+    let error = |sim: &dyn Simulation| {
+        (DVector::from_column_slice(&sim.state()) - DVector::from_column_slice(&sim.estimate().unwrap()))
+            .norm()
+    };
+    let first = error(sim.as_ref());
+    assert!(first > 0.04, "{first}");
+    for t in [0.25, 0.5, 0.75, 1.0, 1.5] {
+        sim.advance_to(t).unwrap();
+        let bound = 20.0 * (slowest * t).exp() * first;
+        let now = error(sim.as_ref());
+        assert!(now < bound, "t = {t}: {now} vs {bound} (slowest pole {slowest})");
+    }
+    assert!(error(sim.as_ref()) < 0.05 * first);
 }
 
 #[test]

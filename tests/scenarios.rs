@@ -112,8 +112,9 @@ fn sampling(kind: SystemKind) -> impl Strategy<Value = LoopConfig> {
             c.delay = delay;
             c.gain_design =
                 if discrete && rate.is_some() { GainDesign::Discrete } else { GainDesign::Continuous };
-            c.observer =
-                if kalman || measure.iter().any(|m| !m) { ObserverKind::Kalman } else { ObserverKind::None };
+            // Both filters, the continuous one for an odd seed.
+            let filter = if seed % 2 == 1 { ObserverKind::KalmanContinuous } else { ObserverKind::Kalman };
+            c.observer = if kalman || measure.iter().any(|m| !m) { filter } else { ObserverKind::None };
             c.noise =
                 noise.iter().zip(&measure).map(|(v, m)| if *m { v.unwrap_or(0.0) } else { 0.0 }).collect();
             c.counts = counts

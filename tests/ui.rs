@@ -619,6 +619,24 @@ fn the_sampling_panel_samples_designs_discretely_observes_and_refuses_what_it_ca
     assert!(h.state().lab.session().error().is_none(), "{:?}", h.state().lab.session().error());
     assert!(h.query_by_label_contains("estimator poles (z)").is_some());
     assert!(h.state().lab.session().sim().estimate().is_some(), "the observer runs");
+    // The continuous filter: its poles in the s-plane; a weight set for one state only.
+    h.get_by_label("a continuous Kalman estimate").click();
+    h.run_steps(2);
+    assert_eq!(sampling(&h).observer, lagrange_lab::dynamics::ObserverKind::KalmanContinuous);
+    assert!(h.query_by_label_contains("estimator poles (s)").is_some());
+    h.get_by_label("w and v per state").click();
+    h.run_steps(2);
+    slider(&h, "v theta2").set_value_accesskit(1e-3);
+    h.run_steps(2);
+    slider(&h, "w theta1_dot").set_value_accesskit(1e-2);
+    h.run_steps(2);
+    assert_eq!(sampling(&h).v[..2], [1e-6, 1e-3]);
+    assert_eq!(sampling(&h).w, vec![1e-6, 1e-6, 1e-2, 1e-6]);
+    assert!(h.state().lab.session().error().is_none(), "{:?}", h.state().lab.session().error());
+    assert!(h.query_by_label("v theta1_dot").is_none(), "no weight for what is not measured");
+    h.get_by_label("a Kalman estimate").click();
+    h.run_steps(2);
+    assert_eq!(sampling(&h).observer, lagrange_lab::dynamics::ObserverKind::Kalman);
     // Measuring only the body's angle cannot see where the wheel is: refused, naming the mode.
     h.get_by_label("theta1").click();
     h.run_steps(2);

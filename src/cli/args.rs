@@ -232,13 +232,16 @@ pub struct SamplingArgs {
     /// Seed of the sensor noise (default 1).
     #[arg(long, value_name = "N", allow_hyphen_values = true)]
     pub seed: Option<String>,
-    /// What the controller sees: the measurement itself, or a Kalman filter's estimate (LQG).
+    /// What the controller sees: the measurement itself, or a Kalman filter's estimate (LQG),
+    /// discrete at the sample rate or continuous (run exactly between samples).
     #[arg(long, value_name = "OBSERVER", value_parser = choice::<ObserverKind>(ObserverKind::ALL.iter().map(|m| m.as_str())))]
     pub observer: Option<ObserverKind>,
-    /// The Kalman filter's process noise covariance per sample, one per state.
+    /// The Kalman filter's process noise covariance per sample, one per state (spectral density
+    /// for the continuous filter).
     #[arg(long, value_name = "W,W,...", allow_hyphen_values = true)]
     pub w: Option<String>,
-    /// The Kalman filter's measurement noise covariance per sample, one per measured state.
+    /// The Kalman filter's measurement noise covariance per sample, one per measured state
+    /// (spectral density for the continuous filter).
     #[arg(long, value_name = "V,...", allow_hyphen_values = true)]
     pub v: Option<String>,
     /// Design the controller and observer on the system's nominal (default) parameters while

@@ -3,7 +3,7 @@
 //! at the setpoint's equilibrium.
 
 use super::control::{Controller, Disturbance, Feedback, Law, Signal, check_u_max};
-use super::digital::{Channel, Digital, Observer, SENSOR_RATE};
+use super::digital::{Channel, Digital, FilterForm, Observer, SENSOR_RATE};
 use super::discrete::{DlqrDesign, KalmanDesign, dlqr, lqe, zoh};
 use super::error::{Error, Field, Result, spelled_enum};
 use super::linearize::Linearization;
@@ -45,8 +45,12 @@ spelled_enum! {
         /// The measurement itself (every state measured).
         #[default]
         None = "none",
-        /// A steady-state discrete Kalman filter from the measured states (LQG under LQR).
+        /// A steady-state discrete Kalman filter from the measured states (LQG under LQR), at
+        /// the sample rate (the sensor's without one).
         Kalman = "kalman",
+        /// A steady-state continuous Kalman filter (the continuous Riccati equation), run
+        /// exactly between the sensor's samples with the measurement held.
+        KalmanContinuous = "kalman-continuous",
     }
 }
 
@@ -71,10 +75,11 @@ pub struct LoopConfig {
     /// Seed of the noise (default 1).
     pub seed: u64,
     pub observer: ObserverKind,
-    /// The Kalman filter's process noise covariance per sample, per state (default 1e-6).
+    /// The Kalman filter's process noise covariance per sample, per state (default 1e-6); for
+    /// the continuous filter its spectral density [unit² / s].
     pub w: Vec<f64>,
     /// The Kalman filter's measurement noise covariance per sample, per state (default 1e-6;
-    /// only the measured ones count).
+    /// only the measured ones count); for the continuous filter its spectral density.
     pub v: Vec<f64>,
     /// Parameters the controller (and observer) is designed on; `None`: the plant's own.
     pub design_params: Option<Vec<f64>>,
@@ -539,20 +544,30 @@ pub fn build_loop<S: Model<N, M>, const N: usize, const M: usize>(
         .collect();
     let observer = match sampling.observer {
         ObserverKind::None => None,
-        ObserverKind::Kalman => {
-            let (lin, kalman) = design_kalman(design_model, sampling, &control.setpoint, Some(period))?;
-            let (ad, bd) = zoh(&lin.a, &lin.b, period);
+        ObserverKind::Kalman | ObserverKind::KalmanContinuous => {
             let rows = |m: &nalgebra::DMatrix<f64>| -> Vec<Vec<f64>> {
                 (0..m.nrows()).map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect()).collect()
             };
-            Some(Observer {
-                x_eq: lin.x_eq.clone(),
-                u_eq: lin.u_eq.clone(),
-                ad: rows(&ad),
-                bd: rows(&bd),
-                l: rows(&kalman.l),
-                start: lin.x_eq.clone(),
-            })
+            let discrete = sampling.observer == ObserverKind::Kalman;
+            let (lin, kalman) =
+                design_kalman(design_model, sampling, &control.setpoint, discrete.then_some(period))?;
+            let form = if discrete {
+                let (ad, bd) = zoh(&lin.a, &lin.b, period);
+                FilterForm::Discrete { ad: rows(&ad), bd: rows(&bd), l: rows(&kalman.l) }
+            } else {
+                let (n, m) = (lin.b.nrows(), lin.b.ncols());
+                let p = kalman.l.ncols();
+                let mut inputs = nalgebra::DMatrix::zeros(n, m + p);
+                inputs.view_mut((0, 0), (n, m)).copy_from(&lin.b);
+                inputs.view_mut((0, m), (n, p)).copy_from(&kalman.l);
+                let (f, g) = zoh(&(&lin.a - &kalman.l * &kalman.c), &inputs, period);
+                FilterForm::Continuous {
+                    f: rows(&f),
+                    gu: rows(&g.columns(0, m).into_owned()),
+                    gy: rows(&g.columns(m, p).into_owned()),
+                }
+            };
+            Some(Observer { x_eq: lin.x_eq.clone(), u_eq: lin.u_eq.clone(), form, start: lin.x_eq.clone() })
         }
     };
     let rest = law.rest(0.0);

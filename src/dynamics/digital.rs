@@ -27,21 +27,31 @@ pub struct Channel {
     pub quantum: f64,
 }
 
-/// A steady-state discrete Kalman filter on the linear model about `x_eq`, in the public
-/// states: predict `x_pred = x_eq + Ad (x_hat - x_eq) + Bd (u - u_eq)`, update
-/// `x_hat = x_pred + L (y - C x_pred)`.
+/// A steady-state Kalman filter on the linear model about `x_eq` (input `u_eq`), in the
+/// public states, as it runs between the sensor's samples.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Observer {
     pub x_eq: Vec<f64>,
     pub u_eq: Vec<f64>,
-    /// Row-major `n x n`.
-    pub ad: Vec<Vec<f64>>,
-    /// Row-major `n x m`.
-    pub bd: Vec<Vec<f64>>,
-    /// Row-major `n x p`, columns in the order of the measured channels.
-    pub l: Vec<Vec<f64>>,
+    pub form: FilterForm,
     /// The estimate it starts from (public states).
     pub start: Vec<f64>,
+}
+
+/// How the filter updates its estimate at a sample. Matrices are row-major; the columns of
+/// `l` and `gy` are in the order of the measured channels.
+#[derive(Clone, Debug, PartialEq)]
+pub enum FilterForm {
+    /// The discrete filter: predict over the period that ended with the input that was applied,
+    /// `x_pred = x_eq + Ad (x_hat - x_eq) + Bd (u - u_eq)`, then correct with the new
+    /// measurement, `x_hat = x_pred + L (y - C x_pred)`.
+    Discrete { ad: Vec<Vec<f64>>, bd: Vec<Vec<f64>>, l: Vec<Vec<f64>> },
+    /// The continuous filter `x_hat' = A (x_hat - x_eq) + B (u - u_eq) + L (y - C x_hat)` run
+    /// exactly over the period that ended, with the input and the measurement held since the
+    /// last sample: `e = F e + Gu (u - u_eq) + Gy (y - C x_eq)` for `e = x_hat - x_eq`, where
+    /// `F = e^((A - L C) T)` and `[Gu Gy]` the zero-order hold of `[B L]` through it. The new
+    /// measurement enters from the next period on (a continuous filter has no jump).
+    Continuous { f: Vec<Vec<f64>>, gu: Vec<Vec<f64>>, gy: Vec<Vec<f64>> },
 }
 
 /// The discrete part of a sampled loop (see the module's documentation).
@@ -177,6 +187,35 @@ impl<const N: usize, const M: usize> Digital<N, M> {
     /// the observer, evaluates the law on what the controller knows (`to_internal` turns a
     /// public state into the law's integrated one) and returns the input to hold from now.
     pub fn sample(&mut self, t: f64, x: &[f64], to_internal: impl Fn(&[f64]) -> [f64; N]) -> [f64; M] {
+        // A continuous filter integrates the period that ended with what it saw during it: the
+        // measurement before this sample's.
+        if let Some(Observer { x_eq, u_eq, form: FilterForm::Continuous { f, gu, gy }, .. }) = &self.observer
+            && self.next > 0
+        {
+            let e: Vec<f64> = self.estimate.iter().zip(x_eq).map(|(x, q)| x - q).collect();
+            // A channel not read yet (a loop switched on mid-run) adds nothing.
+            let seen: Vec<f64> = self
+                .channels
+                .iter()
+                .map(|ch| match self.measurement[ch.state] {
+                    y if y.is_nan() => self.estimate[ch.state] - x_eq[ch.state],
+                    y => y - x_eq[ch.state],
+                })
+                .collect();
+            for (i, xi) in self.estimate.iter_mut().enumerate() {
+                let mut d = x_eq[i];
+                for (j, ej) in e.iter().enumerate() {
+                    d += f[i][j] * ej;
+                }
+                for k in 0..M {
+                    d += gu[i][k] * (self.applied[k] - u_eq[k]);
+                }
+                for (c, y) in seen.iter().enumerate() {
+                    d += gy[i][c] * y;
+                }
+                *xi = d;
+            }
+        }
         for ch in &self.channels {
             let mut v = x[ch.state];
             if ch.noise > 0.0 {
@@ -188,18 +227,18 @@ impl<const N: usize, const M: usize> Digital<N, M> {
             self.measurement[ch.state] = v;
         }
         let known: Vec<f64> = match &self.observer {
-            Some(obs) => {
-                let n = obs.x_eq.len();
+            Some(Observer { x_eq, u_eq, form: FilterForm::Discrete { ad, bd, l }, .. }) => {
+                let n = x_eq.len();
                 if self.next > 0 {
                     // Predict over the period that just ended, with the input that was applied.
-                    let dx: Vec<f64> = (0..n).map(|j| self.estimate[j] - obs.x_eq[j]).collect();
-                    let mut pred = obs.x_eq.clone();
+                    let dx: Vec<f64> = (0..n).map(|j| self.estimate[j] - x_eq[j]).collect();
+                    let mut pred = x_eq.clone();
                     for (i, p) in pred.iter_mut().enumerate() {
                         for (j, d) in dx.iter().enumerate() {
-                            *p += obs.ad[i][j] * d;
+                            *p += ad[i][j] * d;
                         }
                         for k in 0..M {
-                            *p += obs.bd[i][k] * (self.applied[k] - obs.u_eq[k]);
+                            *p += bd[i][k] * (self.applied[k] - u_eq[k]);
                         }
                     }
                     self.estimate = pred;
@@ -209,13 +248,14 @@ impl<const N: usize, const M: usize> Digital<N, M> {
                     .iter()
                     .map(|ch| self.measurement[ch.state] - self.estimate[ch.state])
                     .collect();
-                for i in 0..n {
-                    for (c, e) in innovation.iter().enumerate() {
-                        self.estimate[i] += obs.l[i][c] * e;
+                for (x, row) in self.estimate.iter_mut().zip(l) {
+                    for (gain, e) in row.iter().zip(&innovation) {
+                        *x += gain * e;
                     }
                 }
                 self.estimate.clone()
             }
+            Some(Observer { form: FilterForm::Continuous { .. }, .. }) => self.estimate.clone(),
             None => {
                 let mut known = x.to_vec();
                 for ch in &self.channels {

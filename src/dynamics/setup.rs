@@ -307,6 +307,30 @@ impl Setup {
         ))
     }
 
+    /// The Kalman filter the run's observer uses: discrete at the loop's rate (the sensor's
+    /// where the controller is continuous) for [`ObserverKind::Kalman`], continuous for
+    /// [`ObserverKind::KalmanContinuous`]; with the period it was designed for (`None`:
+    /// continuous, its eigenvalues in the s-plane). Designed on the design parameters where
+    /// the loop has them. `Err` without an observer.
+    pub fn loop_observer(&self) -> Result<(Linearization, KalmanDesign, Option<f64>)> {
+        let sampling = &self.control.sampling;
+        let period = match sampling.observer {
+            ObserverKind::None => return Err(Error::Control("the loop has no observer".into())),
+            ObserverKind::Kalman => Some(1.0 / sampling.rate()),
+            ObserverKind::KalmanContinuous => None,
+        };
+        sampling.check(self.spec())?;
+        let params = sampling.design_params.as_ref().unwrap_or(&self.params);
+        check_values(self.spec(), QuantityKind::Parameter, params)?;
+        let (lin, kalman) = with_model!(self.system, |S, N, M| design_kalman::<S, N, M>(
+            &S::from_params(params),
+            sampling,
+            &self.control.setpoint,
+            period
+        ))?;
+        Ok((lin, kalman, period))
+    }
+
     /// The LQR gain the loop uses and the closed loop's poles with it, on this plant: designed
     /// on the design parameters where the loop has them (model mismatch), discrete where the
     /// loop asks for it; where the loop is sampled, the poles are those of the sampled closed

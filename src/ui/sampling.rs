@@ -118,31 +118,50 @@ pub fn sampling_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
         track(ui, "no observer", &none);
         let kalman = ui.radio_value(&mut s.observer, ObserverKind::Kalman, "a Kalman estimate");
         track(ui, "Kalman observer", &kalman);
-        changed |= none.changed() || kalman.changed();
+        let continuous =
+            ui.radio_value(&mut s.observer, ObserverKind::KalmanContinuous, "a continuous Kalman estimate");
+        track(ui, "continuous Kalman observer", &continuous);
+        changed |= none.changed() || kalman.changed() || continuous.changed();
     });
-    if s.observer == ObserverKind::Kalman {
+    if s.observer != ObserverKind::None {
         // One weight for every state and one for every measurement (a scenario may hold more).
-        ui.label(
-            RichText::new("w: process noise per state, v: measurement noise (covariances per sample)").weak(),
-        );
+        let units = match s.observer {
+            ObserverKind::KalmanContinuous => "spectral densities, per second",
+            _ => "covariances per sample",
+        };
+        ui.label(RichText::new(format!("w: process noise per state, v: measurement noise ({units})")).weak());
         let check = |v: f64| {
             if v.is_finite() && v > 0.0 && v <= 1e6 { Ok(()) } else { Err("in (0, 1e6]".to_string()) }
         };
+        // The sliders for all states show the first one's value; the weights per state differ
+        // once one of them is set on its own.
         let mut w = s.w.first().copied().unwrap_or(1e-6);
         if log_slider(ui, "Kalman w", &mut w, 1e-12, 1.0, &check) {
             s.w.fill(w);
             changed = true;
         }
-        let mut v = s.measured().first().map_or(1e-6, |&i| s.v[i]);
+        let measured = s.measured();
+        let mut v = measured.first().map_or(1e-6, |&i| s.v[i]);
         if log_slider(ui, "Kalman v", &mut v, 1e-12, 1.0, &check) {
             s.v.fill(v);
             changed = true;
         }
-        match setup.lqe() {
-            Ok((_, kalman)) => {
+        let differ = s.w.iter().any(|x| *x != w) || measured.iter().any(|&i| s.v[i] != v);
+        egui::CollapsingHeader::new("w and v per state").default_open(differ).show(ui, |ui| {
+            for (i, q) in spec.states.iter().enumerate() {
+                changed |= log_slider(ui, &format!("w {}", q.name), &mut s.w[i], 1e-12, 1.0, &check);
+            }
+            for &i in &measured {
+                let name = spec.states[i].name;
+                changed |= log_slider(ui, &format!("v {name}"), &mut s.v[i], 1e-12, 1.0, &check);
+            }
+        });
+        match setup.loop_observer() {
+            Ok((_, kalman, period)) => {
                 let poles: Vec<String> =
                     kalman.eigenvalues.iter().map(|l| fmt_complex(l.re, l.im, 3)).collect();
-                ui.label(format!("estimator poles (z): {}", poles.join(", ")));
+                let plane = if period.is_some() { "z" } else { "s" };
+                ui.label(format!("estimator poles ({plane}): {}", poles.join(", ")));
                 if !kalman.observable {
                     ui.colored_label(WARNING_COLOR, "not every mode is observable (the hidden ones decay)");
                 }

@@ -679,14 +679,15 @@ describe('wasm and native agree', () => {
         assert.deepEqual(wasm.x, native.samples.at(-1).x, `${system} ${control}: wasm and native differ`);
       }
     }
-    // A seeded noisy, quantized, delayed LQG loop, and forces from outside (seeded noise, a sine):
+    // A seeded noisy, quantized, delayed LQG loop, a continuous filter on a discrete design, and
+    // forces from outside (seeded noise, a sine):
     // the same noise, the same estimate, the same bits.
     const noisy = [
       'system = "robot"\n[initial]\ntheta2 = 0.15\n[control]\nmode = "lqr"\n[control.sampling]\nsample_rate = 200\n'
         + 'delay = 1\nmeasure = ["theta1", "theta2"]\nnoise = { theta2 = 0.002 }\ncounts = { theta1 = 2048 }\n'
         + 'seed = 12345\nobserver = "kalman"\nv = [1e-6, 4e-6, 1, 1]\n',
       'system = "drone"\n[control]\nmode = "lqr"\n[control.sampling]\nsample_rate = 100\ngain_design = "discrete"\n'
-        + 'measure = ["omega", "x_m"]\nnoise = { omega = 0.5, x_m = 0.001 }\nseed = 9\nobserver = "kalman"\n',
+        + 'measure = ["omega", "x_m"]\nnoise = { omega = 0.5, x_m = 0.001 }\nseed = 9\nobserver = "kalman-continuous"\n',
       'system = "robot"\n[control]\nmode = "lqr"\n[control.disturbance]\ncoordinate = "theta2"\nwaveform = "noise"\n'
         + 'amplitude = 1.5\nfrequency = 20\nseed = 5\n',
       'system = "pendulum"\n[control.disturbance]\ncoordinate = "y"\nwaveform = "sine"\namplitude = 2\nfrequency = 0.7\n',
