@@ -199,6 +199,7 @@ impl Lab {
             Action::SetGhost(on) => self.session_mut().set_ghost(on),
             Action::Drag(drag) => self.session_mut().set_drag(drag),
             Action::Kick { coordinate, impulse } => return self.session_mut().kick(coordinate, impulse),
+            Action::ClearKicks => return self.session_mut().set_kicks(Vec::new()),
             Action::SetLocus(weight) => self.session_mut().set_locus(weight),
             Action::SetMapSettings(settings) => self.session_mut().set_map_settings(settings),
             Action::SetMapOn(on) => self.session_mut().set_map_on(on),

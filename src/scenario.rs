@@ -38,6 +38,10 @@
 //! amplitude = 1           # N or N m
 //! frequency = 20          # noise: a new value every 1 / frequency s
 //! seed = 3
+//! [[control.kick]]        # kicks: a generalized impulse over 10 ms (repeat the table)
+//! coordinate = "theta2"   # a forced coordinate, as for the disturbance
+//! impulse = 0.5           # N s or N m s
+//! at = 2                  # when [s]
 //! [integrator]
 //! method = "rk4"         # or "dopri5"
 //! dt = 0.001
@@ -62,8 +66,8 @@ use serde::Deserialize;
 use serde::de::{Deserializer, MapAccess, SeqAccess, Visitor};
 use toml::Spanned;
 
-use crate::dynamics::control::Disturbance;
 use crate::dynamics::control::check_u_max;
+use crate::dynamics::control::{Disturbance, Kick};
 use crate::dynamics::design::{LoopConfig, MAX_DELAY, MAX_SEED};
 use crate::dynamics::error::{Error, Result};
 use crate::dynamics::format::fmt_num;
@@ -176,6 +180,12 @@ impl Scenario {
             let _ = writeln!(s, "\n[control.disturbance]");
             let _ = writeln!(s, "coordinate = \"{}\"", setup.system.forced()[d.coordinate].name);
             signal_lines(&mut s, &d.signal);
+        }
+        for k in &c.kicks {
+            let _ = writeln!(s, "\n[[control.kick]]");
+            let _ = writeln!(s, "coordinate = \"{}\"", setup.system.forced()[k.coordinate].name);
+            let _ = writeln!(s, "impulse = {}", num(k.impulse));
+            let _ = writeln!(s, "at = {}", num(k.at));
         }
         let sampling = &c.sampling;
         if *sampling != LoopConfig::new(spec) {
@@ -379,6 +389,15 @@ struct ControlFile {
     input: Option<Table<Spanned<InputFile>>>,
     sampling: Option<SamplingFile>,
     disturbance: Option<Spanned<DisturbanceFile>>,
+    kick: Option<Spanned<Vec<Spanned<KickFile>>>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct KickFile {
+    coordinate: Spanned<String>,
+    impulse: Number,
+    at: Number,
 }
 
 #[derive(Debug, Deserialize)]
@@ -621,6 +640,23 @@ impl Check<'_> {
             let name = setup.system.forced()[coordinate].name;
             d.check(spec.name, name).map_err(|e| self.at(key, span, e))?;
             setup.control.disturbance = Some(d);
+        }
+        if let Some(kicks) = c.kick {
+            let all = kicks.span();
+            for (i, k) in kicks.into_inner().into_iter().enumerate() {
+                let span = k.span();
+                let f = k.into_inner();
+                let key = format!("control.kick.{i}");
+                let coordinate = setup
+                    .system
+                    .forced_coordinate(f.coordinate.get_ref())
+                    .map_err(|e| self.at(&format!("{key}.coordinate"), f.coordinate.span(), e))?;
+                let kick = Kick { coordinate, impulse: f.impulse.0, at: f.at.0 };
+                let name = setup.system.forced()[coordinate].name;
+                kick.check(spec.name, name).map_err(|e| self.at(&key, span, e))?;
+                setup.control.kicks.push(kick);
+            }
+            setup.check_kicks(&setup.control.kicks).map_err(|e| self.at("control.kick", all, e))?;
         }
         Ok(())
     }

@@ -437,7 +437,26 @@ fn a_kick_on_the_command_line_gives_its_impulse() {
     rejects(&["simulate", "robot", "--kick", "theta2=1", "--t-end", "1"], "expected NAME=IMPULSE@T");
     rejects(&["simulate", "robot", "--kick", "theta9=1@0.5", "--t-end", "1"], "theta1, theta2");
     rejects(
-        &["simulate", "robot", "--kick", "theta2=1@1", "--kick", "theta1=1@1.005", "--t-end", "2"],
-        "must not overlap",
+        &["simulate", "robot", "--kick", "theta2=1@-1", "--t-end", "1"],
+        "--kick time must be in [0, 1e5] s",
     );
+    // Kicks that overlap add their forces: two at once give their sum.
+    let both = json(&[
+        "simulate",
+        "pendulum",
+        "--init",
+        "theta=1e-9",
+        "--init",
+        "phi_dot=0",
+        "--kick",
+        "x=0.1@0",
+        "--kick",
+        "x=0.2@0",
+        "--t-end",
+        "0.02",
+        "--every",
+        "0.02",
+    ]);
+    let summed = both["samples"].as_array().unwrap().last().unwrap()["x"][2].as_f64().unwrap();
+    assert!((summed - theta_dot).abs() < 1e-12, "{summed} vs {theta_dot}");
 }

@@ -7,7 +7,7 @@
 // Tests unwrap freely: a failure is the report.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use lagrange_lab::dynamics::control::{Disturbance, Signal};
+use lagrange_lab::dynamics::control::{Disturbance, Kick, Signal};
 use lagrange_lab::dynamics::{ControlMode, EventKind, Integrator, Setup, SystemKind, Waveform};
 use nalgebra::DVector;
 
@@ -165,6 +165,84 @@ fn a_bad_disturbance_is_refused_naming_it() {
     assert!(e.contains("offset of the disturbance on 'theta1' of 'robot'"), "{e}");
     s.control.disturbance = Some(Disturbance { coordinate: 5, signal: Signal::constant(1.0) });
     assert!(s.build().unwrap_err().to_string().contains("no forced coordinate"));
+}
+
+#[test]
+fn a_scheduled_kick_starts_and_ends_on_time_and_a_restart_replays_it() {
+    // The bob at rest at the bottom, kicked sideways by 0.3 N s at t = 0.5 s: nothing moves
+    // before (the same bits as without the kick), and it leaves at P / m after.
+    let mut s = Setup::new(SystemKind::Pendulum);
+    for (name, v) in [("theta", 1e-9), ("theta_dot", 0.0), ("phi_dot", 0.0)] {
+        s.set_init(name, v).unwrap();
+    }
+    let x = SystemKind::Pendulum.forced_coordinate("x").unwrap();
+    let quiet = s.clone();
+    s.control.kicks = vec![Kick { coordinate: x, impulse: 0.3, at: 0.5 }];
+    let (mut kicked, mut still) = (s.build().unwrap(), quiet.build().unwrap());
+    kicked.advance_to(0.5).unwrap();
+    still.advance_to(0.5).unwrap();
+    assert_eq!(kicked.state(), still.state(), "nothing before the kick");
+    kicked.advance_to(0.52).unwrap();
+    let (m, l) = (s.params[0], s.params[1]);
+    let v = l * kicked.state()[2];
+    assert!((v - 0.3 / m).abs() < 0.01 * 0.3 / m, "bob speed {v}");
+    // It stops at both edges: stepping across them by hand gives the same bits.
+    let mut stepped = s.build().unwrap();
+    while stepped.t() < 0.52 - 1e-12 {
+        stepped.step().unwrap();
+    }
+    assert_eq!(stepped.t(), 0.52);
+    let mut again = s.build().unwrap();
+    again.advance_to(0.52).unwrap();
+    assert!(
+        stepped.state().iter().zip(again.state()).all(|(a, b)| (a - b).abs() < 1e-12),
+        "{:?} vs {:?}",
+        stepped.state(),
+        again.state()
+    );
+    // A restart replays it.
+    let mut replay = kicked.restarted_at(&s.initial_state());
+    replay.advance_to(0.52).unwrap();
+    assert_eq!(replay.state(), kicked.state());
+    // Bad kicks are refused, naming what is wrong.
+    s.control.kicks = vec![Kick { coordinate: x, impulse: f64::INFINITY, at: 0.0 }];
+    let e = s.build().unwrap_err().to_string();
+    assert!(e.contains("impulse of the kick on 'x' of 'pendulum'"), "{e}");
+    s.control.kicks = vec![Kick { coordinate: 7, impulse: 1.0, at: 0.0 }];
+    assert!(s.build().unwrap_err().to_string().contains("no forced coordinate number 7"));
+}
+
+#[test]
+fn a_kick_given_in_the_app_joins_the_setup_and_a_restart_replays_it() {
+    use lagrange_lab::lab::{Action, Lab, StartOptions};
+    let (mut lab, _) = Lab::new(StartOptions { system: SystemKind::Robot, ..StartOptions::default() });
+    let mut control = lab.session().setup().control.clone();
+    control.mode = ControlMode::Lqr;
+    lab.apply(Action::SetControl(Box::new(control))).unwrap();
+    lab.tick(0.1);
+    let theta2 = SystemKind::Robot.forced_coordinate("theta2").unwrap();
+    let at = lab.session().sim().t();
+    lab.apply(Action::Kick { coordinate: theta2, impulse: 0.5 }).unwrap();
+    assert_eq!(lab.session().setup().control.kicks, vec![Kick { coordinate: theta2, impulse: 0.5, at }]);
+    lab.tick(0.3);
+    let (t, first) = (lab.session().sim().t(), lab.session().sim().state());
+    // The scenario carries it, and a restart gives the same run.
+    let text = lab.session().scenario().to_toml();
+    assert!(text.contains("[[control.kick]]"), "{text}");
+    lab.apply(Action::Reset).unwrap();
+    lab.tick(0.1);
+    lab.tick(0.3);
+    assert_eq!(lab.session().sim().t(), t);
+    let replay = lab.session().sim().state();
+    assert!(replay.iter().zip(&first).all(|(a, b)| (a - b).abs() < 1e-9), "{replay:?} vs {first:?}");
+    // Forgotten, a restart runs without it.
+    lab.apply(Action::ClearKicks).unwrap();
+    lab.apply(Action::Reset).unwrap();
+    lab.tick(0.1);
+    lab.tick(0.3);
+    let unkicked = lab.session().sim().state();
+    assert!((unkicked[1] - first[1]).abs() > 1e-3, "{unkicked:?} vs {first:?}");
+    assert!(lab.session().setup().control.kicks.is_empty());
 }
 
 #[test]

@@ -5,7 +5,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use glam::Vec3;
-use lagrange_lab::dynamics::control::Disturbance;
+use lagrange_lab::dynamics::control::{Disturbance, Kick};
 use lagrange_lab::dynamics::design::MAX_SEED;
 use lagrange_lab::dynamics::{
     ControlMode, GainDesign, Integrator, LoopConfig, ObserverKind, Quantity, Setup, Signal, SystemKind,
@@ -57,6 +57,19 @@ fn disturbance(kind: SystemKind) -> impl Strategy<Value = Disturbance> {
     let force = Quantity::new("f", "N", 0.0, lagrange_lab::dynamics::Range::closed(-100.0, 100.0), "");
     let force: &'static Quantity = Box::leak(Box::new(force));
     (0..n, signal(force)).prop_map(|(coordinate, signal)| Disturbance { coordinate, signal })
+}
+
+/// Any few valid kicks of one system (times and impulses of any digits).
+fn kicks(kind: SystemKind) -> impl Strategy<Value = Vec<Kick>> {
+    let n = kind.forced().len();
+    prop::collection::vec(
+        (0..n, -1e4..=1e4_f64, 0.0..=1e5_f64).prop_map(|(coordinate, impulse, at)| Kick {
+            coordinate,
+            impulse,
+            at,
+        }),
+        0..4,
+    )
 }
 
 fn camera() -> impl Strategy<Value = OrbitCamera> {
@@ -142,7 +155,7 @@ fn scenario(kind: SystemKind) -> impl Strategy<Value = Scenario> {
     let r = prop::collection::vec(log_uniform(1e-3, 1e3), spec.inputs.len());
     let mode = prop_oneof![Just(ControlMode::OpenLoop), Just(ControlMode::Lqr)];
     let control = (mode, signals, q, r, values(spec.setpoints), prop::option::of(log_uniform(1e-3, 1e3)));
-    let loop_config = (prop::option::of(sampling(kind)), prop::option::of(disturbance(kind)));
+    let loop_config = (prop::option::of(sampling(kind)), prop::option::of(disturbance(kind)), kicks(kind));
     (
         values(spec.parameters),
         init,
@@ -173,11 +186,12 @@ fn scenario(kind: SystemKind) -> impl Strategy<Value = Scenario> {
                     setup.control.u_max = u_max;
                 }
                 setup.control.setpoint = setpoint;
-                let (sampling, disturbance) = sampling;
+                let (sampling, disturbance, kicks) = sampling;
                 if let Some(sampling) = sampling {
                     setup.control.sampling = sampling;
                 }
                 setup.control.disturbance = disturbance;
+                setup.control.kicks = kicks;
                 setup.integrator = integrator;
                 Scenario { setup, camera, time }
             },
@@ -309,6 +323,22 @@ fn bad_scenarios_name_the_key_and_what_is_allowed() {
         (
             "system = \"robot\"\n[control.disturbance]\ncoordinate = \"theta2\"\nwaveform = \"noise\"\nfrequency = 0",
             &["'control.disturbance'", "(0, 10000] Hz"],
+        ),
+        (
+            "system = \"robot\"\n[[control.kick]]\ncoordinate = \"x\"\nimpulse = 1\nat = 0",
+            &["'control.kick.0.coordinate'", "theta1, theta2"],
+        ),
+        (
+            "system = \"robot\"\n[[control.kick]]\ncoordinate = \"theta2\"\nimpulse = 1\nat = 0\n[[control.kick]]\ncoordinate = \"theta2\"\nimpulse = 1e9\nat = 1",
+            &["'control.kick.1'", "impulse of the kick on 'theta2'", "1e9"],
+        ),
+        (
+            "system = \"robot\"\n[[control.kick]]\ncoordinate = \"theta2\"\nimpulse = 1\nat = -1",
+            &["'control.kick.0'", "time of the kick", "[0, 1e5] s"],
+        ),
+        (
+            "system = \"robot\"\n[[control.kick]]\ncoordinate = \"theta2\"\nat = 1",
+            &["'control.kick.0'", "missing field `impulse`"],
         ),
         (
             "system = \"robot\"\n[control.disturbance]\nwaveform = \"sine\"",

@@ -687,4 +687,17 @@ fn the_disturbance_panel_pushes_a_coordinate_with_a_signal_and_refuses_junk() {
     h.run_steps(1);
     h.state_mut().lab.tick(0.3);
     assert!(h.state().lab.session().sim().disturbance_now() == Some(3.0));
+    // A kick joins the run's kicks (listed, replayed on restart) until they are forgotten.
+    // (A frame first: the tick above moved what the panel shows.)
+    h.run_steps(2);
+    h.get_by_label("kick").click();
+    h.run_steps(2);
+    let kicks = h.state().lab.session().setup().control.kicks.clone();
+    assert_eq!(kicks.len(), 1, "{kicks:?} {:?}", h.state().lab.session().error());
+    assert_eq!(kicks[0].impulse, 0.1, "the default impulse for a force");
+    assert!(h.query_by_label_contains("kicks (replayed on restart and in links): 0.1 N s on").is_some());
+    h.get_by_label("forget the kicks").click();
+    h.run_steps(2);
+    assert!(h.state().lab.session().setup().control.kicks.is_empty());
+    assert!(h.query_by_label_contains("kicks (replayed").is_none());
 }

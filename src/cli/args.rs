@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
-use crate::dynamics::control::{Disturbance, Signal};
+use crate::dynamics::control::{Disturbance, Kick, MAX_KICK, MAX_KICK_TIME, Signal};
 use crate::dynamics::error::parse_number;
 use crate::dynamics::spec::lookup;
 use crate::dynamics::{
@@ -313,9 +313,9 @@ pub fn parse_disturbance(system: SystemKind, text: &str) -> Result<Disturbance> 
     Ok(d)
 }
 
-/// `--kick NAME=IMPULSE@T` (repeatable): `(t, forced coordinate, impulse)` in time order; kicks
-/// must not overlap (each lasts [`crate::lab::KICK_DURATION`]).
-pub fn parse_kicks(system: SystemKind, texts: &[String]) -> Result<Vec<(f64, usize, f64)>> {
+/// `--kick NAME=IMPULSE@T` (repeatable), in the order given; kicks that overlap add their
+/// forces (each lasts [`crate::dynamics::control::KICK_DURATION`]).
+pub fn parse_kicks(system: SystemKind, texts: &[String]) -> Result<Vec<Kick>> {
     let mut out = Vec::new();
     for text in texts {
         let (what, at) = text.rsplit_once('@').ok_or_else(|| Error::Malformed {
@@ -325,22 +325,18 @@ pub fn parse_kicks(system: SystemKind, texts: &[String]) -> Result<Vec<(f64, usi
         })?;
         let (name, impulse) = split_assignment("--kick", what)?;
         let t = parse_number("--kick time", at)?;
-        if !(t.is_finite() && (0.0..=1e5).contains(&t)) {
-            return Err(Error::Unsupported(format!("--kick time must be in [0, 1e5] s, got {}", at.trim())));
-        }
-        if !(impulse.is_finite() && impulse.abs() <= 1e4) {
+        if !(t.is_finite() && (0.0..=MAX_KICK_TIME).contains(&t)) {
             return Err(Error::Unsupported(format!(
-                "--kick impulse must be finite, within ±1e4, got {impulse}"
+                "--kick time must be in [0, {MAX_KICK_TIME:e}] s, got {}",
+                at.trim()
             )));
         }
-        out.push((t, system.forced_coordinate(&name)?, impulse));
-    }
-    out.sort_by(|a, b| a.0.total_cmp(&b.0));
-    if out.windows(2).any(|w| w[1].0 < w[0].0 + crate::lab::KICK_DURATION) {
-        return Err(Error::Unsupported(format!(
-            "--kick: kicks last {} s each and must not overlap",
-            crate::lab::KICK_DURATION
-        )));
+        if !(impulse.is_finite() && impulse.abs() <= MAX_KICK) {
+            return Err(Error::Unsupported(format!(
+                "--kick impulse must be finite, within ±{MAX_KICK:e}, got {impulse}"
+            )));
+        }
+        out.push(Kick { coordinate: system.forced_coordinate(&name)?, impulse, at: t });
     }
     Ok(out)
 }

@@ -373,7 +373,8 @@ pub fn time_args(
 }
 
 fn simulate(args: &SimulateArgs, out: &mut impl Write) -> Result<(), Failure> {
-    let (setup, scenario) = args.run.setup()?;
+    let (mut setup, scenario) = args.run.setup()?;
+    setup.control.kicks.extend(super::args::parse_kicks(setup.system, &args.kick)?);
     setup.check_step()?;
     let (t_end, every) =
         time_args(&args.time.t_end, &args.time.every, scenario.as_ref(), setup.integrator.dt)?;
@@ -384,24 +385,7 @@ fn simulate(args: &SimulateArgs, out: &mut impl Write) -> Result<(), Failure> {
     let mut samples = Vec::new();
     let mut sensed = Vec::new();
     let mut failure = None;
-    // Each kick is a constant force over KICK_DURATION: its start and end, in time order.
-    let forced = setup.system.forced().len();
-    let mut pulses: Vec<(f64, Option<Vec<f64>>)> = Vec::new();
-    for (at, coordinate, impulse) in super::args::parse_kicks(setup.system, &args.kick)? {
-        let mut forces = vec![0.0; forced];
-        forces[coordinate] = impulse / crate::lab::KICK_DURATION;
-        pulses.push((at, Some(forces)));
-        pulses.push((at + crate::lab::KICK_DURATION, None));
-    }
-    let mut pulses = pulses.into_iter().peekable();
-    'samples: for t in sample_times(t_end, every) {
-        while let Some((at, forces)) = pulses.next_if(|(at, _)| *at <= t) {
-            if let Err(e) = sim.advance_to(at) {
-                failure = Some(e);
-                break 'samples;
-            }
-            sim.set_push(forces.as_deref());
-        }
+    for t in sample_times(t_end, every) {
         if let Err(e) = sim.advance_to(t) {
             failure = Some(e);
             break;

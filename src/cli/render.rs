@@ -69,25 +69,11 @@ fn session(run: &RunArgs, image: &ImageArgs) -> Result<(Session, Option<Scenario
     Ok((session, scenario))
 }
 
-/// `--kick NAME=IMPULSE@T` for the session's system.
-fn kicks(session: &Session, image: &ImageArgs) -> Result<Vec<(f64, usize, f64)>, Failure> {
-    Ok(crate::cli::args::parse_kicks(session.system(), &image.kick)?)
-}
-
-/// [`Session::run_to`] that gives each kick due by `t` at its time.
-fn run_to(
-    session: &mut Session,
-    t: f64,
-    fps: f64,
-    kicks: &mut Vec<(f64, usize, f64)>,
-) -> Result<(), Failure> {
-    while let Some(&(at, coordinate, impulse)) = kicks.first().filter(|k| k.0 <= t) {
-        session.run_to(at, fps);
-        session.kick(coordinate, impulse).map_err(bad)?;
-        kicks.remove(0);
-    }
-    session.run_to(t, fps);
-    Ok(())
+/// Adds the kicks of `--kick NAME=IMPULSE@T` to the session's (a scenario's own come first).
+fn add_kicks(session: &mut Session, image: &ImageArgs) -> Result<(), Failure> {
+    let mut kicks = session.setup().control.kicks.clone();
+    kicks.extend(crate::cli::args::parse_kicks(session.system(), &image.kick)?);
+    session.set_kicks(kicks).map_err(bad)
 }
 
 fn offscreen(w: u32, h: u32) -> Result<Offscreen, Failure> {
@@ -157,8 +143,8 @@ pub fn snapshot(args: &SnapshotArgs) -> Result<(), Failure> {
         return Err(bad(format!("--t must be in [0, 1e5] s, got {}", fmt_num(t))));
     }
     let (w, h) = size(&args.image, if args.image.ui { (1280, 800) } else { (800, 600) })?;
-    let mut kicks = kicks(&session, &args.image)?;
-    run_to(&mut session, t, VISUAL_FPS, &mut kicks)?;
+    add_kicks(&mut session, &args.image)?;
+    session.run_to(t, VISUAL_FPS);
     check_halted(&session)?;
     let mut off = offscreen(w, h)?;
     let frame = render(&mut off, &session, &args.image, &mut None)?;
@@ -249,11 +235,11 @@ pub fn record(args: &RecordArgs) -> Result<(), Failure> {
         )
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
-    let mut kicks = kicks(&session, &args.image)?;
+    add_kicks(&mut session, &args.image)?;
     let mut picture = None;
     let mut rendered = Vec::with_capacity(if matches!(out, Sink::Sequence(_)) { 0 } else { frames });
     for i in 0..frames {
-        run_to(&mut session, i as f64 / fps, VISUAL_FPS.max(fps), &mut kicks)?;
+        session.run_to(i as f64 / fps, VISUAL_FPS.max(fps));
         check_halted(&session)?;
         let frame = render(&mut off, &session, &args.image, &mut picture)?;
         match &out {

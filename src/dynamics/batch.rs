@@ -74,9 +74,10 @@ pub fn run<S: Model<N, M>, const N: usize, const M: usize>(
     if template.integrator().method != Method::Rk4
         || template.digital().is_some()
         || template.disturbance().is_some()
+        || !template.kicks().is_empty()
     {
         // The adaptive integrator's steps differ per run, a sampled loop stops at its samples,
-        // and the lanes' equations have no forces from outside: one at a time.
+        // and the lanes' equations have no forces from outside (nor kicks): one at a time.
         return run_scalar(template, t_end, jobs);
     }
     let width = if width == 0 { native_width() } else { width };

@@ -213,6 +213,60 @@ impl Disturbance {
     }
 }
 
+/// How long a kick's force lasts [s]: short against every system's motion.
+pub const KICK_DURATION: f64 = 0.01;
+/// The largest kick [N s or N m s].
+pub const MAX_KICK: f64 = 1e4;
+/// The latest time a kick may be given at [s].
+pub const MAX_KICK_TIME: f64 = 1e5;
+/// The most kicks a run keeps (each is replayed on a restart).
+pub const MAX_KICKS: usize = 1000;
+
+/// A kick: a generalized impulse on one of a model's forced coordinates at a given time, given
+/// as a constant force over [`KICK_DURATION`] from then (forces of kicks that overlap add).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Kick {
+    /// Index into the model's forced coordinates.
+    pub coordinate: usize,
+    /// The impulse [N s or N m s, the coordinate's force unit times seconds].
+    pub impulse: f64,
+    /// When it starts [s].
+    pub at: f64,
+}
+
+impl Kick {
+    /// When its force ends [s].
+    pub fn end(&self) -> f64 {
+        self.at + KICK_DURATION
+    }
+
+    /// Its force while it acts (the coordinate's force unit).
+    pub fn force(&self) -> f64 {
+        self.impulse / KICK_DURATION
+    }
+
+    /// Whether its force acts at time `t` [s]: from its start, up to but not at its end.
+    pub fn acts_at(&self, t: f64) -> bool {
+        self.at <= t && t < self.end()
+    }
+
+    /// Checks the impulse (finite, within [`MAX_KICK`]) and the time (in `[0, MAX_KICK_TIME]`).
+    pub fn check(&self, system: &'static str, coordinate: &'static str) -> Result<()> {
+        let field = |part| Field::Kick { system, coordinate, part };
+        if !self.impulse.is_finite() || self.impulse.abs() > MAX_KICK {
+            return Err(Error::setting(
+                field("impulse"),
+                format!("finite, within ±{MAX_KICK:e}"),
+                self.impulse,
+            ));
+        }
+        if !(self.at.is_finite() && (0.0..=MAX_KICK_TIME).contains(&self.at)) {
+            return Err(Error::setting(field("time"), format!("in [0, {MAX_KICK_TIME:e}] s"), self.at));
+        }
+        Ok(())
+    }
+}
+
 /// Checks an input saturation `|u| <= u_max`: a finite number above zero.
 pub fn check_u_max(u_max: f64) -> Result<()> {
     if u_max.is_finite() && u_max > 0.0 {

@@ -2,7 +2,7 @@
 //! [`Controller`] for a model: open-loop signals as they are, LQR designed on the linearization
 //! at the setpoint's equilibrium.
 
-use super::control::{Controller, Disturbance, Feedback, Law, Signal, check_u_max};
+use super::control::{Controller, Disturbance, Feedback, Kick, Law, Signal, check_u_max};
 use super::digital::{Channel, Digital, FilterForm, Observer, SENSOR_RATE};
 use super::discrete::{DlqrDesign, KalmanDesign, dlqr, lqe, zoh};
 use super::error::{Error, Field, Result, spelled_enum};
@@ -243,6 +243,9 @@ pub struct ControlConfig {
     /// control input (default none). Kept here because it changes with the controls while a
     /// run goes on.
     pub disturbance: Option<Disturbance>,
+    /// Kicks at given times, in the order given (default none); the app adds the ones given
+    /// while a run goes on, so a restart or a link replays them.
+    pub kicks: Vec<Kick>,
 }
 
 impl ControlConfig {
@@ -257,6 +260,7 @@ impl ControlConfig {
             u_max: None,
             sampling: LoopConfig::new(spec),
             disturbance: None,
+            kicks: Vec::new(),
         }
     }
 }
@@ -479,6 +483,18 @@ pub fn design_kalman<S: Model<N, M>, const N: usize, const M: usize>(
     Ok((lin, kalman))
 }
 
+/// Checks a kick for model `S`: a forced coordinate of it, a sound impulse and time.
+pub fn check_kick<S: Model<N, M>, const N: usize, const M: usize>(kick: &Kick) -> Result<()> {
+    let Some(forced) = S::FORCED.get(kick.coordinate) else {
+        return Err(Error::Unsupported(format!(
+            "'{}' has no forced coordinate number {} to kick",
+            S::SPEC.name,
+            kick.coordinate
+        )));
+    };
+    kick.check(S::SPEC.name, forced.name)
+}
+
 /// Checks a disturbance for model `S`: a forced coordinate of it, a sound signal.
 pub fn check_disturbance<S: Model<N, M>, const N: usize, const M: usize>(d: &Disturbance) -> Result<()> {
     let Some(forced) = S::FORCED.get(d.coordinate) else {
@@ -503,6 +519,9 @@ pub fn build_loop<S: Model<N, M>, const N: usize, const M: usize>(
     sampling.check(S::SPEC)?;
     if let Some(d) = &control.disturbance {
         check_disturbance::<S, N, M>(d)?;
+    }
+    for kick in &control.kicks {
+        check_kick::<S, N, M>(kick)?;
     }
     let designed_on = sampling.design_params.as_ref().map(|p| S::from_params(p));
     let design_model = designed_on.as_ref().unwrap_or(model);

@@ -23,6 +23,8 @@ pub enum Field {
     Signal { system: &'static str, input: &'static str, part: &'static str },
     /// One part of a disturbance's signal.
     Disturbance { system: &'static str, coordinate: &'static str, part: &'static str },
+    /// The impulse or the time of a kick.
+    Kick { system: &'static str, coordinate: &'static str, part: &'static str },
     /// The controller's sample rate [Hz].
     SampleRate,
     /// The controller's delay in samples.
@@ -48,6 +50,9 @@ impl fmt::Display for Field {
             Self::Signal { system, input, part } => write!(f, "{part} of input '{input}' of '{system}'"),
             Self::Disturbance { system, coordinate, part } => {
                 write!(f, "{part} of the disturbance on '{coordinate}' of '{system}'")
+            }
+            Self::Kick { system, coordinate, part } => {
+                write!(f, "{part} of the kick on '{coordinate}' of '{system}'")
             }
             Self::SampleRate => f.write_str("sample_rate"),
             Self::Delay => f.write_str("delay"),

@@ -8,6 +8,7 @@
 //! position and velocity for the pendulum (its height stays at the bottom's). It has no
 //! contacts, no stiction and no floor: that is what it leaves out.
 
+use super::control::Kick;
 use super::design::{ControlConfig, build_loop, linearize_model};
 use super::error::{Error, Result};
 use super::integrate::Integrator;
@@ -240,6 +241,8 @@ impl<S: Model<N, M>, const N: usize, const M: usize> LinearSim<S, N, M> {
         let mut sim = Sim::with_loop(linear, x, law, digital, integrator);
         sim.set_disturbance(control.disturbance);
         sim.start_at(t0);
+        // After the start time is set, so a kick acting then acts.
+        sim.set_kicks(&control.kicks);
         Ok(Self { sim })
     }
 }
@@ -326,6 +329,7 @@ where
         self.sim.set_model_keeping_internal(linear);
         self.sim.set_loop(law, digital);
         self.sim.set_disturbance(control.disturbance);
+        self.sim.set_kicks(&control.kicks);
         Ok(())
     }
 
@@ -337,6 +341,7 @@ where
         self.sim.set_model_keeping_internal(linear);
         self.sim.set_loop(law, digital);
         self.sim.set_disturbance(control.disturbance);
+        self.sim.set_kicks(&control.kicks);
         Ok(())
     }
 
@@ -346,6 +351,10 @@ where
 
     fn set_push(&mut self, forces: Option<&[f64]>) {
         self.sim.set_push(forces);
+    }
+
+    fn set_kicks(&mut self, kicks: &[Kick]) {
+        self.sim.set_kicks(kicks);
     }
 
     fn disturbance_now(&self) -> Option<f64> {

@@ -3,11 +3,11 @@
 //! through here, so a value is checked once, in one place, with one kind of message. The top of
 //! the core: it imports from the layers below and nothing imports it but the region-of-attraction maps (`roa`).
 
-use super::control::Signal;
+use super::control::{Kick, MAX_KICKS, Signal};
 use super::design::ControlMode;
 use super::design::{
-    ControlConfig, GainDesign, LoopConfig, ObserverKind, build_loop, design_dlqr, design_kalman, design_lqr,
-    linearize_model,
+    ControlConfig, GainDesign, LoopConfig, ObserverKind, build_loop, check_kick, design_dlqr, design_kalman,
+    design_lqr, linearize_model,
 };
 use nalgebra::{Complex, DMatrix};
 
@@ -153,6 +153,7 @@ impl Setup {
             let (law, digital) = build_loop(&model, &self.control)?;
             let mut sim = Sim::<S, N, M>::with_loop(model, &x, law, digital, self.integrator);
             sim.set_disturbance(self.control.disturbance);
+            sim.set_kicks(&self.control.kicks);
             Ok(Box::new(sim) as Box<dyn Simulation>)
         })
     }
@@ -305,6 +306,17 @@ impl Setup {
             &self.control.setpoint,
             period
         ))
+    }
+
+    /// Checks kicks for this system: forced coordinates of it, sound impulses and times.
+    pub fn check_kicks(&self, kicks: &[Kick]) -> Result<()> {
+        if kicks.len() > MAX_KICKS {
+            return Err(Error::Unsupported(format!(
+                "a run keeps at most {MAX_KICKS} kicks, got {}",
+                kicks.len()
+            )));
+        }
+        with_model!(self.system, |S, N, M| kicks.iter().try_for_each(check_kick::<S, N, M>))
     }
 
     /// The Kalman filter the run's observer uses: discrete at the loop's rate (the sensor's

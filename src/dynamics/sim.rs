@@ -9,7 +9,7 @@
 
 use std::borrow::Cow;
 
-use super::control::{Controller, Disturbance};
+use super::control::{Controller, Disturbance, Kick};
 use super::design::ControlConfig;
 use super::digital::Digital;
 use super::error::{Breakdown, Error, Result};
@@ -164,8 +164,12 @@ pub struct Sim<S: Model<N, M>, const N: usize, const M: usize> {
     digital: Option<Box<Digital<N, M>>>,
     /// A force from outside on one of the model's forced coordinates.
     disturbance: Option<Disturbance>,
-    /// Constant forces from outside, one per forced coordinate (a drag with the pointer).
+    /// The forces from outside besides the disturbance: the hand's and the kicks' acting now.
     push: Option<External>,
+    /// Constant forces from outside, one per forced coordinate (a drag with the pointer).
+    hand: Option<External>,
+    /// Kicks to give (all of them: those past, acting and to come).
+    kicks: Vec<Kick>,
 }
 
 impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
@@ -201,6 +205,8 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
             digital: None,
             disturbance: None,
             push: None,
+            hand: None,
+            kicks: Vec::new(),
         }
     }
 
@@ -220,13 +226,52 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
         let push = forces
             .map(|f| External { forces: std::array::from_fn(|i| f.get(i).copied().unwrap_or(0.0)) })
             .filter(|p| p.forces.iter().all(|f| f.is_finite()));
+        if self.hand != push {
+            self.hand = push;
+            self.update_push();
+        }
+    }
+
+    /// Sets the kicks to give (validated by the caller: see [`super::design::check_kick`]);
+    /// one acting now acts at once. The integration stops where each starts and ends.
+    pub fn set_kicks(&mut self, kicks: &[Kick]) {
+        if self.kicks != kicks {
+            self.kicks = kicks.to_vec();
+            self.update_push();
+        }
+    }
+
+    /// The kicks given and to give.
+    pub fn kicks(&self) -> &[Kick] {
+        &self.kicks
+    }
+
+    /// The first start or end of a kick after now [s] (infinite where none is left).
+    fn next_kick_edge(&self) -> f64 {
+        self.kicks.iter().flat_map(|k| [k.at, k.end()]).filter(|e| *e > self.t).fold(f64::INFINITY, f64::min)
+    }
+
+    /// The forces from outside now besides the disturbance: the hand's and the kicks' acting
+    /// now, summed; the mode is re-derived when they change.
+    fn update_push(&mut self) {
+        let t = self.t;
+        let kicked = self
+            .kicks
+            .iter()
+            .filter(|k| k.acts_at(t))
+            .map(|k| External::on(k.coordinate, k.force()))
+            .reduce(External::plus);
+        let push = match (self.hand, kicked) {
+            (Some(h), Some(k)) => Some(h.plus(k)),
+            (h, k) => h.or(k),
+        };
         if self.push != push {
             self.push = push;
             self.resync_mode();
         }
     }
 
-    /// The constant forces from outside, where they act.
+    /// The constant forces from outside acting now (the hand's and the kicks'), where some act.
     pub fn push(&self) -> Option<External> {
         self.push
     }
@@ -263,11 +308,12 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
     }
 
     /// A fresh run like this one from public state `x` at `t = 0`: the same model, law,
-    /// integrator and disturbance, the sampled loop from its start (no push).
+    /// integrator, disturbance and kicks, the sampled loop from its start (no hand's push).
     pub fn restarted(&self, x: &[f64]) -> Self {
         let digital = self.digital().map(|d| d.fresh());
         let mut sim = Self::with_loop(self.model.clone(), x, *self.law(), digital, self.integrator);
         sim.set_disturbance(self.disturbance);
+        sim.set_kicks(&self.kicks);
         sim
     }
 
@@ -368,6 +414,7 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
         if let Some(d) = self.digital.as_mut() {
             d.start_at(t);
         }
+        self.update_push();
     }
 
     /// The part of the state a batch keeps in its arrays while a lane steps there: time,
@@ -490,20 +537,28 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
     /// Dormand–Prince adapts its step to the tolerances. When the run leaves its domain the
     /// state stays at the last good step and the error says when and why.
     pub fn advance_to(&mut self, t_end: f64) -> Result<()> {
-        if self.digital.is_none() {
+        if self.digital.is_none() && self.kicks.is_empty() {
             return self.advance_continuous(t_end);
         }
         if t_end.is_nan() || t_end <= self.t {
             return Ok(());
         }
-        // The integration stops at every sample time, where the held input changes.
+        // The integration stops at every sample time, where the held input changes, and where
+        // a kick starts or ends.
         loop {
-            let next = self.digital.as_ref().map_or(f64::INFINITY, |d| d.next_time());
+            let sample = self.digital.as_ref().map_or(f64::INFINITY, |d| d.next_time());
+            let kick = self.next_kick_edge();
+            let next = sample.min(kick);
             if next > t_end {
                 return self.advance_continuous(t_end);
             }
             self.advance_continuous(next)?;
-            self.take_sample();
+            if sample <= next {
+                self.take_sample();
+            }
+            if kick <= next {
+                self.update_push();
+            }
         }
     }
 
@@ -532,12 +587,13 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
     /// One step of the configured integrator (RK4: `dt`; Dormand–Prince: one accepted step of
     /// at most `dt`).
     pub fn step(&mut self) -> Result<()> {
-        if let Some(d) = &self.digital {
-            // Up to the next sample at most, and that sample taken.
-            if d.next_time() <= self.t {
+        if self.digital.is_some() || !self.kicks.is_empty() {
+            // Up to the next sample or kick's edge at most, and a sample due taken.
+            if self.digital.as_ref().is_some_and(|d| d.next_time() <= self.t) {
                 self.take_sample();
             }
-            let next = self.digital.as_ref().map_or(f64::INFINITY, |d| d.next_time());
+            let sample = self.digital.as_ref().map_or(f64::INFINITY, |d| d.next_time());
+            let next = sample.min(self.next_kick_edge());
             return self.advance_to((self.t + self.integrator.dt).min(next));
         }
         match self.integrator.method {
@@ -808,6 +864,9 @@ pub trait Simulation: Send + Sync + std::fmt::Debug {
     /// Sets constant forces from outside, one per forced coordinate of
     /// [`SystemKind::forced`] (N or N m), until the next call; `None` for none.
     fn set_push(&mut self, _forces: Option<&[f64]>) {}
+    /// Sets the kicks of the run (validated by the caller; see [`super::design::check_kick`]),
+    /// those past, acting and to come.
+    fn set_kicks(&mut self, _kicks: &[Kick]) {}
     /// The observer's estimate of the public state, where one runs.
     fn estimate(&self) -> Option<Vec<f64>> {
         None

@@ -2,6 +2,7 @@
 //! included (kept apart from `sim.rs` because the batch engine builds on `Sim`).
 
 use super::batch;
+use super::control::Kick;
 use super::design::{ControlConfig, build_loop};
 use super::error::Result;
 use super::integrate::Integrator;
@@ -88,6 +89,7 @@ where
         let (law, digital) = build_loop(self.model(), control)?;
         self.set_loop(law, digital);
         self.set_disturbance(control.disturbance);
+        self.set_kicks(&control.kicks);
         Ok(())
     }
 
@@ -98,11 +100,16 @@ where
         self.set_model(model);
         self.set_loop(law, digital);
         self.set_disturbance(control.disturbance);
+        self.set_kicks(&control.kicks);
         Ok(())
     }
 
     fn set_push(&mut self, forces: Option<&[f64]>) {
         Sim::set_push(self, forces);
+    }
+
+    fn set_kicks(&mut self, kicks: &[Kick]) {
+        Sim::set_kicks(self, kicks);
     }
 
     fn disturbance_now(&self) -> Option<f64> {

@@ -50,6 +50,8 @@ pub enum Action {
     /// Give a forced coordinate ([`crate::dynamics::SystemKind::forced`]) a kick: a generalized
     /// impulse [N s or N m s] over a few milliseconds.
     Kick { coordinate: usize, impulse: f64 },
+    /// Forget the run's kicks (a restart no longer replays them).
+    ClearKicks,
     /// Load a scenario into its system's session and switch to it.
     LoadScenario(Box<Scenario>),
 }

@@ -4,6 +4,7 @@
 
 use std::collections::VecDeque;
 
+use crate::dynamics::control::Kick;
 use crate::dynamics::design::{LocusPoint, Weight, log_space, lqr_locus};
 use crate::dynamics::format::fmt_short;
 use crate::dynamics::{
@@ -155,8 +156,6 @@ pub struct Session {
     /// A body held by the pointer, and the force its spring pulls with [N].
     drag: Option<Drag>,
     drag_force: Option<glam::Vec3>,
-    /// A kick under way: its forced coordinate, its force and when it ends [s].
-    kick: Option<(usize, f64, f64)>,
 }
 
 /// The pole map's points `(re, im)`: open loop, closed loop.
@@ -164,10 +163,7 @@ pub type PoleMap = (Vec<(f64, f64)>, Vec<(f64, f64)>);
 
 /// The linear ghost in the 3D view: translucent pale blue (linear RGBA).
 const GHOST_COLOR: crate::render::Color = [0.15, 0.4, 1.0, 0.45];
-/// How long a kick's force lasts [s]: short against every system's motion.
-pub const KICK_DURATION: f64 = 0.01;
-/// The largest kick [N s or N m s].
-pub const MAX_KICK: f64 = 1e4;
+pub use crate::dynamics::control::{KICK_DURATION, MAX_KICK, MAX_KICKS};
 
 /// A drag's spring in the 3D view: red.
 const DRAG_COLOR: crate::render::Color = [0.85, 0.1, 0.1, 1.0];
@@ -212,7 +208,6 @@ impl Session {
             map_on: false,
             drag: None,
             drag_force: None,
-            kick: None,
         };
         session.after_change();
         session.restart_step();
@@ -758,17 +753,9 @@ impl Session {
         let pieces = (span / piece.max(span * 1e-6)).round().max(1.0);
         for k in 1..=pieces as u64 {
             let t = if k == pieces as u64 { end } else { start + span * k as f64 / pieces };
-            // A drag's spring follows the body piece by piece; a kick ends exactly on time.
+            // A drag's spring follows the body piece by piece (the simulation itself stops
+            // where a kick starts and ends).
             self.apply_push();
-            if let Some((_, _, until)) = self.kick
-                && until < t
-            {
-                if let Err(e) = self.sim.advance_to(until) {
-                    self.halted = Some(e.to_string());
-                    break;
-                }
-                self.apply_push();
-            }
             if let Err(e) = self.sim.advance_to(t) {
                 self.halted = Some(e.to_string());
                 break;
@@ -807,8 +794,9 @@ impl Session {
         self.drag_force
     }
 
-    /// Gives forced coordinate `coordinate` a kick: the generalized impulse `impulse` [N s or
-    /// N m s] as a constant force over the next [`KICK_DURATION`] of simulated time.
+    /// Gives forced coordinate `coordinate` a kick now: the generalized impulse `impulse` [N s
+    /// or N m s] as a constant force over the next [`KICK_DURATION`] of simulated time. The kick
+    /// joins the setup's (`control.kicks`): a restart, a scenario file and a link replay it.
     pub fn kick(&mut self, coordinate: usize, impulse: f64) -> Result<(), String> {
         let forced = self.setup.system.forced();
         let Some(f) = forced.get(coordinate) else {
@@ -823,14 +811,29 @@ impl Session {
                 f.unit
             ));
         }
+        if self.setup.control.kicks.len() >= MAX_KICKS {
+            return Err(format!("a run keeps at most {MAX_KICKS} kicks: clear them first"));
+        }
         let t = self.sim.t();
-        self.kick = Some((coordinate, impulse / KICK_DURATION, t + KICK_DURATION));
+        let mut kicks = self.setup.control.kicks.clone();
+        kicks.push(Kick { coordinate, impulse, at: t });
+        self.set_kicks(kicks)?;
         self.log.push(format!("t = {t:.4} s  kick of {} {} s on {}", fmt_short(impulse, 4), f.unit, f.name));
-        self.apply_push();
         Ok(())
     }
 
-    /// Sets the forces from outside for the state now: the drag's spring and a kick under way.
+    /// Replaces the kicks of the run (validated), in the simulation, the ghost and the setup.
+    pub fn set_kicks(&mut self, kicks: Vec<Kick>) -> Result<(), String> {
+        self.setup.check_kicks(&kicks).map_err(|e| e.to_string())?;
+        self.sim.set_kicks(&kicks);
+        if let Some(ghost) = self.ghost.as_mut() {
+            ghost.sim.set_kicks(&kicks);
+        }
+        self.setup.control.kicks = kicks;
+        Ok(())
+    }
+
+    /// Sets the forces from outside for the state now: the drag's spring.
     fn apply_push(&mut self) {
         let mut forces: Option<Vec<f64>> = None;
         self.drag_force = None;
@@ -844,16 +847,6 @@ impl Session {
                 let (generalized, force) = crate::scene::drag_forces(h, drag.target, g);
                 forces = Some(generalized);
                 self.drag_force = Some(force);
-            }
-        }
-        if let Some((coordinate, force, until)) = self.kick {
-            if self.sim.t() < until - 1e-12 {
-                let f = forces.get_or_insert_with(|| vec![0.0; self.setup.system.forced().len()]);
-                if let Some(slot) = f.get_mut(coordinate) {
-                    *slot += force;
-                }
-            } else {
-                self.kick = None;
             }
         }
         self.sim.set_push(forces.as_deref());

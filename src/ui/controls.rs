@@ -358,6 +358,38 @@ fn disturbance_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
         });
         ui.data_mut(|d| d.insert_temp(id, (coordinate, impulse)));
     }
+    // The kicks given are part of the setup: a restart and a link replay them.
+    let kicks = &session.setup().control.kicks;
+    if !kicks.is_empty() {
+        let shown: Vec<String> = kicks
+            .iter()
+            .rev()
+            .take(3)
+            .filter_map(|k| {
+                let f = forced.get(k.coordinate)?;
+                Some(format!(
+                    "{} {} s on {} at {} s",
+                    fmt_short(k.impulse, 3),
+                    f.unit,
+                    f.name,
+                    fmt_short(k.at, 4)
+                ))
+            })
+            .collect();
+        let more = if kicks.len() > 3 { format!(" and {} before", kicks.len() - 3) } else { String::new() };
+        ui.horizontal_wrapped(|ui| {
+            ui.label(
+                RichText::new(format!(
+                    "kicks (replayed on restart and in links): {}{more}",
+                    shown.join("; ")
+                ))
+                .weak(),
+            );
+            if super::widgets::button(ui, "forget the kicks").clicked() {
+                actions.push(Action::ClearKicks);
+            }
+        });
+    }
 }
 
 fn integrator_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {

@@ -680,7 +680,7 @@ describe('wasm and native agree', () => {
       }
     }
     // A seeded noisy, quantized, delayed LQG loop, a continuous filter on a discrete design, and
-    // forces from outside (seeded noise, a sine):
+    // forces from outside (seeded noise, a sine, two kicks that overlap):
     // the same noise, the same estimate, the same bits.
     const noisy = [
       'system = "robot"\n[initial]\ntheta2 = 0.15\n[control]\nmode = "lqr"\n[control.sampling]\nsample_rate = 200\n'
@@ -690,7 +690,8 @@ describe('wasm and native agree', () => {
         + 'measure = ["omega", "x_m"]\nnoise = { omega = 0.5, x_m = 0.001 }\nseed = 9\nobserver = "kalman-continuous"\n',
       'system = "robot"\n[control]\nmode = "lqr"\n[control.disturbance]\ncoordinate = "theta2"\nwaveform = "noise"\n'
         + 'amplitude = 1.5\nfrequency = 20\nseed = 5\n',
-      'system = "pendulum"\n[control.disturbance]\ncoordinate = "y"\nwaveform = "sine"\namplitude = 2\nfrequency = 0.7\n',
+      'system = "pendulum"\n[control.disturbance]\ncoordinate = "y"\nwaveform = "sine"\namplitude = 2\nfrequency = 0.7\n'
+        + '[[control.kick]]\ncoordinate = "x"\nimpulse = 0.2\nat = 0.5\n[[control.kick]]\ncoordinate = "y"\nimpulse = -0.1\nat = 0.505\n',
     ];
     for (const scenario of noisy) {
       const file = join(mkdtempSync(join(tmpdir(), 'lagrange-')), 's.toml');
