@@ -139,7 +139,9 @@ fn lqr_design(c: &mut Criterion) {
 fn robot_sweep(c: &mut Criterion) {
     let mut setup = Setup::new(SystemKind::Robot);
     setup.control.mode = ControlMode::Lqr;
-    // The region-of-attraction map of BENCHMARKS.md: theta2 x theta2_dot, 10 s each.
+    setup.control.u_max = Some(5.0);
+    // The region-of-attraction map of BENCHMARKS.md: theta2 x theta2_dot, 10 s each, |tau| <= 5
+    // N m; runs stop where they fall or settle.
     let spec = RoaSpec {
         x: Axis { state: 1, min: -0.6, max: 0.6, n: 64 },
         y: Axis { state: 3, min: -3.0, max: 3.0, n: 64 },
@@ -183,6 +185,7 @@ fn batched_steps(c: &mut Criterion) {
                     1.0,
                     &x_eq,
                     &tol,
+                    None,
                     Engine { threads: 1, lanes },
                 ))
             })

@@ -67,9 +67,16 @@ fn compare(setup: &Setup, starts: &[Vec<f64>], t_end: f64) -> usize {
     for width in [1, 2, 4, 8, 16, 32, 0] {
         let mut got: Vec<Option<End>> = (0..starts.len()).map(|_| None).collect();
         let mut queue = starts.iter().cloned().enumerate();
-        template.run_batch(t_end, width, &mut || queue.next(), &|_| false, &mut |i, sim, result| {
-            got[i] = Some(end_of(sim, result));
-        });
+        template.run_batch(
+            t_end,
+            width,
+            &mut || queue.next(),
+            &|_| false,
+            &|_, _| false,
+            &mut |i, sim, result| {
+                got[i] = Some(end_of(sim, result));
+            },
+        );
         for (i, (p, g)) in plain.iter().zip(&got).enumerate() {
             assert_eq!(
                 Some(p),
@@ -135,7 +142,7 @@ fn a_run_can_stop_early_and_the_lane_takes_the_next_start() {
     let mut ends = vec![None; starts.len()];
     let mut queue = starts.iter().cloned().enumerate();
     let fell = |events: &[Event]| events.iter().any(|e| e.kind == lagrange_lab::dynamics::EventKind::Fell);
-    template.run_batch(10.0, 4, &mut || queue.next(), &fell, &mut |i, sim, result| {
+    template.run_batch(10.0, 4, &mut || queue.next(), &fell, &|_, _| false, &mut |i, sim, result| {
         assert!(result.is_ok());
         ends[i] = Some((sim.t(), fell(sim.events())));
     });
@@ -154,4 +161,53 @@ fn a_run_can_stop_early_and_the_lane_takes_the_next_start() {
             assert_eq!(t, 10.0);
         }
     }
+}
+
+#[test]
+fn a_settled_run_stops_at_the_same_step_in_every_lane_width() {
+    // Stopped once |theta2| and |theta2_dot| are below 1e-3 (asked every SETTLE_EVERY steps):
+    // the same step, the same bits, however many lanes.
+    let mut setup = Setup::new(SystemKind::Robot);
+    setup.control.mode = ControlMode::Lqr;
+    setup.control.u_max = Some(5.0);
+    let template = setup.build().unwrap();
+    let starts: Vec<Vec<f64>> = (0..24).map(|k| vec![0.0, -0.6 + 0.05 * k as f64, 0.0, 0.0]).collect();
+    let settled = |_t: f64, x: &[f64]| x[1].abs() < 1e-3 && x[3].abs() < 1e-3;
+    let fell = |events: &[Event]| events.iter().any(|e| e.kind == lagrange_lab::dynamics::EventKind::Fell);
+    // (end time, end state, steps, fell), in bits.
+    type End = (u64, Vec<u64>, u64, bool);
+    let mut reference: Option<Vec<End>> = None;
+    for width in [1, 2, 4, 8, 16, 32, 0] {
+        let mut ends: Vec<End> = vec![(0, Vec::new(), 0, false); starts.len()];
+        let mut queue = starts.iter().cloned().enumerate();
+        template.run_batch(10.0, width, &mut || queue.next(), &fell, &settled, &mut |i, sim, result| {
+            assert!(result.is_ok());
+            let bits = sim.state().iter().map(|v| v.to_bits()).collect();
+            ends[i] = (sim.t().to_bits(), bits, sim.stats().steps, fell(sim.events()));
+        });
+        match &reference {
+            None => reference = Some(ends),
+            Some(r) => assert_eq!(r, &ends, "{width} lanes"),
+        }
+    }
+    let ends = reference.unwrap();
+    let every = lagrange_lab::dynamics::batch::SETTLE_EVERY;
+    let mut stopped = 0;
+    for (x, (t, _, steps, fell_here)) in starts.iter().zip(&ends) {
+        let t = f64::from_bits(*t);
+        if t >= 10.0 || *fell_here {
+            continue;
+        }
+        // Stopped at a check, where the plain run is settled, and was not at the check before.
+        stopped += 1;
+        assert!(steps.is_multiple_of(every), "{steps} steps");
+        let mut plain = template.restarted_at(x);
+        if *steps > every {
+            plain.advance_to(t - every as f64 * setup.integrator.dt).unwrap();
+            assert!(!settled(0.0, &plain.state()), "start {x:?} was settled at the check before {t}");
+        }
+        plain.advance_to(t).unwrap();
+        assert!(settled(0.0, &plain.state()), "start {x:?} stopped at {t}");
+    }
+    assert!(stopped >= 8, "only {stopped} runs settled early");
 }

@@ -114,6 +114,84 @@ fn each_cell_is_the_outcome_of_its_own_run() {
     assert_eq!(v["outcome"][0][0], "fell");
 }
 
+/// Checks a settle zone against whole runs of the scalar core: from random points on the valid
+/// ellipsoid's surface (and inside it), `V` falls at least at the zone's rate all the way to the
+/// horizon; and every start the zone calls settled at a time `t` (the loop does not depend on
+/// time, so a start at `t` is a run of `T - t`) ends within the tolerance at the horizon.
+/// Returns how many starts it called settled.
+fn check_settle_zone(setup: &Setup, tol: &lagrange_lab::dynamics::roa::Tolerance) -> usize {
+    use lagrange_lab::dynamics::roa::SettleZone;
+    let name = setup.system.name();
+    let horizon = 10.0;
+    let zone =
+        SettleZone::new(setup, tol, horizon).unwrap_or_else(|| panic!("{name}'s LQR loop has a settle zone"));
+    let x_eq = setup.linearize().unwrap().x_eq;
+    let n = x_eq.len();
+    let template = setup.build().unwrap();
+    let mut seed = 7u64;
+    let mut settled = 0;
+    for k in 0..40 {
+        let dir: Vec<f64> = (0..n)
+            .map(|_| {
+                seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+            })
+            .collect();
+        // A point on the surface, or inside at a fraction of it.
+        let unit: Vec<f64> = x_eq.iter().zip(&dir).map(|(e, d)| e + d).collect();
+        let scale = (zone.valid() / zone.value(&unit)).sqrt() * [1.0, 0.5, 0.1, 0.01][k % 4];
+        let x: Vec<f64> = x_eq.iter().zip(&dir).map(|(e, d)| e + scale * d).collect();
+        let v0 = zone.value(&x);
+        let mut sim = template.restarted_at(&x);
+        for step in 1..=100 {
+            let t = horizon * step as f64 / 100.0;
+            sim.advance_to(t).unwrap();
+            let v = zone.value(&sim.state());
+            // (Down to where the state's rounding dominates its distance from the equilibrium.)
+            assert!(v <= v0 * ((-zone.rate() * t).exp() + 1e-12), "{name} from {x:?}: V {v} at {t}");
+            // Started at `horizon - t`, the zone's verdict then must hold at the horizon.
+            if zone.settles(horizon - t, &x) {
+                settled += 1;
+                let end = sim.state();
+                for (i, tol) in tol.0.iter().enumerate() {
+                    if let Some(tol) = tol {
+                        assert!((end[i] - x_eq[i]).abs() <= *tol, "{name}: from {x:?} for {t} s to {end:?}");
+                    }
+                }
+            }
+        }
+        assert!(sim.events().is_empty(), "{name} from {x:?}: {:?}", sim.events());
+    }
+    settled
+}
+
+#[test]
+fn a_run_stopped_in_the_settle_zone_recovers_when_run_to_the_horizon() {
+    use lagrange_lab::dynamics::roa::{SettleZone, Tolerance};
+    let tol = Tolerance(vec![None, Some(0.01), None, Some(0.01)]);
+    assert!(check_settle_zone(&robot(), &tol) > 500);
+    for (system, u_max) in [(SystemKind::Drone, None), (SystemKind::Pulleys, Some(1.0))] {
+        let mut setup = Setup::new(system);
+        setup.control.mode = ControlMode::Lqr;
+        setup.control.u_max = u_max;
+        let n = setup.spec().states.len();
+        assert!(check_settle_zone(&setup, &Tolerance(vec![Some(0.01); n])) > 500, "{}", system.name());
+    }
+    // No zone where the loop is not the linear model's: sampled, disturbed, open loop.
+    let mut sampled = robot();
+    sampled.control.sampling.sample_rate = Some(100.0);
+    assert!(SettleZone::new(&sampled, &tol, 10.0).is_none());
+    let mut pushed = robot();
+    pushed.control.disturbance = Some(lagrange_lab::dynamics::control::Disturbance {
+        coordinate: 1,
+        signal: lagrange_lab::dynamics::Signal::constant(0.1),
+    });
+    assert!(SettleZone::new(&pushed, &tol, 10.0).is_none());
+    let mut open = robot();
+    open.control.mode = ControlMode::OpenLoop;
+    assert!(SettleZone::new(&open, &tol, 10.0).is_none());
+}
+
 #[test]
 fn bad_maps_are_refused_by_name() {
     let bad = |args: &[&str], needle: &str| {

@@ -43,6 +43,10 @@ pub fn native_width() -> usize {
     8
 }
 
+/// How often [`Jobs::settled`] is asked, in accepted steps (by the run's step count, so a lane
+/// and the scalar path ask at the same steps).
+pub const SETTLE_EVERY: u64 = 32;
+
 /// The lane counts [`run`] takes (besides 1, one run at a time).
 pub const WIDTHS: [usize; 5] = [2, 4, 8, 16, 32];
 
@@ -53,6 +57,9 @@ pub struct Jobs<'a, S: Model<N, M>, const N: usize, const M: usize> {
     /// Whether a run may stop here, before its end time (called after a step that recorded
     /// events, with all of them): a robot that fell is not coming back.
     pub stop: &'a dyn Fn(&[Event]) -> bool,
+    /// Whether a run has settled and may stop here, before its end time (called with the
+    /// public state after every [`SETTLE_EVERY`]-th accepted RK4 step): its end is known.
+    pub settled: &'a dyn Fn(f64, &[f64]) -> bool,
     /// Receives each run when it ends: its number, the simulation (at the end time, where it
     /// stopped early, or at its last good state) and whether it failed.
     pub done: &'a mut Done<'a, S, N, M>,
@@ -146,11 +153,50 @@ fn run_scalar<S: Model<N, M>, const N: usize, const M: usize>(
     t_end: f64,
     jobs: Jobs<'_, S, N, M>,
 ) {
+    // Fixed steps without samples or kicks: step by step as the lanes do, asking to stop where
+    // they ask; otherwise the whole run (the adaptive steps, the samples, the kicks' edges).
+    let stepwise = template.integrator().method == Method::Rk4
+        && template.digital().is_none()
+        && template.kicks().is_empty();
     while let Some((index, x)) = (jobs.next)() {
         let mut sim = fresh(template, &x);
-        let result = sim.advance_to(t_end);
+        let result =
+            if stepwise { run_one(&mut sim, t_end, jobs.stop, jobs.settled) } else { sim.advance_to(t_end) };
         (jobs.done)(index, &sim, result);
     }
+}
+
+/// [`Sim::advance_to`] of a fixed-step run without samples or kicks, the same steps, asking
+/// `stop` after a step with events and `settled` every [`SETTLE_EVERY`] steps.
+fn run_one<S: Model<N, M>, const N: usize, const M: usize>(
+    sim: &mut Sim<S, N, M>,
+    t_end: f64,
+    stop: &dyn Fn(&[Event]) -> bool,
+    settled: &dyn Fn(f64, &[f64]) -> bool,
+) -> Result<()> {
+    let plan = Rk4Plan::new(sim.time(), t_end, sim.integrator().dt);
+    for k in 1..=plan.steps {
+        let target = plan.target(k);
+        while target - sim.time() > EVENT_TIME_TOL {
+            let events_before = sim.events().len();
+            sim.rk4_step_with_events(target - sim.time())?;
+            if sim.events().len() != events_before && stop(sim.events()) {
+                return Ok(());
+            }
+            if sim.stats().steps.is_multiple_of(SETTLE_EVERY) && settled(sim.time(), &public_state(sim)) {
+                return Ok(());
+            }
+        }
+    }
+    sim.end_at(t_end);
+    Ok(())
+}
+
+/// A run's public state (what [`Jobs::settled`] is asked about).
+fn public_state<S: Model<N, M>, const N: usize, const M: usize>(sim: &Sim<S, N, M>) -> Vec<f64> {
+    let mut x = vec![0.0; S::SPEC.states.len()];
+    sim.public_state_into(&mut x);
+    x
 }
 
 /// A lane: a run and how far along its plan it is. While the lane steps with the others, its
@@ -194,7 +240,7 @@ fn run_lanes<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
     t_end: f64,
     jobs: Jobs<'_, S, N, M>,
 ) {
-    let Jobs { next, stop, done } = jobs;
+    let Jobs { next, stop, settled, done } = jobs;
     let dt = template.integrator().dt;
     let controller = *template.controller();
     let model = template.model();
@@ -320,6 +366,13 @@ fn run_lanes<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
                         arrays.y[i][lane] = yl[i];
                     }
                 }
+                if arrays.steps[lane].is_multiple_of(SETTLE_EVERY) {
+                    arrays.store(lane, &mut run.sim);
+                    if settled(run.sim.time(), &public_state(&run.sim)) {
+                        done(run.index, &run.sim, Ok(()));
+                        take(lane, &mut lanes[lane], &mut arrays);
+                    }
+                }
                 continue;
             }
             // The scalar path: the lane's state back into its simulation, the step, and out.
@@ -328,7 +381,11 @@ fn run_lanes<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
                 rk4_step(&run.sim.closed_loop(), run.sim.time(), run.sim.internal_state(), h[lane]);
             let events_before = run.sim.events().len();
             match run.sim.finish_rk4_step(h[lane], stepped) {
-                Ok(()) if run.sim.events().len() == events_before || !stop(run.sim.events()) => {
+                Ok(())
+                    if (run.sim.events().len() == events_before || !stop(run.sim.events()))
+                        && !(run.sim.stats().steps.is_multiple_of(SETTLE_EVERY)
+                            && settled(run.sim.time(), &public_state(&run.sim))) =>
+                {
                     arrays.load(lane, &run.sim);
                 }
                 result => {

@@ -383,6 +383,7 @@ where
         width: usize,
         next: &mut dyn FnMut() -> Option<(usize, Vec<f64>)>,
         stop: &dyn Fn(&[Event]) -> bool,
+        settled: &dyn Fn(f64, &[f64]) -> bool,
         done: &mut super::sim::RunDone<'_>,
     ) {
         // The lanes hold the inner simulation; each is reported wrapped, as `restarted_at` gives it.
@@ -394,7 +395,7 @@ where
             &self.sim,
             t_end,
             width,
-            crate::dynamics::batch::Jobs { next, stop, done },
+            crate::dynamics::batch::Jobs { next, stop, settled, done },
         );
     }
 }

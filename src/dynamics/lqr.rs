@@ -140,7 +140,7 @@ fn subspace_solution(a: &DMatrix<f64>, g: &DMatrix<f64>, q: &[f64]) -> Option<DM
 
 /// Solves the Lyapunov equation `F' X + X F + C = 0` for `X` through its Kronecker form
 /// (n <= 6 here, so the n^2 x n^2 LU is small).
-fn lyapunov(f: &DMatrix<f64>, c: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+pub(crate) fn lyapunov(f: &DMatrix<f64>, c: &DMatrix<f64>) -> Option<DMatrix<f64>> {
     let n = f.nrows();
     let eye = DMatrix::<f64>::identity(n, n);
     let ft = f.transpose();

@@ -5,7 +5,11 @@
 //!
 //! The runs go through [`Simulation::run_batch`]: lanes side by side on every core.
 
+use nalgebra::DMatrix;
+
+use super::design::ControlMode;
 use super::error::{Error, Result};
+use super::lqr::lyapunov;
 use super::model::EventKind;
 use super::quantity::QuantityKind;
 use super::setup::Setup;
@@ -138,17 +142,204 @@ fn end_digest(cell: usize, sim: &dyn Simulation) -> u64 {
     h
 }
 
+/// Where a run is as good as recovered before its horizon, so it may stop there.
+///
+/// For the continuous LQR loop `A_cl = A - B K` with slowest pole `-s`, the Lyapunov function
+/// `V(x) = δx' P δx` (`δx = x - x_eq`) of the shifted equation `(A_cl + a I)' P + P (A_cl + a
+/// I) = -I`, `a = 0.9 s`, falls at least as fast as `e^(-2 a t)` along the linear loop. Two
+/// ellipsoids `V <= c`:
+/// - the *valid* one, where the nonlinear loop behaves as the linear one: within
+///   [`VALID_REACH`] of the equilibrium in every state, the input within half of what the
+///   saturation leaves it; checked, from points on its surface along every axis and pair of axes,
+///   by a short run of the nonlinear loop that must lower `V` at the rate [`SettleZone::rate`]
+///   (`0.8 * 2 a`), else shrunk (up to eight times, by four in `c`);
+/// - the *tolerance* one, within a quarter of each tolerance.
+///
+/// A run at time `t` with `V <= c_valid` stays in the valid ellipsoid, so at the horizon `T` its
+/// `V` is at most `V(t) e^(-rate (T - t))`; where that is inside the tolerance ellipsoid, the run
+/// is recovered at the horizon, and it may stop at `t`.
+///
+/// Only for a continuous LQR loop on the plant's own parameters with no sampling, disturbance
+/// or kicks (the loop whose linear model it is), in the public states.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SettleZone {
+    x_eq: Vec<f64>,
+    /// Row-major `n x n`.
+    p: Vec<Vec<f64>>,
+    valid: f64,
+    /// `c` of the tolerance ellipsoid (infinite where no state has a tolerance).
+    tolerance: f64,
+    rate: f64,
+    horizon: f64,
+}
+
+/// The Lyapunov function's shift, as a share of the slowest pole's decay rate `s`: `a = SHIFT s`.
+const SHIFT: f64 = 0.95;
+/// The share of the linear loop's rate `2 a` that `V` must keep on the nonlinear loop.
+const RATE_MARGIN: f64 = 0.95;
+/// The tolerance ellipsoid lies within this share of each tolerance.
+const TOLERANCE_MARGIN: f64 = 0.5;
+
+/// How far from the equilibrium the valid ellipsoid of a [`SettleZone`] reaches in any state (in
+/// its unit): where the nonlinear terms are a small part of the motion.
+pub const VALID_REACH: f64 = 0.5;
+
+impl SettleZone {
+    /// The zone for `setup`'s loop, tolerance `tol` and horizon [s], where it has one (see the
+    /// type).
+    pub fn new(setup: &Setup, tol: &Tolerance, horizon: f64) -> Option<Self> {
+        let control = &setup.control;
+        if control.mode != ControlMode::Lqr
+            || control.sampling.is_sampled()
+            || control.sampling.design_params.is_some()
+            || control.disturbance.is_some()
+            || !control.kicks.is_empty()
+        {
+            return None;
+        }
+        let (lin, design) = setup.lqr().ok()?;
+        if lin.coordinates != setup.spec().states {
+            return None;
+        }
+        let n = lin.a.nrows();
+        let slowest = design.closed_loop.iter().map(|l| -l.re).fold(f64::INFINITY, f64::min);
+        if !(slowest.is_finite() && slowest > 0.0) {
+            return None;
+        }
+        let shift = SHIFT * slowest;
+        let a_cl = &lin.a - &lin.b * &design.k + DMatrix::identity(n, n) * shift;
+        let p = lyapunov(&a_cl, &DMatrix::identity(n, n))?;
+        let p_inv = p.clone().cholesky()?.inverse();
+        // The largest c whose ellipsoid reaches |δx_i| <= bound_i: sqrt(c (P^-1)_ii) = bound_i.
+        let within = |bound: f64, i: usize| bound * bound / p_inv[(i, i)];
+        let mut valid = (0..n).map(|i| within(VALID_REACH, i)).fold(f64::INFINITY, f64::min);
+        let tolerance = (0..n)
+            .filter_map(|i| tol.0.get(i).copied().flatten().map(|t| within(TOLERANCE_MARGIN * t, i)))
+            .fold(f64::INFINITY, f64::min);
+        // The input's excursion over the ellipsoid is sqrt(c k P^-1 k') per input.
+        if let Some(u_max) = control.u_max {
+            for (r, u_eq) in lin.u_eq.iter().enumerate() {
+                let room = 0.5 * (u_max - u_eq.abs());
+                if room <= 0.0 {
+                    return None;
+                }
+                let k = design.k.row(r);
+                let reach = (k * &p_inv * k.transpose())[(0, 0)];
+                if reach > 0.0 {
+                    valid = valid.min(room * room / reach);
+                }
+            }
+        }
+        if !(valid.is_finite() && valid > 0.0 && horizon.is_finite()) {
+            return None;
+        }
+        let rows = (0..n).map(|i| (0..n).map(|j| p[(i, j)]).collect()).collect();
+        let mut zone = Self {
+            x_eq: lin.x_eq.clone(),
+            p: rows,
+            valid,
+            tolerance,
+            rate: RATE_MARGIN * 2.0 * shift,
+            horizon,
+        };
+        let template = setup.build().ok()?;
+        for _ in 0..8 {
+            if zone.holds_on(template.as_ref()) {
+                return Some(zone);
+            }
+            zone.valid *= 0.25;
+        }
+        None
+    }
+
+    /// `V(x) = (x - x_eq)' P (x - x_eq)` for public state `x`.
+    pub fn value(&self, x: &[f64]) -> f64 {
+        let mut v = 0.0;
+        for (row, (xi, ei)) in self.p.iter().zip(x.iter().zip(&self.x_eq)) {
+            let mut acc = 0.0;
+            for (pij, (xj, ej)) in row.iter().zip(x.iter().zip(&self.x_eq)) {
+                acc += pij * (xj - ej);
+            }
+            v += (xi - ei) * acc;
+        }
+        v
+    }
+
+    /// `c` of the valid ellipsoid.
+    pub fn valid(&self) -> f64 {
+        self.valid
+    }
+
+    /// The rate [1/s] at which `V` is taken to fall inside the valid ellipsoid.
+    pub fn rate(&self) -> f64 {
+        self.rate
+    }
+
+    /// Whether a run at public state `x` at time `t` [s] is recovered at the horizon.
+    pub fn settles(&self, t: f64, x: &[f64]) -> bool {
+        if x.len() != self.x_eq.len() {
+            return false;
+        }
+        let v = self.value(x);
+        v <= self.valid && v * libm::exp(-self.rate * (self.horizon - t).max(0.0)) <= self.tolerance
+    }
+
+    /// Whether `V` falls at [`SettleZone::rate`] over a short run of the nonlinear loop from
+    /// points on the valid ellipsoid's surface: along each axis and each pair of axes, both ways.
+    fn holds_on(&self, template: &dyn Simulation) -> bool {
+        let n = self.x_eq.len();
+        let mut directions = Vec::new();
+        for i in 0..n {
+            for sign in [1.0, -1.0] {
+                let mut d = vec![0.0; n];
+                d[i] = sign;
+                directions.push(d);
+            }
+            for j in i + 1..n {
+                for (si, sj) in [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)] {
+                    let mut d = vec![0.0; n];
+                    d[i] = si;
+                    d[j] = sj;
+                    directions.push(d);
+                }
+            }
+        }
+        let span = 0.05;
+        let factor = libm::exp(-self.rate * span);
+        directions.iter().all(|d| {
+            let unit: Vec<f64> = self.x_eq.iter().zip(d).map(|(e, di)| e + di).collect();
+            let scale = libm::sqrt(self.valid / self.value(&unit));
+            let x: Vec<f64> = self.x_eq.iter().zip(d).map(|(e, di)| e + scale * di).collect();
+            let mut sim = template.restarted_at(&x);
+            let before = self.value(&sim.state());
+            sim.advance_to(span).is_ok()
+                && sim.events().is_empty()
+                && self.value(&sim.state()) <= before * factor
+        })
+    }
+}
+
 /// Whether the events include a fall: such a run is `Fell` whatever follows, so it stops there.
 fn fell_in(events: &[super::model::Event]) -> bool {
     events.iter().any(|e| e.kind == EventKind::Fell)
 }
 
 /// What a run that ended says about its start.
-fn outcome_of(sim: &dyn Simulation, result: &Result<()>, x_eq: &[f64], tol: &Tolerance) -> Outcome {
+fn outcome_of(
+    sim: &dyn Simulation,
+    result: &Result<()>,
+    x_eq: &[f64],
+    tol: &Tolerance,
+    zone: Option<&SettleZone>,
+) -> Outcome {
     if result.is_err() || fell_in(sim.events()) {
         return Outcome::Fell;
     }
     let end = sim.state();
+    // Stopped in the settle zone: it would be inside the tolerance at the horizon.
+    if zone.is_some_and(|z| z.settles(sim.t(), &end)) {
+        return Outcome::Recovered;
+    }
     let inside =
         tol.0.iter().zip(end.iter().zip(x_eq)).all(|(t, (v, eq))| t.is_none_or(|t| (v - eq).abs() <= t));
     if inside { Outcome::Recovered } else { Outcome::NotSettled }
@@ -157,12 +348,14 @@ fn outcome_of(sim: &dyn Simulation, result: &Result<()>, x_eq: &[f64], tol: &Tol
 /// Runs every start for the horizon and classifies it, on the engine's threads and lanes, with
 /// the digest of its end (see [`end_digest`], numbered by its place in `starts`). A run that
 /// fell is stopped there (it is `Fell` whatever follows).
+/// With a settle zone, a run that enters it stops there (recovered).
 pub fn classify(
     template: &dyn Simulation,
     starts: &[Vec<f64>],
     horizon: f64,
     x_eq: &[f64],
     tol: &Tolerance,
+    zone: Option<&SettleZone>,
     engine: Engine,
 ) -> Vec<(Outcome, u64)> {
     let counter = std::sync::atomic::AtomicUsize::new(0);
@@ -177,9 +370,10 @@ pub fn classify(
                         starts.get(i).map(|x| (i, x.clone()))
                     };
                     let mut done = |i: usize, sim: &dyn Simulation, result: Result<()>| {
-                        found.push((i, (outcome_of(sim, &result, x_eq, tol), end_digest(i, sim))));
+                        found.push((i, (outcome_of(sim, &result, x_eq, tol, zone), end_digest(i, sim))));
                     };
-                    template.run_batch(horizon, engine.lanes, &mut next, &fell_in, &mut done);
+                    let settled = |t: f64, x: &[f64]| zone.is_some_and(|z| z.settles(t, x));
+                    template.run_batch(horizon, engine.lanes, &mut next, &fell_in, &settled, &mut done);
                     found
                 })
             })
@@ -243,7 +437,8 @@ pub fn roa_map(setup: &Setup, spec: &RoaSpec, refine: bool, engine: Engine) -> R
     };
     let starts: Vec<Vec<f64>> =
         ys.iter().flat_map(|&b| xs.iter().map(move |&a| (a, b))).map(|(a, b)| start(a, b)).collect();
-    let flat = classify(template.as_ref(), &starts, spec.horizon, &x_eq, &spec.tol, engine);
+    let zone = SettleZone::new(setup, &spec.tol, spec.horizon);
+    let flat = classify(template.as_ref(), &starts, spec.horizon, &x_eq, &spec.tol, zone.as_ref(), engine);
     let digest = flat.iter().fold(0u64, |sum, (_, d)| sum.wrapping_add(*d));
     let outcome: Vec<Vec<Outcome>> =
         flat.chunks(xs.len()).map(|row| row.iter().map(|(o, _)| *o).collect()).collect();
@@ -251,7 +446,7 @@ pub fn roa_map(setup: &Setup, spec: &RoaSpec, refine: bool, engine: Engine) -> R
     let boundary = if refine {
         bisect(&boundary, |points| {
             let starts: Vec<Vec<f64>> = points.iter().map(|p| start(p.0, p.1)).collect();
-            classify(template.as_ref(), &starts, spec.horizon, &x_eq, &spec.tol, engine)
+            classify(template.as_ref(), &starts, spec.horizon, &x_eq, &spec.tol, zone.as_ref(), engine)
                 .into_iter()
                 .map(|(o, _)| o == Outcome::Recovered)
                 .collect()
@@ -341,6 +536,7 @@ impl Default for BoundaryPoint {
 pub struct RoaProgress {
     template: Box<dyn Simulation>,
     x_eq: Vec<f64>,
+    zone: Option<SettleZone>,
     base: Vec<f64>,
     spec: RoaSpec,
     xs: Vec<f64>,
@@ -379,7 +575,20 @@ impl RoaProgress {
             }
             stride /= 2;
         }
-        Ok(Self { template, x_eq, base, spec, xs, ys, cells: vec![None; nx * ny], order, next: 0, digest: 0 })
+        let zone = SettleZone::new(setup, &spec.tol, spec.horizon);
+        Ok(Self {
+            template,
+            x_eq,
+            zone,
+            base,
+            spec,
+            xs,
+            ys,
+            cells: vec![None; nx * ny],
+            order,
+            next: 0,
+            digest: 0,
+        })
     }
 
     pub fn spec(&self) -> &RoaSpec {
@@ -443,11 +652,12 @@ impl RoaProgress {
                 x[spec.y.state] = ys[cell / nx];
                 Some((cell, x))
             };
-            let (x_eq, tol) = (&self.x_eq, &self.spec.tol);
+            let (x_eq, tol, zone) = (&self.x_eq, &self.spec.tol, self.zone.as_ref());
             let mut done = |cell: usize, sim: &dyn Simulation, result: Result<()>| {
-                results.push((cell, outcome_of(sim, &result, x_eq, tol), end_digest(cell, sim)));
+                results.push((cell, outcome_of(sim, &result, x_eq, tol, zone), end_digest(cell, sim)));
             };
-            self.template.run_batch(self.spec.horizon, lanes, &mut take, &fell_in, &mut done);
+            let settled = |t: f64, x: &[f64]| zone.is_some_and(|z| z.settles(t, x));
+            self.template.run_batch(self.spec.horizon, lanes, &mut take, &fell_in, &settled, &mut done);
         }
         for &(cell, outcome, digest) in &results {
             self.cells[cell] = Some(outcome);

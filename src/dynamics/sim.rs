@@ -606,7 +606,7 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
     }
 
     #[inline]
-    fn rk4_step_with_events(&mut self, h: f64) -> Result<()> {
+    pub(crate) fn rk4_step_with_events(&mut self, h: f64) -> Result<()> {
         let stepped = rk4_step(&self.closed_loop(), self.t, &self.y, h);
         self.finish_rk4_step(h, stepped)
     }
@@ -888,14 +888,17 @@ pub trait Simulation: Send + Sync + std::fmt::Debug {
     /// Runs many fresh simulations like [`Simulation::restarted_at`] to `t_end` [s], side by
     /// side in `width` lanes (0: as wide as the machine runs well; see [`super::batch`]). Each
     /// start `(number, public state)` that `next` gives ends in `done` with its simulation and
-    /// result; `stop` may end a run early after a step that recorded events. Every run is the
-    /// one [`Simulation::advance_to`] gives, bit for bit.
+    /// result; `stop` may end a run early after a step that recorded events, and `settled`
+    /// when its public state says its end is known (asked every
+    /// [`super::batch::SETTLE_EVERY`] steps of a fixed-step run without samples or kicks).
+    /// Every run is the one [`Simulation::advance_to`] gives, bit for bit, up to where it stopped.
     fn run_batch(
         &self,
         t_end: f64,
         width: usize,
         next: &mut dyn FnMut() -> Option<(usize, Vec<f64>)>,
         stop: &dyn Fn(&[Event]) -> bool,
+        settled: &dyn Fn(f64, &[f64]) -> bool,
         done: &mut RunDone<'_>,
     );
 }

@@ -142,9 +142,10 @@ where
         width: usize,
         next: &mut dyn FnMut() -> Option<(usize, Vec<f64>)>,
         stop: &dyn Fn(&[Event]) -> bool,
+        settled: &dyn Fn(f64, &[f64]) -> bool,
         done: &mut RunDone<'_>,
     ) {
         let done = &mut |index: usize, sim: &Self, result: Result<()>| done(index, sim, result);
-        batch::run(self, t_end, width, batch::Jobs { next, stop, done });
+        batch::run(self, t_end, width, batch::Jobs { next, stop, settled, done });
     }
 }
