@@ -233,6 +233,9 @@ fn a_kick_given_in_the_app_joins_the_setup_and_a_restart_replays_it() {
     lab.tick(0.1);
     lab.tick(0.3);
     assert_eq!(lab.session().sim().t(), t);
+    let logged: Vec<&String> =
+        lab.session().log().iter().filter(|l| l.contains("kick of 0.5 N m s on theta2")).collect();
+    assert_eq!(logged.len(), 1, "the replayed kick is in the log once: {:?}", lab.session().log());
     let replay = lab.session().sim().state();
     assert!(replay.iter().zip(&first).all(|(a, b)| (a - b).abs() < 1e-9), "{replay:?} vs {first:?}");
     // Forgotten, a restart runs without it.

@@ -138,6 +138,8 @@ pub struct Session {
     lqr: Option<LqrSummary>,
     /// Events already written to the log.
     events_seen: usize,
+    /// Kicks that start before this time [s] are in the log.
+    kicks_logged_to: f64,
     /// Counts the resets: a new history each time (the plots start afresh with it).
     generation: u32,
     log: Vec<String>,
@@ -197,6 +199,7 @@ impl Session {
             halted: None,
             lqr: None,
             events_seen: 0,
+            kicks_logged_to: 0.0,
             generation: 0,
             log: Vec::new(),
             ghost_on: false,
@@ -606,6 +609,7 @@ impl Session {
                 self.sim = sim;
                 self.halted = None;
                 self.events_seen = 0;
+                self.kicks_logged_to = 0.0;
                 self.generation += 1;
                 self.log.clear();
                 self.history.clear();
@@ -818,7 +822,6 @@ impl Session {
         let mut kicks = self.setup.control.kicks.clone();
         kicks.push(Kick { coordinate, impulse, at: t });
         self.set_kicks(kicks)?;
-        self.log.push(format!("t = {t:.4} s  kick of {} {} s on {}", fmt_short(impulse, 4), f.unit, f.name));
         Ok(())
     }
 
@@ -895,6 +898,23 @@ impl Session {
             }
         }
         self.events_seen = events.len();
+        // The kicks as they start (a restart replays them, and says so).
+        let forced = self.setup.system.forced();
+        for k in &self.setup.control.kicks {
+            if self.kicks_logged_to <= k.at
+                && k.at < t
+                && let Some(f) = forced.get(k.coordinate)
+            {
+                self.log.push(format!(
+                    "t = {:.4} s  kick of {} {} s on {}",
+                    k.at,
+                    fmt_short(k.impulse, 4),
+                    f.unit,
+                    f.name
+                ));
+            }
+        }
+        self.kicks_logged_to = self.kicks_logged_to.max(t);
         let due = self.history.back().is_none_or(|last| t - last.t >= HISTORY_SPACING || t < last.t);
         if always || due {
             let conserved = self.sim.conserves_energy();
