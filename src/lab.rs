@@ -8,7 +8,7 @@ mod map;
 mod session;
 
 pub use action::Action;
-pub use map::{MAX_CELLS, Map, MapSettings};
+pub use map::{MAX_CELLS, Map, MapSettings, Remote, job_text, run_job, set_remote};
 pub use session::{
     Drag, Ghost, HISTORY_SECONDS, KICK_DURATION, LOCUS_POINTS, LqrSummary, Sample, Session, StepWatch,
 };
@@ -315,6 +315,7 @@ fn analysis_json(s: &Session) -> serde_json::Value {
             "generation": map.generation,
             "compute_ms": 1e3 * map.compute_s,
             "error": map.error,
+            "remote_failed": map.remote_failed,
             "progress": job.map(|j| j.progress().0),
             "total": job.map(|j| j.progress().1),
             "coarse_done": job.map(|j| j.coarse_done()),

@@ -32,6 +32,19 @@ pub enum Outcome {
 }
 
 impl Outcome {
+    /// A small number for each outcome (what a web worker sends back), and back.
+    pub fn code(self) -> u32 {
+        match self {
+            Self::Recovered => 0,
+            Self::Fell => 1,
+            Self::NotSettled => 2,
+        }
+    }
+
+    pub fn from_code(code: u32) -> Option<Self> {
+        [Self::Recovered, Self::Fell, Self::NotSettled].get(code as usize).copied()
+    }
+
     pub fn as_str(self) -> &'static str {
         match self {
             Self::Recovered => "recovered",
@@ -618,7 +631,7 @@ impl RoaProgress {
 
     /// Cells run so far, of all.
     pub fn progress(&self) -> (usize, usize) {
-        (self.next.min(self.order.len()), self.order.len())
+        (self.cells.iter().filter(|c| c.is_some()).count(), self.order.len())
     }
 
     pub fn done(&self) -> bool {
@@ -664,6 +677,51 @@ impl RoaProgress {
             self.digest = self.digest.wrapping_add(digest);
         }
         results.len()
+    }
+
+    /// The next `n` cells in coarse-to-fine order, taken: [`RoaProgress::run_cells`] runs them
+    /// (here or elsewhere) and [`RoaProgress::ingest`] takes their outcomes back.
+    pub fn take_cells(&mut self, n: usize) -> Vec<usize> {
+        let end = (self.next + n).min(self.order.len());
+        let cells = self.order[self.next.min(end)..end].to_vec();
+        self.next = end;
+        cells
+    }
+
+    /// Runs `cells`, `lanes` side by side (0: the widest): each one's outcome and end digest.
+    /// Cells out of range are skipped.
+    pub fn run_cells(&self, cells: &[usize], lanes: usize) -> Vec<(usize, Outcome, u64)> {
+        let nx = self.xs.len();
+        let total = self.cells.len();
+        let mut queue = cells.iter().copied().filter(|&c| c < total);
+        let mut take = || {
+            let cell = queue.next()?;
+            let mut x = self.base.clone();
+            x[self.spec.x.state] = self.xs[cell % nx];
+            x[self.spec.y.state] = self.ys[cell / nx];
+            Some((cell, x))
+        };
+        let (x_eq, tol, zone) = (&self.x_eq, &self.spec.tol, self.zone.as_ref());
+        let mut results = Vec::new();
+        let mut done = |cell: usize, sim: &dyn Simulation, result: Result<()>| {
+            results.push((cell, outcome_of(sim, &result, x_eq, tol, zone), end_digest(cell, sim)));
+        };
+        let settled = |t: f64, x: &[f64]| zone.is_some_and(|z| z.settles(t, x));
+        self.template.run_batch(self.spec.horizon, lanes, &mut take, &fell_in, &settled, &mut done);
+        results
+    }
+
+    /// Takes the outcomes of cells run elsewhere (see [`RoaProgress::take_cells`]); cells out of
+    /// range or already known are ignored.
+    pub fn ingest(&mut self, results: &[(usize, Outcome, u64)]) {
+        for &(cell, outcome, digest) in results {
+            if let Some(slot) = self.cells.get_mut(cell)
+                && slot.is_none()
+            {
+                *slot = Some(outcome);
+                self.digest = self.digest.wrapping_add(digest);
+            }
+        }
     }
 
     /// The outcome of cell `(i, j)` if it was run, else that of its nearest run coarser cell

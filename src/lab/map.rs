@@ -3,9 +3,101 @@
 //! computed again whenever what it depends on changes (the parameters, Q, R, `u_max`, the
 //! setpoint, the integrator, or the map's own settings).
 
+use std::cell::RefCell;
+
 use crate::dynamics::error::{Error, Result};
-use crate::dynamics::roa::{Axis, RoaProgress, RoaSpec, Tolerance};
+use crate::dynamics::roa::{Axis, Outcome, RoaProgress, RoaSpec, Tolerance};
 use crate::dynamics::{Setup, SystemKind};
+
+/// Where a map's cells can run away from the frames: the page's web workers. A batch goes out
+/// with a ticket and the job it belongs to ([`job_text`]); its outcomes come back under the
+/// same ticket, computed by [`run_job`] with the same code, so they are the same bits.
+pub trait Remote {
+    /// Sends a batch of cells of `job` under `ticket`; `false` if it cannot.
+    fn send(&self, ticket: u64, job: &str, cells: &[usize]) -> bool;
+    /// The batch sent under `ticket`, once it is back: each cell's outcome and end digest, or
+    /// why it failed.
+    fn take(&self, ticket: u64) -> Option<std::result::Result<Vec<(usize, Outcome, u64)>, String>>;
+    /// Drops whatever comes back under `ticket` (the map it was for started afresh).
+    fn forget(&self, ticket: u64);
+    /// How many batches it works on at once (a few per worker, so none waits for the next).
+    fn capacity(&self) -> usize;
+}
+
+thread_local! {
+    static REMOTE: RefCell<Option<Box<dyn Remote>>> = const { RefCell::new(None) };
+    static TICKETS: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
+/// Installs where maps compute (`None`: in time slices of the frames, here).
+pub fn set_remote(remote: Option<Box<dyn Remote>>) {
+    REMOTE.with(|r| *r.borrow_mut() = remote);
+}
+
+/// Cells a batch for a remote worker holds.
+const BATCH: usize = 16;
+
+/// A map's job as text for a remote worker: the setup (a scenario), the map's axes, horizon
+/// and tolerance, and the start of the other states (public order).
+pub fn job_text(setup: &Setup, spec: &RoaSpec, base: &[f64]) -> String {
+    let scenario = crate::scenario::Scenario { setup: setup.clone(), camera: None, time: Default::default() };
+    let axis = |a: &Axis| serde_json::json!({ "state": a.state, "min": a.min, "max": a.max, "n": a.n });
+    serde_json::json!({
+        "scenario": scenario.to_toml(),
+        "x": axis(&spec.x),
+        "y": axis(&spec.y),
+        "horizon": spec.horizon,
+        "tol": spec.tol.0,
+        "base": base,
+    })
+    .to_string()
+}
+
+thread_local! {
+    /// The job a worker ran last, built once for all its batches.
+    static LAST_JOB: RefCell<Option<(String, RoaProgress)>> = const { RefCell::new(None) };
+}
+
+/// Runs `cells` of the job [`job_text`] wrote (what a web worker does with a batch).
+pub fn run_job(job: &str, cells: &[usize]) -> std::result::Result<Vec<(usize, Outcome, u64)>, String> {
+    LAST_JOB.with(|last| {
+        let mut last = last.borrow_mut();
+        if last.as_ref().is_none_or(|(text, _)| text != job) {
+            *last = Some((job.to_string(), read_job(job)?));
+        }
+        let (_, progress) = last.as_ref().ok_or("no job")?;
+        Ok(progress.run_cells(cells, 0))
+    })
+}
+
+fn read_job(job: &str) -> std::result::Result<RoaProgress, String> {
+    let v: serde_json::Value = serde_json::from_str(job).map_err(|e| format!("map job: {e}"))?;
+    let bad = || "map job: malformed".to_string();
+    let scenario = crate::scenario::Scenario::from_toml(v["scenario"].as_str().ok_or_else(bad)?)
+        .map_err(|e| e.to_string())?;
+    let axis = |a: &serde_json::Value| -> std::result::Result<Axis, String> {
+        Ok(Axis {
+            state: a["state"].as_u64().ok_or_else(bad)? as usize,
+            min: a["min"].as_f64().ok_or_else(bad)?,
+            max: a["max"].as_f64().ok_or_else(bad)?,
+            n: a["n"].as_u64().ok_or_else(bad)? as usize,
+        })
+    };
+    let tol = v["tol"].as_array().ok_or_else(bad)?.iter().map(serde_json::Value::as_f64).collect();
+    let base: Vec<f64> = v["base"]
+        .as_array()
+        .ok_or_else(bad)?
+        .iter()
+        .map(|b| b.as_f64().ok_or_else(bad))
+        .collect::<Result<_, _>>()?;
+    let spec = RoaSpec {
+        x: axis(&v["x"])?,
+        y: axis(&v["y"])?,
+        horizon: v["horizon"].as_f64().ok_or_else(bad)?,
+        tol: Tolerance(tol),
+    };
+    RoaProgress::new(&scenario.setup, spec, base).map_err(|e| e.to_string())
+}
 
 /// What the map covers and what counts as recovered.
 #[derive(Clone, Debug, PartialEq)]
@@ -75,13 +167,33 @@ pub struct Map {
     pub error: Option<String>,
     /// How many times the map was started afresh (tests watch it follow an edit).
     pub generation: u32,
-    /// Wall-clock time spent computing the current map so far [s].
+    /// Wall-clock time spent computing the current map so far [s] (with remote workers: since
+    /// it started, until it is done).
     pub compute_s: f64,
+    /// The job as a remote worker reads it.
+    job_text: String,
+    /// Batches out with a remote worker: their tickets.
+    in_flight: Vec<u64>,
+    /// When the current map started, for remote workers' time.
+    started: Option<web_time::Instant>,
+    /// Why the remote workers are not used any more (they failed): the maps compute here.
+    pub remote_failed: Option<String>,
 }
 
 impl Map {
     pub fn new(settings: MapSettings) -> Self {
-        Self { settings, key: None, job: None, error: None, generation: 0, compute_s: 0.0 }
+        Self {
+            settings,
+            key: None,
+            job: None,
+            error: None,
+            generation: 0,
+            compute_s: 0.0,
+            job_text: String::new(),
+            in_flight: Vec::new(),
+            started: None,
+            remote_failed: None,
+        }
     }
 
     /// The computation, if one is under way or done.
@@ -104,12 +216,64 @@ impl Map {
             self.restart(&key);
             self.key = Some(key);
         }
-        if let Some(job) = self.job.as_mut()
-            && !job.done()
-        {
-            let start = web_time::Instant::now();
-            job.advance(0, more);
-            self.compute_s += start.elapsed().as_secs_f64();
+        let Some(job) = self.job.as_mut() else { return };
+        if job.done() {
+            return;
+        }
+        let remote = REMOTE.with(|r| {
+            let r = r.borrow();
+            let remote = r.as_ref().filter(|_| self.remote_failed.is_none())?;
+            // What came back, then more out while there is room.
+            let mut failed = None;
+            self.in_flight.retain(|&ticket| match remote.take(ticket) {
+                Some(Ok(results)) => {
+                    job.ingest(&results);
+                    false
+                }
+                Some(Err(e)) => {
+                    failed = Some(e);
+                    false
+                }
+                None => true,
+            });
+            if let Some(e) = failed {
+                return Some(Err(e));
+            }
+            while self.in_flight.len() < remote.capacity() {
+                let cells = job.take_cells(BATCH);
+                if cells.is_empty() {
+                    break;
+                }
+                let ticket = TICKETS.with(|t| {
+                    t.set(t.get() + 1);
+                    t.get()
+                });
+                if !remote.send(ticket, &self.job_text, &cells) {
+                    // Not taken: these cells run here instead.
+                    let results = job.run_cells(&cells, 0);
+                    job.ingest(&results);
+                    break;
+                }
+                self.in_flight.push(ticket);
+            }
+            Some(Ok(()))
+        });
+        match remote {
+            Some(Ok(())) => {
+                if let Some(started) = self.started {
+                    self.compute_s = started.elapsed().as_secs_f64();
+                }
+            }
+            Some(Err(e)) => {
+                // The map starts again here, in the frames' time slices.
+                self.remote_failed = Some(format!("the map's worker failed: {e}"));
+                self.key = None;
+            }
+            None => {
+                let start = web_time::Instant::now();
+                job.advance(0, more);
+                self.compute_s += start.elapsed().as_secs_f64();
+            }
         }
     }
 
@@ -124,13 +288,25 @@ impl Map {
         self.compute_s = 0.0;
         self.job = None;
         self.error = None;
+        REMOTE.with(|r| {
+            if let Some(remote) = r.borrow().as_ref() {
+                for &ticket in &self.in_flight {
+                    remote.forget(ticket);
+                }
+            }
+        });
+        self.in_flight.clear();
+        self.started = Some(web_time::Instant::now());
         match self.begin(setup) {
-            Ok(job) => self.job = Some(job),
+            Ok((job, text)) => {
+                self.job = Some(job);
+                self.job_text = text;
+            }
             Err(e) => self.error = Some(e.to_string()),
         }
     }
 
-    fn begin(&self, setup: &Setup) -> Result<RoaProgress> {
+    fn begin(&self, setup: &Setup) -> Result<(RoaProgress, String)> {
         let s = &self.settings;
         s.check(setup)?;
         let x_eq = setup.linearize()?.x_eq;
@@ -149,6 +325,7 @@ impl Map {
             horizon: s.horizon,
             tol: Tolerance(tol),
         };
-        RoaProgress::new(setup, spec, x_eq)
+        let job = RoaProgress::new(setup, spec.clone(), x_eq.clone())?;
+        Ok((job, job_text(setup, &spec, &x_eq)))
     }
 }
