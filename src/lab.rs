@@ -8,7 +8,7 @@ mod map;
 mod session;
 
 pub use action::Action;
-pub use map::{MAX_CELLS, Map, MapSettings, Remote, job_text, run_job, set_remote};
+pub use map::{Batch, MAX_CELLS, Map, MapSettings, Remote, job_text, run_job, set_remote};
 pub use session::{
     Drag, Ghost, HISTORY_SECONDS, KICK_DURATION, LOCUS_POINTS, LqrSummary, Sample, Session, StepWatch,
 };

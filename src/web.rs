@@ -1,8 +1,15 @@
 //! The browser entry: reads the query string, picks the graphics backend, starts eframe on the
 //! page's canvas, and exposes the read-only test hook.
 
+use std::cell::RefCell;
+use std::collections::{HashMap, HashSet};
+use std::rc::Rc;
+
 use wasm_bindgen::JsCast as _;
 use wasm_bindgen::prelude::*;
+
+use crate::dynamics::roa::Outcome;
+use crate::lab::Batch;
 
 use crate::dynamics::{ControlMode, SystemKind};
 use crate::lab::{Lab, StartOptions};
@@ -163,6 +170,163 @@ impl Address {
     }
 }
 
+/// The page's web workers for the region-of-attraction map (`web/map-worker.js`): each loads
+/// this same WebAssembly module and runs batches of cells with [`crate::lab::run_job`], so a
+/// map computes beside the frames, on more cores, to the same bits.
+struct Workers {
+    workers: Vec<web_sys::Worker>,
+    /// Batches back, by ticket.
+    inbox: Rc<RefCell<HashMap<u64, Batch>>>,
+    /// Tickets whose batches are no longer wanted.
+    forgotten: Rc<RefCell<HashSet<u64>>>,
+    /// Why a worker failed, once one has.
+    failed: Rc<RefCell<Option<String>>>,
+}
+
+/// Most map workers (one per core but the page's, up to this).
+const MAX_WORKERS: usize = 4;
+
+impl Workers {
+    /// Starts the workers on this module (`name`: the glue the page loaded), or says why not.
+    fn start(ctx: &egui::Context) -> Result<Self, String> {
+        let window = web_sys::window().ok_or("no window")?;
+        let cores = window.navigator().hardware_concurrency() as usize;
+        let count = cores.saturating_sub(1).clamp(1, MAX_WORKERS);
+        let hook =
+            js_sys::Reflect::get(&window, &JsValue::from_str("lagrangeLab")).map_err(|_| "no page hook")?;
+        let name = js_sys::Reflect::get(&hook, &JsValue::from_str("module"))
+            .ok()
+            .and_then(|n| n.as_string())
+            .ok_or("the page did not say which module it loaded")?;
+        let inbox: Rc<RefCell<HashMap<u64, Batch>>> = Rc::default();
+        let forgotten: Rc<RefCell<HashSet<u64>>> = Rc::default();
+        let failed: Rc<RefCell<Option<String>>> = Rc::default();
+        let mut workers = Vec::new();
+        for _ in 0..count {
+            let options = web_sys::WorkerOptions::new();
+            options.set_type(web_sys::WorkerType::Module);
+            let worker = web_sys::Worker::new_with_options("./map-worker.js", &options)
+                .map_err(|e| format!("no web worker: {e:?}"))?;
+            let (sink, dropped, ctx_in) = (inbox.clone(), forgotten.clone(), ctx.clone());
+            let on_message =
+                Closure::<dyn FnMut(web_sys::MessageEvent)>::new(move |event: web_sys::MessageEvent| {
+                    let data = event.data();
+                    let get = |key: &str| js_sys::Reflect::get(&data, &JsValue::from_str(key)).ok();
+                    let Some(ticket) = get("ticket").and_then(|t| t.as_f64()) else { return };
+                    let ticket = ticket as u64;
+                    if dropped.borrow_mut().remove(&ticket) || get("dropped").is_some_and(|d| d.is_truthy()) {
+                        return;
+                    }
+                    let batch = match get("error").and_then(|e| e.as_string()) {
+                        Some(e) => Err(e),
+                        None => get("result")
+                            .map(|r| js_sys::Uint32Array::new(&r).to_vec())
+                            .map(|words| {
+                                words
+                                    .chunks_exact(4)
+                                    .filter_map(|w| {
+                                        let outcome = Outcome::from_code(w[1])?;
+                                        Some((
+                                            w[0] as usize,
+                                            outcome,
+                                            u64::from(w[2]) | (u64::from(w[3]) << 32),
+                                        ))
+                                    })
+                                    .collect()
+                            })
+                            .ok_or_else(|| "a batch came back without its result".to_string()),
+                    };
+                    sink.borrow_mut().insert(ticket, batch);
+                    ctx_in.request_repaint();
+                });
+            worker.set_onmessage(Some(on_message.as_ref().unchecked_ref()));
+            // The handlers live as long as the page.
+            on_message.forget();
+            let (broken, ctx_err) = (failed.clone(), ctx.clone());
+            let on_error =
+                Closure::<dyn FnMut(web_sys::ErrorEvent)>::new(move |event: web_sys::ErrorEvent| {
+                    let message = event.message();
+                    *broken.borrow_mut() =
+                        Some(if message.is_empty() { "it did not start".into() } else { message });
+                    ctx_err.request_repaint();
+                });
+            worker.set_onerror(Some(on_error.as_ref().unchecked_ref()));
+            on_error.forget();
+            let init = js_sys::Object::new();
+            let set =
+                |key: &str, value: &JsValue| js_sys::Reflect::set(&init, &JsValue::from_str(key), value);
+            set("init", &JsValue::TRUE).map_err(|_| "cannot post to a worker")?;
+            set("name", &JsValue::from_str(&name)).map_err(|_| "cannot post to a worker")?;
+            set("module", &wasm_bindgen::module()).map_err(|_| "cannot post to a worker")?;
+            worker.post_message(&init).map_err(|e| format!("cannot post to a worker: {e:?}"))?;
+            workers.push(worker);
+        }
+        Ok(Self { workers, inbox, forgotten, failed })
+    }
+}
+
+impl crate::lab::Remote for Workers {
+    fn send(&self, ticket: u64, job: &str, cells: &[usize]) -> bool {
+        let Some(worker) = self.workers.get(ticket as usize % self.workers.len().max(1)) else {
+            return false;
+        };
+        let message = js_sys::Object::new();
+        let cells: Vec<u32> = cells.iter().map(|&c| c as u32).collect();
+        let parts = [
+            ("ticket", JsValue::from_f64(ticket as f64)),
+            ("job", JsValue::from_str(job)),
+            ("cells", js_sys::Uint32Array::from(&cells[..]).into()),
+        ];
+        parts
+            .iter()
+            .all(|(key, value)| js_sys::Reflect::set(&message, &JsValue::from_str(key), value).is_ok())
+            && worker.post_message(&message).is_ok()
+    }
+
+    fn take(&self, ticket: u64) -> Option<Batch> {
+        if let Some(e) = self.failed.borrow().as_ref() {
+            return Some(Err(e.clone()));
+        }
+        self.inbox.borrow_mut().remove(&ticket)
+    }
+
+    fn forget(&self, ticket: u64) {
+        if self.inbox.borrow_mut().remove(&ticket).is_some() {
+            return;
+        }
+        // Not back yet: the worker drops it if it has not run it, and its answer is dropped here.
+        self.forgotten.borrow_mut().insert(ticket);
+        if let Some(worker) = self.workers.get(ticket as usize % self.workers.len().max(1)) {
+            let message = js_sys::Object::new();
+            if js_sys::Reflect::set(&message, &JsValue::from_str("forget"), &JsValue::from_f64(ticket as f64))
+                .is_ok()
+            {
+                let _ = worker.post_message(&message);
+            }
+        }
+    }
+
+    /// The whole map at once (a 64 x 64 map is 256 batches): the workers queue them and drop the
+    /// ones forgotten before they run, so the frames' pace does not hold the map back.
+    fn capacity(&self) -> usize {
+        256
+    }
+}
+
+/// Runs a batch of a region-of-attraction map's cells (what `web/map-worker.js` calls): four
+/// words per cell, `[cell, outcome, digest low, digest high]` (see [`Outcome::code`]).
+#[wasm_bindgen]
+pub fn lagrange_lab_map_cells(job: &str, cells: &[u32]) -> Result<Vec<u32>, JsValue> {
+    let cells: Vec<usize> = cells.iter().map(|&c| c as usize).collect();
+    let results = crate::lab::run_job(job, &cells).map_err(|e| JsValue::from_str(&e))?;
+    Ok(results
+        .into_iter()
+        .flat_map(|(cell, outcome, digest)| {
+            [cell as u32, outcome.code(), digest as u32, (digest >> 32) as u32]
+        })
+        .collect())
+}
+
 /// Fills the page's error box (see `web/index.html`) and shows it over the canvas, which may be
 /// unusable.
 fn show_error(title: &str, text: &str, detail: &str) {
@@ -268,6 +432,12 @@ pub async fn start(canvas_id: String) -> Result<(), JsValue> {
                 notices.extend(problem);
                 if !notices.is_empty() {
                     ui.set_notice(Some(notices.join("; ")));
+                }
+                // The map's cells in web workers where the page can start them; else in the
+                // frames' time slices.
+                match Workers::start(&cc.egui_ctx) {
+                    Ok(workers) => crate::lab::set_remote(Some(Box::new(workers))),
+                    Err(e) => web_sys::console::warn_1(&format!("maps compute in the page: {e}").into()),
                 }
                 let app = App::new(lab, ui);
                 let address = Address::new(&app, &cc.egui_ctx);

@@ -17,12 +17,15 @@ pub trait Remote {
     fn send(&self, ticket: u64, job: &str, cells: &[usize]) -> bool;
     /// The batch sent under `ticket`, once it is back: each cell's outcome and end digest, or
     /// why it failed.
-    fn take(&self, ticket: u64) -> Option<std::result::Result<Vec<(usize, Outcome, u64)>, String>>;
+    fn take(&self, ticket: u64) -> Option<Batch>;
     /// Drops whatever comes back under `ticket` (the map it was for started afresh).
     fn forget(&self, ticket: u64);
     /// How many batches it works on at once (a few per worker, so none waits for the next).
     fn capacity(&self) -> usize;
 }
+
+/// A batch's cells, each with its outcome and end digest, or why the batch failed.
+pub type Batch = std::result::Result<Vec<(usize, Outcome, u64)>, String>;
 
 thread_local! {
     static REMOTE: RefCell<Option<Box<dyn Remote>>> = const { RefCell::new(None) };
@@ -59,7 +62,7 @@ thread_local! {
 }
 
 /// Runs `cells` of the job [`job_text`] wrote (what a web worker does with a batch).
-pub fn run_job(job: &str, cells: &[usize]) -> std::result::Result<Vec<(usize, Outcome, u64)>, String> {
+pub fn run_job(job: &str, cells: &[usize]) -> Batch {
     LAST_JOB.with(|last| {
         let mut last = last.borrow_mut();
         if last.as_ref().is_none_or(|(text, _)| text != job) {

@@ -274,8 +274,9 @@ for (const [path, args] of Object.entries(PATHS)) {
       const median = gaps[Math.floor(gaps.length / 2)];
       const s = await state(page);
       const map = s.analysis.map;
-      console.log(`# ${path}: 32 x 32 map, coarse pass ${coarse} ms, complete ${full} ms (${map.compute_ms.toFixed(0)} ms of it computing, in slices); ${frames.length} frames meanwhile, median ${median.toFixed(0)} ms, longest ${gaps.at(-1).toFixed(0)} ms; frame CPU ${s.frame_ms.toFixed(1)} ms`);
-      assert.ok(frames.length >= 5, 'frames kept coming while the map computed');
+      console.log(`# ${path}: 32 x 32 map in web workers, coarse pass ${coarse} ms, complete ${full} ms; ${frames.length} frames meanwhile, median ${median.toFixed(0)} ms, longest ${gaps.at(-1).toFixed(0)} ms; frame CPU ${s.frame_ms.toFixed(1)} ms`);
+      assert.equal(map.remote_failed, null, 'the map ran in web workers');
+      assert.ok(frames.length >= 2, 'frames kept coming while the map computed');
       assert.ok(gaps.at(-1) < 2000, `a frame took ${gaps.at(-1)} ms`);
       assert.equal(map.total, 32 * 32);
       assert.ok(map.recovered_fraction > 0 && map.recovered_fraction < 1, `${map.recovered_fraction}`);
@@ -287,6 +288,15 @@ for (const [path, args] of Object.entries(PATHS)) {
         assert.equal(map.digest, native.digest, 'the page and the CLI ran different trajectories');
         assert.equal(map.recovered_fraction, native.recovered_fraction);
       }
+      // A gain changes: the map starts afresh and is drawn again, in the workers.
+      const [qx, qy, qw, qh] = s.widgets['Q theta2'];
+      const changed = Date.now();
+      await page.mouse.click(qx + Math.min(qw, 140) * 0.8, qy + qh / 2);
+      await page.waitForFunction((g) => {
+        const m = window.lagrangeLab.state().analysis.map;
+        return m.generation > g && m.done;
+      }, map.generation, { timeout: 120_000, polling: 20 });
+      console.log(`# ${path}: Q changed, the map complete again ${Date.now() - changed} ms later`);
       // A click on the map restarts the run from that cell.
       const before = await state(page);
       const [x, y, w, h] = before.widgets['phase portrait'];
