@@ -416,23 +416,17 @@ fn a_noisy_sampled_lqg_run_repeats_and_reports_what_it_measured() {
 
 #[test]
 fn a_kick_on_the_command_line_gives_its_impulse() {
-    // The bob at rest at the bottom, kicked sideways by 0.3 N s: it leaves at 0.3 m/s (m = 1 kg,
-    // l = 1 m), up to what gravity takes over the 10 ms of the kick.
-    let v = json(&[
-        "simulate",
-        "pendulum",
-        "--init",
-        "theta=1e-9",
-        "--init",
-        "phi_dot=0",
-        "--kick",
-        "x=0.3@0",
-        "--t-end",
-        "0.02",
-        "--every",
-        "0.02",
-    ]);
-    let theta_dot = v["samples"].as_array().unwrap().last().unwrap()["x"][2].as_f64().unwrap();
+    // The bob at rest at the bottom, kicked sideways: it leaves at P / m (m = 1 kg, l = 1 m), up
+    // to what gravity takes over the 10 ms of the kick. Its theta_dot 20 ms after kicks at 0:
+    let speed_after = |kicks: &[&str]| {
+        let mut args = vec!["simulate", "pendulum", "--init", "theta=1e-9", "--init", "phi_dot=0"];
+        for kick in kicks {
+            args.extend(["--kick", kick]);
+        }
+        args.extend(["--t-end", "0.02", "--every", "0.02"]);
+        json(&args)["samples"].as_array().unwrap().last().unwrap()["x"][2].as_f64().unwrap()
+    };
+    let theta_dot = speed_after(&["x=0.3@0"]);
     assert!((theta_dot - 0.3).abs() < 0.003, "{theta_dot}");
     rejects(&["simulate", "robot", "--kick", "theta2=1", "--t-end", "1"], "expected NAME=IMPULSE@T");
     rejects(&["simulate", "robot", "--kick", "theta9=1@0.5", "--t-end", "1"], "theta1, theta2");
@@ -441,22 +435,6 @@ fn a_kick_on_the_command_line_gives_its_impulse() {
         "--kick time must be in [0, 1e5] s",
     );
     // Kicks that overlap add their forces: two at once give their sum.
-    let both = json(&[
-        "simulate",
-        "pendulum",
-        "--init",
-        "theta=1e-9",
-        "--init",
-        "phi_dot=0",
-        "--kick",
-        "x=0.1@0",
-        "--kick",
-        "x=0.2@0",
-        "--t-end",
-        "0.02",
-        "--every",
-        "0.02",
-    ]);
-    let summed = both["samples"].as_array().unwrap().last().unwrap()["x"][2].as_f64().unwrap();
+    let summed = speed_after(&["x=0.1@0", "x=0.2@0"]);
     assert!((summed - theta_dot).abs() < 1e-12, "{summed} vs {theta_dot}");
 }
