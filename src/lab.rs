@@ -9,9 +9,7 @@ mod session;
 
 pub use action::Action;
 pub use map::{Batch, MAX_CELLS, Map, MapSettings, Remote, job_text, run_job, set_remote};
-pub use session::{
-    Drag, Ghost, HISTORY_SECONDS, KICK_DURATION, LOCUS_POINTS, LqrSummary, Sample, Session, StepWatch,
-};
+pub use session::{Drag, Ghost, HISTORY_SECONDS, LOCUS_POINTS, LqrSummary, Sample, Session, StepWatch};
 
 use crate::dynamics::{ControlMode, Method, Setup, SystemKind};
 use crate::scenario::Scenario;

@@ -67,7 +67,7 @@ use serde::de::{Deserializer, MapAccess, SeqAccess, Visitor};
 use toml::Spanned;
 
 use crate::dynamics::control::check_u_max;
-use crate::dynamics::control::{Disturbance, Kick};
+use crate::dynamics::control::{Disturbance, Kick, MAX_KICKS};
 use crate::dynamics::design::{LoopConfig, MAX_DELAY, MAX_SEED};
 use crate::dynamics::error::{Error, Result};
 use crate::dynamics::format::fmt_num;
@@ -652,11 +652,16 @@ impl Check<'_> {
                     .forced_coordinate(f.coordinate.get_ref())
                     .map_err(|e| self.at(&format!("{key}.coordinate"), f.coordinate.span(), e))?;
                 let kick = Kick { coordinate, impulse: f.impulse.0, at: f.at.0 };
-                let name = setup.system.forced()[coordinate].name;
-                kick.check(spec.name, name).map_err(|e| self.at(&key, span, e))?;
+                setup.check_kicks(std::slice::from_ref(&kick)).map_err(|e| self.at(&key, span, e))?;
                 setup.control.kicks.push(kick);
             }
-            setup.check_kicks(&setup.control.kicks).map_err(|e| self.at("control.kick", all, e))?;
+            if setup.control.kicks.len() > MAX_KICKS {
+                let e = Error::Unsupported(format!(
+                    "a run keeps at most {MAX_KICKS} kicks, got {}",
+                    setup.control.kicks.len()
+                ));
+                return Err(self.at("control.kick", all, e));
+            }
         }
         Ok(())
     }

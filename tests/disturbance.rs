@@ -267,7 +267,9 @@ fn a_kick_gives_the_impulse_and_a_drag_pulls_the_body_towards_the_pointer() {
     let v = l * lab.session().sim().state()[2];
     assert!((v - impulse / m).abs() < 0.01 * impulse / m, "bob speed {v} after a kick of {impulse} N s");
     assert!(
-        lab.apply(Action::Kick { coordinate: x, impulse: f64::NAN }).unwrap_err().contains("finite impulse")
+        lab.apply(Action::Kick { coordinate: x, impulse: f64::NAN })
+            .unwrap_err()
+            .contains("impulse of the kick on 'x' of 'pendulum' must be finite, within ±1e4 N s")
     );
 
     // The robot under LQR: held by the body and pulled 0.2 m forward, the body gives a little (the

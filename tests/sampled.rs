@@ -63,17 +63,26 @@ fn a_held_and_delayed_open_loop_signal_is_the_signal_at_the_sample_it_was_comput
     }
 }
 
-#[test]
-fn the_sampled_loop_tends_to_the_continuous_one_as_the_period_shrinks() {
+/// The largest difference from the continuous loop's trajectory over 3 s of the robot's loop
+/// sampled at 50, 500 and 5000 Hz, each as `configure` leaves it.
+fn differences_from_continuous(configure: impl Fn(&mut Setup)) -> Vec<f64> {
     let base = robot_lqr();
     let ts = times(3.0, 30);
     let continuous = trajectory(&base, &ts);
-    let mut errors = Vec::new();
-    for rate in [50.0, 500.0, 5000.0] {
-        let mut s = base.clone();
-        s.control.sampling.sample_rate = Some(rate);
-        errors.push(largest_difference(&continuous, &trajectory(&s, &ts)));
-    }
+    [50.0, 500.0, 5000.0]
+        .iter()
+        .map(|&rate| {
+            let mut s = base.clone();
+            s.control.sampling.sample_rate = Some(rate);
+            configure(&mut s);
+            largest_difference(&continuous, &trajectory(&s, &ts))
+        })
+        .collect()
+}
+
+#[test]
+fn the_sampled_loop_tends_to_the_continuous_one_as_the_period_shrinks() {
+    let errors = differences_from_continuous(|_| {});
     // A zero-order hold lags by half a period: the difference shrinks like the period.
     assert!(errors[0] < 0.05, "{errors:?}");
     assert!(errors[1] < errors[0] / 5.0 && errors[2] < errors[1] / 5.0, "{errors:?}");
@@ -83,18 +92,11 @@ fn the_sampled_loop_tends_to_the_continuous_one_as_the_period_shrinks() {
 fn the_observed_loop_with_every_state_measured_tends_to_the_continuous_one_too() {
     // Every state measured, no noise, a filter that trusts its sensors (v tiny against w): the
     // estimate is the state, and the loop is the sampled one.
-    let base = robot_lqr();
-    let ts = times(3.0, 30);
-    let continuous = trajectory(&base, &ts);
-    let mut errors = Vec::new();
-    for rate in [50.0, 500.0, 5000.0] {
-        let mut s = base.clone();
-        s.control.sampling.sample_rate = Some(rate);
+    let errors = differences_from_continuous(|s| {
         s.control.sampling.observer = ObserverKind::Kalman;
         s.control.sampling.w = vec![1.0; 4];
         s.control.sampling.v = vec![1e-12; 4];
-        errors.push(largest_difference(&continuous, &trajectory(&s, &ts)));
-    }
+    });
     assert!(errors[0] < 0.05, "{errors:?}");
     assert!(errors[1] < errors[0] / 5.0 && errors[2] < errors[1] / 5.0, "{errors:?}");
 }

@@ -250,13 +250,14 @@ impl Kick {
         self.at <= t && t < self.end()
     }
 
-    /// Checks the impulse (finite, within [`MAX_KICK`]) and the time (in `[0, MAX_KICK_TIME]`).
-    pub fn check(&self, system: &'static str, coordinate: &'static str) -> Result<()> {
+    /// Checks the impulse (finite, within [`MAX_KICK`] in `unit` s, the coordinate's force unit
+    /// times seconds) and the time (in `[0, MAX_KICK_TIME]`).
+    pub fn check(&self, system: &'static str, coordinate: &'static str, unit: &str) -> Result<()> {
         let field = |part| Field::Kick { system, coordinate, part };
         if !self.impulse.is_finite() || self.impulse.abs() > MAX_KICK {
             return Err(Error::setting(
                 field("impulse"),
-                format!("finite, within ±{MAX_KICK:e}"),
+                format!("finite, within ±{MAX_KICK:e} {unit} s"),
                 self.impulse,
             ));
         }

@@ -492,7 +492,7 @@ pub fn check_kick<S: Model<N, M>, const N: usize, const M: usize>(kick: &Kick) -
             kick.coordinate
         )));
     };
-    kick.check(S::SPEC.name, forced.name)
+    kick.check(S::SPEC.name, forced.name, forced.unit)
 }
 
 /// Checks a disturbance for model `S`: a forced coordinate of it, a sound signal.

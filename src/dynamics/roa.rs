@@ -159,14 +159,14 @@ fn end_digest(cell: usize, sim: &dyn Simulation) -> u64 {
 ///
 /// For the continuous LQR loop `A_cl = A - B K` with slowest pole `-s`, the Lyapunov function
 /// `V(x) = δx' P δx` (`δx = x - x_eq`) of the shifted equation `(A_cl + a I)' P + P (A_cl + a
-/// I) = -I`, `a = 0.9 s`, falls at least as fast as `e^(-2 a t)` along the linear loop. Two
+/// I) = -I`, `a = SHIFT s`, falls at least as fast as `e^(-2 a t)` along the linear loop. Two
 /// ellipsoids `V <= c`:
 /// - the *valid* one, where the nonlinear loop behaves as the linear one: within
 ///   [`VALID_REACH`] of the equilibrium in every state, the input within half of what the
 ///   saturation leaves it; checked, from points on its surface along every axis and pair of axes,
 ///   by a short run of the nonlinear loop that must lower `V` at the rate [`SettleZone::rate`]
-///   (`0.8 * 2 a`), else shrunk (up to eight times, by four in `c`);
-/// - the *tolerance* one, within a quarter of each tolerance.
+///   (`RATE_MARGIN * 2 a`), else shrunk (up to eight times, by four in `c`);
+/// - the *tolerance* one, within `TOLERANCE_MARGIN` of each tolerance.
 ///
 /// A run at time `t` with `V <= c_valid` stays in the valid ellipsoid, so at the horizon `T` its
 /// `V` is at most `V(t) e^(-rate (T - t))`; where that is inside the tolerance ellipsoid, the run

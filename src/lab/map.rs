@@ -329,6 +329,9 @@ impl Map {
             tol: Tolerance(tol),
         };
         let job = RoaProgress::new(setup, spec.clone(), x_eq.clone())?;
-        Ok((job, job_text(setup, &spec, &x_eq)))
+        // The job as text only where a remote worker will read it.
+        let remote = REMOTE.with(|r| r.borrow().is_some());
+        let text = if remote { job_text(setup, &spec, &x_eq) } else { String::new() };
+        Ok((job, text))
     }
 }

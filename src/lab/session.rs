@@ -165,7 +165,6 @@ pub type PoleMap = (Vec<(f64, f64)>, Vec<(f64, f64)>);
 
 /// The linear ghost in the 3D view: translucent pale blue (linear RGBA).
 const GHOST_COLOR: crate::render::Color = [0.15, 0.4, 1.0, 0.45];
-pub use crate::dynamics::control::{KICK_DURATION, MAX_KICK, MAX_KICKS};
 
 /// A drag's spring in the 3D view: red.
 const DRAG_COLOR: crate::render::Color = [0.85, 0.1, 0.1, 1.0];
@@ -799,33 +798,18 @@ impl Session {
     }
 
     /// Gives forced coordinate `coordinate` a kick now: the generalized impulse `impulse` [N s
-    /// or N m s] as a constant force over the next [`KICK_DURATION`] of simulated time. The kick
-    /// joins the setup's (`control.kicks`): a restart, a scenario file and a link replay it.
+    /// or N m s] as a constant force over the next 10 ms of simulated time
+    /// ([`crate::dynamics::control::KICK_DURATION`]). The kick joins the setup's
+    /// (`control.kicks`): a restart, a scenario file and a link replay it.
     pub fn kick(&mut self, coordinate: usize, impulse: f64) -> Result<(), String> {
-        let forced = self.setup.system.forced();
-        let Some(f) = forced.get(coordinate) else {
-            return Err(format!(
-                "'{}' has no forced coordinate number {coordinate}",
-                self.setup.system.name()
-            ));
-        };
-        if !(impulse.is_finite() && impulse.abs() <= MAX_KICK) {
-            return Err(format!(
-                "a kick must be a finite impulse within ±{MAX_KICK} {} s, got {impulse}",
-                f.unit
-            ));
-        }
-        if self.setup.control.kicks.len() >= MAX_KICKS {
-            return Err(format!("a run keeps at most {MAX_KICKS} kicks: clear them first"));
-        }
-        let t = self.sim.t();
         let mut kicks = self.setup.control.kicks.clone();
-        kicks.push(Kick { coordinate, impulse, at: t });
-        self.set_kicks(kicks)?;
-        Ok(())
+        kicks.push(Kick { coordinate, impulse, at: self.sim.t() });
+        self.set_kicks(kicks)
     }
 
-    /// Replaces the kicks of the run (validated), in the simulation, the ghost and the setup.
+    /// Replaces the kicks of the run, in the simulation, the ghost and the setup. The core
+    /// checks them (coordinates, impulses, times, at most
+    /// [`crate::dynamics::control::MAX_KICKS`]); refused, the run keeps the ones it had.
     pub fn set_kicks(&mut self, kicks: Vec<Kick>) -> Result<(), String> {
         self.setup.check_kicks(&kicks).map_err(|e| e.to_string())?;
         self.sim.set_kicks(&kicks);

@@ -5,7 +5,7 @@ use egui::{CollapsingHeader, RichText, Ui};
 
 use super::style::{ERROR_COLOR, WARNING_COLOR};
 use super::widgets::{label, log_slider, number_slider, quantity_slider};
-use crate::dynamics::control::check_u_max;
+use crate::dynamics::control::{MAX_KICK, check_u_max};
 use crate::dynamics::format::{fmt_complex, fmt_duration, fmt_num, fmt_short};
 use crate::dynamics::spec::{check_value, check_weights};
 use crate::dynamics::{ControlMode, Integrator, Method, QuantityKind, Signal, SystemSpec, Waveform};
@@ -349,8 +349,8 @@ fn disturbance_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
                 impulse = if forced[coordinate].unit == "N" { 0.1 } else { 0.5 };
             }
             let unit = format!(" {} s", forced[coordinate].unit);
-            let response =
-                ui.add(egui::DragValue::new(&mut impulse).speed(0.01).range(-1e4..=1e4).suffix(unit));
+            let response = ui
+                .add(egui::DragValue::new(&mut impulse).speed(0.01).range(-MAX_KICK..=MAX_KICK).suffix(unit));
             super::widgets::track(ui, "kick impulse", &response);
             if super::widgets::button(ui, "kick").clicked() {
                 actions.push(Action::Kick { coordinate, impulse });
