@@ -19,6 +19,10 @@
 
 // The lane loops index several arrays in step (`y[i][lane]`, `h[lane]`, ...): index loops are
 // what the vectorizer sees best, and what keeps each lane's operations in the scalar order.
+// Where a loop runs over the values and the lanes, the lanes are the outer loop: the inner one
+// (over a state's few values) is unrolled and the lanes become vectors. The other way round,
+// LLVM unrolls the lanes and vectorizes across the values with gathers and scatters, which
+// cost the AVX-512 path half its time (measured: BENCHMARKS.md).
 #![allow(clippy::needless_range_loop)]
 
 use super::error::Result;
@@ -49,6 +53,9 @@ pub const SETTLE_EVERY: u64 = 32;
 
 /// The lane counts [`run`] takes (besides 1, one run at a time).
 pub const WIDTHS: [usize; 5] = [2, 4, 8, 16, 32];
+
+// The batch marks lanes in the bits of a `u64`.
+const _: () = assert!(WIDTHS[WIDTHS.len() - 1] <= 64);
 
 /// Where the runs of a batch come from and go to.
 pub struct Jobs<'a, S: Model<N, M>, const N: usize, const M: usize> {
@@ -175,6 +182,7 @@ fn run_one<S: Model<N, M>, const N: usize, const M: usize>(
     settled: &dyn Fn(f64, &[f64]) -> bool,
 ) -> Result<()> {
     let plan = Rk4Plan::new(sim.time(), t_end, sim.integrator().dt);
+    let mut public = vec![0.0; S::SPEC.states.len()];
     for k in 1..=plan.steps {
         let target = plan.target(k);
         while target - sim.time() > EVENT_TIME_TOL {
@@ -183,8 +191,11 @@ fn run_one<S: Model<N, M>, const N: usize, const M: usize>(
             if sim.events().len() != events_before && stop(sim.events()) {
                 return Ok(());
             }
-            if sim.stats().steps.is_multiple_of(SETTLE_EVERY) && settled(sim.time(), &public_state(sim)) {
-                return Ok(());
+            if sim.stats().steps.is_multiple_of(SETTLE_EVERY) {
+                sim.public_state_into(&mut public);
+                if settled(sim.time(), &public) {
+                    return Ok(());
+                }
             }
         }
     }
@@ -192,33 +203,66 @@ fn run_one<S: Model<N, M>, const N: usize, const M: usize>(
     Ok(())
 }
 
-/// A run's public state (what [`Jobs::settled`] is asked about).
-fn public_state<S: Model<N, M>, const N: usize, const M: usize>(sim: &Sim<S, N, M>) -> Vec<f64> {
-    let mut x = vec![0.0; S::SPEC.states.len()];
-    sim.public_state_into(&mut x);
-    x
-}
-
-/// A lane: a run and how far along its plan it is. While the lane steps with the others, its
-/// time, state, work and step count live in the batch's arrays, not in `sim`.
+/// A lane's run. While the lane steps with the others, its time, state, work, step count and
+/// place in its plan live in the batch's arrays, not in `sim`.
 struct Lane<S: Model<N, M>, const N: usize, const M: usize> {
     index: usize,
     sim: Sim<S, N, M>,
-    plan: Rk4Plan,
-    /// The plan's step under way (from 1).
-    k: u64,
 }
 
-/// The lanes' time, state, work and step counts, side by side.
-struct Arrays<const N: usize, const L: usize> {
+/// The lanes' time, state, work, step count, mode and plan, side by side. The plan's numbers
+/// are floats (exact: a plan has far fewer than 2^53 steps) so that the lanes' step sizes are
+/// computed side by side too, with [`Rk4Plan::target`]'s arithmetic.
+struct Arrays<S: Model<N, M>, const N: usize, const M: usize, const L: usize> {
     t: [f64; L],
     y: [[f64; L]; N],
     work: [f64; L],
     steps: [u64; L],
+    mode: [S::Mode; L],
+    /// The mode the lanes step together in, and whether each lane is in it.
+    batch_mode: S::Mode,
+    same: [bool; L],
+    /// Whether the lane holds a run.
+    occupied: [bool; L],
+    /// The plan's step under way (from 1), its number of steps, start, step and end [s].
+    k: [f64; L],
+    plan_steps: [f64; L],
+    t0: [f64; L],
+    plan_h: [f64; L],
+    t_end: [f64; L],
 }
 
-impl<const N: usize, const L: usize> Arrays<N, L> {
-    fn load<S: Model<N, M>, const M: usize>(&mut self, lane: usize, sim: &Sim<S, N, M>) {
+impl<S: Model<N, M>, const N: usize, const M: usize, const L: usize> Arrays<S, N, M, L> {
+    fn new(mode: S::Mode) -> Self {
+        Self {
+            t: [0.0; L],
+            y: [[0.0; L]; N],
+            work: [0.0; L],
+            steps: [0; L],
+            mode: [mode; L],
+            batch_mode: mode,
+            same: [true; L],
+            occupied: [false; L],
+            k: [0.0; L],
+            plan_steps: [0.0; L],
+            t0: [0.0; L],
+            plan_h: [0.0; L],
+            t_end: [0.0; L],
+        }
+    }
+
+    /// A fresh run into `lane`, at the start of its plan.
+    fn start(&mut self, lane: usize, sim: &Sim<S, N, M>, plan: Rk4Plan) {
+        self.load(lane, sim);
+        self.occupied[lane] = true;
+        self.k[lane] = 1.0;
+        self.plan_steps[lane] = plan.steps as f64;
+        self.t0[lane] = plan.t0;
+        self.plan_h[lane] = plan.h;
+        self.t_end[lane] = plan.t_end;
+    }
+
+    fn load(&mut self, lane: usize, sim: &Sim<S, N, M>) {
         let (t, y, work, steps) = sim.lane_state();
         self.t[lane] = t;
         for i in 0..N {
@@ -226,11 +270,29 @@ impl<const N: usize, const L: usize> Arrays<N, L> {
         }
         self.work[lane] = work;
         self.steps[lane] = steps;
+        self.mode[lane] = sim.mode();
+        self.same[lane] = self.mode[lane] == self.batch_mode;
     }
 
-    fn store<S: Model<N, M>, const M: usize>(&self, lane: usize, sim: &mut Sim<S, N, M>) {
+    /// Makes `mode` the one the lanes step together in.
+    fn step_in(&mut self, mode: S::Mode) {
+        if mode != self.batch_mode {
+            self.batch_mode = mode;
+            for l in 0..L {
+                self.same[l] = self.mode[l] == mode;
+            }
+        }
+    }
+
+    fn store(&self, lane: usize, sim: &mut Sim<S, N, M>) {
         let y = std::array::from_fn(|i| self.y[i][lane]);
         sim.set_lane_state((self.t[lane], y, self.work[lane], self.steps[lane]));
+    }
+
+    /// [`Rk4Plan::target`] of the lane's plan at step `k`.
+    #[inline(always)]
+    fn target(&self, lane: usize, k: f64) -> f64 {
+        if k == self.plan_steps[lane] { self.t_end[lane] } else { self.t0[lane] + self.plan_h[lane] * k }
     }
 }
 
@@ -246,32 +308,54 @@ fn run_lanes<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
     let model = template.model();
     let far = *template.far();
     let mut lanes: [Option<Lane<S, N, M>>; L] = std::array::from_fn(|_| None);
-    let mut arrays = Arrays { t: [0.0; L], y: [[0.0; L]; N], work: [0.0; L], steps: [0; L] };
-    // A new run into a lane: its state into the arrays.
-    let mut take = |lane: usize, slot: &mut Option<Lane<S, N, M>>, arrays: &mut Arrays<N, L>| {
+    let mut arrays = Arrays::<S, N, M, L>::new(template.mode());
+    let mut public = vec![0.0; S::SPEC.states.len()];
+    // A new run into a lane (or none: the lane stays empty).
+    let mut take = |lane: usize, slot: &mut Option<Lane<S, N, M>>, arrays: &mut Arrays<S, N, M, L>| {
+        arrays.occupied[lane] = false;
         *slot = next().map(|(index, x)| {
             let sim = fresh(template, &x);
-            arrays.load(lane, &sim);
-            Lane { index, plan: Rk4Plan::new(sim.time(), t_end, dt), sim, k: 1 }
+            arrays.start(lane, &sim, Rk4Plan::new(sim.time(), t_end, dt));
+            Lane { index, sim }
         });
     };
     for (lane, slot) in lanes.iter_mut().enumerate() {
         take(lane, slot, &mut arrays);
     }
     let mut h = [0.0; L];
+    let mut y_new = [[0.0; L]; N];
+    let mut work = [0.0; L];
     loop {
-        // Each lane's next step size, finishing the lanes whose plans are done.
-        let mut active = [false; L];
-        for (lane, slot) in lanes.iter_mut().enumerate() {
+        // Each lane's next step size, side by side: to the plan's step under way, or to the next
+        // one where the lane has reached it, as [`run_one`]'s loops go. The rest (a plan done,
+        // or a step reached twice) lane by lane below.
+        let mut ready = [false; L];
+        for l in 0..L {
+            let d = arrays.target(l, arrays.k[l]) - arrays.t[l];
+            let next_k = arrays.k[l] + 1.0;
+            let d_next = arrays.target(l, next_k) - arrays.t[l];
+            let advance = !(d > EVENT_TIME_TOL) && arrays.k[l] < arrays.plan_steps[l];
+            arrays.k[l] = if advance { next_k } else { arrays.k[l] };
+            h[l] = if advance { d_next } else { d };
+            ready[l] = arrays.occupied[l] && h[l] > EVENT_TIME_TOL;
+        }
+        let mut look = 0u64;
+        for l in 0..L {
+            look |= ((!ready[l] && arrays.occupied[l]) as u64) << l;
+        }
+        while look != 0 {
+            let lane = look.trailing_zeros() as usize;
+            look &= look - 1;
+            let slot = &mut lanes[lane];
             while let Some(run) = slot {
-                let target = run.plan.target(run.k);
+                let target = arrays.target(lane, arrays.k[lane]);
                 if target - arrays.t[lane] > EVENT_TIME_TOL {
                     h[lane] = target - arrays.t[lane];
-                    active[lane] = true;
+                    ready[lane] = true;
                     break;
                 }
-                if run.k < run.plan.steps {
-                    run.k += 1;
+                if arrays.k[lane] < arrays.plan_steps[lane] {
+                    arrays.k[lane] += 1.0;
                     continue;
                 }
                 arrays.store(lane, &mut run.sim);
@@ -280,23 +364,21 @@ fn run_lanes<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
                 take(lane, slot, &mut arrays);
             }
         }
-        let Some(first) = lanes.iter().flatten().next() else { break };
+        let Some(first) = ready.iter().position(|&r| r) else { break };
         // The lanes in the first lane's mode step together; the others (a robot on the floor
         // while the rest balance) one by one. Idle lanes compute on what their arrays hold
         // (harmless numbers) with a step of zero.
-        let mode = first.sim.mode();
-        let together: [bool; L] =
-            std::array::from_fn(|l| active[l] && lanes[l].as_ref().is_some_and(|r| r.sim.mode() == mode));
-        for lane in 0..L {
-            if !active[lane] {
-                h[lane] = 0.0;
-            }
+        let mode = arrays.mode[first];
+        arrays.step_in(mode);
+        let mut fast = [false; L];
+        for l in 0..L {
+            fast[l] = ready[l] && arrays.same[l];
+            h[l] = if ready[l] { h[l] } else { 0.0 };
         }
-        let (mut y_new, work) = rk4_lanes(model, mode, &controller, &arrays.t, &arrays.y, &h);
+        rk4_lanes(model, mode, &controller, &arrays.t, &arrays.y, &h, &mut y_new, &mut work);
         // Accepted as `Sim::accept` would (after `finish_step_with_events` found no guard
         // crossing): projected, checked, then taken. A lane that fails any of it steps again
         // through the scalar path, from where it was.
-        let mut fast = together;
         if S::HYBRID {
             let mut t_next = [0.0; L];
             for l in 0..L {
@@ -307,10 +389,9 @@ fn run_lanes<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
             } else {
                 [[0.0; L]; M]
             };
+            let guard = model.guard_lanes(mode, &y_new, &u_new);
             for l in 0..L {
-                let yl = std::array::from_fn(|i| y_new[i][l]);
-                let ul = std::array::from_fn(|i| u_new[i][l]);
-                fast[l] &= model.guard(mode, &yl, &ul) >= 0.0;
+                fast[l] &= guard[l] >= 0.0;
             }
         }
         if S::PROJECTS {
@@ -322,40 +403,43 @@ fn run_lanes<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
                 }
             }
         }
-        for i in 0..N {
-            for l in 0..L {
+        for l in 0..L {
+            for i in 0..N {
                 // NaN fails this comparison too.
                 fast[l] &= y_new[i][l].abs() <= far[i];
             }
         }
+        let inside = model.in_domain_lanes(mode, &y_new);
+        // The accepted lanes take their new state together; those that need more than that
+        // (the reporting memory, the flush, the question whether they settled, or the scalar
+        // step) are marked for the lane-by-lane pass.
+        let aux = std::mem::size_of::<S::Aux>() != 0;
+        let mut take_new = [0u64; L];
         for l in 0..L {
-            let yl = std::array::from_fn(|i| y_new[i][l]);
-            fast[l] &= model.in_domain(mode, &yl);
-        }
-        // The accepted lanes take their new state together.
-        for i in 0..N {
-            for l in 0..L {
-                if fast[l] {
-                    arrays.y[i][l] = y_new[i][l];
-                }
-            }
+            fast[l] &= inside[l];
+            take_new[l] = (fast[l] as u64).wrapping_neg();
         }
         for l in 0..L {
-            if fast[l] {
-                arrays.t[l] += h[l];
-                arrays.work[l] += work[l];
-                arrays.steps[l] += 1;
+            for i in 0..N {
+                arrays.y[i][l] = pick(take_new[l], y_new[i][l], arrays.y[i][l]);
             }
         }
-        for lane in 0..L {
-            if !active[lane] {
-                continue;
-            }
+        let mut pass = 0u64;
+        for l in 0..L {
+            arrays.t[l] = pick(take_new[l], arrays.t[l] + h[l], arrays.t[l]);
+            arrays.work[l] = pick(take_new[l], arrays.work[l] + work[l], arrays.work[l]);
+            arrays.steps[l] += take_new[l] & 1;
+            let every = arrays.steps[l] % SETTLE_EVERY == 0 || arrays.steps[l] % FLUSH_EVERY == 0;
+            pass |= ((ready[l] && (!fast[l] || aux || every)) as u64) << l;
+        }
+        while pass != 0 {
+            let lane = pass.trailing_zeros() as usize;
+            pass &= pass - 1;
             let Some(run) = &mut lanes[lane] else { continue };
             if fast[lane] {
                 // The rest of `Sim::accept`, in its order: the reporting memory (only where
                 // there is any), then the flush every `FLUSH_EVERY` steps.
-                if std::mem::size_of::<S::Aux>() != 0 {
+                if aux {
                     let yl = std::array::from_fn(|i| arrays.y[i][lane]);
                     run.sim.update_aux_at(&yl);
                 }
@@ -368,7 +452,8 @@ fn run_lanes<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
                 }
                 if arrays.steps[lane].is_multiple_of(SETTLE_EVERY) {
                     arrays.store(lane, &mut run.sim);
-                    if settled(run.sim.time(), &public_state(&run.sim)) {
+                    run.sim.public_state_into(&mut public);
+                    if settled(run.sim.time(), &public) {
                         done(run.index, &run.sim, Ok(()));
                         take(lane, &mut lanes[lane], &mut arrays);
                     }
@@ -380,27 +465,37 @@ fn run_lanes<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
             let stepped: Step<N> =
                 rk4_step(&run.sim.closed_loop(), run.sim.time(), run.sim.internal_state(), h[lane]);
             let events_before = run.sim.events().len();
-            match run.sim.finish_rk4_step(h[lane], stepped) {
-                Ok(())
-                    if (run.sim.events().len() == events_before || !stop(run.sim.events()))
-                        && !(run.sim.stats().steps.is_multiple_of(SETTLE_EVERY)
-                            && settled(run.sim.time(), &public_state(&run.sim))) =>
-                {
-                    arrays.load(lane, &run.sim);
-                }
-                result => {
-                    done(run.index, &run.sim, result);
-                    take(lane, &mut lanes[lane], &mut arrays);
-                }
+            let result = run.sim.finish_rk4_step(h[lane], stepped);
+            let go_on = result.is_ok()
+                && (run.sim.events().len() == events_before || !stop(run.sim.events()))
+                && !(run.sim.stats().steps.is_multiple_of(SETTLE_EVERY) && {
+                    run.sim.public_state_into(&mut public);
+                    settled(run.sim.time(), &public)
+                });
+            if go_on {
+                arrays.load(lane, &run.sim);
+            } else {
+                done(run.index, &run.sim, result);
+                take(lane, &mut lanes[lane], &mut arrays);
             }
         }
     }
 }
 
-/// One RK4 step of `L` lanes, all in `mode`, each from its own `(t, y)` with its own step `h`:
-/// [`rk4_step`]'s arithmetic in every lane (the same operations in the same order), so the
-/// states and the inputs' work come out bit for bit as the scalar step's.
+/// `a` where `mask` is all ones, `b` where it is zero: a select the vectorizer keeps on every
+/// target (wasm's included), where `if` on a `bool` from an array is not vectorized there.
 #[inline(always)]
+fn pick(mask: u64, a: f64, b: f64) -> f64 {
+    f64::from_bits((a.to_bits() & mask) | (b.to_bits() & !mask))
+}
+
+/// One RK4 step of `L` lanes, all in `mode`, each from its own `(t, y)` with its own step `h`,
+/// into `out` with the inputs' work into `work`: [`rk4_step`]'s arithmetic in every lane (the
+/// same operations in the same order), so the states and the work come out bit for bit as the
+/// scalar step's. The stages' weighted sum is kept as it goes (the same additions in the same
+/// order as the scalar step's at its end), so that only one stage is live at a time.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn rk4_lanes<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
     model: &S,
     mode: S::Mode,
@@ -408,35 +503,58 @@ fn rk4_lanes<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
     t: &[f64; L],
     y: &[[f64; L]; N],
     h: &[f64; L],
-) -> ([[f64; L]; N], [f64; L]) {
+    out: &mut [[f64; L]; N],
+    work: &mut [f64; L],
+) {
     let (mut half, mut t_half, mut t_end) = ([0.0; L], [0.0; L], [0.0; L]);
     for l in 0..L {
         half[l] = 0.5 * h[l];
         t_half[l] = t[l] + half[l];
         t_end[l] = t[l] + h[l];
     }
+    // `weighted(y, h / 6, [1, 2, 2, 1], k)` of the scalar step: a sum from 0 per value.
+    let mut acc = [[0.0; L]; N];
+    let mut stage = [[0.0; L]; N];
     // Plain functions, not closures: a closure is compiled on its own, without the vector
     // features of the caller, where it is not inlined.
-    let (k1, p1) = derivative(model, mode, controller, t, y);
-    let (k2, p2) = derivative(model, mode, controller, &t_half, &add_scaled(y, &half, &k1));
-    let (k3, p3) = derivative(model, mode, controller, &t_half, &add_scaled(y, &half, &k2));
-    let (k4, p4) = derivative(model, mode, controller, &t_end, &add_scaled(y, h, &k3));
-    let mut out = *y;
-    let mut work = [0.0; L];
+    let (k, p1) = derivative(model, mode, controller, t, y);
+    accumulate(&mut acc, 1.0, &k);
+    let mut power = p1;
+    add_scaled(y, &half, &k, &mut stage);
+    let (k, p) = derivative(model, mode, controller, &t_half, &stage);
+    accumulate(&mut acc, 2.0, &k);
+    for l in 0..L {
+        power[l] += 2.0 * p[l];
+    }
+    add_scaled(y, &half, &k, &mut stage);
+    let (k, p) = derivative(model, mode, controller, &t_half, &stage);
+    accumulate(&mut acc, 2.0, &k);
+    for l in 0..L {
+        power[l] += 2.0 * p[l];
+    }
+    add_scaled(y, h, &k, &mut stage);
+    let (k, p) = derivative(model, mode, controller, &t_end, &stage);
+    accumulate(&mut acc, 1.0, &k);
+    for l in 0..L {
+        power[l] += p[l];
+    }
     for l in 0..L {
         let sixth = h[l] / 6.0;
-        work[l] = sixth * (p1[l] + 2.0 * p2[l] + 2.0 * p3[l] + p4[l]);
+        work[l] = sixth * power[l];
         for i in 0..N {
-            // `weighted(y, h / 6, [1, 2, 2, 1], k)` of the scalar step, term by term.
-            let mut acc = 0.0;
-            acc += 1.0 * k1[i][l];
-            acc += 2.0 * k2[i][l];
-            acc += 2.0 * k3[i][l];
-            acc += 1.0 * k4[i][l];
-            out[i][l] += sixth * acc;
+            out[i][l] = y[i][l] + sixth * acc[i][l];
         }
     }
-    (out, work)
+}
+
+/// `acc += weight k`, lane by lane.
+#[inline(always)]
+fn accumulate<const N: usize, const L: usize>(acc: &mut [[f64; L]; N], weight: f64, k: &[[f64; L]; N]) {
+    for l in 0..L {
+        for i in 0..N {
+            acc[i][l] += weight * k[i][l];
+        }
+    }
 }
 
 /// The derivative and the inputs' power on `L` lanes.
@@ -453,18 +571,17 @@ fn derivative<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
     (model.rhs_lanes(mode, y, &u), model.input_power_lanes(y, &u))
 }
 
-/// `y + scale k` lane by lane (the scalar step's `add_scaled`).
+/// `y + scale k` lane by lane into `out` (the scalar step's `add_scaled`).
 #[inline(always)]
 fn add_scaled<const N: usize, const L: usize>(
     y: &[[f64; L]; N],
     scale: &[f64; L],
     k: &[[f64; L]; N],
-) -> [[f64; L]; N] {
-    let mut out = *y;
-    for i in 0..N {
-        for l in 0..L {
-            out[i][l] += scale[l] * k[i][l];
+    out: &mut [[f64; L]; N],
+) {
+    for l in 0..L {
+        for i in 0..N {
+            out[i][l] = y[i][l] + scale[l] * k[i][l];
         }
     }
-    out
 }

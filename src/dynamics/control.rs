@@ -359,14 +359,14 @@ impl<const N: usize, const M: usize> Controller<N, M> {
             }
             Law::Feedback(fb) => {
                 for ((ui, row), u_eq) in u.iter_mut().zip(&fb.k).zip(fb.u_eq) {
-                    // The lanes innermost, so that they run side by side; each lane sums the
-                    // terms in `eval`'s order.
-                    *ui = [u_eq; L];
-                    for j in 0..N {
-                        let (k, x_ref) = (row[j], fb.x_ref[j]);
-                        for lane in 0..L {
-                            ui[lane] -= k * (y[j][lane] - x_ref);
+                    // The lanes outermost, so that they become vectors (see `batch`); each lane
+                    // sums the terms in `eval`'s order.
+                    for lane in 0..L {
+                        let mut v = u_eq;
+                        for j in 0..N {
+                            v -= row[j] * (y[j][lane] - fb.x_ref[j]);
                         }
+                        ui[lane] = v;
                     }
                 }
             }

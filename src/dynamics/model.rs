@@ -239,6 +239,25 @@ pub trait Model<const N: usize, const M: usize>:
             self.input_power(&yl, &ul)
         })
     }
+    /// [`Model::guard`] on `L` lanes, all in `mode` (see [`Model::rhs_lanes`]).
+    #[inline(always)]
+    fn guard_lanes<const L: usize>(
+        &self,
+        mode: Self::Mode,
+        y: &[[f64; L]; N],
+        u: &[[f64; L]; M],
+    ) -> [f64; L] {
+        std::array::from_fn(|lane| {
+            let yl = std::array::from_fn(|i| y[i][lane]);
+            let ul = std::array::from_fn(|i| u[i][lane]);
+            self.guard(mode, &yl, &ul)
+        })
+    }
+    /// [`Model::in_domain`] on `L` lanes, all in `mode` (see [`Model::rhs_lanes`]).
+    #[inline(always)]
+    fn in_domain_lanes<const L: usize>(&self, mode: Self::Mode, y: &[[f64; L]; N]) -> [bool; L] {
+        std::array::from_fn(|lane| self.in_domain(mode, &std::array::from_fn(|i| y[i][lane])))
+    }
     /// Returns a state to its constraint manifold after a step (the pendulum's sphere).
     fn project(&self, _y: &mut [f64; N]) {}
 

@@ -110,9 +110,9 @@ enum AfterEvent {
 /// `dt`, the last one ending exactly at `t_end`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct Rk4Plan {
-    t0: f64,
-    t_end: f64,
-    h: f64,
+    pub t0: f64,
+    pub t_end: f64,
+    pub h: f64,
     pub steps: u64,
 }
 

@@ -303,6 +303,37 @@ impl Model<4, 1> for Robot {
         p
     }
 
+    /// The guard of the body up (the distance to the floor) side by side; lying on the floor,
+    /// lane by lane.
+    #[inline(always)]
+    fn guard_lanes<const L: usize>(&self, mode: Posture, y: &[[f64; L]; 4], u: &[[f64; L]; 1]) -> [f64; L] {
+        match (mode, self.floor_angle()) {
+            (Posture::Free, Some(floor)) => {
+                let mut g = [0.0; L];
+                for lane in 0..L {
+                    g[lane] = floor - y[THETA2][lane].abs();
+                }
+                g
+            }
+            (Posture::Free, None) => [f64::INFINITY; L],
+            _ => std::array::from_fn(|lane| {
+                let yl = [y[0][lane], y[1][lane], y[2][lane], y[3][lane]];
+                self.guard(mode, &yl, &[u[0][lane]])
+            }),
+        }
+    }
+
+    #[inline(always)]
+    fn in_domain_lanes<const L: usize>(&self, _mode: Posture, y: &[[f64; L]; 4]) -> [bool; L] {
+        let mut inside = [true; L];
+        if let Some(floor) = self.derived.floor {
+            for lane in 0..L {
+                inside[lane] = y[THETA2][lane].abs() <= floor + FLOOR_TOLERANCE;
+            }
+        }
+        inside
+    }
+
     #[inline]
     fn guard(&self, mode: Posture, y: &[f64; 4], u: &[f64; 1]) -> f64 {
         match (mode, self.floor_angle()) {
