@@ -334,7 +334,9 @@ fn run_lanes<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
             let d = arrays.target(l, arrays.k[l]) - arrays.t[l];
             let next_k = arrays.k[l] + 1.0;
             let d_next = arrays.target(l, next_k) - arrays.t[l];
-            let advance = !(d > EVENT_TIME_TOL) && arrays.k[l] < arrays.plan_steps[l];
+            // `!(d > tol)`, as the scalar loop's test fails (NaN included).
+            let reached = d <= EVENT_TIME_TOL || d.is_nan();
+            let advance = reached && arrays.k[l] < arrays.plan_steps[l];
             arrays.k[l] = if advance { next_k } else { arrays.k[l] };
             h[l] = if advance { d_next } else { d };
             ready[l] = arrays.occupied[l] && h[l] > EVENT_TIME_TOL;
@@ -429,7 +431,8 @@ fn run_lanes<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
             arrays.t[l] = pick(take_new[l], arrays.t[l] + h[l], arrays.t[l]);
             arrays.work[l] = pick(take_new[l], arrays.work[l] + work[l], arrays.work[l]);
             arrays.steps[l] += take_new[l] & 1;
-            let every = arrays.steps[l] % SETTLE_EVERY == 0 || arrays.steps[l] % FLUSH_EVERY == 0;
+            let every =
+                arrays.steps[l].is_multiple_of(SETTLE_EVERY) || arrays.steps[l].is_multiple_of(FLUSH_EVERY);
             pass |= ((ready[l] && (!fast[l] || aux || every)) as u64) << l;
         }
         while pass != 0 {
