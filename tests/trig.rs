@@ -123,4 +123,22 @@ fn the_short_kernel_is_the_function_within_pi_over_4() {
             assert_eq!((a.0.to_bits(), a.1.to_bits()), (b.0.to_bits(), b.1.to_bits()), "x = {x}");
         }
     }
+    // The edges of its shortcuts: zeros of both signs, subnormals, every power of two down to
+    // the least subnormal (where `x^2` underflows and the cosine's tail is +0), either side of
+    // 2^-26 and of the pi/4 bound.
+    let pio4_edge = f64::from_bits(0x3fe9_21fb_ffff_ffff);
+    let mut edges = vec![0.0, -0.0, 5e-324, -5e-324, f64::MIN_POSITIVE, pio4_edge, -pio4_edge];
+    for e in -1074..0 {
+        // 2^e by its bits (normal, then subnormal).
+        let p = f64::from_bits(if e >= -1022 { ((e + 1023) as u64) << 52 } else { 1 << (e + 1074) });
+        edges.extend([p, -p, p * 1.5, -p * 1.5, f64::from_bits(p.to_bits() - 1)]);
+    }
+    let tiny = f64::from_bits(0x3e50_0000_0000_0000);
+    edges.extend([f64::from_bits(tiny.to_bits() - 1), tiny, f64::from_bits(tiny.to_bits() + 1)]);
+    for x in edges {
+        assert!(is_small(x), "x = {x:e}");
+        let (a, b) = (sincos_small(x), sincos_medium(x));
+        assert_eq!((a.0.to_bits(), a.1.to_bits()), (b.0.to_bits(), b.1.to_bits()), "x = {x:e}");
+    }
+    assert!(!is_small(f64::from_bits(0x3fe9_21fc_0000_0000)) && !is_small(f64::NAN));
 }

@@ -341,10 +341,11 @@ fn run_lanes<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
             h[l] = if advance { d_next } else { d };
             ready[l] = arrays.occupied[l] && h[l] > EVENT_TIME_TOL;
         }
-        let mut look = 0u64;
+        let mut look = [false; L];
         for l in 0..L {
-            look |= ((!ready[l] && arrays.occupied[l]) as u64) << l;
+            look[l] = !ready[l] && arrays.occupied[l];
         }
+        let mut look = lane_bits(&look);
         while look != 0 {
             let lane = look.trailing_zeros() as usize;
             look &= look - 1;
@@ -426,15 +427,16 @@ fn run_lanes<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
                 arrays.y[i][l] = pick(take_new[l], y_new[i][l], arrays.y[i][l]);
             }
         }
-        let mut pass = 0u64;
+        let mut pass = [false; L];
         for l in 0..L {
             arrays.t[l] = pick(take_new[l], arrays.t[l] + h[l], arrays.t[l]);
             arrays.work[l] = pick(take_new[l], arrays.work[l] + work[l], arrays.work[l]);
             arrays.steps[l] += take_new[l] & 1;
             let every =
                 arrays.steps[l].is_multiple_of(SETTLE_EVERY) || arrays.steps[l].is_multiple_of(FLUSH_EVERY);
-            pass |= ((ready[l] && (!fast[l] || aux || every)) as u64) << l;
+            pass[l] = ready[l] && (!fast[l] || aux || every);
         }
+        let mut pass = lane_bits(&pass);
         while pass != 0 {
             let lane = pass.trailing_zeros() as usize;
             pass &= pass - 1;
@@ -483,6 +485,22 @@ fn run_lanes<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
             }
         }
     }
+}
+
+/// Lane `l`'s flag in bit `l`: eight flags at a time, their bytes gathered into the top byte by
+/// one multiplication (each byte's 1 lands on its own bit there), where a loop of shifts
+/// compiles to shuffles and reductions across the vector.
+#[inline(always)]
+fn lane_bits<const L: usize>(flags: &[bool; L]) -> u64 {
+    let mut bits = 0;
+    for (c, chunk) in flags.chunks(8).enumerate() {
+        let mut bytes = [0u8; 8];
+        for (byte, &flag) in bytes.iter_mut().zip(chunk) {
+            *byte = flag as u8;
+        }
+        bits |= (u64::from_le_bytes(bytes).wrapping_mul(0x0102_0408_1020_4080) >> 56) << (8 * c);
+    }
+    bits
 }
 
 /// `a` where `mask` is all ones, `b` where it is zero: a select the vectorizer keeps on every
@@ -586,5 +604,25 @@ fn add_scaled<const N: usize, const L: usize>(
         for i in 0..N {
             out[i][l] = y[i][l] + scale[l] * k[i][l];
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::lane_bits;
+
+    #[test]
+    fn lane_bits_puts_each_flag_on_its_bit() {
+        // Every pattern of the first 12 lanes, and a walking flag through 32.
+        for pattern in 0u64..1 << 12 {
+            let flags: [bool; 12] = std::array::from_fn(|l| pattern >> l & 1 == 1);
+            assert_eq!(lane_bits(&flags), pattern);
+        }
+        for l in 0..32 {
+            let flags: [bool; 32] = std::array::from_fn(|k| k == l);
+            assert_eq!(lane_bits(&flags), 1 << l);
+        }
+        assert_eq!(lane_bits(&[true; 32]), u32::MAX as u64);
+        assert_eq!(lane_bits(&[true; 2]), 3);
     }
 }

@@ -268,6 +268,16 @@ impl Kick {
     }
 }
 
+/// `u` within `[-limit, limit]`: `f64::clamp`'s value for every `u` (NaN stays NaN, -0 stays
+/// -0), written as the two selects that x86's `max`/`min` instructions are (`a > b ? a : b`
+/// gives `b` when either is NaN), where `clamp` compiles to four vector instructions.
+#[inline(always)]
+pub fn saturate(u: f64, limit: f64) -> f64 {
+    let low = -limit;
+    let u = if low > u { low } else { u };
+    if limit < u { limit } else { u }
+}
+
 /// Checks an input saturation `|u| <= u_max`: a finite number above zero.
 pub fn check_u_max(u_max: f64) -> Result<()> {
     if u_max.is_finite() && u_max > 0.0 {
@@ -329,7 +339,7 @@ impl<const N: usize, const M: usize> Controller<N, M> {
         };
         if let Some(limit) = self.u_max {
             for ui in &mut u {
-                *ui = ui.clamp(-limit, limit);
+                *ui = saturate(*ui, limit);
             }
         }
         u
@@ -361,12 +371,24 @@ impl<const N: usize, const M: usize> Controller<N, M> {
                 for ((ui, row), u_eq) in u.iter_mut().zip(&fb.k).zip(fb.u_eq) {
                     // The lanes outermost, so that they become vectors (see `batch`); each lane
                     // sums the terms in `eval`'s order.
-                    for lane in 0..L {
-                        let mut v = u_eq;
-                        for j in 0..N {
-                            v -= row[j] * (y[j][lane] - fb.x_ref[j]);
+                    // Where the setpoint is all +0 (the robot's and the drone's defaults),
+                    // `y - 0` is `y` bit for bit (-0 included): the subtraction is left out.
+                    if fb.x_ref.iter().all(|x| x.to_bits() == 0) {
+                        for lane in 0..L {
+                            let mut v = u_eq;
+                            for j in 0..N {
+                                v -= row[j] * y[j][lane];
+                            }
+                            ui[lane] = v;
                         }
-                        ui[lane] = v;
+                    } else {
+                        for lane in 0..L {
+                            let mut v = u_eq;
+                            for j in 0..N {
+                                v -= row[j] * (y[j][lane] - fb.x_ref[j]);
+                            }
+                            ui[lane] = v;
+                        }
                     }
                 }
             }
@@ -374,7 +396,7 @@ impl<const N: usize, const M: usize> Controller<N, M> {
         if let Some(limit) = self.u_max {
             for ui in &mut u {
                 for v in ui.iter_mut() {
-                    *v = v.clamp(-limit, limit);
+                    *v = saturate(*v, limit);
                 }
             }
         }
@@ -404,6 +426,43 @@ impl<const N: usize, const M: usize> Controller<N, M> {
         match &self.law {
             Law::OpenLoop(signals) => signals.iter().all(Signal::is_constant),
             Law::Feedback(_) => false,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::saturate;
+
+    #[test]
+    fn saturate_is_clamp_bit_for_bit() {
+        let values = [
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            5.0,
+            -5.0,
+            5.000000000000001,
+            -5.000000000000001,
+            4.999999999999999,
+            1e300,
+            -1e300,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            -f64::NAN,
+            5e-324,
+            -5e-324,
+        ];
+        for limit in [5.0, 1e-300, 5e-324, 1e300, f64::MAX] {
+            for u in values {
+                let (a, b) = (saturate(u, limit), u.clamp(-limit, limit));
+                assert!(
+                    a.to_bits() == b.to_bits() || a.is_nan() && b.is_nan(),
+                    "{u} within {limit}: {a} {b}"
+                );
+            }
         }
     }
 }

@@ -258,11 +258,19 @@ impl Model<4, 1> for Robot {
         u: &[[f64; L]; 1],
     ) -> [[f64; L]; 4] {
         let [_, theta2, w1, w2] = y;
-        // Beyond the kernel's range (never in a model's domain) the scalar path takes the lane.
-        let mut far = false;
+        // Balancing, every tilt is within pi/4: then the shorter kernel (the same bits).
+        let mut small = true;
         for &angle in theta2 {
-            // NaN counts as far too.
-            far |= angle.abs() >= MEDIUM_LIMIT || angle.is_nan();
+            small &= is_small(angle);
+        }
+        // Beyond the kernel's range (never in a model's domain) the scalar path takes the lane.
+        // A small angle is neither far nor NaN: only look where one is not small.
+        let mut far = false;
+        if !small {
+            for &angle in theta2 {
+                // NaN counts as far too.
+                far |= angle.abs() >= MEDIUM_LIMIT || angle.is_nan();
+            }
         }
         if mode != Posture::Free || far {
             let mut out = [[0.0; L]; 4];
@@ -275,11 +283,6 @@ impl Model<4, 1> for Robot {
             return out;
         }
         let (mut a1, mut a2) = ([0.0; L], [0.0; L]);
-        // Balancing, every tilt is within pi/4: then the shorter kernel (the same bits).
-        let mut small = true;
-        for &angle in theta2 {
-            small &= is_small(angle);
-        }
         if small {
             for lane in 0..L {
                 let (s, c) = sincos_small(theta2[lane]);
