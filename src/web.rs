@@ -171,8 +171,10 @@ impl Address {
 }
 
 /// The page's web workers for the region-of-attraction map (`web/map-worker.js`): each loads
-/// this same WebAssembly module and runs batches of cells with [`crate::lab::run_job`], so a
-/// map computes beside the frames, on more cores, to the same bits.
+/// the dynamics core's module (`lagrange_lab_core`, this library without its app, built for
+/// speed; this page's own module where that one does not load) and runs batches of cells with
+/// [`crate::map_job::run_job`], so a map computes beside the frames, on more cores, to the
+/// same bits.
 struct Workers {
     workers: Vec<web_sys::Worker>,
     /// Batches back, by ticket.
@@ -311,20 +313,6 @@ impl crate::lab::Remote for Workers {
     fn capacity(&self) -> usize {
         256
     }
-}
-
-/// Runs a batch of a region-of-attraction map's cells (what `web/map-worker.js` calls): four
-/// words per cell, `[cell, outcome, digest low, digest high]` (see [`Outcome::code`]).
-#[wasm_bindgen]
-pub fn lagrange_lab_map_cells(job: &str, cells: &[u32]) -> Result<Vec<u32>, JsValue> {
-    let cells: Vec<usize> = cells.iter().map(|&c| c as usize).collect();
-    let results = crate::lab::run_job(job, &cells).map_err(|e| JsValue::from_str(&e))?;
-    Ok(results
-        .into_iter()
-        .flat_map(|(cell, outcome, digest)| {
-            [cell as u32, outcome.code(), digest as u32, (digest >> 32) as u32]
-        })
-        .collect())
 }
 
 /// Fills the page's error box (see `web/index.html`) and shows it over the canvas, which may be

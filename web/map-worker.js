@@ -1,6 +1,8 @@
-// A web worker for the app's region-of-attraction maps: it loads the WebAssembly module the
-// page runs (sent by the page, already compiled) and runs batches of cells with the same code,
-// so a map computes beside the frames, to the same bits.
+// A web worker for the app's region-of-attraction maps: it loads the dynamics core's own
+// WebAssembly module (`lagrange_lab_core`, built for speed: the page's module is built for
+// size, where the compiler does not vectorize the batched lanes) and runs batches of cells with
+// the same code as the page and the CLI, so a map computes beside the frames, to the same bits.
+// Where that module cannot load, it runs the page's own module (sent by the page, compiled).
 //
 // The page sends a map's batches all at once; they wait here, in order, and between two
 // batches the worker reads its messages, so a batch the page no longer wants (its map started
@@ -27,13 +29,38 @@ async function pump() {
   pumping = false;
 }
 
+// A small map of the robot's, run once at the start: the engine compiles the module's hot code
+// fully only after it has run a while, and a call that is under way keeps the code it began
+// with, so without this the page's first map would run twice as long.
+const WARM_UP = JSON.stringify({
+  scenario: 'system = "robot"\n[control]\nmode = "lqr"\nu_max = 5\n',
+  x: { state: 1, min: -0.6, max: 0.6, n: 2 },
+  y: { state: 3, min: -3, max: 3, n: 2 },
+  horizon: 10,
+  tol: [null, 0.01, null, 0.01],
+  base: [0, 0, 0, 0],
+});
+
+async function load(message) {
+  try {
+    glue = await import('./lagrange_lab_core.js');
+    await glue.default();
+  } catch (e) {
+    console.warn(`map worker: the core module did not load (${e?.message ?? e}); using the page's`);
+    glue = await import(`./${message.name}.js`);
+    await glue.default({ module_or_path: message.module });
+  }
+  try {
+    glue.lagrange_lab_map_cells(WARM_UP, new Uint32Array([0, 1, 2, 3]));
+  } catch {
+    // Only a warm-up.
+  }
+}
+
 self.onmessage = (event) => {
   const message = event.data;
   if (message.init) {
-    ready = (async () => {
-      glue = await import(`./${message.name}.js`);
-      await glue.default({ module_or_path: message.module });
-    })();
+    ready = load(message);
     return;
   }
   if (message.forget !== undefined) {

@@ -6,8 +6,9 @@
 use std::cell::RefCell;
 
 use crate::dynamics::error::{Error, Result};
-use crate::dynamics::roa::{Axis, Outcome, RoaProgress, RoaSpec, Tolerance};
+use crate::dynamics::roa::{Axis, RoaProgress, RoaSpec, Tolerance};
 use crate::dynamics::{Setup, SystemKind};
+pub use crate::map_job::{Batch, job_text, run_job};
 
 /// Where a map's cells can run away from the frames: the page's web workers. A batch goes out
 /// with a ticket and the job it belongs to ([`job_text`]); its outcomes come back under the
@@ -24,9 +25,6 @@ pub trait Remote {
     fn capacity(&self) -> usize;
 }
 
-/// A batch's cells, each with its outcome and end digest, or why the batch failed.
-pub type Batch = std::result::Result<Vec<(usize, Outcome, u64)>, String>;
-
 thread_local! {
     static REMOTE: RefCell<Option<Box<dyn Remote>>> = const { RefCell::new(None) };
     static TICKETS: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
@@ -39,68 +37,6 @@ pub fn set_remote(remote: Option<Box<dyn Remote>>) {
 
 /// Cells a batch for a remote worker holds.
 const BATCH: usize = 16;
-
-/// A map's job as text for a remote worker: the setup (a scenario), the map's axes, horizon
-/// and tolerance, and the start of the other states (public order).
-pub fn job_text(setup: &Setup, spec: &RoaSpec, base: &[f64]) -> String {
-    let scenario = crate::scenario::Scenario { setup: setup.clone(), camera: None, time: Default::default() };
-    let axis = |a: &Axis| serde_json::json!({ "state": a.state, "min": a.min, "max": a.max, "n": a.n });
-    serde_json::json!({
-        "scenario": scenario.to_toml(),
-        "x": axis(&spec.x),
-        "y": axis(&spec.y),
-        "horizon": spec.horizon,
-        "tol": spec.tol.0,
-        "base": base,
-    })
-    .to_string()
-}
-
-thread_local! {
-    /// The job a worker ran last, built once for all its batches.
-    static LAST_JOB: RefCell<Option<(String, RoaProgress)>> = const { RefCell::new(None) };
-}
-
-/// Runs `cells` of the job [`job_text`] wrote (what a web worker does with a batch).
-pub fn run_job(job: &str, cells: &[usize]) -> Batch {
-    LAST_JOB.with(|last| {
-        let mut last = last.borrow_mut();
-        if last.as_ref().is_none_or(|(text, _)| text != job) {
-            *last = Some((job.to_string(), read_job(job)?));
-        }
-        let (_, progress) = last.as_ref().ok_or("no job")?;
-        Ok(progress.run_cells(cells, 0))
-    })
-}
-
-fn read_job(job: &str) -> std::result::Result<RoaProgress, String> {
-    let v: serde_json::Value = serde_json::from_str(job).map_err(|e| format!("map job: {e}"))?;
-    let bad = || "map job: malformed".to_string();
-    let scenario = crate::scenario::Scenario::from_toml(v["scenario"].as_str().ok_or_else(bad)?)
-        .map_err(|e| e.to_string())?;
-    let axis = |a: &serde_json::Value| -> std::result::Result<Axis, String> {
-        Ok(Axis {
-            state: a["state"].as_u64().ok_or_else(bad)? as usize,
-            min: a["min"].as_f64().ok_or_else(bad)?,
-            max: a["max"].as_f64().ok_or_else(bad)?,
-            n: a["n"].as_u64().ok_or_else(bad)? as usize,
-        })
-    };
-    let tol = v["tol"].as_array().ok_or_else(bad)?.iter().map(serde_json::Value::as_f64).collect();
-    let base: Vec<f64> = v["base"]
-        .as_array()
-        .ok_or_else(bad)?
-        .iter()
-        .map(|b| b.as_f64().ok_or_else(bad))
-        .collect::<Result<_, _>>()?;
-    let spec = RoaSpec {
-        x: axis(&v["x"])?,
-        y: axis(&v["y"])?,
-        horizon: v["horizon"].as_f64().ok_or_else(bad)?,
-        tol: Tolerance(tol),
-    };
-    RoaProgress::new(&scenario.setup, spec, base).map_err(|e| e.to_string())
-}
 
 /// What the map covers and what counts as recovered.
 #[derive(Clone, Debug, PartialEq)]

@@ -109,26 +109,32 @@ const VARIANTS: [(&str, &[&str]); 2] = [
     ("lagrange_lab_webgpu", &["--no-default-features", "--features", "webgpu"]),
 ];
 
+/// The map workers' module: the dynamics core alone (no app), in its own profile, built for
+/// speed (see `web/map-worker.js`).
+const CORE: (&str, &str, &[&str]) = ("lagrange_lab_core", "wasm-core", &["--no-default-features"]);
+
 /// Builds the site into `dir`; returns the path of the full (WebGL2-capable) wasm file.
 fn dist(dir: &Path) -> Result<PathBuf, String> {
     ensure_target()?;
     let root = root();
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let target_dir = std::env::var("CARGO_TARGET_DIR").map_or_else(|_| root.join("target"), PathBuf::from);
-    let wasm = target_dir.join(TARGET).join(PROFILE).join("lagrange_lab.wasm");
+    let wasm_of = |profile: &str| target_dir.join(TARGET).join(profile).join("lagrange_lab.wasm");
     std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
     let wasm_opt = root.join("node_modules/.bin/wasm-opt");
     let strip = std::env::var("LAGRANGE_WASM_OPT").map_or(true, |v| v != "0");
     let mut full = None;
-    for (name, features) in VARIANTS {
-        eprintln!("xtask: building {name} (release, {TARGET})");
+    let builds = VARIANTS.iter().map(|&(name, features)| (name, PROFILE, features)).chain([CORE]);
+    for (name, profile, features) in builds {
+        eprintln!("xtask: building {name} ({profile}, {TARGET})");
         run(Command::new(&cargo)
             .current_dir(&root)
             // `rustc --crate-type cdylib`, not `build`: cargo skips LTO for a library that is
             // also an rlib (the CLI and tests link it), and fat LTO is what makes the module small.
-            .args(["rustc", "--lib", "--crate-type", "cdylib", "--target", TARGET, "--profile", PROFILE])
+            .args(["rustc", "--lib", "--crate-type", "cdylib", "--target", TARGET, "--profile", profile])
             .args(["-p", "lagrange-lab"])
             .args(features))?;
+        let wasm = wasm_of(profile);
         let mut bindgen = wasm_bindgen_cli_support::Bindgen::new();
         bindgen.input_path(&wasm).out_name(name).web(true).map_err(|e| e.to_string())?;
         // The default drops the wasm URL from the glue, and `init()` without arguments breaks.
@@ -150,7 +156,9 @@ fn dist(dir: &Path) -> Result<PathBuf, String> {
         }
         let size = std::fs::metadata(&out).map(|m| m.len()).unwrap_or(0);
         eprintln!("xtask: {} ({:.2} MB)", out.display(), size as f64 / 1e6);
-        full.get_or_insert(out);
+        if name != CORE.0 {
+            full.get_or_insert(out);
+        }
     }
     for entry in std::fs::read_dir(root.join("web")).map_err(|e| format!("cannot read web/: {e}"))? {
         let entry = entry.map_err(|e| e.to_string())?;
@@ -353,7 +361,7 @@ fn check() -> Result<(), String> {
         "-D",
         "warnings",
     ]))?;
-    for (_, features) in VARIANTS {
+    for features in VARIANTS.iter().map(|v| v.1).chain([CORE.2]) {
         run(Command::new(&cargo)
             .current_dir(&root)
             .args(["clippy", "--lib", "-p", "lagrange-lab", "--target", TARGET])

@@ -1,0 +1,93 @@
+//! A region-of-attraction map's job as text, and what a worker does with it: the page's map
+//! hands its cells to web workers in batches ([`crate::lab::Remote`]), each worker runs them
+//! with [`run_job`] (through `lagrange_lab_map_cells` in wasm) and sends back outcomes and
+//! digests, the same bits as the page's own code. This module and the ones below it are all
+//! the workers' module has (the library without its `app` feature).
+
+use std::cell::RefCell;
+
+use crate::dynamics::Setup;
+use crate::dynamics::roa::{Axis, Outcome, RoaProgress, RoaSpec, Tolerance};
+
+/// A batch's cells, each with its outcome and end digest, or why the batch failed.
+pub type Batch = std::result::Result<Vec<(usize, Outcome, u64)>, String>;
+
+/// A map's job as text for a remote worker: the setup (a scenario), the map's axes, horizon
+/// and tolerance, and the start of the other states (public order).
+pub fn job_text(setup: &Setup, spec: &RoaSpec, base: &[f64]) -> String {
+    let scenario = crate::scenario::Scenario { setup: setup.clone(), camera: None, time: Default::default() };
+    let axis = |a: &Axis| serde_json::json!({ "state": a.state, "min": a.min, "max": a.max, "n": a.n });
+    serde_json::json!({
+        "scenario": scenario.to_toml(),
+        "x": axis(&spec.x),
+        "y": axis(&spec.y),
+        "horizon": spec.horizon,
+        "tol": spec.tol.0,
+        "base": base,
+    })
+    .to_string()
+}
+
+thread_local! {
+    /// The job a worker ran last, built once for all its batches.
+    static LAST_JOB: RefCell<Option<(String, RoaProgress)>> = const { RefCell::new(None) };
+}
+
+/// Runs `cells` of the job [`job_text`] wrote (what a web worker does with a batch).
+pub fn run_job(job: &str, cells: &[usize]) -> Batch {
+    LAST_JOB.with(|last| {
+        let mut last = last.borrow_mut();
+        if last.as_ref().is_none_or(|(text, _)| text != job) {
+            *last = Some((job.to_string(), read_job(job)?));
+        }
+        let (_, progress) = last.as_ref().ok_or("no job")?;
+        Ok(progress.run_cells(cells, 0))
+    })
+}
+
+fn read_job(job: &str) -> std::result::Result<RoaProgress, String> {
+    let v: serde_json::Value = serde_json::from_str(job).map_err(|e| format!("map job: {e}"))?;
+    let bad = || "map job: malformed".to_string();
+    let scenario = crate::scenario::Scenario::from_toml(v["scenario"].as_str().ok_or_else(bad)?)
+        .map_err(|e| e.to_string())?;
+    let axis = |a: &serde_json::Value| -> std::result::Result<Axis, String> {
+        Ok(Axis {
+            state: a["state"].as_u64().ok_or_else(bad)? as usize,
+            min: a["min"].as_f64().ok_or_else(bad)?,
+            max: a["max"].as_f64().ok_or_else(bad)?,
+            n: a["n"].as_u64().ok_or_else(bad)? as usize,
+        })
+    };
+    let tol = v["tol"].as_array().ok_or_else(bad)?.iter().map(serde_json::Value::as_f64).collect();
+    let base: Vec<f64> = v["base"]
+        .as_array()
+        .ok_or_else(bad)?
+        .iter()
+        .map(|b| b.as_f64().ok_or_else(bad))
+        .collect::<Result<_, _>>()?;
+    let spec = RoaSpec {
+        x: axis(&v["x"])?,
+        y: axis(&v["y"])?,
+        horizon: v["horizon"].as_f64().ok_or_else(bad)?,
+        tol: Tolerance(tol),
+    };
+    RoaProgress::new(&scenario.setup, spec, base).map_err(|e| e.to_string())
+}
+
+/// Runs a batch of a region-of-attraction map's cells (what `web/map-worker.js` calls): four
+/// words per cell, `[cell, outcome, digest low, digest high]` (see [`Outcome::code`]).
+#[cfg(target_arch = "wasm32")]
+#[wasm_bindgen::prelude::wasm_bindgen]
+pub fn lagrange_lab_map_cells(
+    job: &str,
+    cells: &[u32],
+) -> std::result::Result<Vec<u32>, wasm_bindgen::JsValue> {
+    let cells: Vec<usize> = cells.iter().map(|&c| c as usize).collect();
+    let results = run_job(job, &cells).map_err(|e| wasm_bindgen::JsValue::from_str(&e))?;
+    Ok(results
+        .into_iter()
+        .flat_map(|(cell, outcome, digest)| {
+            [cell as u32, outcome.code(), digest as u32, (digest >> 32) as u32]
+        })
+        .collect())
+}
