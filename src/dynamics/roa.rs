@@ -549,7 +549,11 @@ impl Default for BoundaryPoint {
 pub struct RoaProgress {
     template: Box<dyn Simulation>,
     x_eq: Vec<f64>,
-    zone: Option<SettleZone>,
+    /// The setup, for the settle zone.
+    setup: Setup,
+    /// The settle zone, built where cells first run here: a map whose cells all run elsewhere
+    /// (the page's web workers) never needs its probe runs.
+    zone: std::sync::OnceLock<Option<SettleZone>>,
     base: Vec<f64>,
     spec: RoaSpec,
     xs: Vec<f64>,
@@ -588,11 +592,11 @@ impl RoaProgress {
             }
             stride /= 2;
         }
-        let zone = SettleZone::new(setup, &spec.tol, spec.horizon);
         Ok(Self {
             template,
             x_eq,
-            zone,
+            setup: setup.clone(),
+            zone: std::sync::OnceLock::new(),
             base,
             spec,
             xs,
@@ -606,6 +610,11 @@ impl RoaProgress {
 
     pub fn spec(&self) -> &RoaSpec {
         &self.spec
+    }
+
+    /// The settle zone the cells run with (built on first use).
+    fn zone(&self) -> Option<&SettleZone> {
+        self.zone.get_or_init(|| SettleZone::new(&self.setup, &self.spec.tol, self.spec.horizon)).as_ref()
     }
 
     pub fn xs(&self) -> &[f64] {
@@ -650,6 +659,8 @@ impl RoaProgress {
     /// before each new start; runs under way finish). Returns how many cells were run.
     pub fn advance(&mut self, lanes: usize, more: &mut dyn FnMut() -> bool) -> usize {
         let mut results = Vec::new();
+        // Built before the borrows below (which take `next` mutably).
+        self.zone();
         {
             let (order, next) = (&self.order, &mut self.next);
             let (base, spec, xs, ys) = (&self.base, &self.spec, &self.xs, &self.ys);
@@ -665,7 +676,8 @@ impl RoaProgress {
                 x[spec.y.state] = ys[cell / nx];
                 Some((cell, x))
             };
-            let (x_eq, tol, zone) = (&self.x_eq, &self.spec.tol, self.zone.as_ref());
+            let zone = self.zone.get().and_then(Option::as_ref);
+            let (x_eq, tol) = (&self.x_eq, &self.spec.tol);
             let mut done = |cell: usize, sim: &dyn Simulation, result: Result<()>| {
                 results.push((cell, outcome_of(sim, &result, x_eq, tol, zone), end_digest(cell, sim)));
             };
@@ -701,7 +713,7 @@ impl RoaProgress {
             x[self.spec.y.state] = self.ys[cell / nx];
             Some((cell, x))
         };
-        let (x_eq, tol, zone) = (&self.x_eq, &self.spec.tol, self.zone.as_ref());
+        let (x_eq, tol, zone) = (&self.x_eq, &self.spec.tol, self.zone());
         let mut results = Vec::new();
         let mut done = |cell: usize, sim: &dyn Simulation, result: Result<()>| {
             results.push((cell, outcome_of(sim, &result, x_eq, tol, zone), end_digest(cell, sim)));
