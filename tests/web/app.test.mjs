@@ -26,18 +26,22 @@ const PATHS = {
 };
 const SYSTEMS = ['pulleys', 'pendulum', 'drone', 'robot'];
 
-async function open(browser, query, { running = true, viewport = { width: 1280, height: 800 } } = {}) {
+async function open(browser, query, { running = true, viewport = { width: 1280, height: 800 }, route } = {}) {
   const page = await browser.newPage({ viewport });
   const errors = [];
+  // What the page and its workers fetched: `status url`.
+  const responses = [];
   page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
   page.on('pageerror', (e) => errors.push(String(e)));
+  page.on('response', (r) => responses.push(`${r.status()} ${r.url()}`));
+  if (route) await page.route(route.pattern, route.handler);
   await page.goto(URL_BASE + query);
   if (running) {
     await page.waitForFunction(() => window.lagrangeLab?.state()?.t > 0, null, { timeout: 60_000 });
   } else {
     await page.waitForFunction(() => window.lagrangeLab?.state() != null, null, { timeout: 60_000 });
   }
-  return { page, errors };
+  return { page, errors, responses };
 }
 
 const state = (page) => page.evaluate(() => window.lagrangeLab.state());
@@ -53,6 +57,39 @@ async function viewShot(page, name) {
   const png = await page.screenshot({ clip: { x: 380, y: 60, width: 860, height: 480 } });
   writeFileSync(join(ARTIFACTS, `${name}.png`), png);
   return { image: decodePng(png), state: s };
+}
+
+/// The robot under saturated LQR: the setup of the map tests (and of the README's map).
+const MAP_SCENARIO = 'system = "robot"\n[control]\nmode = "lqr"\nu_max = 5\n';
+
+/// Clicks a widget once it holds still (sections open and close with an animation, and what
+/// lies below them moves meanwhile).
+async function clickWidget(page, label) {
+  await page.waitForFunction((l) => window.lagrangeLab.state().widgets[l], label, { timeout: 20_000 });
+  let r = (await state(page)).widgets[label];
+  for (let i = 0; i < 20; i++) {
+    await page.waitForTimeout(250);
+    const now = (await state(page)).widgets[label];
+    if (JSON.stringify(now) === JSON.stringify(r)) break;
+    r = now;
+  }
+  await page.mouse.click(r[0] + r[2] / 2, r[1] + r[3] / 2);
+}
+
+/// Opens the analysis panel's phase portrait alone and switches its map on.
+async function mapOn(page) {
+  await clickWidget(page, 'Analysis');
+  // The other sections closed, the portrait opened, the map on.
+  for (const section of ['Pole map', 'Linear ghost', 'Step response']) {
+    await clickWidget(page, section);
+  }
+  await clickWidget(page, 'Phase portrait');
+  // A slow first frame can swallow a click: click again until the map is on.
+  for (let i = 0; i < 5 && !(await state(page)).analysis.map.on; i++) {
+    await clickWidget(page, 'map on');
+    await page.waitForFunction(() => window.lagrangeLab.state().analysis.map.on, null, { timeout: 5_000 }).catch(() => {});
+  }
+  assert.ok((await state(page)).analysis.map.on, 'the map is on');
 }
 
 for (const [path, args] of Object.entries(PATHS)) {
@@ -231,33 +268,8 @@ for (const [path, args] of Object.entries(PATHS)) {
     });
 
     test('the region-of-attraction map fills while frames keep coming, and matches the CLI bit for bit', async () => {
-      const scenario = 'system = "robot"\n[control]\nmode = "lqr"\nu_max = 5\n';
-      const { page, errors } = await open(browser, `?scenario=${encodeURIComponent(scenario)}`);
-      // Clicks a widget once it holds still (sections open and close with an animation, and
-      // what lies below them moves meanwhile).
-      const click = async (label) => {
-        await page.waitForFunction((l) => window.lagrangeLab.state().widgets[l], label, { timeout: 20_000 });
-        let r = (await state(page)).widgets[label];
-        for (let i = 0; i < 20; i++) {
-          await page.waitForTimeout(250);
-          const now = (await state(page)).widgets[label];
-          if (JSON.stringify(now) === JSON.stringify(r)) break;
-          r = now;
-        }
-        await page.mouse.click(r[0] + r[2] / 2, r[1] + r[3] / 2);
-      };
-      await click('Analysis');
-      // The other sections closed, the portrait opened, the map on.
-      for (const section of ['Pole map', 'Linear ghost', 'Step response']) {
-        await click(section);
-      }
-      await click('Phase portrait');
-      // A slow first frame can swallow a click: click again until the map is on.
-      for (let i = 0; i < 5 && !(await state(page)).analysis.map.on; i++) {
-        await click('map on');
-        await page.waitForFunction(() => window.lagrangeLab.state().analysis.map.on, null, { timeout: 5_000 }).catch(() => {});
-      }
-      assert.ok((await state(page)).analysis.map.on, 'the map is on');
+      const { page, errors, responses } = await open(browser, `?scenario=${encodeURIComponent(MAP_SCENARIO)}`);
+      await mapOn(page);
       // Frames as the browser delivers them while the map computes.
       await page.evaluate(() => {
         window.mapFrames = [];
@@ -276,6 +288,8 @@ for (const [path, args] of Object.entries(PATHS)) {
       const map = s.analysis.map;
       console.log(`# ${path}: 32 x 32 map in web workers, coarse pass ${coarse} ms, complete ${full} ms; ${frames.length} frames meanwhile, median ${median.toFixed(0)} ms, longest ${gaps.at(-1).toFixed(0)} ms; frame CPU ${s.frame_ms.toFixed(1)} ms`);
       assert.equal(map.remote_failed, null, 'the map ran in web workers');
+      assert.ok(responses.some((r) => /^200 .*\/lagrange_lab_core_bg\.wasm$/.test(r)),
+        `the workers loaded the core module: ${responses.join(', ')}`);
       assert.ok(frames.length >= 2, 'frames kept coming while the map computed');
       assert.ok(gaps.at(-1) < 2000, `a frame took ${gaps.at(-1)} ms`);
       assert.equal(map.total, 32 * 32);
@@ -306,6 +320,24 @@ for (const [path, args] of Object.entries(PATHS)) {
       const after = await state(page);
       assert.ok(Math.abs(after.x.theta2) < 0.6, `restarted from theta2 = ${after.x.theta2}`);
       assert.deepEqual(errors, []);
+      await page.close();
+    });
+
+    test('where the core module does not load, the map workers run the page\'s own, to the same outcomes', async () => {
+      const { page, responses } = await open(browser, `?scenario=${encodeURIComponent(MAP_SCENARIO)}`, {
+        route: { pattern: '**/lagrange_lab_core_bg.wasm', handler: (route) => route.fulfill({ status: 404, body: 'not found' }) },
+      });
+      await mapOn(page);
+      await page.waitForFunction(() => window.lagrangeLab.state().analysis.map.done, null, { timeout: 180_000, polling: 50 });
+      const map = (await state(page)).analysis.map;
+      assert.equal(map.remote_failed, null, 'the map still ran in web workers');
+      assert.ok(responses.some((r) => /^404 .*\/lagrange_lab_core_bg\.wasm$/.test(r)), 'the core module was refused');
+      const bin = process.env.LAGRANGE_BIN;
+      if (bin) {
+        const native = JSON.parse(execFileSync(bin, ['roa', 'robot', '--control', 'lqr', '--u-max', '5', '--x', 'theta2=-0.6:0.6:32',
+          '--y', 'theta2_dot=-3:3:32', '--horizon', '10', '--tol', 'theta2=0.01', '--tol', 'theta2_dot=0.01']));
+        assert.equal(map.digest, native.digest, 'the page\'s module ran different trajectories');
+      }
       await page.close();
     });
 
