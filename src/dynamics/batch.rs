@@ -27,7 +27,7 @@
 
 use super::error::Result;
 use super::integrate::{Method, Step, rk4_step};
-use super::model::{Event, Model};
+use super::model::{Event, Model, lane_of};
 use super::sim::{EVENT_TIME_TOL, FLUSH_EVERY, Rk4Plan, Sim, flush_tiny};
 
 /// How many runs this machine steps side by side best: four vectors' worth, so that the
@@ -285,7 +285,7 @@ impl<S: Model<N, M>, const N: usize, const M: usize, const L: usize> Arrays<S, N
     }
 
     fn store(&self, lane: usize, sim: &mut Sim<S, N, M>) {
-        let y = std::array::from_fn(|i| self.y[i][lane]);
+        let y = lane_of(&self.y, lane);
         sim.set_lane_state((self.t[lane], y, self.work[lane], self.steps[lane]));
     }
 
@@ -399,7 +399,7 @@ fn run_lanes<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
         }
         if S::PROJECTS {
             for l in 0..L {
-                let mut yl: [f64; N] = std::array::from_fn(|i| y_new[i][l]);
+                let mut yl: [f64; N] = lane_of(&y_new, l);
                 model.project(&mut yl);
                 for i in 0..N {
                     y_new[i][l] = yl[i];
@@ -445,11 +445,11 @@ fn run_lanes<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
                 // The rest of `Sim::accept`, in its order: the reporting memory (only where
                 // there is any), then the flush every `FLUSH_EVERY` steps.
                 if aux {
-                    let yl = std::array::from_fn(|i| arrays.y[i][lane]);
+                    let yl = lane_of(&arrays.y, lane);
                     run.sim.update_aux_at(&yl);
                 }
                 if arrays.steps[lane].is_multiple_of(FLUSH_EVERY) {
-                    let mut yl: [f64; N] = std::array::from_fn(|i| arrays.y[i][lane]);
+                    let mut yl: [f64; N] = lane_of(&arrays.y, lane);
                     flush_tiny(&mut yl);
                     for i in 0..N {
                         arrays.y[i][lane] = yl[i];

@@ -221,11 +221,9 @@ pub trait Model<const N: usize, const M: usize>:
     ) -> [[f64; L]; N] {
         let mut out = [[0.0; L]; N];
         for lane in 0..L {
-            let yl = std::array::from_fn(|i| y[i][lane]);
-            let ul = std::array::from_fn(|i| u[i][lane]);
-            let d = self.rhs(mode, &yl, &ul);
-            for i in 0..N {
-                out[i][lane] = d[i];
+            let d = self.rhs(mode, &lane_of(y, lane), &lane_of(u, lane));
+            for (row, value) in out.iter_mut().zip(d) {
+                row[lane] = value;
             }
         }
         out
@@ -233,11 +231,7 @@ pub trait Model<const N: usize, const M: usize>:
     /// [`Model::input_power`] on `L` lanes (see [`Model::rhs_lanes`]).
     #[inline(always)]
     fn input_power_lanes<const L: usize>(&self, y: &[[f64; L]; N], u: &[[f64; L]; M]) -> [f64; L] {
-        std::array::from_fn(|lane| {
-            let yl = std::array::from_fn(|i| y[i][lane]);
-            let ul = std::array::from_fn(|i| u[i][lane]);
-            self.input_power(&yl, &ul)
-        })
+        std::array::from_fn(|lane| self.input_power(&lane_of(y, lane), &lane_of(u, lane)))
     }
     /// [`Model::guard`] on `L` lanes, all in `mode` (see [`Model::rhs_lanes`]).
     #[inline(always)]
@@ -247,16 +241,12 @@ pub trait Model<const N: usize, const M: usize>:
         y: &[[f64; L]; N],
         u: &[[f64; L]; M],
     ) -> [f64; L] {
-        std::array::from_fn(|lane| {
-            let yl = std::array::from_fn(|i| y[i][lane]);
-            let ul = std::array::from_fn(|i| u[i][lane]);
-            self.guard(mode, &yl, &ul)
-        })
+        std::array::from_fn(|lane| self.guard(mode, &lane_of(y, lane), &lane_of(u, lane)))
     }
     /// [`Model::in_domain`] on `L` lanes, all in `mode` (see [`Model::rhs_lanes`]).
     #[inline(always)]
     fn in_domain_lanes<const L: usize>(&self, mode: Self::Mode, y: &[[f64; L]; N]) -> [bool; L] {
-        std::array::from_fn(|lane| self.in_domain(mode, &std::array::from_fn(|i| y[i][lane])))
+        std::array::from_fn(|lane| self.in_domain(mode, &lane_of(y, lane)))
     }
     /// Returns a state to its constraint manifold after a step (the pendulum's sphere).
     fn project(&self, _y: &mut [f64; N]) {}
@@ -310,4 +300,10 @@ pub trait Model<const N: usize, const M: usize>:
     fn linear_slots(&self, coordinates: &[Quantity]) -> Option<Vec<usize>> {
         (coordinates.len() == N).then(|| (0..N).collect())
     }
+}
+
+/// Lane `lane`'s values of structure-of-arrays values `v[i][lane]`.
+#[inline(always)]
+pub fn lane_of<const N: usize, const L: usize>(v: &[[f64; L]; N], lane: usize) -> [f64; N] {
+    std::array::from_fn(|i| v[i][lane])
 }
