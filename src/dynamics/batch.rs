@@ -77,7 +77,9 @@ pub type Done<'a, S, const N: usize, const M: usize> = dyn FnMut(usize, &Sim<S, 
 
 /// Runs every start from `jobs` with the model, controller and integrator of `template`, from
 /// `t = 0` to `t_end` [s], `width` lanes at a time (0: [`native_width`]; one of [`WIDTHS`],
-/// or 1 for one run at a time; others take 2). Each run is the one
+/// or 1 for one run at a time; others take 2; in wasm every width but 1 takes 8, the only one
+/// the page uses: each width is a copy of the whole engine per system, 60 kB or more of the
+/// page's module). Each run is the one
 /// [`Sim::advance_to`] would give, bit for bit.
 pub fn run<S: Model<N, M>, const N: usize, const M: usize>(
     template: &Sim<S, N, M>,
@@ -96,6 +98,7 @@ pub fn run<S: Model<N, M>, const N: usize, const M: usize>(
     }
     let width = if width == 0 { native_width() } else { width };
     // Each width on the widest vectors the CPU has (the arithmetic is the same on any).
+    #[cfg(not(target_arch = "wasm32"))]
     macro_rules! widths {
         ($($l:literal),*) => {
             match width {
@@ -117,7 +120,17 @@ pub fn run<S: Model<N, M>, const N: usize, const M: usize>(
             }
         };
     }
-    widths!(2, 4, 8, 16, 32)
+    #[cfg(not(target_arch = "wasm32"))]
+    {
+        widths!(2, 4, 8, 16, 32)
+    }
+    #[cfg(target_arch = "wasm32")]
+    {
+        match width {
+            1 => run_scalar(template, t_end, jobs),
+            _ => run_lanes::<S, N, M, 8>(template, t_end, jobs),
+        }
+    }
 }
 
 /// Whether the CPU has the AVX-512 parts the widest path is compiled for.
