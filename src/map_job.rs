@@ -91,3 +91,25 @@ pub fn lagrange_lab_map_cells(
         })
         .collect())
 }
+
+/// Runs a small map of the robot's (2 x 2 cells, saturated LQR) and forgets it: a worker does it
+/// once at its start, because the engine compiles a module's hot code fully only after it has
+/// run a while, and a call under way keeps the code it began with (without this, the page's
+/// first map ran twice as long).
+#[cfg(target_arch = "wasm32")]
+#[wasm_bindgen::prelude::wasm_bindgen]
+pub fn lagrange_lab_warm_up() {
+    let mut setup = Setup::new(crate::dynamics::SystemKind::Robot);
+    setup.control.mode = crate::dynamics::ControlMode::Lqr;
+    setup.control.u_max = Some(5.0);
+    let axis = |state, span: f64| Axis { state, min: -span, max: span, n: 2 };
+    let spec = RoaSpec {
+        x: axis(1, 0.6),
+        y: axis(3, 3.0),
+        horizon: 10.0,
+        tol: Tolerance(vec![None, Some(0.01), None, Some(0.01)]),
+    };
+    if let Ok(progress) = RoaProgress::new(&setup, spec, vec![0.0; 4]) {
+        progress.run_cells(&[0, 1, 2, 3], 0);
+    }
+}

@@ -123,9 +123,9 @@ fn the_short_kernel_is_the_function_within_pi_over_4() {
             assert_eq!((a.0.to_bits(), a.1.to_bits()), (b.0.to_bits(), b.1.to_bits()), "x = {x}");
         }
     }
-    // The edges of its shortcuts: zeros of both signs, subnormals, every power of two down to
-    // the least subnormal (where `x^2` underflows and the cosine's tail is +0), either side of
-    // 2^-26 and of the pi/4 bound.
+    // Its edges: zeros of both signs, subnormals, every power of two down to the least
+    // subnormal (where `x^2` underflows), either side of 2^-26 (below it `sin x` is `x`) and of
+    // the pi/4 bound.
     let pio4_edge = f64::from_bits(0x3fe9_21fb_ffff_ffff);
     let mut edges = vec![0.0, -0.0, 5e-324, -5e-324, f64::MIN_POSITIVE, pio4_edge, -pio4_edge];
     for e in -1074..0 {

@@ -29,18 +29,6 @@ async function pump() {
   pumping = false;
 }
 
-// A small map of the robot's, run once at the start: the engine compiles the module's hot code
-// fully only after it has run a while, and a call that is under way keeps the code it began
-// with, so without this the page's first map would run twice as long.
-const WARM_UP = JSON.stringify({
-  scenario: 'system = "robot"\n[control]\nmode = "lqr"\nu_max = 5\n',
-  x: { state: 1, min: -0.6, max: 0.6, n: 2 },
-  y: { state: 3, min: -3, max: 3, n: 2 },
-  horizon: 10,
-  tol: [null, 0.01, null, 0.01],
-  base: [0, 0, 0, 0],
-});
-
 async function load(message) {
   try {
     glue = await import('./lagrange_lab_core.js');
@@ -50,8 +38,10 @@ async function load(message) {
     glue = await import(`./${message.name}.js`);
     await glue.default({ module_or_path: message.module });
   }
+  // A small map first, so that the page's first map runs on fully compiled code (see
+  // `lagrange_lab_warm_up`).
   try {
-    glue.lagrange_lab_map_cells(WARM_UP, new Uint32Array([0, 1, 2, 3]));
+    glue.lagrange_lab_warm_up();
   } catch {
     // Only a warm-up.
   }

@@ -371,24 +371,12 @@ impl<const N: usize, const M: usize> Controller<N, M> {
                 for ((ui, row), u_eq) in u.iter_mut().zip(&fb.k).zip(fb.u_eq) {
                     // The lanes outermost, so that they become vectors (see `batch`); each lane
                     // sums the terms in `eval`'s order.
-                    // Where the setpoint is all +0 (the robot's and the drone's defaults),
-                    // `y - 0` is `y` bit for bit (-0 included): the subtraction is left out.
-                    if fb.x_ref.iter().all(|x| x.to_bits() == 0) {
-                        for lane in 0..L {
-                            let mut v = u_eq;
-                            for j in 0..N {
-                                v -= row[j] * y[j][lane];
-                            }
-                            ui[lane] = v;
+                    for lane in 0..L {
+                        let mut v = u_eq;
+                        for j in 0..N {
+                            v -= row[j] * (y[j][lane] - fb.x_ref[j]);
                         }
-                    } else {
-                        for lane in 0..L {
-                            let mut v = u_eq;
-                            for j in 0..N {
-                                v -= row[j] * (y[j][lane] - fb.x_ref[j]);
-                            }
-                            ui[lane] = v;
-                        }
+                        ui[lane] = v;
                     }
                 }
             }

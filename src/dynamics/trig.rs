@@ -65,16 +65,7 @@ pub fn sincos_medium(x: f64) -> (f64, f64) {
 /// (so the same bits), a shorter chain for the scalar path and for lanes that are all small.
 #[inline(always)]
 pub fn sincos_small(x: f64) -> (f64, f64) {
-    let (sin_x, _) = kernels(x, x, 0.0, true);
-    // The cosine kernel's tail `z rc - y0 y1` with `y1 = 0` is `z rc` itself: `z rc` is never
-    // -0 (`z = x^2 >= 0` and `rc >= 0` here), so subtracting `x 0 = ±0` changes no bit, for any
-    // `|x| <= pi/4`. Two operations fewer on the path every balancing lane takes.
-    let z = x * x;
-    let w = z * z;
-    let rc = z * (C1 + z * (C2 + z * C3)) + w * w * (C4 + z * (C5 + z * C6));
-    let hz = 0.5 * z;
-    let one_minus = 1.0 - hz;
-    (sin_x, one_minus + (((1.0 - one_minus) - hz) + z * rc))
+    kernels(x, x, 0.0, true)
 }
 
 /// `x = n pi/2 + (y0 + y1)` with `|y0 + y1| <= pi/4`, and `n mod 4`.

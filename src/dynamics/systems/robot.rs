@@ -11,7 +11,7 @@ use nalgebra::DMatrix;
 
 use crate::dynamics::error::{Error, Result};
 use crate::dynamics::format::{fmt_num, fmt_short};
-use crate::dynamics::model::{Event, EventKind, External, Forced, Model};
+use crate::dynamics::model::{Event, EventKind, External, Forced, Model, lane_of};
 use crate::dynamics::spec::{Quantity, Range, SystemSpec, declare_system};
 use crate::dynamics::trig::{MEDIUM_LIMIT, is_small, sincos, sincos_medium, sincos_small};
 
@@ -319,10 +319,7 @@ impl Model<4, 1> for Robot {
                 g
             }
             (Posture::Free, None) => [f64::INFINITY; L],
-            _ => std::array::from_fn(|lane| {
-                let yl = [y[0][lane], y[1][lane], y[2][lane], y[3][lane]];
-                self.guard(mode, &yl, &[u[0][lane]])
-            }),
+            _ => std::array::from_fn(|lane| self.guard(mode, &lane_of(y, lane), &lane_of(u, lane))),
         }
     }
 
