@@ -192,6 +192,54 @@ fn a_run_stopped_in_the_settle_zone_recovers_when_run_to_the_horizon() {
     assert!(SettleZone::new(&open, &tol, 10.0).is_none());
 }
 
+/// A sampled loop's runs go one at a time through the whole simulation (its samples, its
+/// adaptive or fixed steps); in a map they stop at the step where the robot falls, and are the
+/// whole run's up to there: the same fall, at the same time, and the same end where it does not
+/// fall. The whole runs here are plain `advance_to` runs of the scalar core.
+#[test]
+fn a_sampled_loops_map_stops_a_run_where_it_fell_and_is_the_whole_run_up_to_there() {
+    use lagrange_lab::dynamics::{Event, Method, Simulation};
+    let fell = |events: &[Event]| events.iter().find(|e| e.kind == EventKind::Fell).map(|e| e.t);
+    for method in [Method::Rk4, Method::Dopri5] {
+        let mut setup = robot();
+        setup.control.sampling.sample_rate = Some(50.0);
+        setup.integrator.method = method;
+        let template = setup.build().unwrap();
+        let starts: Vec<Vec<f64>> = (0..9).map(|k| vec![0.0, -0.8 + 0.2 * k as f64, 0.0, 1.0]).collect();
+        let mut ends = vec![None; starts.len()];
+        let mut queue = starts.clone().into_iter().enumerate();
+        let mut next = || queue.next();
+        let stop = |events: &[Event]| fell(events).is_some();
+        let mut done = |i: usize, sim: &dyn Simulation, result: lagrange_lab::dynamics::Result<()>| {
+            assert!(result.is_ok(), "{result:?}");
+            ends[i] = Some((sim.t(), fell(sim.events()), sim.state()));
+        };
+        template.run_batch(10.0, 0, &mut next, &stop, &|_, _| false, &mut done);
+        let mut falls = 0;
+        for (start, end) in starts.iter().zip(ends) {
+            let (t, fell_at, state) = end.unwrap();
+            let mut whole = setup.clone();
+            whole.init = start.iter().map(|&v| Some(v)).collect();
+            let mut sim = whole.build().unwrap();
+            sim.advance_to(10.0).unwrap();
+            match fell(sim.events()) {
+                Some(at) => {
+                    falls += 1;
+                    assert_eq!(fell_at.map(f64::to_bits), Some(at.to_bits()), "{method:?} {start:?}");
+                    assert!(t < at + 0.1 && t < 10.0, "{method:?} {start:?}: it ran on to t = {t}");
+                }
+                None => {
+                    assert_eq!(fell_at, None, "{method:?} {start:?}");
+                    assert_eq!(t, 10.0);
+                    let bits = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(bits(&state), bits(&sim.state()), "{method:?} {start:?}");
+                }
+            }
+        }
+        assert!((1..starts.len()).contains(&falls), "{method:?}: {falls} of {} fell", starts.len());
+    }
+}
+
 #[test]
 fn bad_maps_are_refused_by_name() {
     let bad = |args: &[&str], needle: &str| {

@@ -174,14 +174,18 @@ fn run_scalar<S: Model<N, M>, const N: usize, const M: usize>(
     jobs: Jobs<'_, S, N, M>,
 ) {
     // Fixed steps without samples or kicks: step by step as the lanes do, asking to stop where
-    // they ask; otherwise the whole run (the adaptive steps, the samples, the kicks' edges).
+    // they ask; otherwise the whole run (the adaptive steps, the samples, the kicks' edges),
+    // stopped where `stop` says (a settle zone is only known for the continuous loop).
     let stepwise = template.integrator().method == Method::Rk4
         && template.digital().is_none()
         && template.kicks().is_empty();
     while let Some((index, x)) = (jobs.next)() {
         let mut sim = fresh(template, &x);
-        let result =
-            if stepwise { run_one(&mut sim, t_end, jobs.stop, jobs.settled) } else { sim.advance_to(t_end) };
+        let result = if stepwise {
+            run_one(&mut sim, t_end, jobs.stop, jobs.settled)
+        } else {
+            sim.advance_until(t_end, jobs.stop).map(drop)
+        };
         (jobs.done)(index, &sim, result);
     }
 }

@@ -537,11 +537,19 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
     /// Dormand–Prince adapts its step to the tolerances. When the run leaves its domain the
     /// state stays at the last good step and the error says when and why.
     pub fn advance_to(&mut self, t_end: f64) -> Result<()> {
+        self.advance_until(t_end, &|_| false).map(drop)
+    }
+
+    /// [`Sim::advance_to`], stopped early after the first step whose events `stop` accepts
+    /// (asked after each step that recorded events, with all of them so far: a map's run whose
+    /// robot fell need not go on). `Ok(true)` where it stopped. The steps are `advance_to`'s,
+    /// so a run that does not stop ends in the same bits.
+    pub fn advance_until(&mut self, t_end: f64, stop: &dyn Fn(&[Event]) -> bool) -> Result<bool> {
         if self.digital.is_none() && self.kicks.is_empty() {
-            return self.advance_continuous(t_end);
+            return self.advance_continuous(t_end, stop);
         }
         if t_end.is_nan() || t_end <= self.t {
-            return Ok(());
+            return Ok(false);
         }
         // The integration stops at every sample time, where the held input changes, and where
         // a kick starts or ends.
@@ -550,9 +558,11 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
             let kick = self.next_kick_edge();
             let next = sample.min(kick);
             if next > t_end {
-                return self.advance_continuous(t_end);
+                return self.advance_continuous(t_end, stop);
             }
-            self.advance_continuous(next)?;
+            if self.advance_continuous(next, stop)? {
+                return Ok(true);
+            }
             if sample <= next {
                 self.take_sample();
             }
@@ -562,10 +572,10 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
         }
     }
 
-    /// [`Sim::advance_to`] with the input as the controller gives it, no sample in between.
-    fn advance_continuous(&mut self, t_end: f64) -> Result<()> {
+    /// [`Sim::advance_until`] with the input as the controller gives it, no sample in between.
+    fn advance_continuous(&mut self, t_end: f64, stop: &dyn Fn(&[Event]) -> bool) -> Result<bool> {
         if t_end.is_nan() || t_end <= self.t {
-            return Ok(());
+            return Ok(false);
         }
         match self.integrator.method {
             Method::Rk4 => {
@@ -574,14 +584,22 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
                     let target = plan.target(k);
                     // One step, or more where a cascade of events ended one early.
                     while target - self.t > EVENT_TIME_TOL {
+                        let events_before = self.events.len();
                         self.rk4_step_with_events(target - self.t)?;
+                        if self.events.len() != events_before && stop(&self.events) {
+                            return Ok(true);
+                        }
                     }
                 }
             }
-            Method::Dopri5 => self.dopri5_to(t_end)?,
+            Method::Dopri5 => {
+                if self.dopri5_to(t_end, stop)? {
+                    return Ok(true);
+                }
+            }
         }
         self.t = t_end;
-        Ok(())
+        Ok(false)
     }
 
     /// One step of the configured integrator (RK4: `dt`; Dormand–Prince: one accepted step of
@@ -600,7 +618,7 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
             Method::Rk4 => self.rk4_step_with_events(self.integrator.dt),
             Method::Dopri5 => {
                 let t_end = self.t + self.integrator.dt;
-                self.dopri5_to(t_end)
+                self.dopri5_to(t_end, &|_| false).map(drop)
             }
         }
     }
@@ -625,7 +643,9 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
         .map(|_| ())
     }
 
-    fn dopri5_to(&mut self, t_end: f64) -> Result<()> {
+    /// Dormand–Prince steps to `t_end`, or to the first step whose events `stop` accepts
+    /// (`Ok(true)`).
+    fn dopri5_to(&mut self, t_end: f64, stop: &dyn Fn(&[Event]) -> bool) -> Result<bool> {
         let Integrator { rtol, atol, dt, .. } = self.integrator;
         while t_end - self.t > 1e-14 * t_end.abs().max(1.0) {
             let remaining = t_end - self.t;
@@ -672,6 +692,9 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
                     // After a jump of the dynamics, start again from a modest step.
                     self.h_next = self.h_next.min(dt);
                 }
+                if met_event && stop(&self.events) {
+                    return Ok(true);
+                }
             } else {
                 self.stats.rejected += 1;
                 self.h_next = h * factor;
@@ -680,7 +703,7 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
                 }
             }
         }
-        Ok(())
+        Ok(false)
     }
 
     /// Commits a step of size `h` ending at `y_new`, unless a guard fires inside it: then the
