@@ -254,6 +254,23 @@ fn bad_maps_are_refused_by_name() {
     bad(&["robot", "--x", "theta2=0:1:3", "--y", "theta2_dot=0:0:1", "--horizon", "-1"], "--horizon");
     bad(&["robot", "--x", "theta2=0:1:3", "--y", "theta2_dot=0:0:1", "--tol", "0"], "--tol");
     bad(&["robot", "--x", "theta2=0:1:3"], "--y");
+    // Starts the model does not allow: the body inside the floor (|theta2| > acos(-r/L) =
+    // 1.7237 rad here), a state out of its range (the pendulum's theta is in [0, pi]).
+    bad(
+        &["robot", "--x", "theta2=-5:5:8", "--y", "theta2_dot=0:0:1"],
+        "'theta2' of 'robot' must be in [-3.14",
+    );
+    bad(
+        &["robot", "--x", "theta2=0:1.8:3", "--y", "theta2_dot=0:0:1"],
+        "theta2 = 1.8 puts the body below the floor",
+    );
+    bad(
+        &["pendulum", "--x", "theta=-1:1:5", "--y", "theta_dot=0:0:1"],
+        "'theta' of 'pendulum' must be in [0,",
+    );
+    // At the floor is a start (lying there).
+    let at_floor = format!("theta2=0:{}:3", (-0.061f64 / 0.4).acos());
+    roa(&["robot", "--x", &at_floor, "--y", "theta2_dot=0:0:1"]);
 }
 
 #[test]

@@ -576,6 +576,66 @@ fn the_map_settings_refuse_junk_inline_and_keep_the_last_good_value() {
     assert_eq!(h.state().lab.session().map().settings.x_span, 0.3);
 }
 
+/// Opens the analysis panel's phase portrait with the map on (the other sections closed).
+fn open_map(h: &mut Harness<'static, App>) {
+    h.get_by_label("Analysis").click();
+    h.run_steps(2);
+    // (A system without inputs has no step response.)
+    for section in ["Pole map", "Linear ghost", "Step response"] {
+        if let Some(node) = h.query_by_label(section) {
+            node.click();
+            h.run_steps(1);
+        }
+    }
+    h.get_by_label("Phase portrait").click();
+    h.run_steps(2);
+    h.get_by_label("region of attraction behind it").click();
+    h.run_steps(2);
+    assert!(h.state().lab.session().map_on());
+}
+
+#[test]
+fn the_map_stops_its_axes_where_the_model_stops_and_says_so() {
+    // The robot: a span past the floor maps up to the floor angle, acos(-r / L), and says so.
+    let mut h = harness(SystemKind::Robot);
+    open_map(&mut h);
+    let mut settings = h.state().lab.session().map().settings.clone();
+    settings.x_span = 5.0;
+    settings.cells = 16;
+    settings.horizon = 0.5;
+    h.state_mut().lab.apply(Action::SetMapSettings(settings)).unwrap();
+    h.run_steps(3);
+    let floor = (-0.061f64 / 0.4).acos();
+    let session = h.state().lab.session();
+    assert_eq!(session.map().error, None);
+    let job = session.map().job().expect("a map");
+    let xs = job.xs();
+    assert!((xs[0] + floor).abs() < 1e-12 && (xs[15] - floor).abs() < 1e-12, "{xs:?}");
+    assert!(h.query_by_label_contains("theta2 only from -1.724 to 1.724 rad").is_some());
+    // Within the spans, no such line.
+    let mut settings = h.state().lab.session().map().settings.clone();
+    settings.x_span = 0.6;
+    h.state_mut().lab.apply(Action::SetMapSettings(settings)).unwrap();
+    h.run_steps(3);
+    assert!(h.query_by_label_contains("only from").is_none());
+
+    // The pendulum: theta is in [0, pi], so its map about the bottom starts at theta = 0.
+    let mut h = harness(SystemKind::Pendulum);
+    open_map(&mut h);
+    h.run_steps(2);
+    let session = h.state().lab.session();
+    assert_eq!(session.map().error, None);
+    let job = session.map().job().expect("a map");
+    assert_eq!(job.xs()[0], 0.0);
+    let setup = session.setup();
+    for i in 0..job.xs().len() {
+        for j in 0..job.ys().len() {
+            setup.check_start(&job.start(i, j)).unwrap();
+        }
+    }
+    assert!(h.query_by_label_contains("theta only from 0 to 1 rad").is_some());
+}
+
 fn sampling(h: &Harness<'static, App>) -> lagrange_lab::dynamics::LoopConfig {
     h.state().lab.session().setup().control.sampling.clone()
 }

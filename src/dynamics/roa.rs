@@ -9,6 +9,7 @@ use nalgebra::DMatrix;
 
 use super::design::ControlMode;
 use super::error::{Error, Result};
+use super::format::fmt_num;
 use super::lqr::lyapunov;
 use super::model::EventKind;
 use super::quantity::QuantityKind;
@@ -434,6 +435,30 @@ pub fn check(setup: &Setup, spec: &RoaSpec) -> Result<()> {
     Ok(())
 }
 
+/// Checks that the model allows a run from every start of the map (`base`: the other states,
+/// public order): a start outside a state's range, or the robot's body inside the floor, is no
+/// question to put to a simulation (it would answer about a state that cannot be).
+pub fn check_starts(setup: &Setup, spec: &RoaSpec, base: &[f64]) -> Result<()> {
+    let names = setup.spec().states;
+    let mut x = base.to_vec();
+    for &b in &spec.y.values() {
+        for &a in &spec.x.values() {
+            x[spec.x.state] = a;
+            x[spec.y.state] = b;
+            if let Err(e) = setup.check_start(&x) {
+                return Err(Error::Unsupported(format!(
+                    "the map's start {} = {}, {} = {} is not one the model allows: {e}",
+                    names[spec.x.state].name,
+                    fmt_num(a),
+                    names[spec.y.state].name,
+                    fmt_num(b)
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Computes the map with `engine`; with `refine`, each boundary point is bisected along its
 /// grid line to within `1e-6` in the coordinate.
 pub fn roa_map(setup: &Setup, spec: &RoaSpec, refine: bool, engine: Engine) -> Result<RoaMap> {
@@ -441,6 +466,7 @@ pub fn roa_map(setup: &Setup, spec: &RoaSpec, refine: bool, engine: Engine) -> R
     let template = setup.build()?;
     let x_eq = setup.linearize()?.x_eq;
     let x0 = template.state();
+    check_starts(setup, spec, &x0)?;
     let (xs, ys) = (spec.x.values(), spec.y.values());
     let start = |a: f64, b: f64| {
         let mut x = x0.clone();
@@ -573,6 +599,7 @@ impl RoaProgress {
     /// A map of `spec`'s axes, the other states at `base` (public order).
     pub fn new(setup: &Setup, spec: RoaSpec, base: Vec<f64>) -> Result<Self> {
         check(setup, &spec)?;
+        check_starts(setup, &spec, &base)?;
         let template = setup.build()?;
         let x_eq = setup.linearize()?.x_eq;
         let (xs, ys) = (spec.x.values(), spec.y.values());

@@ -140,6 +140,17 @@ impl Setup {
         x
     }
 
+    /// Whether a run may start at public state `x` under these parameters: each value in its
+    /// state's range, and the model's own conditions (the robot's body above the floor).
+    pub fn check_start(&self, x: &[f64]) -> Result<()> {
+        check_values(self.spec(), QuantityKind::State, x)?;
+        with_model!(self.system, |S, _N, _M| {
+            S::from_params(&self.params)
+                .check_state(x)
+                .map_err(|reason| Error::ImpossibleState { system: self.spec().name, reason })
+        })
+    }
+
     /// Validates everything together and starts the simulation at `t = 0`.
     pub fn build(&self) -> Result<Box<dyn Simulation>> {
         check_values(self.spec(), QuantityKind::Parameter, &self.params)?;

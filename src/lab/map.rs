@@ -95,6 +95,18 @@ impl MapSettings {
     }
 }
 
+/// The starts the model allows in `state` (the others aside): its range, and where the model
+/// allows less for these parameters (the robot's tilt stops at the floor). A map's axis is the
+/// part of `x_eq ± span` inside it (the portrait says so where that is less).
+pub fn domain(setup: &Setup, state: usize) -> (f64, f64) {
+    let range = setup.spec().states[state].range;
+    let (mut lo, mut hi) = (range.clamp(f64::NEG_INFINITY), range.clamp(f64::INFINITY));
+    if let Some((a, b)) = setup.system.state_limits(&setup.params, state) {
+        (lo, hi) = (lo.max(a), hi.min(b));
+    }
+    (lo, hi)
+}
+
 /// The map of one session: its settings, what it was computed for, and the computation.
 #[derive(Clone, Debug)]
 pub struct Map {
@@ -249,11 +261,9 @@ impl Map {
         let s = &self.settings;
         s.check(setup)?;
         let x_eq = setup.linearize()?.x_eq;
-        let axis = |state: usize, span: f64| Axis {
-            state,
-            min: x_eq[state] - span,
-            max: x_eq[state] + span,
-            n: s.cells,
+        let axis = |state: usize, span: f64| {
+            let (lo, hi) = domain(setup, state);
+            Axis { state, min: (x_eq[state] - span).max(lo), max: (x_eq[state] + span).min(hi), n: s.cells }
         };
         let mut tol = vec![None; x_eq.len()];
         tol[s.x] = Some(s.tol);

@@ -199,6 +199,23 @@ pub fn portrait_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
                     format!("computing: {run} of {all} starts")
                 };
                 ui.label(RichText::new(text).weak());
+                // Where the model allows less than the spans, the axes stop there: said, not hidden.
+                let axes = job.spec();
+                for (axis, q, span) in [(&axes.x, xq, settings.x_span), (&axes.y, yq, settings.y_span)] {
+                    let eq = job.equilibrium()[axis.state];
+                    if axis.min > eq - span || axis.max < eq + span {
+                        ui.label(
+                            RichText::new(format!(
+                                "{} only from {} to {} {}: the starts the model allows",
+                                q.name,
+                                fmt_short(axis.min, 4),
+                                fmt_short(axis.max, 4),
+                                q.unit
+                            ))
+                            .weak(),
+                        );
+                    }
+                }
             }
             (None, None) => {
                 ui.label(RichText::new("computing…").weak());
