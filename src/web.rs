@@ -308,7 +308,7 @@ impl crate::lab::Remote for Workers {
         }
     }
 
-    /// The whole map at once (a 64 x 64 map is 256 batches): the workers queue them and drop the
+    /// The whole map at once (a 64 x 64 map is 35 batches): the workers queue them and drop the
     /// ones forgotten before they run, so the frames' pace does not hold the map back.
     fn capacity(&self) -> usize {
         256

@@ -20,13 +20,14 @@ type Batch = Result<Vec<(usize, Outcome, u64)>, String>;
 struct Worker {
     sent: RefCell<Vec<(u64, String, Vec<usize>)>>,
     done: RefCell<HashMap<u64, Batch>>,
-    batches: Rc<RefCell<usize>>,
+    /// The size of each batch sent.
+    batches: Rc<RefCell<Vec<usize>>>,
 }
 
 impl Remote for Worker {
     fn send(&self, ticket: u64, job: &str, cells: &[usize]) -> bool {
         self.sent.borrow_mut().push((ticket, job.to_string(), cells.to_vec()));
-        *self.batches.borrow_mut() += 1;
+        self.batches.borrow_mut().push(cells.len());
         true
     }
     fn take(&self, ticket: u64) -> Option<Batch> {
@@ -68,11 +69,16 @@ fn a_map_computed_by_a_remote_worker_is_the_map_computed_here() {
     let start =
         || Lab::new(StartOptions { system: SystemKind::Robot, paused: true, ..StartOptions::default() }).0;
     let (here, share_here, _) = robot_map(&mut start());
-    let batches = Rc::new(RefCell::new(0));
+    let batches = Rc::new(RefCell::new(Vec::new()));
     set_remote(Some(Box::new(Worker { batches: batches.clone(), ..Worker::default() })));
     let (remote, share_remote, _) = robot_map(&mut start());
     set_remote(None);
-    assert!(*batches.borrow() >= 256 / 16, "the cells went out in batches: {}", batches.borrow());
+    // In batches, a small one first (the coarse pass), then larger ones: 16, 32, 64, 128, 16.
+    let sizes = batches.borrow().clone();
+    assert_eq!(sizes.iter().sum::<usize>(), 256, "{sizes:?}");
+    assert_eq!(sizes[0], 16, "{sizes:?}");
+    assert!(sizes.windows(2).take(sizes.len() - 2).all(|w| w[1] >= w[0]), "{sizes:?}");
+    assert!(sizes.len() > 1 && sizes.iter().all(|&n| n <= 128), "{sizes:?}");
     assert_eq!(remote, here, "the same runs to the same bits");
     assert_eq!(share_remote, share_here);
     assert!(share_here > 0.0 && share_here < 1.0, "{share_here}");

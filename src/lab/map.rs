@@ -35,8 +35,15 @@ pub fn set_remote(remote: Option<Box<dyn Remote>>) {
     REMOTE.with(|r| *r.borrow_mut() = remote);
 }
 
-/// Cells a batch for a remote worker holds.
+/// Cells the first batch of a map for a remote worker holds (a 32 x 32 map's coarse pass);
+/// each next batch holds twice as many, up to [`MAX_BATCH`]. A batch's lanes run idle once its
+/// last runs are under way, so small batches cost time (a 64 x 64 map in batches of 16 took
+/// 15-20 % longer than in batches of 128-512 in Node); small first ones bring the coarse pass
+/// back soon.
 const BATCH: usize = 16;
+
+/// The most cells a batch holds: tens of milliseconds of a worker's time.
+const MAX_BATCH: usize = 128;
 
 /// What the map covers and what counts as recovered.
 #[derive(Clone, Debug, PartialEq)]
@@ -125,6 +132,8 @@ pub struct Map {
     job_text: String,
     /// Batches out with a remote worker: their tickets.
     in_flight: Vec<u64>,
+    /// Batches sent for the current map.
+    sent: u32,
     /// When the current map started, for remote workers' time.
     started: Option<web_time::Instant>,
     /// Why the remote workers are not used any more (they failed): the maps compute here.
@@ -142,6 +151,7 @@ impl Map {
             compute_s: 0.0,
             job_text: String::new(),
             in_flight: Vec::new(),
+            sent: 0,
             started: None,
             remote_failed: None,
         }
@@ -191,7 +201,7 @@ impl Map {
                 return Some(Err(e));
             }
             while self.in_flight.len() < remote.capacity() {
-                let cells = job.take_cells(BATCH);
+                let cells = job.take_cells((BATCH << self.sent.min(3)).min(MAX_BATCH));
                 if cells.is_empty() {
                     break;
                 }
@@ -206,6 +216,7 @@ impl Map {
                     break;
                 }
                 self.in_flight.push(ticket);
+                self.sent += 1;
             }
             Some(Ok(()))
         });
@@ -247,6 +258,7 @@ impl Map {
             }
         });
         self.in_flight.clear();
+        self.sent = 0;
         self.started = Some(web_time::Instant::now());
         match self.begin(setup) {
             Ok((job, text)) => {
