@@ -445,20 +445,9 @@ fn the_equations_panel_writes_each_system_with_symbols_and_the_current_numbers()
 #[test]
 fn the_map_fills_coarse_first_and_a_click_restarts_from_the_cell() {
     let mut h = harness(SystemKind::Robot);
-    h.get_by_label("Analysis").click();
-    h.run_steps(2);
     h.get_by_label("LQR").click();
     h.run_steps(2);
-    // The other sections closed, so that the portrait is in view.
-    for section in ["Pole map", "Linear ghost", "Step response"] {
-        h.get_by_label(section).click();
-        h.run_steps(1);
-    }
-    h.get_by_label("Phase portrait").click();
-    h.run_steps(2);
-    h.get_by_label("region of attraction behind it").click();
-    h.run_steps(2);
-    assert!(h.state().lab.session().map_on());
+    open_map(&mut h);
     // A small map, so that the test is quick: 16 x 16 cells, 3 s.
     let mut settings = h.state().lab.session().map().settings.clone();
     settings.cells = 16;
@@ -538,16 +527,7 @@ fn the_map_fills_coarse_first_and_a_click_restarts_from_the_cell() {
 #[test]
 fn the_map_settings_refuse_junk_inline_and_keep_the_last_good_value() {
     let mut h = harness(SystemKind::Robot);
-    h.get_by_label("Analysis").click();
-    h.run_steps(2);
-    for section in ["Pole map", "Linear ghost", "Step response"] {
-        h.get_by_label(section).click();
-        h.run_steps(1);
-    }
-    h.get_by_label("Phase portrait").click();
-    h.run_steps(2);
-    h.get_by_label("region of attraction behind it").click();
-    h.run_steps(2);
+    open_map(&mut h);
     let before = h.state().lab.session().map().settings.clone();
     for junk in ["-1", "abc", "0"] {
         let text = h.get_by_role_and_label(egui::accesskit::Role::TextInput, "± theta2 [rad] value");
