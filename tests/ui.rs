@@ -302,6 +302,18 @@ fn on_a_phone_the_view_takes_the_width_and_the_panels_are_tabs() {
     h.get_by_label("Play").click();
     h.run_steps(1);
     assert!(h.state().lab.running());
+    // The sheet grows for a map or the plots (the view keeps a third), and back.
+    h.get_by_label("larger sheet").click();
+    h.run_steps(2);
+    let view = h.state().ui.view_rect().unwrap();
+    assert!(
+        (0.3 * 828.0..0.45 * 828.0).contains(&view.height()),
+        "the view is {} points high of 844 with the sheet enlarged",
+        view.height()
+    );
+    h.get_by_label("smaller sheet").click();
+    h.run_steps(2);
+    assert!(h.state().ui.view_rect().unwrap().height() >= 0.6 * 828.0);
     // A wide window has no tabs.
     let wide = harness(SystemKind::Robot);
     assert!(wide.query_by_label("Plots").is_none());

@@ -30,6 +30,8 @@ const FAST_FRAME: f64 = 1.0 / 30.0;
 const COMPACT_WIDTH: f32 = 700.0;
 /// The share of the height the tabbed sheet takes in the narrow layout (the view keeps over 60 %).
 const COMPACT_SHEET: f32 = 0.3;
+/// ...and enlarged (its "larger sheet" button), for the maps and plots: the view keeps a third.
+const COMPACT_SHEET_LARGE: f32 = 0.6;
 
 /// The tab shown under the view in the narrow layout.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -64,6 +66,8 @@ pub struct UiState {
     link_base: String,
     /// The narrow layout's tab.
     sheet: Sheet,
+    /// Whether the narrow layout's sheet is enlarged.
+    sheet_large: bool,
     /// Whether the wide layout shows the analysis panel (pole map, ghost, step metrics).
     analysis: bool,
 }
@@ -99,6 +103,7 @@ impl UiState {
             notice: None,
             notice_since: None,
             sheet: Sheet::Controls,
+            sheet_large: false,
             analysis: false,
             link_base: std::env::var("LAGRANGE_LAB_URL")
                 .unwrap_or_else(|_| crate::platform::DEFAULT_LINK_BASE.to_string()),
@@ -374,7 +379,8 @@ impl UiState {
                 ui.label(format!("t = {:.2} s", lab.session().sim().t()));
             });
         });
-        let height = ui.max_rect().height() * COMPACT_SHEET;
+        let share = if self.sheet_large { COMPACT_SHEET_LARGE } else { COMPACT_SHEET };
+        let height = ui.max_rect().height() * share;
         egui::Panel::bottom("sheet").resizable(false).exact_size(height).show(ui, |ui| {
             ui.horizontal(|ui| {
                 for (sheet, label) in [
@@ -389,6 +395,15 @@ impl UiState {
                         self.sheet = sheet;
                     }
                 }
+                // A map or a plot wants more than a third of a phone's height.
+                ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
+                    let label = if self.sheet_large { "smaller sheet" } else { "larger sheet" };
+                    let response = ui.button(label).on_hover_text("the sheet's share of the screen");
+                    widgets::track(ui, "sheet size", &response);
+                    if response.clicked() {
+                        self.sheet_large = !self.sheet_large;
+                    }
+                });
             });
             ui.separator();
             match self.sheet {

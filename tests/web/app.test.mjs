@@ -458,6 +458,12 @@ for (const [path, args] of Object.entries(PATHS)) {
       for (let i = 1; i <= 8; i++) await touch('touchMove', [{ x: cx - 20 - 10 * i, y: cy, id: 1 }, { x: cx + 20 + 10 * i, y: cy, id: 2 }]);
       await touch('touchEnd', []);
       await page.waitForFunction((d) => window.lagrangeLab.state().camera.distance < d, orbited.distance, { timeout: 10_000 });
+      // The sheet grows for a map or the plots (the view keeps about a third), and back.
+      await tap('sheet size');
+      await page.waitForFunction(() => window.lagrangeLab.state().widgets['3D view'][3] < 0.45 * 844, null, { timeout: 10_000 });
+      writeFileSync(join(ARTIFACTS, `${path}-phone-larger-sheet.png`), await page.screenshot());
+      await tap('sheet size');
+      await page.waitForFunction(() => window.lagrangeLab.state().widgets['3D view'][3] >= 0.6 * 844, null, { timeout: 10_000 });
       assert.deepEqual(messages, [], 'console warnings or errors on touch');
       await context.close();
     });
