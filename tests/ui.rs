@@ -456,15 +456,8 @@ fn the_equations_panel_writes_each_system_with_symbols_and_the_current_numbers()
 
 #[test]
 fn the_map_fills_coarse_first_and_a_click_restarts_from_the_cell() {
-    let mut h = harness(SystemKind::Robot);
-    h.get_by_label("LQR").click();
-    h.run_steps(2);
-    open_map(&mut h);
     // A small map, so that the test is quick: 16 x 16 cells, 3 s.
-    let mut settings = h.state().lab.session().map().settings.clone();
-    settings.cells = 16;
-    settings.horizon = 3.0;
-    h.state_mut().lab.apply(Action::SetMapSettings(settings)).unwrap();
+    let mut h = robot_lqr_map(3.0);
     // Paused, the map still computes, a slice per frame.
     let mut seen_partial = false;
     let mut seen_coarse_before_done = false;
@@ -586,6 +579,19 @@ fn open_map(h: &mut Harness<'static, App>) {
     assert!(h.state().lab.session().map_on());
 }
 
+/// The robot under LQR with the map on: 16 x 16 cells over `horizon` [s].
+fn robot_lqr_map(horizon: f64) -> Harness<'static, App> {
+    let mut h = harness(SystemKind::Robot);
+    h.get_by_label("LQR").click();
+    h.run_steps(2);
+    open_map(&mut h);
+    let mut settings = h.state().lab.session().map().settings.clone();
+    settings.cells = 16;
+    settings.horizon = horizon;
+    h.state_mut().lab.apply(Action::SetMapSettings(settings)).unwrap();
+    h
+}
+
 #[test]
 fn the_map_stops_its_axes_where_the_model_stops_and_says_so() {
     // The robot: a span past the floor maps up to the floor angle, acos(-r / L), and says so.
@@ -626,6 +632,41 @@ fn the_map_stops_its_axes_where_the_model_stops_and_says_so() {
         }
     }
     assert!(h.query_by_label_contains("theta only from 0 to 1 rad").is_some());
+}
+
+#[test]
+fn the_map_says_where_the_sensor_noise_alone_keeps_the_loop_outside_the_tolerance() {
+    let mut h = robot_lqr_map(10.0);
+    // A sampled loop whose sensor reads theta2 with noise of standard deviation `sigma` [rad].
+    let with_noise = |h: &mut Harness<'static, App>, sigma: f64| {
+        let mut control = h.state().lab.session().setup().control.clone();
+        control.u_max = Some(5.0);
+        control.sampling.sample_rate = Some(100.0);
+        control.sampling.noise[1] = sigma;
+        h.state_mut().lab.apply(Action::SetControl(Box::new(control))).unwrap();
+        h.run_steps(3);
+        h.state().lab.session().setup().clone()
+    };
+    // Whether the loop started at the equilibrium ends outside the map's tolerance (0.01) in
+    // theta2 or theta2_dot after the horizon (10 s): one plain run.
+    let off_at_rest = |setup: &lagrange_lab::dynamics::Setup| {
+        let mut at_rest = setup.clone();
+        at_rest.init = vec![Some(0.0); 4];
+        let mut sim = at_rest.build().unwrap();
+        sim.advance_to(10.0).unwrap();
+        let end = sim.state();
+        end[1].abs() > 0.01 || end[3].abs() > 0.01
+    };
+    let noisy = with_noise(&mut h, 0.05);
+    assert!(off_at_rest(&noisy), "the noise keeps the robot off its equilibrium");
+    let floor = h.state().lab.session().map().noise_floor.clone();
+    assert!(floor.as_deref().is_some_and(|f| f.contains("the sensor noise")), "{floor:?}");
+    assert!(h.query_by_label_contains("may be the noise, not the controller").is_some());
+    // A quieter sensor: the loop settles within the tolerance, and nothing is said.
+    let quiet = with_noise(&mut h, 1e-4);
+    assert!(!off_at_rest(&quiet));
+    assert_eq!(h.state().lab.session().map().noise_floor, None);
+    assert!(h.query_by_label_contains("may be the noise").is_none());
 }
 
 fn sampling(h: &Harness<'static, App>) -> lagrange_lab::dynamics::LoopConfig {

@@ -6,6 +6,7 @@
 use std::cell::RefCell;
 
 use crate::dynamics::error::{Error, Result};
+use crate::dynamics::format::fmt_short;
 use crate::dynamics::roa::{Axis, RoaProgress, RoaSpec, Tolerance};
 use crate::dynamics::{Setup, SystemKind};
 pub use crate::map_job::{Batch, job_text, run_job};
@@ -114,6 +115,39 @@ pub fn domain(setup: &Setup, state: usize) -> (f64, f64) {
     (lo, hi)
 }
 
+/// With sensor noise or an encoder's steps, whether the loop started at the equilibrium itself
+/// ends outside the map's tolerance in a mapped state: then "not settled" may be the noise, not
+/// the controller, and the map says so (one run of the horizon, the map's own question).
+pub fn noise_floor(setup: &Setup, x_eq: &[f64], s: &MapSettings) -> Option<String> {
+    let sampling = &setup.control.sampling;
+    if sampling.noise.iter().all(|&n| n == 0.0) && sampling.counts.iter().all(|&c| c == 0) {
+        return None;
+    }
+    let mut at_rest = setup.clone();
+    at_rest.init = x_eq.iter().map(|&v| Some(v)).collect();
+    let mut sim = at_rest.build().ok()?;
+    sim.advance_to(s.horizon).ok()?;
+    let end = sim.state();
+    let names = setup.spec().states;
+    let off: Vec<String> = [s.x, s.y]
+        .into_iter()
+        .filter(|&i| {
+            let d = (end[i] - x_eq[i]).abs();
+            d > s.tol || d.is_nan()
+        })
+        .map(|i| format!("{} by {} {}", names[i].name, fmt_short((end[i] - x_eq[i]).abs(), 2), names[i].unit))
+        .collect();
+    (!off.is_empty()).then(|| {
+        format!(
+            "started at the equilibrium itself, the loop ends off it in {} after {} s: the sensor noise \
+             moves it by more than the tolerance ({}), so \"not settled\" may be the noise, not the controller",
+            off.join(" and "),
+            fmt_short(s.horizon, 3),
+            fmt_short(s.tol, 3)
+        )
+    })
+}
+
 /// The map of one session: its settings, what it was computed for, and the computation.
 #[derive(Clone, Debug)]
 pub struct Map {
@@ -123,6 +157,9 @@ pub struct Map {
     job: Option<RoaProgress>,
     /// Why there is no map for this setup.
     pub error: Option<String>,
+    /// Where the sensor noise alone keeps the loop outside the tolerance: what that means for
+    /// the map (see [`noise_floor`]).
+    pub noise_floor: Option<String>,
     /// How many times the map was started afresh (tests watch it follow an edit).
     pub generation: u32,
     /// Wall-clock time spent computing the current map so far [s] (with remote workers: since
@@ -147,6 +184,7 @@ impl Map {
             key: None,
             job: None,
             error: None,
+            noise_floor: None,
             generation: 0,
             compute_s: 0.0,
             job_text: String::new(),
@@ -260,8 +298,10 @@ impl Map {
         self.in_flight.clear();
         self.sent = 0;
         self.started = Some(web_time::Instant::now());
+        self.noise_floor = None;
         match self.begin(setup) {
             Ok((job, text)) => {
+                self.noise_floor = noise_floor(setup, job.equilibrium(), &self.settings);
                 self.job = Some(job);
                 self.job_text = text;
             }

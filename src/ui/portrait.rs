@@ -199,6 +199,9 @@ pub fn portrait_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
                     format!("computing: {run} of {all} starts")
                 };
                 ui.label(RichText::new(text).weak());
+                if let Some(floor) = &map.noise_floor {
+                    ui.colored_label(super::style::WARNING_COLOR, floor);
+                }
                 // Where the model allows less than the spans, the axes stop there: said, not hidden.
                 let axes = job.spec();
                 for (axis, q, span) in [(&axes.x, xq, settings.x_span), (&axes.y, yq, settings.y_span)] {
