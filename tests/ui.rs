@@ -644,6 +644,15 @@ fn the_map_says_where_the_sensor_noise_alone_keeps_the_loop_outside_the_toleranc
         control.sampling.sample_rate = Some(100.0);
         control.sampling.noise[1] = sigma;
         h.state_mut().lab.apply(Action::SetControl(Box::new(control))).unwrap();
+        // Nothing is said until the map is complete (a restart does not run the extra start).
+        h.run_steps(1);
+        assert_eq!(h.state().lab.session().map().noise_floor, None);
+        for _ in 0..5000 {
+            h.state_mut().lab.tick(0.016);
+            if h.state().lab.session().map().job().is_some_and(|j| j.done()) {
+                break;
+            }
+        }
         h.run_steps(3);
         h.state().lab.session().setup().clone()
     };

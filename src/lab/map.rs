@@ -158,8 +158,10 @@ pub struct Map {
     /// Why there is no map for this setup.
     pub error: Option<String>,
     /// Where the sensor noise alone keeps the loop outside the tolerance: what that means for
-    /// the map (see [`noise_floor`]).
+    /// the map (see [`noise_floor`]), asked once the map is complete (`None` until then).
     pub noise_floor: Option<String>,
+    /// Whether [`noise_floor`] was asked for the current map.
+    noise_asked: bool,
     /// How many times the map was started afresh (tests watch it follow an edit).
     pub generation: u32,
     /// Wall-clock time spent computing the current map so far [s] (with remote workers: since
@@ -185,6 +187,7 @@ impl Map {
             job: None,
             error: None,
             noise_floor: None,
+            noise_asked: false,
             generation: 0,
             compute_s: 0.0,
             job_text: String::new(),
@@ -217,6 +220,12 @@ impl Map {
         }
         let Some(job) = self.job.as_mut() else { return };
         if job.done() {
+            // Once, when the map is complete: its run of the whole horizon (tens of milliseconds
+            // for a long one in the page) would otherwise come with every restart of a drag.
+            if !self.noise_asked {
+                self.noise_asked = true;
+                self.noise_floor = noise_floor(setup, job.equilibrium(), &self.settings);
+            }
             return;
         }
         let remote = REMOTE.with(|r| {
@@ -299,9 +308,9 @@ impl Map {
         self.sent = 0;
         self.started = Some(web_time::Instant::now());
         self.noise_floor = None;
+        self.noise_asked = false;
         match self.begin(setup) {
             Ok((job, text)) => {
-                self.noise_floor = noise_floor(setup, job.equilibrium(), &self.settings);
                 self.job = Some(job);
                 self.job_text = text;
             }
