@@ -174,9 +174,15 @@ fn batched_steps(c: &mut Criterion) {
     let tol = Tolerance(vec![None; 4]);
     let mut group = c.benchmark_group("batch");
     group.throughput(criterion::Throughput::Elements(256 * 1000));
-    for (name, lanes) in
-        [("scalar", 1), ("lanes_2", 2), ("lanes_4", 4), ("lanes_8", 8), ("lanes_16", 16), ("lanes_32", 32)]
-    {
+    for (name, lanes) in [
+        ("scalar", 1),
+        ("lanes_2", 2),
+        ("lanes_4", 4),
+        ("lanes_8", 8),
+        ("lanes_16", 16),
+        ("lanes_24", 24),
+        ("lanes_32", 32),
+    ] {
         group.bench_function(format!("robot_lqr_256_runs_1000_steps_1_thread_{name}"), |b| {
             b.iter(|| {
                 black_box(lagrange_lab::dynamics::roa::classify(

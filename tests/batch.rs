@@ -6,7 +6,7 @@
 // Tests unwrap freely: a failure is the report.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use lagrange_lab::dynamics::{ControlMode, Event, Setup, Simulation, SystemKind};
+use lagrange_lab::dynamics::{ControlMode, Event, Integrator, Setup, Simulation, SystemKind, batch, trig};
 
 /// A repeatable pseudo-random sequence in [0, 1).
 struct Lcg(u64);
@@ -64,19 +64,12 @@ fn compare(setup: &Setup, starts: &[Vec<f64>], t_end: f64) -> usize {
             end_of(sim.as_ref(), result)
         })
         .collect();
-    for width in [1, 2, 4, 8, 16, 32, 0] {
+    for width in [1].into_iter().chain(batch::WIDTHS).chain([0]) {
         let mut got: Vec<Option<End>> = (0..starts.len()).map(|_| None).collect();
         let mut queue = starts.iter().cloned().enumerate();
-        template.run_batch(
-            t_end,
-            width,
-            &mut || queue.next(),
-            &|_| false,
-            &|_, _| false,
-            &mut |i, sim, result| {
-                got[i] = Some(end_of(sim, result));
-            },
-        );
+        template.run_batch(t_end, width, &mut || queue.next(), &|_| false, None, &mut |i, sim, result| {
+            got[i] = Some(end_of(sim, result));
+        });
         for (i, (p, g)) in plain.iter().zip(&got).enumerate() {
             assert_eq!(
                 Some(p),
@@ -104,6 +97,24 @@ fn the_robot_in_lanes_is_the_scalar_robot() {
     setup.set_input("tau", 2.0).unwrap();
     let with_events = compare(&setup, &starts, 4.0);
     assert!(with_events >= 10, "only {with_events} open-loop runs met an event");
+}
+
+/// The robot's RK4 stages turn the step's `sin`/`cos` by their small increment of the tilt, and
+/// take a whole `sin`/`cos` where the increment is larger than [`trig::ROTATE_MAX`]: with long
+/// steps and fast tilting, lanes of a batch take one or the other in the same stage, and each is
+/// still its scalar run.
+#[test]
+fn the_robot_in_lanes_is_the_scalar_robot_where_stages_turn_too_far() {
+    let mut setup = Setup::new(SystemKind::Robot);
+    setup.control.mode = ControlMode::Lqr;
+    setup.control.u_max = Some(5.0);
+    let dt = 4e-3;
+    setup.set_integrator(Integrator::rk4(dt)).unwrap();
+    let starts = starts(&setup, 48, &[0.5, 0.8, 2.0, 12.0], 5);
+    // Some starts turn a stage beyond the limit at once, others do not.
+    let far = starts.iter().filter(|x| (dt * x[3]).abs() > trig::ROTATE_MAX).count();
+    assert!(far >= 5 && far + 5 <= starts.len(), "{far} of {} starts turn far", starts.len());
+    compare(&setup, &starts, 3.0);
 }
 
 #[test]
@@ -142,7 +153,7 @@ fn a_run_can_stop_early_and_the_lane_takes_the_next_start() {
     let mut ends = vec![None; starts.len()];
     let mut queue = starts.iter().cloned().enumerate();
     let fell = |events: &[Event]| events.iter().any(|e| e.kind == lagrange_lab::dynamics::EventKind::Fell);
-    template.run_batch(10.0, 4, &mut || queue.next(), &fell, &|_, _| false, &mut |i, sim, result| {
+    template.run_batch(10.0, 4, &mut || queue.next(), &fell, None, &mut |i, sim, result| {
         assert!(result.is_ok());
         ends[i] = Some((sim.t(), fell(sim.events())));
     });
@@ -177,14 +188,21 @@ fn a_settled_run_stops_at_the_same_step_in_every_lane_width() {
     // (end time, end state, steps, fell), in bits.
     type End = (u64, Vec<u64>, u64, bool);
     let mut reference: Option<Vec<End>> = None;
-    for width in [1, 2, 4, 8, 16, 32, 0] {
+    for width in [1].into_iter().chain(batch::WIDTHS).chain([0]) {
         let mut ends: Vec<End> = vec![(0, Vec::new(), 0, false); starts.len()];
         let mut queue = starts.iter().cloned().enumerate();
-        template.run_batch(10.0, width, &mut || queue.next(), &fell, &settled, &mut |i, sim, result| {
-            assert!(result.is_ok());
-            let bits = sim.state().iter().map(|v| v.to_bits()).collect();
-            ends[i] = (sim.t().to_bits(), bits, sim.stats().steps, fell(sim.events()));
-        });
+        template.run_batch(
+            10.0,
+            width,
+            &mut || queue.next(),
+            &fell,
+            Some(&settled),
+            &mut |i, sim, result| {
+                assert!(result.is_ok());
+                let bits = sim.state().iter().map(|v| v.to_bits()).collect();
+                ends[i] = (sim.t().to_bits(), bits, sim.stats().steps, fell(sim.events()));
+            },
+        );
         match &reference {
             None => reference = Some(ends),
             Some(r) => assert_eq!(r, &ends, "{width} lanes"),

@@ -214,7 +214,7 @@ fn a_sampled_loops_map_stops_a_run_where_it_fell_and_is_the_whole_run_up_to_ther
             assert!(result.is_ok(), "{result:?}");
             ends[i] = Some((sim.t(), fell(sim.events()), sim.state()));
         };
-        template.run_batch(10.0, 0, &mut next, &stop, &|_, _| false, &mut done);
+        template.run_batch(10.0, 0, &mut next, &stop, None, &mut done);
         let mut falls = 0;
         for (start, end) in starts.iter().zip(ends) {
             let (t, fell_at, state) = end.unwrap();

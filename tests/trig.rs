@@ -1,7 +1,9 @@
 //! The core's own `sin` and `cos` against `libm`: within 1 ulp over a dense grid and at the
 //! edges (multiples of pi/2, large arguments, subnormals, signed zeros, NaN, infinities).
 
-use lagrange_lab::dynamics::trig::{MEDIUM_LIMIT, cos, sin, sincos, sincos_medium};
+use lagrange_lab::dynamics::trig::{
+    MEDIUM_LIMIT, ROTATE_MAX, cos, rotate, sin, sincos, sincos_medium, stage_sincos, stage_sincos_lanes,
+};
 
 /// Distance in units in the last place between two finite doubles of the same sign (or both
 /// zero); NaN only equals NaN.
@@ -141,4 +143,64 @@ fn the_short_kernel_is_the_function_within_pi_over_4() {
         assert_eq!((a.0.to_bits(), a.1.to_bits()), (b.0.to_bits(), b.1.to_bits()), "x = {x:e}");
     }
     assert!(!is_small(f64::from_bits(0x3fe9_21fc_0000_0000)) && !is_small(f64::NAN));
+}
+
+/// `rotate(sin a, cos a, d)` against `libm`'s `sin(a + d)` and `cos(a + d)`, where `a + d` is
+/// exact (both on a grid of 2^-20): within the rounding of the angle-sum formula's few
+/// operations (each at most half an ulp of what it sums, so a few ulps of `|sin a| + |cos a d|`)
+/// plus `libm`'s own ulp.
+#[test]
+fn a_turn_is_the_sine_and_cosine_of_the_sum() {
+    let eps = f64::EPSILON;
+    let mut worst = 0.0f64;
+    for i in -3200..=3200 {
+        let a = i as f64 * 2f64.powi(-10);
+        let (sa, ca) = (libm::sin(a), libm::cos(a));
+        for j in (-16384..=16384).step_by(97) {
+            let d = j as f64 * 2f64.powi(-20);
+            assert!(d.abs() <= ROTATE_MAX);
+            let (s, c) = rotate(sa, ca, d);
+            let (rs, rc) = (libm::sin(a + d), libm::cos(a + d));
+            let bound_s = 5.0 * eps * (sa.abs() + (ca * d).abs()) + 2.0 * eps * rs.abs();
+            let bound_c = 5.0 * eps * (ca.abs() + (sa * d).abs()) + 2.0 * eps * rc.abs();
+            assert!((s - rs).abs() <= bound_s, "a = {a}, d = {d}: sin {s:e} vs {rs:e}");
+            assert!((c - rc).abs() <= bound_c, "a = {a}, d = {d}: cos {c:e} vs {rc:e}");
+            worst = worst.max((s - rs).abs() / bound_s).max((c - rc).abs() / bound_c);
+        }
+    }
+    // The bound is not loose by orders of magnitude: the worst case uses a good part of it.
+    assert!(worst > 0.05, "worst {worst}");
+}
+
+/// A stage turns the step's `sin`/`cos` up to `ROTATE_MAX`, and beyond it (or for NaN) takes
+/// the whole `sincos` of its own angle; the lanes choose lane by lane, with the same bits.
+#[test]
+fn a_stage_turns_near_and_takes_the_whole_function_far() {
+    let a: f64 = 0.7;
+    let (sa, ca) = sincos(a);
+    let turns = [0.0, -0.0, 1e-3, -ROTATE_MAX, ROTATE_MAX, 0.015_625_000_000_001, -0.02, 0.5, f64::NAN, 3.0];
+    let mut d = [0.0; 10];
+    let mut angle = [0.0; 10];
+    let (mut sin_a, mut cos_a) = ([0.0; 10], [0.0; 10]);
+    for (l, &t) in turns.iter().enumerate() {
+        d[l] = t;
+        angle[l] = a + t;
+        sin_a[l] = sa;
+        cos_a[l] = ca;
+        let (s, c) = stage_sincos(sa, ca, t, a + t);
+        let expected = if t.abs() <= ROTATE_MAX { rotate(sa, ca, t) } else { sincos(a + t) };
+        assert_eq!((s.to_bits(), c.to_bits()), (expected.0.to_bits(), expected.1.to_bits()), "turn {t}");
+    }
+    let (s, c) = stage_sincos_lanes(&sin_a, &cos_a, &d, &angle);
+    for l in 0..turns.len() {
+        let (es, ec) = stage_sincos(sa, ca, d[l], angle[l]);
+        assert_eq!((s[l].to_bits(), c[l].to_bits()), (es.to_bits(), ec.to_bits()), "lane {l}");
+    }
+    // All near: the lanes turn, lane by lane as the scalar function does.
+    let near = [1e-4; 10];
+    let (s, c) = stage_sincos_lanes(&sin_a, &cos_a, &near, &angle);
+    for l in 0..10 {
+        let (es, ec) = stage_sincos(sa, ca, near[l], angle[l]);
+        assert_eq!((s[l].to_bits(), c[l].to_bits()), (es.to_bits(), ec.to_bits()));
+    }
 }

@@ -596,8 +596,8 @@ pub struct RoaArgs {
     /// Threads to run on (default: every core).
     #[arg(long, value_name = "N", allow_hyphen_values = true)]
     pub threads: Option<String>,
-    /// Runs each thread steps side by side: 1 (one at a time), 2, 4, 8, 16 or 32 (default: 32
-    /// with AVX-512, 16 with AVX2, 8 otherwise). The outcome is the same bits whatever the choice.
+    /// Runs each thread steps side by side: 1 (one at a time), 2, 4, 8, 16, 24 or 32 (default:
+    /// 24 with AVX-512, 16 with AVX2, 8 otherwise). The outcome is the same bits whatever the choice.
     #[arg(long, value_name = "N", allow_hyphen_values = true)]
     pub lanes: Option<String>,
 }

@@ -583,7 +583,7 @@ fn roa(args: &RoaArgs, out: &mut impl Write) -> Result<(), Failure> {
     if let Some(lanes) = parse_opt("--lanes", &args.lanes)? {
         if !(lanes == 1.0 || crate::dynamics::batch::WIDTHS.iter().any(|w| *w as f64 == lanes)) {
             return Err(
-                Error::Unsupported(format!("--lanes must be 1, 2, 4, 8, 16 or 32, got {lanes}")).into()
+                Error::Unsupported(format!("--lanes must be 1, 2, 4, 8, 16, 24 or 32, got {lanes}")).into()
             );
         }
         engine.lanes = lanes as usize;

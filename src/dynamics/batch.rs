@@ -29,16 +29,18 @@ use super::error::Result;
 use super::integrate::{Method, Step, rk4_step};
 use super::model::{Event, Model, lane_of};
 use super::sim::{EVENT_TIME_TOL, FLUSH_EVERY, Rk4Plan, Sim, flush_tiny};
+use super::trig;
 
-/// How many runs this machine steps side by side best: four vectors' worth, so that the
+/// How many runs this machine steps side by side best: several vectors' worth, so that the
 /// processor has independent chains to overlap (one vector is held up by the latency of each
-/// stage's division and `sin`/`cos`): 32 with AVX-512, 16 with AVX2, 8 otherwise (SSE2 on any
-/// x86-64, wasm's `simd128`). Measured on the robot in BENCHMARKS.md.
+/// stage's division), but not so many that their values no longer fit the registers: 24 with
+/// AVX-512 (three vectors; a fourth spills more than it overlaps), 16 with AVX2 (four), 8
+/// otherwise (SSE2 on any x86-64, wasm's `simd128`). Measured on the robot in BENCHMARKS.md.
 pub fn native_width() -> usize {
     #[cfg(target_arch = "x86_64")]
     {
         if avx512() {
-            return 32;
+            return 24;
         }
         if std::arch::is_x86_feature_detected!("avx2") {
             return 16;
@@ -52,7 +54,14 @@ pub fn native_width() -> usize {
 pub const SETTLE_EVERY: u64 = 32;
 
 /// The lane counts [`run`] takes (besides 1, one run at a time).
-pub const WIDTHS: [usize; 5] = [2, 4, 8, 16, 32];
+pub const WIDTHS: [usize; 6] = [2, 4, 8, 16, 24, 32];
+
+// The pass's periods as masks (see `run_lanes`).
+const _: () = assert!(
+    SETTLE_EVERY.is_power_of_two()
+        && FLUSH_EVERY.is_power_of_two()
+        && FLUSH_EVERY.is_multiple_of(SETTLE_EVERY)
+);
 
 // The batch marks lanes in the bits of a `u64`.
 const _: () = assert!(WIDTHS[WIDTHS.len() - 1] <= 64);
@@ -66,11 +75,15 @@ pub struct Jobs<'a, S: Model<N, M>, const N: usize, const M: usize> {
     pub stop: &'a dyn Fn(&[Event]) -> bool,
     /// Whether a run has settled and may stop here, before its end time (called with the
     /// public state after every [`SETTLE_EVERY`]-th accepted RK4 step): its end is known.
-    pub settled: &'a dyn Fn(f64, &[f64]) -> bool,
+    /// `None`: never (and the lanes do not stop to ask).
+    pub settled: Option<&'a Settled<'a>>,
     /// Receives each run when it ends: its number, the simulation (at the end time, where it
     /// stopped early, or at its last good state) and whether it failed.
     pub done: &'a mut Done<'a, S, N, M>,
 }
+
+/// Whether a run has settled (see [`Jobs::settled`]): the time [s] and the public state.
+pub type Settled<'a> = dyn Fn(f64, &[f64]) -> bool + 'a;
 
 /// What receives a finished run (see [`Jobs::done`]).
 pub type Done<'a, S, const N: usize, const M: usize> = dyn FnMut(usize, &Sim<S, N, M>, Result<()>) + 'a;
@@ -122,7 +135,7 @@ pub fn run<S: Model<N, M>, const N: usize, const M: usize>(
     }
     #[cfg(not(target_arch = "wasm32"))]
     {
-        widths!(2, 4, 8, 16, 32)
+        widths!(2, 4, 8, 16, 24, 32)
     }
     #[cfg(target_arch = "wasm32")]
     {
@@ -196,7 +209,7 @@ fn run_one<S: Model<N, M>, const N: usize, const M: usize>(
     sim: &mut Sim<S, N, M>,
     t_end: f64,
     stop: &dyn Fn(&[Event]) -> bool,
-    settled: &dyn Fn(f64, &[f64]) -> bool,
+    settled: Option<&Settled<'_>>,
 ) -> Result<()> {
     let plan = Rk4Plan::new(sim.time(), t_end, sim.integrator().dt);
     let mut public = vec![0.0; S::SPEC.states.len()];
@@ -208,7 +221,9 @@ fn run_one<S: Model<N, M>, const N: usize, const M: usize>(
             if sim.events().len() != events_before && stop(sim.events()) {
                 return Ok(());
             }
-            if sim.stats().steps.is_multiple_of(SETTLE_EVERY) {
+            if let Some(settled) = settled
+                && sim.stats().steps.is_multiple_of(SETTLE_EVERY)
+            {
                 sim.public_state_into(&mut public);
                 if settled(sim.time(), &public) {
                     return Ok(());
@@ -390,16 +405,14 @@ fn run_lanes<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
         // (harmless numbers) with a step of zero.
         let mode = arrays.mode[first];
         arrays.step_in(mode);
-        let mut fast = [false; L];
         for l in 0..L {
-            fast[l] = ready[l] && arrays.same[l];
             h[l] = if ready[l] { h[l] } else { 0.0 };
         }
         rk4_lanes(model, mode, &controller, &arrays.t, &arrays.y, &h, &mut y_new, &mut work);
         // Accepted as `Sim::accept` would (after `finish_step_with_events` found no guard
         // crossing): projected, checked, then taken. A lane that fails any of it steps again
         // through the scalar path, from where it was.
-        if S::HYBRID {
+        let guard = if S::HYBRID {
             let mut t_next = [0.0; L];
             for l in 0..L {
                 t_next[l] = arrays.t[l] + h[l];
@@ -409,11 +422,10 @@ fn run_lanes<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
             } else {
                 [[0.0; L]; M]
             };
-            let guard = model.guard_lanes(mode, &y_new, &u_new);
-            for l in 0..L {
-                fast[l] &= guard[l] >= 0.0;
-            }
-        }
+            model.guard_lanes(mode, &y_new, &u_new)
+        } else {
+            [0.0; L]
+        };
         if S::PROJECTS {
             for l in 0..L {
                 let mut yl: [f64; N] = lane_of(&y_new, l);
@@ -423,35 +435,36 @@ fn run_lanes<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
                 }
             }
         }
-        for l in 0..L {
-            for i in 0..N {
-                // NaN fails this comparison too.
-                fast[l] &= y_new[i][l].abs() <= far[i];
-            }
-        }
         let inside = model.in_domain_lanes(mode, &y_new);
-        // The accepted lanes take their new state together; those that need more than that
-        // (the reporting memory, the flush, the question whether they settled, or the scalar
-        // step) are marked for the lane-by-lane pass.
+        // The checks, the new state taken by the accepted lanes, and the marks of the lanes
+        // that need more than that (the reporting memory, the flush, the question whether they
+        // settled, or the scalar step) for the lane-by-lane pass: one loop, so that the lanes'
+        // flags stay in the vector unit's mask registers from one check to the next instead of
+        // going through arrays of bytes in between (measured: BENCHMARKS.md).
         let aux = std::mem::size_of::<S::Aux>() != 0;
-        let mut take_new = [0u64; L];
-        for l in 0..L {
-            fast[l] &= inside[l];
-            take_new[l] = (fast[l] as u64).wrapping_neg();
-        }
-        for l in 0..L {
-            for i in 0..N {
-                arrays.y[i][l] = pick(take_new[l], y_new[i][l], arrays.y[i][l]);
-            }
-        }
+        // The steps where a lane stops for the pass below, as a mask of the step count's low
+        // bits (both periods are powers of two, the flush's a multiple of the settle
+        // question's): without a settle question the lanes stop only to flush.
+        let every_mask = if settled.is_some() { SETTLE_EVERY - 1 } else { FLUSH_EVERY - 1 };
+        let mut fast = [false; L];
         let mut pass = [false; L];
         for l in 0..L {
-            arrays.t[l] = pick(take_new[l], arrays.t[l] + h[l], arrays.t[l]);
-            arrays.work[l] = pick(take_new[l], arrays.work[l] + work[l], arrays.work[l]);
-            arrays.steps[l] += take_new[l] & 1;
-            let every =
-                arrays.steps[l].is_multiple_of(SETTLE_EVERY) || arrays.steps[l].is_multiple_of(FLUSH_EVERY);
-            pass[l] = ready[l] && (!fast[l] || aux || every);
+            let mut ok = ready[l] && arrays.same[l] && inside[l];
+            // NaN fails both comparisons.
+            ok &= guard[l] >= 0.0;
+            for i in 0..N {
+                ok &= y_new[i][l].abs() <= far[i];
+            }
+            fast[l] = ok;
+            let take_new = (ok as u64).wrapping_neg();
+            for i in 0..N {
+                arrays.y[i][l] = pick(take_new, y_new[i][l], arrays.y[i][l]);
+            }
+            arrays.t[l] = pick(take_new, arrays.t[l] + h[l], arrays.t[l]);
+            arrays.work[l] = pick(take_new, arrays.work[l] + work[l], arrays.work[l]);
+            arrays.steps[l] += take_new & 1;
+            let every = arrays.steps[l] & every_mask == 0;
+            pass[l] = ready[l] && (!ok || aux || every);
         }
         let mut pass = lane_bits(&pass);
         while pass != 0 {
@@ -472,7 +485,9 @@ fn run_lanes<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
                         arrays.y[i][lane] = yl[i];
                     }
                 }
-                if arrays.steps[lane].is_multiple_of(SETTLE_EVERY) {
+                if let Some(settled) = settled
+                    && arrays.steps[lane].is_multiple_of(SETTLE_EVERY)
+                {
                     arrays.store(lane, &mut run.sim);
                     run.sim.public_state_into(&mut public);
                     if settled(run.sim.time(), &public) {
@@ -490,9 +505,11 @@ fn run_lanes<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
             let result = run.sim.finish_rk4_step(h[lane], stepped);
             let go_on = result.is_ok()
                 && (run.sim.events().len() == events_before || !stop(run.sim.events()))
-                && !(run.sim.stats().steps.is_multiple_of(SETTLE_EVERY) && {
-                    run.sim.public_state_into(&mut public);
-                    settled(run.sim.time(), &public)
+                && !settled.is_some_and(|settled| {
+                    run.sim.stats().steps.is_multiple_of(SETTLE_EVERY) && {
+                        run.sim.public_state_into(&mut public);
+                        settled(run.sim.time(), &public)
+                    }
                 });
             if go_on {
                 arrays.load(lane, &run.sim);
@@ -550,6 +567,9 @@ fn rk4_lanes<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
         t_half[l] = t[l] + half[l];
         t_end[l] = t[l] + h[l];
     }
+    if let Some(angle) = model.trig_state(mode) {
+        return rk4_lanes_turning(model, mode, controller, t, y, h, out, work, angle);
+    }
     // `weighted(y, h / 6, [1, 2, 2, 1], k)` of the scalar step: a sum from 0 per value.
     let mut acc = [[0.0; L]; N];
     let mut stage = [[0.0; L]; N];
@@ -585,6 +605,79 @@ fn rk4_lanes<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
     }
 }
 
+/// [`rk4_lanes`] for a model whose equations take the sine and cosine of state `angle`: the
+/// scalar step's `rk4_step_turning` in every lane (the stages turn the first one's `sin`/`cos`,
+/// [`trig::stage_sincos_lanes`]).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn rk4_lanes_turning<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
+    model: &S,
+    mode: S::Mode,
+    controller: &super::control::Controller<N, M>,
+    t: &[f64; L],
+    y: &[[f64; L]; N],
+    h: &[f64; L],
+    out: &mut [[f64; L]; N],
+    work: &mut [f64; L],
+    angle: usize,
+) {
+    let (mut half, mut t_half, mut t_end) = ([0.0; L], [0.0; L], [0.0; L]);
+    for l in 0..L {
+        half[l] = 0.5 * h[l];
+        t_half[l] = t[l] + half[l];
+        t_end[l] = t[l] + h[l];
+    }
+    let mut acc = [[0.0; L]; N];
+    let (s, c) = trig::sincos_lanes(&y[angle]);
+    let (mut k, p1) = derivative_at(model, mode, controller, t, y, &s, &c);
+    accumulate(&mut acc, 1.0, &k);
+    let mut power = p1;
+    // Stages 2, 3 and 4: their step from `y`, time and weight. (Written out instead, the
+    // stages were faster with 32 lanes and slower with 24: BENCHMARKS.md.)
+    for (scale, t_stage, weight) in [(&half, &t_half, 2.0), (&half, &t_half, 2.0), (h, &t_end, 1.0)] {
+        let (k_next, p) = turning_stage(model, mode, controller, t_stage, y, scale, &k, &s, &c, angle);
+        accumulate(&mut acc, weight, &k_next);
+        for l in 0..L {
+            power[l] += weight * p[l];
+        }
+        k = k_next;
+    }
+    for l in 0..L {
+        let sixth = h[l] / 6.0;
+        work[l] = sixth * power[l];
+        for i in 0..N {
+            out[i][l] = y[i][l] + sixth * acc[i][l];
+        }
+    }
+}
+
+/// One of stages 2 to 4 of [`rk4_lanes_turning`], at `y + scale k` and time `t`: its
+/// derivative and power.
+#[inline(always)]
+#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+fn turning_stage<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
+    model: &S,
+    mode: S::Mode,
+    controller: &super::control::Controller<N, M>,
+    t: &[f64; L],
+    y: &[[f64; L]; N],
+    scale: &[f64; L],
+    k: &[[f64; L]; N],
+    sin: &[f64; L],
+    cos: &[f64; L],
+    angle: usize,
+) -> ([[f64; L]; N], [f64; L]) {
+    // The stage's increment of the angle, as `add_scaled` computes it, then the stage.
+    let mut turn = [0.0; L];
+    for l in 0..L {
+        turn[l] = scale[l] * k[angle][l];
+    }
+    let mut stage = [[0.0; L]; N];
+    add_scaled(y, scale, k, &mut stage);
+    let (s, c) = trig::stage_sincos_lanes(sin, cos, &turn, &stage[angle]);
+    derivative_at(model, mode, controller, t, &stage, &s, &c)
+}
+
 /// `acc += weight k`, lane by lane.
 #[inline(always)]
 fn accumulate<const N: usize, const L: usize>(acc: &mut [[f64; L]; N], weight: f64, k: &[[f64; L]; N]) {
@@ -607,6 +700,22 @@ fn derivative<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
 ) -> ([[f64; L]; N], [f64; L]) {
     let u = controller.eval_lanes(t, y);
     (model.rhs_lanes(mode, y, &u), model.input_power_lanes(y, &u))
+}
+
+/// [`derivative`] with `(sin, cos)` of the model's trig state given.
+#[inline(always)]
+#[allow(clippy::type_complexity)]
+fn derivative_at<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
+    model: &S,
+    mode: S::Mode,
+    controller: &super::control::Controller<N, M>,
+    t: &[f64; L],
+    y: &[[f64; L]; N],
+    sin: &[f64; L],
+    cos: &[f64; L],
+) -> ([[f64; L]; N], [f64; L]) {
+    let u = controller.eval_lanes(t, y);
+    (model.rhs_at_lanes(mode, y, &u, sin, cos), model.input_power_lanes(y, &u))
 }
 
 /// `y + scale k` lane by lane into `out` (the scalar step's `add_scaled`).

@@ -368,15 +368,28 @@ impl<const N: usize, const M: usize> Controller<N, M> {
                 }
             }
             Law::Feedback(fb) => {
+                // `y - 0.0` is `y`, bit for bit (`-0.0 - 0.0` is `-0.0`): with the setpoint at
+                // zero (`+0.0`, as a map's robot has it) the subtractions are left out.
+                let zero_ref = fb.x_ref.iter().all(|r| r.to_bits() == 0);
                 for ((ui, row), u_eq) in u.iter_mut().zip(&fb.k).zip(fb.u_eq) {
                     // The lanes outermost, so that they become vectors (see `batch`); each lane
                     // sums the terms in `eval`'s order.
-                    for lane in 0..L {
-                        let mut v = u_eq;
-                        for j in 0..N {
-                            v -= row[j] * (y[j][lane] - fb.x_ref[j]);
+                    if zero_ref {
+                        for lane in 0..L {
+                            let mut v = u_eq;
+                            for j in 0..N {
+                                v -= row[j] * y[j][lane];
+                            }
+                            ui[lane] = v;
                         }
-                        ui[lane] = v;
+                    } else {
+                        for lane in 0..L {
+                            let mut v = u_eq;
+                            for j in 0..N {
+                                v -= row[j] * (y[j][lane] - fb.x_ref[j]);
+                            }
+                            ui[lane] = v;
+                        }
                     }
                 }
             }

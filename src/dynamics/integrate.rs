@@ -6,6 +6,7 @@
 use super::control::{Controller, Disturbance};
 use super::error::{Error, Field, Result, spelled_enum};
 use super::model::{External, Model};
+use super::trig;
 
 spelled_enum! {
     /// Which integrator steps the simulation.
@@ -99,6 +100,23 @@ impl<S: Model<N, M>, const N: usize, const M: usize> ClosedLoop<'_, S, N, M> {
     }
 }
 
+impl<S: Model<N, M>, const N: usize, const M: usize> ClosedLoop<'_, S, N, M> {
+    /// [`ClosedLoop::derivative`] with `(sin, cos)` of the model's [`Model::trig_state`] given.
+    #[inline(always)]
+    pub fn derivative_at(&self, t: f64, y: &[f64; N], sin_cos: (f64, f64)) -> ([f64; N], f64) {
+        let u = self.controller.eval(t, y);
+        match (self.disturbance, self.push) {
+            (None, None) => (self.model.rhs_at(self.mode, y, &u, sin_cos), self.model.input_power(y, &u)),
+            (d, push) => {
+                let external = external_at(d, push, t);
+                let model = self.model.with_external(external);
+                let power = model.input_power(y, &u) + model.external_power(y, external);
+                (model.rhs_at(self.mode, y, &u, sin_cos), power)
+            }
+        }
+    }
+}
+
 /// The forces from outside at time `t` [s]: the disturbance's then, plus a constant push.
 #[inline]
 pub fn external_at(disturbance: Option<&Disturbance>, push: Option<External>, t: f64) -> External {
@@ -118,11 +136,38 @@ pub fn rk4_step<S: Model<N, M>, const N: usize, const M: usize>(
     y: &[f64; N],
     h: f64,
 ) -> Step<N> {
+    if let Some(angle) = f.model.trig_state(f.mode) {
+        return rk4_step_turning(f, t, y, h, angle);
+    }
     let half = 0.5 * h;
     let (k1, p1) = f.derivative(t, y);
     let (k2, p2) = f.derivative(t + half, &add_scaled(y, half, &k1));
     let (k3, p3) = f.derivative(t + half, &add_scaled(y, half, &k2));
     let (k4, p4) = f.derivative(t + h, &add_scaled(y, h, &k3));
+    let work = h / 6.0 * (p1 + 2.0 * p2 + 2.0 * p3 + p4);
+    (weighted(y, h / 6.0, &[1.0, 2.0, 2.0, 1.0], &[k1, k2, k3, k4]), work)
+}
+
+/// [`rk4_step`] for a model whose equations take the sine and cosine of state `angle`: the
+/// first stage takes them whole, the others turn them by their own increment of the angle
+/// ([`trig::stage_sincos`]). The same stages and sums otherwise.
+#[inline]
+fn rk4_step_turning<S: Model<N, M>, const N: usize, const M: usize>(
+    f: &ClosedLoop<'_, S, N, M>,
+    t: f64,
+    y: &[f64; N],
+    h: f64,
+    angle: usize,
+) -> Step<N> {
+    let half = 0.5 * h;
+    let (s, c) = trig::sincos(y[angle]);
+    let (k1, p1) = f.derivative_at(t, y, (s, c));
+    let y2 = add_scaled(y, half, &k1);
+    let (k2, p2) = f.derivative_at(t + half, &y2, trig::stage_sincos(s, c, half * k1[angle], y2[angle]));
+    let y3 = add_scaled(y, half, &k2);
+    let (k3, p3) = f.derivative_at(t + half, &y3, trig::stage_sincos(s, c, half * k2[angle], y3[angle]));
+    let y4 = add_scaled(y, h, &k3);
+    let (k4, p4) = f.derivative_at(t + h, &y4, trig::stage_sincos(s, c, h * k3[angle], y4[angle]));
     let work = h / 6.0 * (p1 + 2.0 * p2 + 2.0 * p3 + p4);
     (weighted(y, h / 6.0, &[1.0, 2.0, 2.0, 1.0], &[k1, k2, k3, k4]), work)
 }

@@ -208,6 +208,35 @@ pub trait Model<const N: usize, const M: usize>:
     ) -> Self::Mode {
         mode
     }
+    /// The state whose sine and cosine the equations take in `mode` (the robot's tilt), where
+    /// there is one: then RK4's stages share them. The first stage takes [`trig::sincos`] of
+    /// the step's angle, and the others turn it by their small increment of the angle
+    /// ([`trig::rotate`]) instead of a whole `sin`/`cos` of their own: a quarter of the robot's
+    /// step. The scalar step and the lanes do the same, so they keep the same bits.
+    ///
+    /// [`trig::sincos`]: super::trig::sincos
+    /// [`trig::rotate`]: super::trig::rotate
+    fn trig_state(&self, _mode: Self::Mode) -> Option<usize> {
+        None
+    }
+    /// [`Model::rhs`] with `(sin, cos)` of the [`Model::trig_state`] given: the same bits as
+    /// `rhs` where they are [`super::trig::sincos`]'s.
+    #[inline(always)]
+    fn rhs_at(&self, mode: Self::Mode, y: &[f64; N], u: &[f64; M], _sin_cos: (f64, f64)) -> [f64; N] {
+        self.rhs(mode, y, u)
+    }
+    /// [`Model::rhs_at`] on `L` lanes (see [`Model::rhs_lanes`]).
+    #[inline(always)]
+    fn rhs_at_lanes<const L: usize>(
+        &self,
+        mode: Self::Mode,
+        y: &[[f64; L]; N],
+        u: &[[f64; L]; M],
+        _sin: &[f64; L],
+        _cos: &[f64; L],
+    ) -> [[f64; L]; N] {
+        self.rhs_lanes(mode, y, u)
+    }
     /// [`Model::rhs`] on `L` lanes at once, all in `mode` (structure of arrays: `y[i][lane]`),
     /// with exactly the arithmetic of `rhs` in each lane (the batched path relies on the same
     /// bits). The default goes lane by lane; a system whose step is hot in maps writes it so
@@ -219,14 +248,7 @@ pub trait Model<const N: usize, const M: usize>:
         y: &[[f64; L]; N],
         u: &[[f64; L]; M],
     ) -> [[f64; L]; N] {
-        let mut out = [[0.0; L]; N];
-        for lane in 0..L {
-            let d = self.rhs(mode, &lane_of(y, lane), &lane_of(u, lane));
-            for (row, value) in out.iter_mut().zip(d) {
-                row[lane] = value;
-            }
-        }
-        out
+        lane_by_lane(self, mode, y, u)
     }
     /// [`Model::input_power`] on `L` lanes (see [`Model::rhs_lanes`]).
     #[inline(always)]
@@ -306,4 +328,22 @@ pub trait Model<const N: usize, const M: usize>:
 #[inline(always)]
 pub fn lane_of<const N: usize, const L: usize>(v: &[[f64; L]; N], lane: usize) -> [f64; N] {
     std::array::from_fn(|i| v[i][lane])
+}
+
+/// [`Model::rhs`] lane by lane, into lanes (the default [`Model::rhs_lanes`]).
+#[inline(always)]
+pub fn lane_by_lane<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
+    model: &S,
+    mode: S::Mode,
+    y: &[[f64; L]; N],
+    u: &[[f64; L]; M],
+) -> [[f64; L]; N] {
+    let mut out = [[0.0; L]; N];
+    for lane in 0..L {
+        let d = model.rhs(mode, &lane_of(y, lane), &lane_of(u, lane));
+        for (row, value) in out.iter_mut().zip(d) {
+            row[lane] = value;
+        }
+    }
+    out
 }

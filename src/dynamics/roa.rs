@@ -7,6 +7,7 @@
 
 use nalgebra::DMatrix;
 
+use super::batch;
 use super::design::ControlMode;
 use super::error::{Error, Result};
 use super::format::fmt_num;
@@ -386,8 +387,9 @@ pub fn classify(
                     let mut done = |i: usize, sim: &dyn Simulation, result: Result<()>| {
                         found.push((i, (outcome_of(sim, &result, x_eq, tol, zone), end_digest(i, sim))));
                     };
-                    let settled = |t: f64, x: &[f64]| zone.is_some_and(|z| z.settles(t, x));
-                    template.run_batch(horizon, engine.lanes, &mut next, &fell_in, &settled, &mut done);
+                    let settles = |t: f64, x: &[f64]| zone.is_some_and(|z| z.settles(t, x));
+                    let settled: Option<&batch::Settled<'_>> = zone.map(|_| &settles as _);
+                    template.run_batch(horizon, engine.lanes, &mut next, &fell_in, settled, &mut done);
                     found
                 })
             })
@@ -708,8 +710,9 @@ impl RoaProgress {
             let mut done = |cell: usize, sim: &dyn Simulation, result: Result<()>| {
                 results.push((cell, outcome_of(sim, &result, x_eq, tol, zone), end_digest(cell, sim)));
             };
-            let settled = |t: f64, x: &[f64]| zone.is_some_and(|z| z.settles(t, x));
-            self.template.run_batch(self.spec.horizon, lanes, &mut take, &fell_in, &settled, &mut done);
+            let settles = |t: f64, x: &[f64]| zone.is_some_and(|z| z.settles(t, x));
+            let settled: Option<&batch::Settled<'_>> = zone.map(|_| &settles as _);
+            self.template.run_batch(self.spec.horizon, lanes, &mut take, &fell_in, settled, &mut done);
         }
         for &(cell, outcome, digest) in &results {
             self.cells[cell] = Some(outcome);
@@ -745,8 +748,9 @@ impl RoaProgress {
         let mut done = |cell: usize, sim: &dyn Simulation, result: Result<()>| {
             results.push((cell, outcome_of(sim, &result, x_eq, tol, zone), end_digest(cell, sim)));
         };
-        let settled = |t: f64, x: &[f64]| zone.is_some_and(|z| z.settles(t, x));
-        self.template.run_batch(self.spec.horizon, lanes, &mut take, &fell_in, &settled, &mut done);
+        let settles = |t: f64, x: &[f64]| zone.is_some_and(|z| z.settles(t, x));
+        let settled: Option<&batch::Settled<'_>> = zone.map(|_| &settles as _);
+        self.template.run_batch(self.spec.horizon, lanes, &mut take, &fell_in, settled, &mut done);
         results
     }
 

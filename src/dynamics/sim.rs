@@ -921,7 +921,7 @@ pub trait Simulation: Send + Sync + std::fmt::Debug {
         width: usize,
         next: &mut dyn FnMut() -> Option<(usize, Vec<f64>)>,
         stop: &dyn Fn(&[Event]) -> bool,
-        settled: &dyn Fn(f64, &[f64]) -> bool,
+        settled: Option<&crate::dynamics::batch::Settled<'_>>,
         done: &mut RunDone<'_>,
     );
 }

@@ -52,7 +52,7 @@ pub fn is_small(x: f64) -> bool {
 pub fn sincos_medium(x: f64) -> (f64, f64) {
     let small = is_small(x);
     let (y0, y1, quadrant) = if small { (x, 0.0, 0) } else { reduce(x) };
-    let (s, c) = kernels(x, y0, y1, small);
+    let (s, c) = kernels::<false>(x, y0, y1, small);
     // Quadrant 0: (s, c); 1: (c, -s); 2: (-s, -c); 3: (-c, s).
     let swap = quadrant & 1 == 1;
     let (s, c) = if swap { (c, s) } else { (s, c) };
@@ -65,7 +65,7 @@ pub fn sincos_medium(x: f64) -> (f64, f64) {
 /// (so the same bits), a shorter chain for the scalar path and for lanes that are all small.
 #[inline(always)]
 pub fn sincos_small(x: f64) -> (f64, f64) {
-    kernels(x, x, 0.0, true)
+    kernels::<true>(x, x, 0.0, true)
 }
 
 /// `x = n pi/2 + (y0 + y1)` with `|y0 + y1| <= pi/4`, and `n mod 4`.
@@ -108,9 +108,11 @@ fn exponent(v: f64) -> i64 {
 }
 
 /// fdlibm's `__kernel_sin(y0, y1, iy)` (`iy = 0` where nothing was reduced: `small`) and
-/// `__kernel_cos(y0, y1)`, with `sin x = x` below `2^-26`.
+/// `__kernel_cos(y0, y1)`, with `sin x = x` below `2^-26`. `UNREDUCED`: every value is `x`
+/// itself (`y1 = 0`), so the cosine's tail `y0 y1` is left out: `z rc - y0 0` is `z rc`, bit
+/// for bit, since `z rc` is never `-0` (`z >= 0`, and `rc`'s leading term is positive).
 #[inline(always)]
-fn kernels(x: f64, y0: f64, y1: f64, small: bool) -> (f64, f64) {
+fn kernels<const UNREDUCED: bool>(x: f64, y0: f64, y1: f64, small: bool) -> (f64, f64) {
     let z = y0 * y0;
     let w = z * z;
     let r = S2 + z * (S3 + z * S4) + z * w * (S5 + z * S6);
@@ -121,8 +123,97 @@ fn kernels(x: f64, y0: f64, y1: f64, small: bool) -> (f64, f64) {
     let rc = z * (C1 + z * (C2 + z * C3)) + w * w * (C4 + z * (C5 + z * C6));
     let hz = 0.5 * z;
     let one_minus = 1.0 - hz;
-    let cos_y = one_minus + (((1.0 - one_minus) - hz) + (z * rc - y0 * y1));
+    let tail = if UNREDUCED { z * rc } else { z * rc - y0 * y1 };
+    let cos_y = one_minus + (((1.0 - one_minus) - hz) + tail);
     (sin_y, cos_y)
+}
+
+/// The largest turn [`rotate`] takes [rad]: `2^-6`. Where its short series are exact to far
+/// below an ulp (their first term left out is below `2^-70`).
+pub const ROTATE_MAX: f64 = 0.015_625;
+
+// sin d = d + d^3 (R1 + d^2 (R2 + d^2 R3)) and cos d = 1 + d^2 (Q1 + d^2 (Q2 + d^2 Q3)): the
+// Taylor series, exact to `|d|^9 / 9!` and `d^8 / 8!` (below 2^-70 and 2^-53 / 5000 at
+// `ROTATE_MAX`).
+const R1: f64 = -1.0 / 6.0;
+const R2: f64 = 1.0 / 120.0;
+const R3: f64 = -1.0 / 5040.0;
+const Q1: f64 = -0.5;
+const Q2: f64 = 1.0 / 24.0;
+const Q3: f64 = -1.0 / 720.0;
+
+/// `(sin(a + d), cos(a + d))` from `(sin a, cos a)` and a small turn `d` (`|d| <= ROTATE_MAX`):
+/// the angle-sum formulas with short series for `sin d` and `cos d`, 21 operations against a
+/// whole `sin`/`cos`'s 38. Within a few ulp of `sincos(a + d)` (it turns by `d` itself, where
+/// `sincos` takes the rounded sum `a + d`).
+#[inline(always)]
+pub fn rotate(sin_a: f64, cos_a: f64, d: f64) -> (f64, f64) {
+    let d2 = d * d;
+    let sin_d = d + d * (d2 * (R1 + d2 * (R2 + d2 * R3)));
+    let cos_d = 1.0 + d2 * (Q1 + d2 * (Q2 + d2 * Q3));
+    (sin_a * cos_d + cos_a * sin_d, cos_a * cos_d - sin_a * sin_d)
+}
+
+/// `(sin, cos)` of an RK4 stage's angle `a + d` from the step's `(sin a, cos a)`: turned by
+/// `d` where it is small enough ([`ROTATE_MAX`]; NaN is not), else [`sincos`] of the stage's
+/// angle `angle` (the rounded `a + d`). What the scalar step and the lanes both take.
+#[inline(always)]
+pub fn stage_sincos(sin_a: f64, cos_a: f64, d: f64, angle: f64) -> (f64, f64) {
+    if d.abs() <= ROTATE_MAX { rotate(sin_a, cos_a, d) } else { sincos(angle) }
+}
+
+/// [`sincos`] on lanes: the same bits in each, with the branch-free kernels where every lane
+/// allows them.
+#[inline(always)]
+pub fn sincos_lanes<const L: usize>(x: &[f64; L]) -> ([f64; L], [f64; L]) {
+    let (mut s, mut c) = ([0.0; L], [0.0; L]);
+    let mut small = true;
+    for &v in x {
+        small &= is_small(v);
+    }
+    if small {
+        for l in 0..L {
+            (s[l], c[l]) = sincos_small(x[l]);
+        }
+        return (s, c);
+    }
+    // A small angle is neither far nor NaN: only look where one is not small.
+    let mut far = false;
+    for &v in x {
+        far |= v.abs() >= MEDIUM_LIMIT || v.is_nan();
+    }
+    for l in 0..L {
+        (s[l], c[l]) = if far { sincos(x[l]) } else { sincos_medium(x[l]) };
+    }
+    (s, c)
+}
+
+/// [`stage_sincos`] on lanes (`d`: the turns, `angle`: the stages' angles).
+#[inline(always)]
+pub fn stage_sincos_lanes<const L: usize>(
+    sin_a: &[f64; L],
+    cos_a: &[f64; L],
+    d: &[f64; L],
+    angle: &[f64; L],
+) -> ([f64; L], [f64; L]) {
+    let (mut s, mut c) = ([0.0; L], [0.0; L]);
+    let mut near = true;
+    for &v in d {
+        near &= v.abs() <= ROTATE_MAX;
+    }
+    for l in 0..L {
+        (s[l], c[l]) = rotate(sin_a[l], cos_a[l], d[l]);
+    }
+    if !near {
+        // Some lane turns too far (a fast fall, a large step): those take the whole `sincos`.
+        let (sw, cw) = sincos_lanes(angle);
+        for l in 0..L {
+            let turn = d[l].abs() <= ROTATE_MAX;
+            s[l] = if turn { s[l] } else { sw[l] };
+            c[l] = if turn { c[l] } else { cw[l] };
+        }
+    }
+    (s, c)
 }
 
 /// `(sin x, cos x)`.

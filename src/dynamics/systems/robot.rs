@@ -11,9 +11,9 @@ use nalgebra::DMatrix;
 
 use crate::dynamics::error::{Error, Result};
 use crate::dynamics::format::{fmt_num, fmt_short};
-use crate::dynamics::model::{Event, EventKind, External, Forced, Model, lane_of};
+use crate::dynamics::model::{Event, EventKind, External, Forced, Model, lane_by_lane, lane_of};
 use crate::dynamics::spec::{Quantity, Range, SystemSpec, declare_system};
-use crate::dynamics::trig::{MEDIUM_LIMIT, is_small, sincos, sincos_medium, sincos_small};
+use crate::dynamics::trig::{sincos, sincos_lanes};
 
 use self::state::{THETA1_DOT, THETA2, THETA2_DOT};
 
@@ -106,10 +106,17 @@ impl Robot {
     fn accelerations_at(&self, s: f64, c: f64, theta1_dot: f64, theta2_dot: f64, tau: f64) -> (f64, f64) {
         let Derived { h1, h2, m2_r_l, m2_g_l, .. } = self.derived;
         let h3 = m2_r_l * c;
-        let loss = self.b * (theta1_dot - theta2_dot);
+        // The motor's torque less the axle's loss: on the wheel, and back on the body.
+        let drive = tau - self.b * (theta1_dot - theta2_dot);
+        let mut f1 = drive + m2_r_l * s * theta2_dot * theta2_dot;
+        let mut f2 = m2_g_l * s - drive;
+        // Forces from outside only where there are any (without them, adding zeros would be two
+        // of the step's operations per stage, in the lanes as in the scalar path).
         let (q1, q2) = self.external_torques();
-        let f1 = tau - loss + m2_r_l * s * theta2_dot * theta2_dot + q1;
-        let f2 = -tau + loss + m2_g_l * s + q2;
+        if q1 != 0.0 || q2 != 0.0 {
+            f1 += q1;
+            f2 += q2;
+        }
         let inv_det = 1.0 / (h1 * h2 - h3 * h3);
         ((h2 * f1 - h3 * f2) * inv_det, (h1 * f2 - h3 * f1) * inv_det)
     }
@@ -257,42 +264,45 @@ impl Model<4, 1> for Robot {
         y: &[[f64; L]; 4],
         u: &[[f64; L]; 1],
     ) -> [[f64; L]; 4] {
-        let [_, theta2, w1, w2] = y;
-        // Balancing, every tilt is within pi/4: then the shorter kernel (the same bits).
-        let mut small = true;
-        for &angle in theta2 {
-            small &= is_small(angle);
+        if mode != Posture::Free {
+            return lane_by_lane(self, mode, y, u);
         }
-        // Beyond the kernel's range (never in a model's domain) the scalar path takes the lane.
-        // A small angle is neither far nor NaN: only look where one is not small.
-        let mut far = false;
-        if !small {
-            for &angle in theta2 {
-                // NaN counts as far too.
-                far |= angle.abs() >= MEDIUM_LIMIT || angle.is_nan();
+        let (s, c) = sincos_lanes(&y[THETA2]);
+        self.rhs_at_lanes(mode, y, u, &s, &c)
+    }
+
+    fn trig_state(&self, mode: Posture) -> Option<usize> {
+        // Lying on the floor the equations take no angle.
+        (mode == Posture::Free).then_some(THETA2)
+    }
+
+    #[inline(always)]
+    fn rhs_at(&self, mode: Posture, y: &[f64; 4], u: &[f64; 1], (s, c): (f64, f64)) -> [f64; 4] {
+        match mode {
+            Posture::Free => {
+                let (a1, a2) = self.accelerations_at(s, c, y[2], y[3], u[0]);
+                [y[2], y[3], a1, a2]
             }
+            Posture::Fallen { .. } => self.rhs(mode, y, u),
         }
-        if mode != Posture::Free || far {
-            let mut out = [[0.0; L]; 4];
-            for lane in 0..L {
-                let d = self.rhs(mode, &[y[0][lane], y[1][lane], y[2][lane], y[3][lane]], &[u[0][lane]]);
-                for i in 0..4 {
-                    out[i][lane] = d[i];
-                }
-            }
-            return out;
+    }
+
+    #[inline(always)]
+    fn rhs_at_lanes<const L: usize>(
+        &self,
+        mode: Posture,
+        y: &[[f64; L]; 4],
+        u: &[[f64; L]; 1],
+        s: &[f64; L],
+        c: &[f64; L],
+    ) -> [[f64; L]; 4] {
+        if mode != Posture::Free {
+            return lane_by_lane(self, mode, y, u);
         }
+        let [_, _, w1, w2] = y;
         let (mut a1, mut a2) = ([0.0; L], [0.0; L]);
-        if small {
-            for lane in 0..L {
-                let (s, c) = sincos_small(theta2[lane]);
-                (a1[lane], a2[lane]) = self.accelerations_at(s, c, w1[lane], w2[lane], u[0][lane]);
-            }
-        } else {
-            for lane in 0..L {
-                let (s, c) = sincos_medium(theta2[lane]);
-                (a1[lane], a2[lane]) = self.accelerations_at(s, c, w1[lane], w2[lane], u[0][lane]);
-            }
+        for lane in 0..L {
+            (a1[lane], a2[lane]) = self.accelerations_at(s[lane], c[lane], w1[lane], w2[lane], u[0][lane]);
         }
         [*w1, *w2, a1, a2]
     }
