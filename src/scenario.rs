@@ -99,6 +99,29 @@ pub struct Scenario {
     pub time: TimeSpec,
 }
 
+/// How many wrong keys [`Scenario::from_toml_lenient`] leaves out before it gives up on a link.
+pub const LINK_LEFT_OUT_MAX: usize = 8;
+
+/// Removes `key` (dotted, as errors name keys: `control.q.3`) from `table`: the value at the
+/// deepest table on its path, so an element of an array takes the whole array with it.
+/// Whether there was one to remove.
+fn remove_key(table: &mut toml::Table, key: &str) -> bool {
+    let parts: Vec<&str> = key.split('.').collect();
+    let mut current = table;
+    for (i, part) in parts.iter().enumerate() {
+        let last = i + 1 == parts.len();
+        let descend = !last && matches!(current.get(*part), Some(toml::Value::Table(_)));
+        if !descend {
+            return current.remove(*part).is_some();
+        }
+        match current.get_mut(*part) {
+            Some(toml::Value::Table(inner)) => current = inner,
+            _ => return false,
+        }
+    }
+    false
+}
+
 fn err(key: &str, message: impl Into<String>) -> Error {
     Error::Scenario { key: key.to_string(), position: None, file: None, message: message.into() }
 }
@@ -124,6 +147,50 @@ impl Scenario {
     /// Errors name the key, its line and column, and what is allowed.
     pub fn from_toml(text: &str) -> Result<Self> {
         Check { text }.file(parse_file(text)?)
+    }
+
+    /// Reads a scenario from a link, where a wrong key should not cost the rest: as
+    /// [`Scenario::from_toml`], but a key that fails is left out (its value then the default)
+    /// and the rest read again, up to [`LINK_LEFT_OUT_MAX`] keys. Returns the scenario, if any,
+    /// and every key's error in order (a position only on the first: the others are found in
+    /// the text without the keys before them). Nothing is read where the text is not TOML, a
+    /// key is wrong that the others depend on (`system`), or more keys are wrong.
+    pub fn from_toml_lenient(text: &str) -> (Option<Self>, Vec<Error>) {
+        let mut errors = Vec::new();
+        let mut table: Option<toml::Table> = None;
+        let mut current = text.to_string();
+        loop {
+            let error = match Self::from_toml(&current) {
+                Ok(scenario) => return (Some(scenario), errors),
+                Err(e) => e,
+            };
+            let key = match &error {
+                Error::Scenario { key, .. } => key.clone(),
+                _ => String::new(),
+            };
+            errors.push(match error {
+                Error::Scenario { key, file, message, .. } if !errors.is_empty() => {
+                    Error::Scenario { key, position: None, file, message }
+                }
+                other => other,
+            });
+            if key.is_empty() || key == "system" || errors.len() > LINK_LEFT_OUT_MAX {
+                return (None, errors);
+            }
+            if table.is_none() {
+                table = toml::from_str(text).ok();
+            }
+            let Some(t) = table.as_mut() else {
+                return (None, errors);
+            };
+            if !remove_key(t, &key) {
+                return (None, errors);
+            }
+            match toml::to_string(t) {
+                Ok(text) => current = text,
+                Err(_) => return (None, errors),
+            }
+        }
     }
 
     /// The scenario as TOML. Every value is written in full, with Rust's shortest round-trip

@@ -353,10 +353,15 @@ fn start_options(search: &str) -> (StartOptions, bool, Vec<String>) {
             },
             "renderer" => force_webgl = value == "webgl",
             "paused" => options.paused = value != "0",
-            "scenario" => match crate::scenario::Scenario::from_toml(&value) {
-                Ok(s) => options.scenario = Some(s),
-                Err(e) => problems.push(e.to_string()),
-            },
+            "scenario" => {
+                // A wrong key leaves that key out, not the whole setup (the notice names it).
+                let (scenario, errors) = crate::scenario::Scenario::from_toml_lenient(&value);
+                let rest = if scenario.is_some() { " (the rest of the scenario applies)" } else { "" };
+                problems.extend(errors.iter().map(|e| format!("{e}{rest}")));
+                if scenario.is_some() {
+                    options.scenario = scenario;
+                }
+            }
             _ => {}
         }
     }

@@ -390,3 +390,55 @@ fn bad_scenarios_name_the_key_and_what_is_allowed() {
         }
     }
 }
+
+/// A link's scenario with wrong keys: those keys are left out (each with its error, the first
+/// with its position) and the rest applies; nothing applies where the text is not TOML, the
+/// system is wrong, or too many keys are.
+#[test]
+fn a_link_with_wrong_keys_keeps_the_rest() {
+    let good = "system = \"robot\"\n[initial]\ntheta2 = 0.3\n[control]\nmode = \"lqr\"\nu_max = 5\n";
+    // A text without a wrong key reads as `from_toml` reads it.
+    let (s, errors) = Scenario::from_toml_lenient(good);
+    assert!(errors.is_empty());
+    assert_eq!(s.unwrap().to_toml(), Scenario::from_toml(good).unwrap().to_toml());
+
+    let text = format!(
+        "{good}q = [1, 2]\nsampling = {{ sample_rate = 100, noise = [0.05] }}\n[parameters]\nm1 = -1\n"
+    );
+    let (s, errors) = Scenario::from_toml_lenient(&text);
+    let s = s.expect("the rest applies");
+    let messages: Vec<String> = errors.iter().map(|e| e.to_string()).collect();
+    assert_eq!(errors.len(), 3, "{messages:?}");
+    for key in ["'control.sampling.noise'", "'control.q'", "'parameters.m1'"] {
+        assert!(messages.iter().any(|m| m.contains(key)), "{key} not in {messages:?}");
+    }
+    assert!(messages[0].contains("line"), "the first error keeps its position: {}", messages[0]);
+    assert!(messages[1..].iter().all(|m| !m.contains("line")), "{messages:?}");
+    // What was left out has its default; the rest is the link's.
+    let defaults = Setup::new(SystemKind::Robot);
+    assert_eq!(s.setup.system, SystemKind::Robot);
+    assert_eq!(s.setup.control.mode, ControlMode::Lqr);
+    assert_eq!(s.setup.control.u_max, Some(5.0));
+    assert_eq!(s.setup.control.q, defaults.control.q);
+    assert_eq!(s.setup.params, defaults.params);
+    assert_eq!(s.setup.initial_state()[1], 0.3);
+    assert_eq!(s.setup.control.sampling.sample_rate, Some(100.0), "the rate stays");
+
+    // A wrong element of an array takes the array: the kicks.
+    let kicks = format!("{good}[[control.kick]]\ncoordinate = \"x\"\nimpulse = 1\nat = 0\n");
+    let (s, errors) = Scenario::from_toml_lenient(&kicks);
+    assert_eq!(errors.len(), 1);
+    assert!(s.expect("the rest applies").setup.control.kicks.is_empty());
+
+    // Nothing applies: not TOML, a wrong system, more wrong keys than the limit.
+    for text in ["system = ", "system = \"rocket\"\n[control]\nmode = \"lqr\"", "[control]\nmode = \"lqr\""] {
+        let (s, errors) = Scenario::from_toml_lenient(text);
+        assert!(s.is_none() && errors.len() == 1, "{text}: {errors:?}");
+    }
+    let many: String = std::iter::once("system = \"robot\"\n[parameters]\n".to_string())
+        .chain((0..12).map(|i| format!("wrong{i} = 1\n")))
+        .collect();
+    let (s, errors) = Scenario::from_toml_lenient(&many);
+    assert!(s.is_none());
+    assert_eq!(errors.len(), lagrange_lab::scenario::LINK_LEFT_OUT_MAX + 1);
+}

@@ -216,6 +216,14 @@ for (const [path, args] of Object.entries(PATHS)) {
       assert.equal(s.control, 'lqr');
       assert.equal(s.error, null);
       await page.close();
+      // A wrong key in the link leaves that key out, not the setup: the notice names it.
+      const wrong = `${scenario}\n[parameters]\nm1 = -1\n`;
+      const { page: second } = await open(browser, `?scenario=${encodeURIComponent(wrong)}`);
+      const t = await state(second);
+      assert.equal(t.system, 'robot');
+      assert.equal(t.control, 'lqr');
+      assert.ok(t.notice?.includes("'parameters.m1'") && t.notice.includes('the rest of the scenario applies'), t.notice);
+      await second.close();
     });
 
     test('the pole map shows the core\'s poles, a Q slider moves them, the ghost runs beside', async () => {
