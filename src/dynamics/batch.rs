@@ -28,7 +28,7 @@
 use super::error::Result;
 use super::integrate::{Method, Step, rk4_step};
 use super::model::{Event, Model, lane_of};
-use super::sim::{EVENT_TIME_TOL, FLUSH_EVERY, Rk4Plan, Sim, flush_tiny};
+use super::sim::{EVENT_TIME_TOL, FLUSH_EVERY, Rk4Plan, Settled, Sim, flush_tiny};
 use super::trig;
 
 /// How many runs this machine steps side by side best: several vectors' worth, so that the
@@ -81,9 +81,6 @@ pub struct Jobs<'a, S: Model<N, M>, const N: usize, const M: usize> {
     /// stopped early, or at its last good state) and whether it failed.
     pub done: &'a mut Done<'a, S, N, M>,
 }
-
-/// Whether a run has settled (see [`Jobs::settled`]): the time [s] and the public state.
-pub type Settled<'a> = dyn Fn(f64, &[f64]) -> bool + 'a;
 
 /// What receives a finished run (see [`Jobs::done`]).
 pub type Done<'a, S, const N: usize, const M: usize> = dyn FnMut(usize, &Sim<S, N, M>, Result<()>) + 'a;

@@ -383,7 +383,7 @@ where
         width: usize,
         next: &mut dyn FnMut() -> Option<(usize, Vec<f64>)>,
         stop: &dyn Fn(&[Event]) -> bool,
-        settled: Option<&crate::dynamics::batch::Settled<'_>>,
+        settled: Option<&crate::dynamics::sim::Settled<'_>>,
         done: &mut super::sim::RunDone<'_>,
     ) {
         // The lanes hold the inner simulation; each is reported wrapped, as `restarted_at` gives it.

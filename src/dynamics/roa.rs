@@ -7,7 +7,6 @@
 
 use nalgebra::DMatrix;
 
-use super::batch;
 use super::design::ControlMode;
 use super::error::{Error, Result};
 use super::format::fmt_num;
@@ -15,7 +14,7 @@ use super::lqr::lyapunov;
 use super::model::EventKind;
 use super::quantity::QuantityKind;
 use super::setup::Setup;
-use super::sim::Simulation;
+use super::sim::{Settled, Simulation};
 use super::spec::lookup;
 
 /// Most starts one map may have (a 500 x 500 map of 10 s robot runs is about a minute).
@@ -388,7 +387,7 @@ pub fn classify(
                         found.push((i, (outcome_of(sim, &result, x_eq, tol, zone), end_digest(i, sim))));
                     };
                     let settles = |t: f64, x: &[f64]| zone.is_some_and(|z| z.settles(t, x));
-                    let settled: Option<&batch::Settled<'_>> = zone.map(|_| &settles as _);
+                    let settled: Option<&Settled<'_>> = zone.map(|_| &settles as _);
                     template.run_batch(horizon, engine.lanes, &mut next, &fell_in, settled, &mut done);
                     found
                 })
@@ -711,7 +710,7 @@ impl RoaProgress {
                 results.push((cell, outcome_of(sim, &result, x_eq, tol, zone), end_digest(cell, sim)));
             };
             let settles = |t: f64, x: &[f64]| zone.is_some_and(|z| z.settles(t, x));
-            let settled: Option<&batch::Settled<'_>> = zone.map(|_| &settles as _);
+            let settled: Option<&Settled<'_>> = zone.map(|_| &settles as _);
             self.template.run_batch(self.spec.horizon, lanes, &mut take, &fell_in, settled, &mut done);
         }
         for &(cell, outcome, digest) in &results {
@@ -749,7 +748,7 @@ impl RoaProgress {
             results.push((cell, outcome_of(sim, &result, x_eq, tol, zone), end_digest(cell, sim)));
         };
         let settles = |t: f64, x: &[f64]| zone.is_some_and(|z| z.settles(t, x));
-        let settled: Option<&batch::Settled<'_>> = zone.map(|_| &settles as _);
+        let settled: Option<&Settled<'_>> = zone.map(|_| &settles as _);
         self.template.run_batch(self.spec.horizon, lanes, &mut take, &fell_in, settled, &mut done);
         results
     }

@@ -46,6 +46,10 @@ const FAR_OUTSIDE: f64 = 1e3;
 /// whole, no flushed value is one that another tiny value would still have driven.
 const FLUSH_BELOW: f64 = 1e-100;
 const NEAR_ZERO: f64 = 1e-50;
+/// Whether a run of a batch has settled (see [`super::batch::Jobs::settled`]): the time [s]
+/// and the public state.
+pub type Settled<'a> = dyn Fn(f64, &[f64]) -> bool + 'a;
+
 /// The flush looks every this many accepted steps (the decay between looks is far too small to
 /// reach subnormal numbers from `FLUSH_BELOW`).
 pub(crate) const FLUSH_EVERY: u64 = 64;
@@ -921,7 +925,7 @@ pub trait Simulation: Send + Sync + std::fmt::Debug {
         width: usize,
         next: &mut dyn FnMut() -> Option<(usize, Vec<f64>)>,
         stop: &dyn Fn(&[Event]) -> bool,
-        settled: Option<&crate::dynamics::batch::Settled<'_>>,
+        settled: Option<&Settled<'_>>,
         done: &mut RunDone<'_>,
     );
 }

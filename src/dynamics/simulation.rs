@@ -142,7 +142,7 @@ where
         width: usize,
         next: &mut dyn FnMut() -> Option<(usize, Vec<f64>)>,
         stop: &dyn Fn(&[Event]) -> bool,
-        settled: Option<&crate::dynamics::batch::Settled<'_>>,
+        settled: Option<&crate::dynamics::sim::Settled<'_>>,
         done: &mut RunDone<'_>,
     ) {
         let done = &mut |index: usize, sim: &Self, result: Result<()>| done(index, sim, result);
