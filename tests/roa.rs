@@ -291,3 +291,42 @@ fn csv_has_one_row_per_start() {
             .all(|l| l.ends_with(",recovered") || l.ends_with(",fell") || l.ends_with(",not_settled"))
     );
 }
+
+/// `--lanes` changes the speed only: one run at a time, every lane width, and the machine's own
+/// choice give the same digest of every run's end; a width it does not have is refused (exit 2).
+#[test]
+fn every_lane_width_gives_the_same_map() {
+    let map = |lanes: Option<&str>| {
+        let mut args = vec![
+            "robot",
+            "--control",
+            "lqr",
+            "--u-max",
+            "5",
+            "--x",
+            "theta2=-0.6:0.6:12",
+            "--y",
+            "theta2_dot=-3:3:10",
+            "--horizon",
+            "4",
+        ];
+        if let Some(lanes) = lanes {
+            args.extend(["--lanes", lanes]);
+        }
+        let v = roa(&args);
+        (v["digest"].as_str().unwrap().to_string(), v["outcome"].clone())
+    };
+    let reference = map(Some("1"));
+    for lanes in [None, Some("2"), Some("4"), Some("8"), Some("16"), Some("24"), Some("32")] {
+        assert_eq!(map(lanes), reference, "--lanes {lanes:?}");
+    }
+    for wrong in ["3", "0", "64", "x"] {
+        let out = Command::new(env!("CARGO_BIN_EXE_lagrange-lab"))
+            .args(["roa", "robot", "--x", "theta2=-0.1:0.1:3", "--y", "theta2_dot=0:0:1", "--lanes", wrong])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "--lanes {wrong}: {err}");
+        assert!(err.contains("--lanes"), "--lanes {wrong}: {err}");
+    }
+}
