@@ -558,15 +558,10 @@ fn rk4_lanes<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
     out: &mut [[f64; L]; N],
     work: &mut [f64; L],
 ) {
-    let (mut half, mut t_half, mut t_end) = ([0.0; L], [0.0; L], [0.0; L]);
-    for l in 0..L {
-        half[l] = 0.5 * h[l];
-        t_half[l] = t[l] + half[l];
-        t_end[l] = t[l] + h[l];
-    }
     if let Some(angle) = model.trig_state(mode) {
         return rk4_lanes_turning(model, mode, controller, t, y, h, out, work, angle);
     }
+    let (half, t_half, t_end) = stage_times(t, h);
     // `weighted(y, h / 6, [1, 2, 2, 1], k)` of the scalar step: a sum from 0 per value.
     let mut acc = [[0.0; L]; N];
     let mut stage = [[0.0; L]; N];
@@ -593,13 +588,7 @@ fn rk4_lanes<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
     for l in 0..L {
         power[l] += p[l];
     }
-    for l in 0..L {
-        let sixth = h[l] / 6.0;
-        work[l] = sixth * power[l];
-        for i in 0..N {
-            out[i][l] = y[i][l] + sixth * acc[i][l];
-        }
-    }
+    finish(y, h, &acc, &power, out, work);
 }
 
 /// [`rk4_lanes`] for a model whose equations take the sine and cosine of state `angle`: the
@@ -618,12 +607,7 @@ fn rk4_lanes_turning<S: Model<N, M>, const N: usize, const M: usize, const L: us
     work: &mut [f64; L],
     angle: usize,
 ) {
-    let (mut half, mut t_half, mut t_end) = ([0.0; L], [0.0; L], [0.0; L]);
-    for l in 0..L {
-        half[l] = 0.5 * h[l];
-        t_half[l] = t[l] + half[l];
-        t_end[l] = t[l] + h[l];
-    }
+    let (half, t_half, t_end) = stage_times(t, h);
     let mut acc = [[0.0; L]; N];
     let (s, c) = trig::sincos_lanes(&y[angle]);
     let (mut k, p1) = derivative_at(model, mode, controller, t, y, &s, &c);
@@ -639,6 +623,32 @@ fn rk4_lanes_turning<S: Model<N, M>, const N: usize, const M: usize, const L: us
         }
         k = k_next;
     }
+    finish(y, h, &acc, &power, out, work);
+}
+
+/// Half the steps, and the stages' times: the middle and the end of each lane's step.
+#[inline(always)]
+#[allow(clippy::type_complexity)]
+fn stage_times<const L: usize>(t: &[f64; L], h: &[f64; L]) -> ([f64; L], [f64; L], [f64; L]) {
+    let (mut half, mut t_half, mut t_end) = ([0.0; L], [0.0; L], [0.0; L]);
+    for l in 0..L {
+        half[l] = 0.5 * h[l];
+        t_half[l] = t[l] + half[l];
+        t_end[l] = t[l] + h[l];
+    }
+    (half, t_half, t_end)
+}
+
+/// The step's end from the stages' weighted sums: `y + h/6 acc`, and the work `h/6 power`.
+#[inline(always)]
+fn finish<const N: usize, const L: usize>(
+    y: &[[f64; L]; N],
+    h: &[f64; L],
+    acc: &[[f64; L]; N],
+    power: &[f64; L],
+    out: &mut [[f64; L]; N],
+    work: &mut [f64; L],
+) {
     for l in 0..L {
         let sixth = h[l] / 6.0;
         work[l] = sixth * power[l];
