@@ -129,12 +129,12 @@ fn kernels<const UNREDUCED: bool>(x: f64, y0: f64, y1: f64, small: bool) -> (f64
 }
 
 /// The largest turn [`rotate`] takes [rad]: `2^-6`. Where its short series are exact to far
-/// below an ulp (their first term left out is below `2^-70`).
+/// below an ulp (the first terms left out are below `2^-72` and `2^-63`, a thousandth of an ulp
+/// of the results near one).
 pub const ROTATE_MAX: f64 = 0.015_625;
 
 // sin d = d + d^3 (R1 + d^2 (R2 + d^2 R3)) and cos d = 1 + d^2 (Q1 + d^2 (Q2 + d^2 Q3)): the
-// Taylor series, exact to `|d|^9 / 9!` and `d^8 / 8!` (below 2^-70 and 2^-53 / 5000 at
-// `ROTATE_MAX`).
+// Taylor series, exact to `|d|^9 / 9!` and `d^8 / 8!` (below 2^-72 and 2^-63 at `ROTATE_MAX`).
 const R1: f64 = -1.0 / 6.0;
 const R2: f64 = 1.0 / 120.0;
 const R3: f64 = -1.0 / 5040.0;
