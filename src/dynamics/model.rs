@@ -211,8 +211,8 @@ pub trait Model<const N: usize, const M: usize>:
     /// The state whose sine and cosine the equations take in `mode` (the robot's tilt), where
     /// there is one: then RK4's stages share them. The first stage takes [`trig::sincos`] of
     /// the step's angle, and the others turn it by their small increment of the angle
-    /// ([`trig::rotate`]) instead of a whole `sin`/`cos` of their own: a quarter of the robot's
-    /// step. The scalar step and the lanes do the same, so they keep the same bits.
+    /// ([`trig::rotate`], 21 operations) instead of a whole `sin`/`cos` of their own (38). The
+    /// scalar step and the lanes do the same, so they keep the same bits.
     ///
     /// [`trig::sincos`]: super::trig::sincos
     /// [`trig::rotate`]: super::trig::rotate
