@@ -118,6 +118,24 @@ fn the_robot_in_lanes_is_the_scalar_robot_where_stages_turn_too_far() {
 }
 
 #[test]
+fn the_swinging_robot_in_lanes_is_the_scalar_robot() {
+    // With r >= L the body swings round, and the controller's error in the tilt wraps
+    // (`wrap_angle`): upright and hanging, from starts that go over and past pi.
+    for hanging in [false, true] {
+        let mut setup = Setup::new(SystemKind::Robot);
+        setup.set_param("r", 0.5).unwrap();
+        if hanging {
+            setup.set_setpoint("theta2", std::f64::consts::PI).unwrap();
+        }
+        setup.control.mode = ControlMode::Lqr;
+        setup.control.u_max = Some(5.0);
+        let starts = starts(&setup, 48, &[0.5, 4.0, 2.0, 12.0], 6);
+        assert!(starts.iter().any(|x| x[1].abs() > std::f64::consts::PI));
+        compare(&setup, &starts, 3.0);
+    }
+}
+
+#[test]
 fn the_drone_in_lanes_is_the_scalar_drone() {
     let mut setup = Setup::new(SystemKind::Drone);
     let spread: Vec<f64> =

@@ -255,10 +255,11 @@ fn bad_maps_are_refused_by_name() {
     bad(&["robot", "--x", "theta2=0:1:3", "--y", "theta2_dot=0:0:1", "--tol", "0"], "--tol");
     bad(&["robot", "--x", "theta2=0:1:3"], "--y");
     // Starts the model does not allow: the body inside the floor (|theta2| > acos(-r/L) =
-    // 1.7239 rad here), a state out of its range (the pendulum's theta is in [0, pi]).
+    // 1.7239 rad here; the tilt itself may be any angle), a state out of its range (the
+    // pendulum's theta is in [0, pi]).
     bad(
         &["robot", "--x", "theta2=-5:5:8", "--y", "theta2_dot=0:0:1"],
-        "'theta2' of 'robot' must be in [-3.14",
+        "theta2 = -5 puts the body below the floor",
     );
     bad(
         &["robot", "--x", "theta2=0:1.8:3", "--y", "theta2_dot=0:0:1"],

@@ -3,7 +3,9 @@
 
 use lagrange_lab::dynamics::trig::{
     MEDIUM_LIMIT, ROTATE_MAX, cos, rotate, sin, sincos, sincos_medium, stage_sincos, stage_sincos_lanes,
+    turned_near, wrap_angle,
 };
+use std::f64::consts::{PI, TAU};
 
 /// Distance in units in the last place between two finite doubles of the same sign (or both
 /// zero); NaN only equals NaN.
@@ -203,4 +205,30 @@ fn a_stage_turns_near_and_takes_the_whole_function_far() {
         let (es, ec) = stage_sincos(sa, ca, near[l], angle[l]);
         assert_eq!((s[l].to_bits(), c[l].to_bits()), (es.to_bits(), ec.to_bits()));
     }
+}
+
+#[test]
+fn a_wrapped_angle_is_the_short_way_round_a_whole_number_of_turns_away() {
+    for i in -200_000i32..=200_000 {
+        let e = f64::from(i) * 1.37e-4 * f64::from(i.abs().max(1)).sqrt();
+        let w = wrap_angle(e);
+        // Within [-pi, pi], up to the rounding of the turns taken off.
+        let slack = 4.0 * f64::EPSILON * e.abs().max(1.0);
+        assert!(w.abs() <= PI + slack, "wrap({e}) = {w}");
+        // A whole number of turns away: the same sine and cosine (libm's, independent).
+        let turns = (e - w) / TAU;
+        assert!((turns - turns.round()).abs() <= 1e-9 * turns.abs().max(1.0), "wrap({e}) = {w}");
+        assert!((libm::sin(w) - libm::sin(e)).abs() <= slack * 8.0, "sin wrap({e})");
+        assert!((libm::cos(w) - libm::cos(e)).abs() <= slack * 8.0, "cos wrap({e})");
+        // Within half a turn it is the angle itself, bit for bit.
+        if e.abs() < 0.999 * PI && e != 0.0 {
+            assert_eq!(w.to_bits(), e.to_bits());
+        }
+    }
+    assert_eq!(wrap_angle(0.0).to_bits(), 0.0f64.to_bits());
+    assert!(wrap_angle(f64::NAN).is_nan());
+    // The copy nearest a reference: unchanged where it is one, else whole turns away.
+    assert_eq!(turned_near(3.0, 2.0).to_bits(), 3.0f64.to_bits());
+    assert!((turned_near(-3.0, PI) - (TAU - 3.0)).abs() < 1e-15);
+    assert!((turned_near(0.1, 5.0 * TAU) - (0.1 + 5.0 * TAU)).abs() < 1e-13);
 }

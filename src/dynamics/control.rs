@@ -2,7 +2,7 @@
 
 use std::f64::consts::TAU;
 
-use super::trig::sin;
+use super::trig::{sin, wrap_angle};
 
 use super::error::{Error, Field, Result, spelled_enum};
 use super::noise::gaussian_at;
@@ -296,6 +296,34 @@ pub struct Feedback<const N: usize, const M: usize> {
     pub x_ref: [f64; N],
     /// Input at the reference.
     pub u_eq: [f64; M],
+    /// The states whose error the law takes the short way round ([`wrap_angle`]), bit `j` for
+    /// state `j`: angles on a circle that can get farther than `pi` from the reference (the
+    /// robot's tilt where no floor stops it), as a controller reading an angle sensor does. None
+    /// elsewhere (`0`): an error that cannot reach `pi` needs no wrapping, and the step stays as
+    /// cheap as it was (one test of the mask).
+    pub wrap: u32,
+}
+
+impl<const N: usize, const M: usize> Feedback<N, M> {
+    /// `x_j - x_ref,j`, wrapped where [`Feedback::wrap`] says.
+    #[inline(always)]
+    fn error(&self, j: usize, x: f64) -> f64 {
+        let e = x - self.x_ref[j];
+        if self.wrap >> j & 1 != 0 { wrap_angle(e) } else { e }
+    }
+
+    /// `u_eq - K (x - x_ref)` with the errors [`Feedback::wrap`] names wrapped (the lanes'
+    /// arithmetic, [`Controller::eval_lanes`]).
+    #[inline(always)]
+    fn eval_wrapped(&self, y: &[f64; N]) -> [f64; M] {
+        let mut u = self.u_eq;
+        for (ui, row) in u.iter_mut().zip(&self.k) {
+            for j in 0..N {
+                *ui -= row[j] * self.error(j, y[j]);
+            }
+        }
+        u
+    }
 }
 
 /// What drives the inputs.
@@ -323,10 +351,12 @@ impl<const N: usize, const M: usize> Controller<N, M> {
     }
 
     /// The input at time `t` [s] and integrated state `y`.
-    #[inline]
+    #[inline(always)]
     pub fn eval(&self, t: f64, y: &[f64; N]) -> [f64; M] {
         let mut u = match &self.law {
             Law::OpenLoop(signals) => signals.map(|s| s.at(t)),
+            // Its own loop, so that the plain law carries no test per term.
+            Law::Feedback(fb) if fb.wrap != 0 => fb.eval_wrapped(y),
             Law::Feedback(fb) => {
                 let mut u = fb.u_eq;
                 for (ui, row) in u.iter_mut().zip(&fb.k) {
@@ -369,8 +399,10 @@ impl<const N: usize, const M: usize> Controller<N, M> {
             }
             Law::Feedback(fb) => {
                 // `y - 0.0` is `y`, bit for bit (`-0.0 - 0.0` is `-0.0`): with the setpoint at
-                // zero (`+0.0`, as a map's robot has it) the subtractions are left out.
-                let zero_ref = fb.x_ref.iter().all(|r| r.to_bits() == 0);
+                // zero (`+0.0`, as a map's robot has it) the subtractions are left out. Wrapping
+                // has its own loop, so that the others carry no select for it.
+                let wraps = fb.wrap != 0;
+                let zero_ref = fb.x_ref.iter().all(|r| r.to_bits() == 0) && !wraps;
                 for ((ui, row), u_eq) in u.iter_mut().zip(&fb.k).zip(fb.u_eq) {
                     // The lanes outermost, so that they become vectors (see `batch`); each lane
                     // sums the terms in `eval`'s order.
@@ -379,6 +411,14 @@ impl<const N: usize, const M: usize> Controller<N, M> {
                             let mut v = u_eq;
                             for j in 0..N {
                                 v -= row[j] * y[j][lane];
+                            }
+                            ui[lane] = v;
+                        }
+                    } else if wraps {
+                        for lane in 0..L {
+                            let mut v = u_eq;
+                            for j in 0..N {
+                                v -= row[j] * fb.error(j, y[j][lane]);
                             }
                             ui[lane] = v;
                         }

@@ -329,7 +329,8 @@ pub fn build_controller<S: Model<N, M>, const N: usize, const M: usize>(
             }
             let mut u_eq = [0.0; M];
             u_eq.copy_from_slice(&lin.u_eq);
-            Law::Feedback(Feedback { k, x_ref, u_eq })
+            let wrap = model.wrapped_errors(&x_ref);
+            Law::Feedback(Feedback { k, x_ref, u_eq, wrap })
         }
     };
     Ok(Controller { law, u_max: control.u_max })
@@ -530,6 +531,10 @@ pub fn build_loop<S: Model<N, M>, const N: usize, const M: usize>(
         ControlMode::OpenLoop => build_controller(model, control)?,
         ControlMode::Lqr => build_controller(design_model, control)?,
     };
+    // The error wraps as the plant's angles can swing, whatever the design assumed.
+    if let Law::Feedback(fb) = &mut law.law {
+        fb.wrap = model.wrapped_errors(&fb.x_ref);
+    }
     if !sampling.is_sampled() {
         return Ok((law, None));
     }
@@ -586,7 +591,13 @@ pub fn build_loop<S: Model<N, M>, const N: usize, const M: usize>(
                     gy: rows(&g.columns(m, p).into_owned()),
                 }
             };
-            Some(Observer { x_eq: lin.x_eq.clone(), u_eq: lin.u_eq.clone(), form, start: lin.x_eq.clone() })
+            Some(Observer {
+                x_eq: lin.x_eq.clone(),
+                u_eq: lin.u_eq.clone(),
+                form,
+                start: lin.x_eq.clone(),
+                angles: S::SPEC.angles,
+            })
         }
     };
     let rest = law.rest(0.0);

@@ -12,6 +12,7 @@ use std::collections::VecDeque;
 
 use super::control::Controller;
 use super::noise::Rng;
+use super::trig::turned_near;
 
 /// Without a sample rate, the sensor (and the observer) still sample: at this rate [Hz].
 pub const SENSOR_RATE: f64 = 1000.0;
@@ -36,6 +37,28 @@ pub struct Observer {
     pub form: FilterForm,
     /// The estimate it starts from (public states).
     pub start: Vec<f64>,
+    /// The public states on a circle ([`SystemSpec::angles`](super::spec::SystemSpec::angles)).
+    pub angles: &'static [usize],
+}
+
+impl Observer {
+    /// The copy of the equilibrium the filter's linear model is taken about: `x_eq` moved by
+    /// whole turns in the angles, to within `pi` of the estimate. The linear model is the same
+    /// about every copy, and an estimate a turn away (the robot swung round) is near one.
+    fn equilibrium_near(&self, estimate: &[f64]) -> Vec<f64> {
+        let mut eq = self.x_eq.clone();
+        for &i in self.angles {
+            eq[i] = turned_near(eq[i], estimate[i]);
+        }
+        eq
+    }
+
+    /// A measurement `y` of public state `state` as the filter compares it with its estimate
+    /// `near`: an angle on the copy of the circle nearest the estimate (a filter started at the
+    /// equilibrium, a turn away from a body that starts swung round, sees the small difference).
+    fn reading(&self, state: usize, y: f64, near: f64) -> f64 {
+        if self.angles.contains(&state) { turned_near(y, near) } else { y }
+    }
 }
 
 /// How the filter updates its estimate at a sample. Matrices are row-major; the columns of
@@ -189,9 +212,11 @@ impl<const N: usize, const M: usize> Digital<N, M> {
     pub fn sample(&mut self, t: f64, x: &[f64], to_internal: impl Fn(&[f64]) -> [f64; N]) -> [f64; M] {
         // A continuous filter integrates the period that ended with what it saw during it: the
         // measurement before this sample's.
-        if let Some(Observer { x_eq, u_eq, form: FilterForm::Continuous { f, gu, gy }, .. }) = &self.observer
+        if let Some(observer @ Observer { u_eq, form: FilterForm::Continuous { f, gu, gy }, .. }) =
+            &self.observer
             && self.next > 0
         {
+            let x_eq = &observer.equilibrium_near(&self.estimate);
             let e: Vec<f64> = self.estimate.iter().zip(x_eq).map(|(x, q)| x - q).collect();
             // A channel not read yet (a loop switched on mid-run) adds nothing.
             let seen: Vec<f64> = self
@@ -199,7 +224,7 @@ impl<const N: usize, const M: usize> Digital<N, M> {
                 .iter()
                 .map(|ch| match self.measurement[ch.state] {
                     y if y.is_nan() => self.estimate[ch.state] - x_eq[ch.state],
-                    y => y - x_eq[ch.state],
+                    y => observer.reading(ch.state, y, self.estimate[ch.state]) - x_eq[ch.state],
                 })
                 .collect();
             for (i, xi) in self.estimate.iter_mut().enumerate() {
@@ -227,9 +252,10 @@ impl<const N: usize, const M: usize> Digital<N, M> {
             self.measurement[ch.state] = v;
         }
         let known: Vec<f64> = match &self.observer {
-            Some(Observer { x_eq, u_eq, form: FilterForm::Discrete { ad, bd, l }, .. }) => {
-                let n = x_eq.len();
+            Some(observer @ Observer { u_eq, form: FilterForm::Discrete { ad, bd, l }, .. }) => {
+                let n = observer.x_eq.len();
                 if self.next > 0 {
+                    let x_eq = observer.equilibrium_near(&self.estimate);
                     // Predict over the period that just ended, with the input that was applied.
                     let dx: Vec<f64> = (0..n).map(|j| self.estimate[j] - x_eq[j]).collect();
                     let mut pred = x_eq.clone();
@@ -246,7 +272,10 @@ impl<const N: usize, const M: usize> Digital<N, M> {
                 let innovation: Vec<f64> = self
                     .channels
                     .iter()
-                    .map(|ch| self.measurement[ch.state] - self.estimate[ch.state])
+                    .map(|ch| {
+                        let near = self.estimate[ch.state];
+                        observer.reading(ch.state, self.measurement[ch.state], near) - near
+                    })
                     .collect();
                 for (x, row) in self.estimate.iter_mut().zip(l) {
                     for (gain, e) in row.iter().zip(&innovation) {

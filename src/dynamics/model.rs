@@ -302,6 +302,15 @@ pub trait Model<const N: usize, const M: usize>:
     fn check_state(&self, _x: &[f64]) -> Result<(), String> {
         Ok(())
     }
+    /// The integrated states whose error from `y_ref` a feedback law takes the short way round
+    /// ([`Feedback::wrap`], bit `j` for state `j`): angles on a circle that can get farther than
+    /// `pi` from it with these parameters. None by default (a linear model's states are not on
+    /// a circle).
+    ///
+    /// [`Feedback::wrap`]: super::control::Feedback::wrap
+    fn wrapped_errors(&self, _y_ref: &[f64; N]) -> u32 {
+        0
+    }
 
     /// The equations of `docs/physics.md` in public coordinates, smooth mode (no contact, rotor
     /// turning forward). Used for linearization checks and to test the integrated form.

@@ -15,7 +15,8 @@ use super::model::EventKind;
 use super::quantity::QuantityKind;
 use super::setup::Setup;
 use super::sim::{Settled, Simulation};
-use super::spec::lookup;
+use super::spec::{SystemSpec, lookup};
+use super::trig::wrap_angle;
 
 /// Most starts one map may have (a 500 x 500 map of 10 s robot runs is about a minute).
 pub const MAX_STARTS: usize = 250_000;
@@ -178,6 +179,9 @@ fn end_digest(cell: usize, sim: &dyn Simulation) -> u64 {
 #[derive(Clone, Debug, PartialEq)]
 pub struct SettleZone {
     x_eq: Vec<f64>,
+    /// Per public state, whether it is an angle on a circle: its `δx` is taken the short way
+    /// round ([`wrap_angle`]), so that a body swung round a whole turn is as near as before.
+    angle: Vec<bool>,
     /// Row-major `n x n`.
     p: Vec<Vec<f64>>,
     valid: f64,
@@ -250,6 +254,7 @@ impl SettleZone {
         let rows = (0..n).map(|i| (0..n).map(|j| p[(i, j)]).collect()).collect();
         let mut zone = Self {
             x_eq: lin.x_eq.clone(),
+            angle: angle_mask(setup.spec(), n),
             p: rows,
             valid,
             tolerance,
@@ -266,15 +271,17 @@ impl SettleZone {
         None
     }
 
-    /// `V(x) = (x - x_eq)' P (x - x_eq)` for public state `x`.
+    /// `V(x) = δx' P δx` for public state `x`, `δx = x - x_eq` (the angles' the short way
+    /// round).
     pub fn value(&self, x: &[f64]) -> f64 {
+        let delta = |i: usize| deviation(x[i] - self.x_eq[i], self.angle[i]);
         let mut v = 0.0;
-        for (row, (xi, ei)) in self.p.iter().zip(x.iter().zip(&self.x_eq)) {
+        for (i, row) in self.p.iter().enumerate() {
             let mut acc = 0.0;
-            for (pij, (xj, ej)) in row.iter().zip(x.iter().zip(&self.x_eq)) {
-                acc += pij * (xj - ej);
+            for (j, pij) in row.iter().enumerate() {
+                acc += pij * delta(j);
             }
-            v += (xi - ei) * acc;
+            v += delta(i) * acc;
         }
         v
     }
@@ -354,9 +361,25 @@ fn outcome_of(
     if zone.is_some_and(|z| z.settles(sim.t(), &end)) {
         return Outcome::Recovered;
     }
-    let inside =
-        tol.0.iter().zip(end.iter().zip(x_eq)).all(|(t, (v, eq))| t.is_none_or(|t| (v - eq).abs() <= t));
+    let angle = angle_mask(sim.system().spec(), end.len());
+    let inside = tol
+        .0
+        .iter()
+        .zip(end.iter().zip(x_eq))
+        .zip(angle)
+        .all(|((t, (v, eq)), angle)| t.is_none_or(|t| deviation(v - eq, angle).abs() <= t));
     if inside { Outcome::Recovered } else { Outcome::NotSettled }
+}
+
+/// Per public state of `spec` (`n` of them), whether it is an angle on a circle.
+fn angle_mask(spec: &SystemSpec, n: usize) -> Vec<bool> {
+    (0..n).map(|i| spec.angles.contains(&i)).collect()
+}
+
+/// A state's difference from the equilibrium: the short way round for an angle (a body that
+/// swung round a whole turn and came to rest is at the equilibrium).
+fn deviation(difference: f64, angle: bool) -> f64 {
+    if angle { wrap_angle(difference) } else { difference }
 }
 
 /// Runs every start for the horizon and classifies it, on the engine's threads and lanes, with

@@ -29,6 +29,11 @@ pub struct SystemSpec {
     /// Default LQR weights, in state and input order.
     pub default_q: &'static [f64],
     pub default_r: &'static [f64],
+    /// Public states on a circle: the equations take them only through `sin` and `cos`, so
+    /// `x` and `x + 2 pi` are the same configuration (the robot's tilt, the pendulum's
+    /// azimuth). A distance from an equilibrium in them is measured the short way round
+    /// ([`wrap_angle`](super::trig::wrap_angle)): by a map's tolerance and its settle zone.
+    pub angles: &'static [usize],
 }
 
 impl SystemSpec {
@@ -149,7 +154,7 @@ pub trait Parameters: Sized {
 ///         m1 "m1": "kg" = 2.0, Range::positive(100.0), "wheel mass";
 ///     }
 ///     setpoints [ Quantity::new("theta1", "rad", 0.0, Range::any(), "wheel angle to hold") ]
-///     default_dt: 1e-3, default_q: &[1.0], default_r: &[1.0],
+///     default_dt: 1e-3, default_q: &[1.0], default_r: &[1.0], angles: &[],
 /// }
 /// ```
 ///
@@ -170,7 +175,7 @@ macro_rules! declare_system {
             $( $field:ident $pname:literal : $punit:literal = $pdefault:literal, $prange:expr, $pdesc:literal; )*
         }
         setpoints [ $( $setpoint:expr ),* $(,)? ]
-        default_dt: $dt:expr, default_q: $q:expr, default_r: $r:expr $(,)?
+        default_dt: $dt:expr, default_q: $q:expr, default_r: $r:expr, angles: $angles:expr $(,)?
     ) => {
         $(#[$meta])*
         #[derive(Clone, Debug, PartialEq)]
@@ -238,6 +243,7 @@ macro_rules! declare_system {
             default_dt: $dt,
             default_q: $q,
             default_r: $r,
+            angles: $angles,
         };
 
         /// Indices of the public states, in state order.

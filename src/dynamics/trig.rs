@@ -247,3 +247,33 @@ pub fn sin(x: f64) -> f64 {
 pub fn cos(x: f64) -> f64 {
     sincos(x).1
 }
+
+/// `1 / (2 pi)`, rounded.
+const INV_TAU: f64 = 1.0 / core::f64::consts::TAU;
+
+/// The nearest whole number to `x` (ties to even), for `|x| < 2^51`: adding and taking off
+/// `1.5 * 2^52` leaves no fraction bits (the reduction's own trick). Plain adds, with no call to
+/// a rounding function (x86-64's baseline has no rounding instruction) and the same bits on one
+/// value and on lanes, natively and in wasm.
+#[inline(always)]
+fn nearest_whole(x: f64) -> f64 {
+    (x + TOINT) - TOINT
+}
+
+/// An angle's difference `e` [rad] taken the short way round: `e - 2 pi k` with `k` the
+/// nearest whole number of turns (ties to even), so within `[-pi, pi]` up to rounding, for
+/// `|e| < 2^53` (far beyond any state's range). Exact where `|e| < pi` (then `k = 0`: the same
+/// bits, but `-0.0` becomes `+0.0`).
+#[inline(always)]
+pub fn wrap_angle(e: f64) -> f64 {
+    e - nearest_whole(e * INV_TAU) * core::f64::consts::TAU
+}
+
+/// `v` [rad] moved by whole turns to within `pi` of `reference` (unchanged, bit for bit, where
+/// it is already): where on a circle's copy an angle is read, as a filter comparing it with its
+/// estimate needs it.
+#[inline]
+pub fn turned_near(v: f64, reference: f64) -> f64 {
+    let turns = nearest_whole((reference - v) * INV_TAU);
+    if turns != 0.0 { v + turns * core::f64::consts::TAU } else { v }
+}

@@ -108,6 +108,16 @@ fn initial_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
         // reaches the floor), the slider spans what it allows.
         if let Some(limits) = setup.system.state_limits(&setup.params, i) {
             range = limits;
+        } else if spec.angles.contains(&i) {
+            // An angle on a circle: one whole turn, about the setpoint's branch where there is
+            // one (the robot hanging: 0 to 2 pi).
+            let centre = spec
+                .setpoints
+                .iter()
+                .position(|s| s.name == q.name)
+                .and_then(|k| setup.control.setpoint.get(k).copied())
+                .unwrap_or(0.0);
+            range = (centre - std::f64::consts::PI, centre + std::f64::consts::PI);
         }
         let check = |v: f64| check_value(spec, QuantityKind::State, q, v).map_err(|e| e.to_string());
         if quantity_slider(ui, q, &mut values[i], range, false, Some(d), &check) {

@@ -49,6 +49,7 @@ declare_system! {
     default_q: &[1e-4, 10.0, 1.0, 1000.0, 10.0],
     // R = 1 keeps the command inside the declared +-50 V from the ground start (37 V at most).
     default_r: &[1.0],
+    angles: &[],
 }
 
 /// How far below the ground a body may be found after a step [m] (see `in_domain`).

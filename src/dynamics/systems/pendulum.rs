@@ -35,6 +35,7 @@ declare_system! {
     default_dt: 1e-3,
     default_q: &[1.0, 1.0, 1.0, 1.0],
     default_r: &[],
+    angles: &[state::PHI],
 }
 
 /// The bob's horizontal position and velocity relative to the pivot: the coordinates of the

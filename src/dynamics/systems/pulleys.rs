@@ -38,6 +38,7 @@ declare_system! {
     default_dt: 1e-3,
     default_q: &[100.0, 1.0, 1.0, 1.0, 0.1, 0.1],
     default_r: &[1.0],
+    angles: &[],
 }
 
 impl Pulleys {

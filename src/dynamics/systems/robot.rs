@@ -23,7 +23,7 @@ declare_system! {
     "robot": "a two-wheeled self-balancing robot (wheel plus a body on a rod)";
     states {
         THETA1 "theta1": "rad" = 0.0, Range::any(), "wheel angle (travel x = r theta1)";
-        THETA2 "theta2": "rad" = 0.1, Range::closed(-PI, PI), "body angle from upright";
+        THETA2 "theta2": "rad" = 0.1, Range::any(), "body angle from upright (on a circle)";
         THETA1_DOT "theta1_dot": "rad/s" = 0.0, Range::closed(-1e4, 1e4), "wheel rate";
         THETA2_DOT "theta2_dot": "rad/s" = 0.0, Range::closed(-1e4, 1e4), "body rate";
     }
@@ -48,6 +48,7 @@ declare_system! {
     default_dt: 1e-3,
     default_q: &[1.0, 100.0, 1.0, 10.0],
     default_r: &[1.0],
+    angles: &[THETA2],
 }
 
 /// How far past the floor angle the body may be found after a step [rad]: event location puts
@@ -408,6 +409,12 @@ impl Model<4, 1> for Robot {
 
     fn default_input(&self) -> [f64; 1] {
         [0.0]
+    }
+
+    fn wrapped_errors(&self, _y_ref: &[f64; 4]) -> u32 {
+        // With a floor the tilt stays within `acos(-r/L) < pi` of upright, the one equilibrium
+        // there is; without one it swings round.
+        if self.floor_angle().is_none() { 1 << THETA2 } else { 0 }
     }
 
     fn state_limits(&self, state: usize) -> Option<(f64, f64)> {
