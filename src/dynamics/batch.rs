@@ -35,7 +35,8 @@ use super::trig;
 /// processor has independent chains to overlap (one vector is held up by the latency of each
 /// stage's division), but not so many that their values no longer fit the registers: 24 with
 /// AVX-512 (three vectors; a fourth spills more than it overlaps), 16 with AVX2 (four), 8
-/// otherwise (SSE2 on any x86-64, wasm's `simd128`). Measured on the robot in BENCHMARKS.md.
+/// otherwise on x86-64 (SSE2), and 4 in wasm (two `f64x2`: the engines' code holds fewer values
+/// in registers than a native compiler's). Measured on the robot in BENCHMARKS.md.
 pub fn native_width() -> usize {
     #[cfg(target_arch = "x86_64")]
     {
@@ -46,8 +47,11 @@ pub fn native_width() -> usize {
             return 16;
         }
     }
-    8
+    if cfg!(target_arch = "wasm32") { WASM_WIDTH } else { 8 }
 }
+
+/// The one width the wasm build has (see [`run`]).
+const WASM_WIDTH: usize = 4;
 
 /// How often [`Jobs::settled`] is asked, in accepted steps (by the run's step count, so a lane
 /// and the scalar path ask at the same steps).
@@ -87,7 +91,7 @@ pub type Done<'a, S, const N: usize, const M: usize> = dyn FnMut(usize, &Sim<S, 
 
 /// Runs every start from `jobs` with the model, controller and integrator of `template`, from
 /// `t = 0` to `t_end` [s], `width` lanes at a time (0: [`native_width`]; one of [`WIDTHS`],
-/// or 1 for one run at a time; others take 2; in wasm every width but 1 takes 8, the only one
+/// or 1 for one run at a time; others take 2; in wasm every width but 1 takes 4, the only one
 /// the page uses: each width is a copy of the whole engine per system, 60 kB or more of the
 /// page's module). Each run is the one
 /// [`Sim::advance_to`] would give, bit for bit.
@@ -138,7 +142,7 @@ pub fn run<S: Model<N, M>, const N: usize, const M: usize>(
     {
         match width {
             1 => run_scalar(template, t_end, jobs),
-            _ => run_lanes::<S, N, M, 8>(template, t_end, jobs),
+            _ => run_lanes::<S, N, M, WASM_WIDTH>(template, t_end, jobs),
         }
     }
 }
