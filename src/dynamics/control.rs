@@ -313,8 +313,10 @@ impl<const N: usize, const M: usize> Feedback<N, M> {
     }
 
     /// `u_eq - K (x - x_ref)` with the errors [`Feedback::wrap`] names wrapped (the lanes'
-    /// arithmetic, [`Controller::eval_lanes`]).
-    #[inline(always)]
+    /// arithmetic, [`Controller::eval_lanes`]). Inlined natively, where a call in the step
+    /// spills its registers (BENCHMARKS.md); left to the compiler in wasm, where the page's
+    /// module counts its bytes.
+    #[cfg_attr(not(target_arch = "wasm32"), inline(always))]
     fn eval_wrapped(&self, y: &[f64; N]) -> [f64; M] {
         let mut u = self.u_eq;
         for (ui, row) in u.iter_mut().zip(&self.k) {
@@ -351,7 +353,8 @@ impl<const N: usize, const M: usize> Controller<N, M> {
     }
 
     /// The input at time `t` [s] and integrated state `y`.
-    #[inline(always)]
+    #[cfg_attr(not(target_arch = "wasm32"), inline(always))]
+    #[cfg_attr(target_arch = "wasm32", inline)]
     pub fn eval(&self, t: f64, y: &[f64; N]) -> [f64; M] {
         let mut u = match &self.law {
             Law::OpenLoop(signals) => signals.map(|s| s.at(t)),
