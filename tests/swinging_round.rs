@@ -79,8 +79,13 @@ fn a_start_a_turn_away_is_the_same_motion() {
     assert!(d < 1e-9, "hanging, continuous observer: {d}");
 }
 
-fn roa(args: &[&str]) -> Value {
-    let out = Command::new(env!("CARGO_BIN_EXE_lagrange-lab")).arg("roa").args(args).output().unwrap();
+/// `lagrange-lab roa ARGS` (split at white space), its JSON.
+fn roa(args: &str) -> Value {
+    let out = Command::new(env!("CARGO_BIN_EXE_lagrange-lab"))
+        .arg("roa")
+        .args(args.split_whitespace())
+        .output()
+        .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     serde_json::from_slice(&out.stdout).unwrap()
 }
@@ -95,27 +100,9 @@ fn a_body_that_swung_round_and_came_to_rest_upright_is_recovered() {
     assert!((end[1] - TAU).abs() < 1e-3 && end[3].abs() < 1e-3, "it should rest a turn on: {end:?}");
     // The map's one cell there: recovered, as the body is upright (before, it was 2 pi from
     // the equilibrium and "not settled").
-    let v = roa(&[
-        "robot",
-        "--set",
-        "r=0.5",
-        "--control",
-        "lqr",
-        "--u-max",
-        "8",
-        "--x",
-        "theta2=0:0:1",
-        "--y",
-        "theta2_dot=8:8:1",
-        "--horizon",
-        "20",
-        "--tol",
-        "theta2=0.01",
-        "--tol",
-        "theta2_dot=0.01",
-        "--format",
-        "json",
-    ]);
+    let v =
+        roa("robot --set r=0.5 --control lqr --u-max 8 --x theta2=0:0:1 --y theta2_dot=8:8:1 --horizon 20 \
+         --tol theta2=0.01 --tol theta2_dot=0.01 --format json");
     assert_eq!(v["outcome"][0][0], "recovered", "{v}");
 }
 
@@ -124,28 +111,12 @@ fn a_map_past_pi_is_symmetric_about_the_hanging_equilibrium() {
     // The map spans a whole turn about hanging (before, starts past pi were refused). The
     // equations are symmetric under (theta1, theta2 - pi, rates) -> their negatives, and the
     // starts have theta1 = 0: the outcome at (pi + a, w) is the outcome at (pi - a, -w).
-    let x = format!("theta2={}:{}:17", PI - PI, PI + PI);
-    let v = roa(&[
-        "robot",
-        "--set",
-        "r=0.5",
-        "--setpoint",
-        "theta2=pi",
-        "--control",
-        "lqr",
-        "--u-max",
-        "5",
-        "--x",
-        &x,
-        "--y",
-        "theta2_dot=-30:30:9",
-        "--tol",
-        "theta2=0.01",
-        "--tol",
-        "theta2_dot=0.01",
-        "--format",
-        "json",
-    ]);
+    let v = roa(&format!(
+        "robot --set r=0.5 --setpoint theta2=pi --control lqr --u-max 5 --x theta2={}:{}:17 \
+         --y theta2_dot=-30:30:9 --tol theta2=0.01 --tol theta2_dot=0.01 --format json",
+        PI - PI,
+        PI + PI
+    ));
     let outcome = v["outcome"].as_array().unwrap();
     assert_eq!(outcome.len(), 9);
     let cell = |row: usize, col: usize| outcome[row][col].as_str().unwrap().to_string();
