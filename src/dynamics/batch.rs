@@ -571,28 +571,33 @@ fn rk4_lanes<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
     let mut stage = [[0.0; L]; N];
     // Plain functions, not closures: a closure is compiled on its own, without the vector
     // features of the caller, where it is not inlined.
-    let (k, p1) = derivative(model, mode, controller, t, y);
+    let (mut k, p1) = derivative(model, mode, controller, t, y);
     accumulate(&mut acc, 1.0, &k);
     let mut power = p1;
-    add_scaled(y, &half, &k, &mut stage);
-    let (k, p) = derivative(model, mode, controller, &t_half, &stage);
-    accumulate(&mut acc, 2.0, &k);
-    for l in 0..L {
-        power[l] += 2.0 * p[l];
-    }
-    add_scaled(y, &half, &k, &mut stage);
-    let (k, p) = derivative(model, mode, controller, &t_half, &stage);
-    accumulate(&mut acc, 2.0, &k);
-    for l in 0..L {
-        power[l] += 2.0 * p[l];
-    }
-    add_scaled(y, h, &k, &mut stage);
-    let (k, p) = derivative(model, mode, controller, &t_end, &stage);
-    accumulate(&mut acc, 1.0, &k);
-    for l in 0..L {
-        power[l] += p[l];
+    // Stages 2, 3 and 4 as [`rk4_lanes_turning`] has them (`1.0 * p` is `p`, bit for bit).
+    for (scale, t_stage, weight) in stages(h, &half, &t_half, &t_end) {
+        add_scaled(y, scale, &k, &mut stage);
+        let (k_next, p) = derivative(model, mode, controller, t_stage, &stage);
+        accumulate(&mut acc, weight, &k_next);
+        for l in 0..L {
+            power[l] += weight * p[l];
+        }
+        k = k_next;
     }
     finish(y, h, &acc, &power, out, work);
+}
+
+/// RK4's stages 2, 3 and 4: their step from `y` (the half step twice, then the whole), their
+/// time and their weight in the sum.
+#[inline(always)]
+#[allow(clippy::type_complexity)]
+fn stages<'a, const L: usize>(
+    h: &'a [f64; L],
+    half: &'a [f64; L],
+    t_half: &'a [f64; L],
+    t_end: &'a [f64; L],
+) -> [(&'a [f64; L], &'a [f64; L], f64); 3] {
+    [(half, t_half, 2.0), (half, t_half, 2.0), (h, t_end, 1.0)]
 }
 
 /// [`rk4_lanes`] for a model whose equations take the sine and cosine of state `angle`: the
@@ -619,7 +624,7 @@ fn rk4_lanes_turning<S: Model<N, M>, const N: usize, const M: usize, const L: us
     let mut power = p1;
     // Stages 2, 3 and 4: their step from `y`, time and weight. (Written out instead, the
     // stages were faster with 32 lanes and slower with 24: BENCHMARKS.md.)
-    for (scale, t_stage, weight) in [(&half, &t_half, 2.0), (&half, &t_half, 2.0), (h, &t_end, 1.0)] {
+    for (scale, t_stage, weight) in stages(h, &half, &t_half, &t_end) {
         let (k_next, p) = turning_stage(model, mode, controller, t_stage, y, scale, &k, &s, &c, angle);
         accumulate(&mut acc, weight, &k_next);
         for l in 0..L {
