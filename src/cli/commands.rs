@@ -652,10 +652,19 @@ fn roa_figure(
         (Some(u), Some(q)) => format!(", |{}| <= {} {}", q.name, fmt_num(u), q.unit),
         _ => String::new(),
     };
+    // Each bound from the equilibrium: `|theta2 - 3.142| <= 0.01` about hanging.
     let bounded: Vec<String> = states
         .iter()
         .zip(&spec.tol.0)
-        .filter_map(|(q, t)| Some(format!("|{}| <= {}", q.name, fmt_num((*t)?))))
+        .zip(&x_eq)
+        .filter_map(|((q, t), &eq)| {
+            let from = match eq {
+                0.0 => q.name.to_string(),
+                eq if eq < 0.0 => format!("{} + {}", q.name, fmt_short(-eq, 4)),
+                eq => format!("{} - {}", q.name, fmt_short(eq, 4)),
+            };
+            Some(format!("|{from}| <= {}", fmt_num((*t)?)))
+        })
         .collect();
     let figure = super::render::RoaPicture {
         title: format!("Where {} recovers under {control}{limit}", setup.spec().name),

@@ -345,6 +345,23 @@ fn docs() -> Result<(), String> {
         .args(["--y", "theta2_dot=-3:3:64", "--tol", "theta2=0.01", "--tol", "theta2_dot=0.01"])
         .args(["--format", "png", "--out"])
         .arg(images.join("roa.png")))?;
+    // The hanging robot (r >= L, the body swings under the axle) over a whole turn.
+    run(Command::new(&bin)
+        .args([
+            "roa",
+            "robot",
+            "--set",
+            "r=0.5",
+            "--setpoint",
+            "theta2=pi",
+            "--control",
+            "lqr",
+            "--u-max",
+            "5",
+        ])
+        .args(["--x", "theta2=0:6.2832:65", "--y", "theta2_dot=-30:30:65"])
+        .args(["--tol", "theta2=0.01", "--tol", "theta2_dot=0.01", "--format", "png", "--out"])
+        .arg(images.join("roa-hanging.png")))?;
     eprintln!("xtask: {} scenarios rendered into {}", scenarios.len(), images.display());
     Ok(())
 }
