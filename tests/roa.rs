@@ -241,6 +241,30 @@ fn a_sampled_loops_map_stops_a_run_where_it_fell_and_is_the_whole_run_up_to_ther
 }
 
 #[test]
+fn out_dash_is_standard_output() {
+    let dir = std::env::temp_dir().join(format!("lagrange-roa-out-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let run = |format: &str| {
+        Command::new(env!("CARGO_BIN_EXE_lagrange-lab"))
+            .current_dir(&dir)
+            .args(["roa", "robot", "--x", "theta2=0:0.1:2", "--y", "theta2_dot=0:0:1", "--format", format])
+            .args(["--out", "-"])
+            .output()
+            .unwrap()
+    };
+    let json = run("json");
+    assert!(json.status.success(), "{}", String::from_utf8_lossy(&json.stderr));
+    let v: Value = serde_json::from_slice(&json.stdout).unwrap();
+    assert_eq!(v["x"].as_array().map(Vec::len), Some(2));
+    // A picture is not written to standard output: refused, and no file named '-' either way.
+    let png = run("png");
+    assert_eq!(png.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&png.stderr).contains("--out FILE.png"));
+    assert!(!dir.join("-").exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
 fn bad_maps_are_refused_by_name() {
     let bad = |args: &[&str], needle: &str| {
         let out = Command::new(env!("CARGO_BIN_EXE_lagrange-lab")).arg("roa").args(args).output().unwrap();

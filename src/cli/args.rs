@@ -590,7 +590,7 @@ pub struct RoaArgs {
     pub refine: bool,
     #[arg(long, value_enum, default_value_t = RoaFormat::Json)]
     pub format: RoaFormat,
-    /// Write to this file instead of standard output.
+    /// Write to this file instead of standard output (`-`: standard output).
     #[arg(long, value_name = "FILE", allow_hyphen_values = true)]
     pub out: Option<PathBuf>,
     /// Threads to run on (default: every core).

@@ -626,11 +626,16 @@ fn roa(args: &RoaArgs, out: &mut impl Write) -> Result<(), Failure> {
         }
         RoaFormat::Png => return roa_figure(&setup, &spec, &map, args),
     };
-    match &args.out {
+    match args.out.as_deref().filter(|p| !is_stdout(p)) {
         Some(path) => std::fs::write(path, text)
             .map_err(|e| Failure::Runtime(format!("cannot write '{}': {e}", path.display()))),
         None => write!(out, "{text}").map_err(io),
     }
+}
+
+/// Whether `--out` names standard output: `-`, as for most command-line tools.
+fn is_stdout(path: &std::path::Path) -> bool {
+    path.as_os_str() == "-"
 }
 
 /// `roa --format png`: the map as a picture with its axes, a title and what counts as recovered.
@@ -679,7 +684,7 @@ fn roa_figure(
         y_label: format!("{} [{}]", yq.name, yq.unit),
         equilibrium: Some((x_eq[spec.x.state], x_eq[spec.y.state])),
     };
-    let path = args.out.as_deref().ok_or_else(|| {
+    let path = args.out.as_deref().filter(|p| !is_stdout(p)).ok_or_else(|| {
         Failure::BadInput(
             "--format png needs --out FILE.png (a picture is not written to standard output)".into(),
         )
