@@ -177,10 +177,19 @@ fn a_run_stopped_in_the_settle_zone_recovers_when_run_to_the_horizon() {
         let n = setup.spec().states.len();
         assert!(check_settle_zone(&setup, &Tolerance(vec![Some(0.01); n])) > 500, "{}", system.name());
     }
-    // No zone where the loop is not the linear model's: sampled, disturbed, open loop.
-    let mut sampled = robot();
-    sampled.control.sampling.sample_rate = Some(100.0);
-    assert!(SettleZone::new(&sampled, &tol, 10.0).is_none());
+    // No zone where the loop is not the linear model's, or its state is more than the public
+    // state: an input on its way, an estimate, noise; disturbed; open loop.
+    let mut late = robot();
+    late.control.sampling.sample_rate = Some(100.0);
+    late.control.sampling.delay = 1;
+    assert!(SettleZone::new(&late, &tol, 10.0).is_none());
+    let mut noisy = robot();
+    noisy.control.sampling.sample_rate = Some(100.0);
+    noisy.control.sampling.noise[1] = 1e-3;
+    assert!(SettleZone::new(&noisy, &tol, 10.0).is_none());
+    let mut observed = robot();
+    observed.control.sampling.observer = lagrange_lab::dynamics::ObserverKind::Kalman;
+    assert!(SettleZone::new(&observed, &tol, 10.0).is_none());
     let mut pushed = robot();
     pushed.control.disturbance = Some(lagrange_lab::dynamics::control::Disturbance {
         coordinate: 1,
@@ -190,6 +199,137 @@ fn a_run_stopped_in_the_settle_zone_recovers_when_run_to_the_horizon() {
     let mut open = robot();
     open.control.mode = ControlMode::OpenLoop;
     assert!(SettleZone::new(&open, &tol, 10.0).is_none());
+}
+
+/// A sampled loop's settle zone against whole runs of the scalar core (its samples, its held
+/// inputs): from random points on and in the valid ellipsoid, `V` at every sample instant falls
+/// at least at the zone's rate; and every start the zone calls settled, at a sample instant
+/// `H - t` for a horizon `H` that is not one (`t` ends 0.37 of a period past a sample), ends
+/// within the tolerance at `H`, between samples. Returns how many it called settled.
+fn check_sampled_settle_zone(setup: &Setup, tol: &lagrange_lab::dynamics::roa::Tolerance) -> usize {
+    use lagrange_lab::dynamics::roa::SettleZone;
+    let rate = setup.control.sampling.sample_rate.unwrap();
+    let what = format!("{} at {rate} Hz", setup.system.name());
+    let period = 1.0 / rate;
+    let x_eq = setup.linearize().unwrap().x_eq;
+    let n = x_eq.len();
+    // Samples one tenth of a second apart, and the horizon between two samples.
+    let every = (0.1 * rate).round() as u64;
+    let horizon = 10.0 + 0.37 * period;
+    let zone = SettleZone::new(setup, tol, horizon).unwrap_or_else(|| panic!("{what} has a settle zone"));
+    assert!(zone.spread() >= 1.0, "{what}: spread {}", zone.spread());
+    let template = setup.build().unwrap();
+    let mut seed = 11u64;
+    let mut settled = 0;
+    for k in 0..24 {
+        let dir: Vec<f64> = (0..n)
+            .map(|_| {
+                seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+            })
+            .collect();
+        let unit: Vec<f64> = x_eq.iter().zip(&dir).map(|(e, d)| e + d).collect();
+        let scale = (zone.valid() / zone.value(&unit)).sqrt() * [1.0, 0.5, 0.1, 0.01][k % 4];
+        let x: Vec<f64> = x_eq.iter().zip(&dir).map(|(e, d)| e + scale * d).collect();
+        let v0 = zone.value(&x);
+        let mut sim = template.restarted_at(&x);
+        for step in 1..=100u64 {
+            let samples = step * every;
+            let t = samples as f64 / rate;
+            sim.advance_to(t).unwrap();
+            let v = zone.value(&sim.state());
+            assert!(v <= v0 * ((-zone.rate() * t).exp() + 1e-12), "{what} from {x:?}: V {v} at {t}");
+            // A run from `x` for `t + 0.37 h`: started at the sample instant `H - that`.
+            let run = t + 0.37 * period;
+            if zone.settles(horizon - run, &x) {
+                settled += 1;
+                sim.advance_to(run).unwrap();
+                let end = sim.state();
+                for (i, tol) in tol.0.iter().enumerate() {
+                    if let Some(tol) = tol {
+                        assert!(
+                            (end[i] - x_eq[i]).abs() <= *tol,
+                            "{what}: from {x:?} for {run} s to {end:?}"
+                        );
+                    }
+                }
+            }
+        }
+        assert!(sim.events().is_empty(), "{what} from {x:?}: {:?}", sim.events());
+    }
+    settled
+}
+
+#[test]
+fn a_sampled_run_stopped_in_its_settle_zone_recovers_when_run_to_the_horizon() {
+    use lagrange_lab::dynamics::GainDesign;
+    use lagrange_lab::dynamics::roa::Tolerance;
+    let tol = Tolerance(vec![None, Some(0.01), None, Some(0.01)]);
+    for (rate, gain) in
+        [(100.0, GainDesign::Continuous), (50.0, GainDesign::Discrete), (20.0, GainDesign::Discrete)]
+    {
+        let mut setup = robot();
+        setup.control.sampling.sample_rate = Some(rate);
+        setup.control.sampling.gain_design = gain;
+        let settled = check_sampled_settle_zone(&setup, &tol);
+        assert!(settled > 300, "robot at {rate} Hz: {settled}");
+    }
+    let mut drone = Setup::new(SystemKind::Drone);
+    drone.control.mode = ControlMode::Lqr;
+    drone.control.sampling.sample_rate = Some(200.0);
+    let n = drone.spec().states.len();
+    assert!(check_sampled_settle_zone(&drone, &Tolerance(vec![Some(0.01); n])) > 300);
+}
+
+/// A sampled map stops its recovered runs early, at sample instants, in the zone; each cell is
+/// still the outcome of its own whole run (a plain `advance_to` of the scalar core to the
+/// horizon), and each early end is that run's state at that instant, bit for bit.
+#[test]
+fn a_sampled_map_stops_where_it_settled_and_keeps_each_cells_outcome() {
+    use lagrange_lab::dynamics::roa::{SettleZone, Tolerance};
+    use lagrange_lab::dynamics::{Event, Simulation};
+    let mut setup = robot();
+    setup.control.sampling.sample_rate = Some(100.0);
+    let horizon = 10.0;
+    let tol = Tolerance(vec![None, Some(0.01), None, Some(0.01)]);
+    let zone = SettleZone::new(&setup, &tol, horizon).unwrap();
+    let template = setup.build().unwrap();
+    let starts: Vec<Vec<f64>> = (0..7)
+        .flat_map(|i| (0..3).map(move |j| vec![0.0, -0.45 + 0.15 * i as f64, 0.0, -0.5 + 0.5 * j as f64]))
+        .collect();
+    let mut ends = vec![None; starts.len()];
+    let mut queue = starts.clone().into_iter().enumerate();
+    let mut next = || queue.next();
+    let stop = |events: &[Event]| events.iter().any(|e| e.kind == EventKind::Fell);
+    let settles = |t: f64, x: &[f64]| zone.settles(t, x);
+    let mut done = |i: usize, sim: &dyn Simulation, result: lagrange_lab::dynamics::Result<()>| {
+        assert!(result.is_ok(), "{result:?}");
+        ends[i] = Some((sim.t(), sim.state(), zone.settles(sim.t(), &sim.state())));
+    };
+    template.run_batch(horizon, 0, &mut next, &stop, Some(&settles), &mut done);
+    let bits = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+    let mut early = 0;
+    for (start, end) in starts.iter().zip(ends) {
+        let (t, state, in_zone) = end.unwrap();
+        let mut sim = template.restarted_at(start);
+        if t < horizon {
+            if !in_zone {
+                sim.advance_to(horizon).unwrap();
+                assert!(stop(sim.events()), "{start:?} stopped at {t} without falling or settling");
+                continue;
+            }
+            early += 1;
+            // At a sample instant (100 Hz), and the whole run's state there.
+            assert_eq!((t * 100.0).round() / 100.0, t, "{start:?} stopped at {t}");
+            sim.advance_to(t).unwrap();
+            assert_eq!(bits(&state), bits(&sim.state()), "{start:?} at {t}");
+        }
+        sim.advance_to(horizon).unwrap();
+        let x = sim.state();
+        let recovered = !stop(sim.events()) && x[1].abs() <= 0.01 && x[3].abs() <= 0.01;
+        assert_eq!(in_zone || (t == horizon && recovered), recovered, "{start:?} ended at {t}");
+    }
+    assert!(early >= 5, "only {early} runs stopped in the zone");
 }
 
 /// A sampled loop's runs go one at a time through the whole simulation (its samples, its

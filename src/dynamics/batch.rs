@@ -78,7 +78,8 @@ pub struct Jobs<'a, S: Model<N, M>, const N: usize, const M: usize> {
     /// events, with all of them): a robot that fell is not coming back.
     pub stop: &'a dyn Fn(&[Event]) -> bool,
     /// Whether a run has settled and may stop here, before its end time (called with the
-    /// public state after every [`SETTLE_EVERY`]-th accepted RK4 step): its end is known.
+    /// public state after every [`SETTLE_EVERY`]-th accepted RK4 step, or in a sampled loop at
+    /// sample instants, about as often): its end is known.
     /// `None`: never (and the lanes do not stop to ask).
     pub settled: Option<&'a Settled<'a>>,
     /// Receives each run when it ends: its number, the simulation (at the end time, where it
@@ -189,7 +190,7 @@ fn run_scalar<S: Model<N, M>, const N: usize, const M: usize>(
 ) {
     // Fixed steps without samples or kicks: step by step as the lanes do, asking to stop where
     // they ask; otherwise the whole run (the adaptive steps, the samples, the kicks' edges),
-    // stopped where `stop` says (a settle zone is only known for the continuous loop).
+    // stopped where `stop` says, or `settled` at a sample instant.
     let stepwise = template.integrator().method == Method::Rk4
         && template.digital().is_none()
         && template.kicks().is_empty();
@@ -198,7 +199,7 @@ fn run_scalar<S: Model<N, M>, const N: usize, const M: usize>(
         let result = if stepwise {
             run_one(&mut sim, t_end, jobs.stop, jobs.settled)
         } else {
-            sim.advance_until(t_end, jobs.stop).map(drop)
+            sim.advance_sampled_until(t_end, jobs.stop, jobs.settled).map(drop)
         };
         (jobs.done)(index, &sim, result);
     }

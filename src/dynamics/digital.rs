@@ -186,6 +186,11 @@ impl<const N: usize, const M: usize> Digital<N, M> {
         self.rate
     }
 
+    /// How many samples were taken since the start (the next one's number).
+    pub fn samples_taken(&self) -> u64 {
+        self.next
+    }
+
     /// When the next sample is taken [s].
     pub fn next_time(&self) -> f64 {
         self.next as f64 / self.rate

@@ -5,9 +5,10 @@
 //!
 //! The runs go through [`Simulation::run_batch`]: lanes side by side on every core.
 
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, DVector};
 
-use super::design::ControlMode;
+use super::design::{ControlMode, ObserverKind};
+use super::discrete::zoh;
 use super::error::{Error, Result};
 use super::format::fmt_num;
 use super::lqr::lyapunov;
@@ -16,6 +17,7 @@ use super::quantity::QuantityKind;
 use super::setup::Setup;
 use super::sim::{Settled, Simulation};
 use super::spec::{SystemSpec, lookup};
+use super::spectrum::eigenvalues;
 use super::trig::wrap_angle;
 
 /// Most starts one map may have (a 500 x 500 map of 10 s robot runs is about a minute).
@@ -174,8 +176,16 @@ fn end_digest(cell: usize, sim: &dyn Simulation) -> u64 {
 /// `V` is at most `V(t) e^(-rate (T - t))`; where that is inside the tolerance ellipsoid, the run
 /// is recovered at the horizon, and it may stop at `t`.
 ///
-/// Only for a continuous LQR loop on the plant's own parameters with no sampling, disturbance
-/// or kicks (the loop whose linear model it is), in the public states.
+/// The sampled loop (period `h`, zero-order hold) is the same at its sample instants, where
+/// the state says all of its future: `δx[k+1] = M δx[k]`, `M = A_d - B_d K`, whose slowest
+/// eigenvalue `|z| = e^(-s h)` gives `s`; `P` solves the shifted Stein equation `F' P F - P =
+/// -I`, `F = M / e^(-a h)`, so `V` falls by at least `e^(-2 a h)` a sample. Between samples `V`
+/// may grow, by at most [`SettleZone::spread`] over a period; the last sample before the
+/// horizon is at most `h` before it. Only where nothing else carries the loop's state: every
+/// state measured exactly, no observer, no delay, and the zone is asked at sample instants.
+///
+/// Only for an LQR loop on the plant's own parameters with no disturbance or kicks (the loop
+/// whose linear model it is), in the public states.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SettleZone {
     x_eq: Vec<f64>,
@@ -189,6 +199,13 @@ pub struct SettleZone {
     tolerance: f64,
     rate: f64,
     horizon: f64,
+    /// The sampled loop's rate [Hz]; `None` for the continuous loop.
+    sample_rate: Option<f64>,
+    /// The sample period [s] (0 for the continuous loop).
+    period: f64,
+    /// The most `V` of the linear loop grows over a period from a sample instant (1 for the
+    /// continuous loop).
+    spread: f64,
 }
 
 /// The Lyapunov function's shift, as a share of the slowest pole's decay rate `s`: `a = SHIFT s`.
@@ -197,6 +214,8 @@ const SHIFT: f64 = 0.95;
 const RATE_MARGIN: f64 = 0.95;
 /// The tolerance ellipsoid lies within this share of each tolerance.
 const TOLERANCE_MARGIN: f64 = 0.5;
+/// The sampled loop's growth of `V` between samples is taken at this many points of a period.
+const SPREAD_POINTS: usize = 16;
 
 /// How far from the equilibrium the valid ellipsoid of a [`SettleZone`] reaches in any state (in
 /// its unit): where the nonlinear terms are a small part of the motion.
@@ -207,26 +226,59 @@ impl SettleZone {
     /// type).
     pub fn new(setup: &Setup, tol: &Tolerance, horizon: f64) -> Option<Self> {
         let control = &setup.control;
+        let sampling = &control.sampling;
         if control.mode != ControlMode::Lqr
-            || control.sampling.is_sampled()
-            || control.sampling.design_params.is_some()
+            || sampling.design_params.is_some()
             || control.disturbance.is_some()
             || !control.kicks.is_empty()
         {
             return None;
         }
+        // A sampled loop whose state at a sample instant is all there is: every state measured
+        // exactly, no observer (its estimate would be state too), no inputs on their way.
+        let exact = sampling.observer == ObserverKind::None
+            && sampling.delay == 0
+            && sampling.measure.iter().all(|m| *m)
+            && sampling.noise.iter().all(|v| *v == 0.0)
+            && sampling.counts.iter().all(|c| *c == 0);
+        let sample_rate = match sampling.sample_rate {
+            None if !sampling.is_sampled() => None,
+            Some(rate) if exact => Some(rate),
+            _ => return None,
+        };
         let (lin, design) = setup.lqr().ok()?;
         if lin.coordinates != setup.spec().states {
             return None;
         }
         let n = lin.a.nrows();
-        let slowest = design.closed_loop.iter().map(|l| -l.re).fold(f64::INFINITY, f64::min);
-        if !(slowest.is_finite() && slowest > 0.0) {
-            return None;
-        }
-        let shift = SHIFT * slowest;
-        let a_cl = &lin.a - &lin.b * &design.k + DMatrix::identity(n, n) * shift;
-        let p = lyapunov(&a_cl, &DMatrix::identity(n, n))?;
+        let eye = DMatrix::identity(n, n);
+        let (k, p, shift, period, spread) = match sample_rate {
+            None => {
+                let slowest = design.closed_loop.iter().map(|l| -l.re).fold(f64::INFINITY, f64::min);
+                if !(slowest.is_finite() && slowest > 0.0) {
+                    return None;
+                }
+                let shift = SHIFT * slowest;
+                let a_cl = &lin.a - &lin.b * &design.k + &eye * shift;
+                (design.k, lyapunov(&a_cl, &eye)?, shift, 0.0, 1.0)
+            }
+            Some(rate) => {
+                // The gain the sampled loop runs (continuous or discrete design).
+                let (k, _) = setup.loop_gain().ok()?;
+                let period = 1.0 / rate;
+                let (ad, bd) = zoh(&lin.a, &lin.b, period);
+                let m = &ad - &bd * &k;
+                let largest = eigenvalues(&m)?.iter().map(|z| libm::hypot(z.re, z.im)).fold(0.0, f64::max);
+                if !(largest > 0.0 && largest < 1.0) {
+                    return None;
+                }
+                let shift = SHIFT * -libm::log(largest) / period;
+                let f = m / libm::exp(-shift * period);
+                let p = stein(&f, &eye)?;
+                let spread = spread_over_period(&lin.a, &lin.b, &k, &p, period)?;
+                (k, p, shift, period, spread)
+            }
+        };
         let p_inv = p.clone().cholesky()?.inverse();
         // The largest c whose ellipsoid reaches |δx_i| <= bound_i: sqrt(c (P^-1)_ii) = bound_i.
         let within = |bound: f64, i: usize| bound * bound / p_inv[(i, i)];
@@ -241,7 +293,7 @@ impl SettleZone {
                 if room <= 0.0 {
                     return None;
                 }
-                let k = design.k.row(r);
+                let k = k.row(r);
                 let reach = (k * &p_inv * k.transpose())[(0, 0)];
                 if reach > 0.0 {
                     valid = valid.min(room * room / reach);
@@ -260,6 +312,9 @@ impl SettleZone {
             tolerance,
             rate: RATE_MARGIN * 2.0 * shift,
             horizon,
+            sample_rate,
+            period,
+            spread,
         };
         let template = setup.build().ok()?;
         for _ in 0..8 {
@@ -296,13 +351,23 @@ impl SettleZone {
         self.rate
     }
 
-    /// Whether a run at public state `x` at time `t` [s] is recovered at the horizon.
+    /// The most `V` of the linear loop grows over a sample period from a sample instant, at
+    /// least 1 (1 for the continuous loop).
+    pub fn spread(&self) -> f64 {
+        self.spread
+    }
+
+    /// Whether a run at public state `x` at time `t` [s] is recovered at the horizon (in a
+    /// sampled loop: at a sample instant `t`, just after its sample).
     pub fn settles(&self, t: f64, x: &[f64]) -> bool {
         if x.len() != self.x_eq.len() {
             return false;
         }
         let v = self.value(x);
-        v <= self.valid && v * libm::exp(-self.rate * (self.horizon - t).max(0.0)) <= self.tolerance
+        // The last sample before the horizon is at most a period before it (the continuous
+        // loop: period 0, spread 1, these are the plain `V(t) e^(-rate (T - t))`).
+        let ahead = (self.horizon - self.period - t).max(0.0);
+        v <= self.valid && v * self.spread * libm::exp(-self.rate * ahead) <= self.tolerance
     }
 
     /// Whether `V` falls at [`SettleZone::rate`] over a short run of the nonlinear loop from
@@ -325,7 +390,12 @@ impl SettleZone {
                 }
             }
         }
-        let span = 0.05;
+        // 50 ms, or the whole samples that last as long (the sampled loop's `V` is bounded at
+        // its samples only).
+        let span = match self.sample_rate {
+            None => 0.05,
+            Some(rate) => libm::ceil(0.05 * rate).max(1.0) / rate,
+        };
         let factor = libm::exp(-self.rate * span);
         directions.iter().all(|d| {
             let unit: Vec<f64> = self.x_eq.iter().zip(d).map(|(e, di)| e + di).collect();
@@ -380,6 +450,60 @@ fn angle_mask(spec: &SystemSpec, n: usize) -> Vec<bool> {
 /// swung round a whole turn and came to rest is at the equilibrium).
 fn deviation(difference: f64, angle: bool) -> f64 {
     if angle { wrap_angle(difference) } else { difference }
+}
+
+/// Solves the Stein (discrete Lyapunov) equation `F' X F - X = -C` through its Kronecker form
+/// (n <= 6 here), where `F` is stable (every eigenvalue inside the unit circle).
+fn stein(f: &DMatrix<f64>, c: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    let n = f.nrows();
+    let ft = f.transpose();
+    // Column-major vec: vec(F' X F) = (F' ⊗ F') vec X.
+    let big = ft.kronecker(&ft) - DMatrix::<f64>::identity(n * n, n * n);
+    let rhs = DVector::from_iterator(n * n, c.iter().map(|v| -v));
+    let x = big.lu().solve(&rhs)?;
+    let x = DMatrix::from_column_slice(n, n, x.as_slice());
+    let x = (&x + x.transpose()) * 0.5;
+    x.iter().all(|v| v.is_finite()).then_some(x)
+}
+
+/// The most `V = δx' P δx` grows from a sample instant to a time `τ` within the period on the
+/// linear sampled loop `δx(τ) = (e^(A τ) - Γ(τ) K) δx[k]`: the largest eigenvalue of
+/// `P^-1 N' P N` over [`SPREAD_POINTS`] times `τ` of the period, at least 1 (at `τ = 0`). With
+/// `P = L L'` that is `|L' N L^-T|²`, by the power iteration (plain arithmetic: the same bits
+/// everywhere) with 2 % added for what 200 iterations may leave between close eigenvalues.
+fn spread_over_period(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    k: &DMatrix<f64>,
+    p: &DMatrix<f64>,
+    period: f64,
+) -> Option<f64> {
+    let n = a.nrows();
+    let l = p.clone().cholesky()?.l();
+    let l_inv_t = l.clone().try_inverse()?.transpose();
+    let mut spread: f64 = 1.0;
+    for j in 1..=SPREAD_POINTS {
+        let tau = period * j as f64 / SPREAD_POINTS as f64;
+        let (phi, gamma) = zoh(a, b, tau);
+        let w = l.transpose() * (phi - gamma * k) * &l_inv_t;
+        let s = w.transpose() * &w;
+        let mut v = DVector::from_element(n, 1.0);
+        let mut largest = 0.0;
+        for _ in 0..200 {
+            let sv = &s * &v;
+            let norm = libm::sqrt(sv.dot(&sv));
+            if !(norm > 0.0 && norm.is_finite()) {
+                break;
+            }
+            largest = v.dot(&sv) / v.dot(&v);
+            v = sv / norm;
+        }
+        if !largest.is_finite() {
+            return None;
+        }
+        spread = spread.max(1.02 * largest);
+    }
+    Some(spread)
 }
 
 /// Runs every start for the horizon and classifies it, on the engine's threads and lanes, with

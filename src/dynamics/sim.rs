@@ -549,12 +549,28 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
     /// robot fell need not go on). `Ok(true)` where it stopped. The steps are `advance_to`'s,
     /// so a run that does not stop ends in the same bits.
     pub fn advance_until(&mut self, t_end: f64, stop: &dyn Fn(&[Event]) -> bool) -> Result<bool> {
+        self.advance_sampled_until(t_end, stop, None)
+    }
+
+    /// [`Sim::advance_until`] that, in a sampled loop, also asks `settled` (the time and the
+    /// public state) at sample instants, just after the sample is taken: every
+    /// [`Sim::settle_samples`]-th sample, by the sample's number (so the same samples wherever
+    /// it runs). `Ok(true)` where `stop` or `settled` stopped it. Without samples `settled` is
+    /// not asked.
+    pub(crate) fn advance_sampled_until(
+        &mut self,
+        t_end: f64,
+        stop: &dyn Fn(&[Event]) -> bool,
+        settled: Option<&Settled<'_>>,
+    ) -> Result<bool> {
         if self.digital.is_none() && self.kicks.is_empty() {
             return self.advance_continuous(t_end, stop);
         }
         if t_end.is_nan() || t_end <= self.t {
             return Ok(false);
         }
+        let every = self.settle_samples();
+        let mut public = Vec::new();
         // The integration stops at every sample time, where the held input changes, and where
         // a kick starts or ends.
         loop {
@@ -569,11 +585,28 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
             }
             if sample <= next {
                 self.take_sample();
+                if let Some(settled) = settled
+                    && self.digital.as_ref().is_some_and(|d| d.samples_taken().is_multiple_of(every))
+                {
+                    public.resize(S::SPEC.states.len(), 0.0);
+                    self.public_state_into(&mut public);
+                    if settled(self.t, &public) {
+                        return Ok(true);
+                    }
+                }
             }
             if kick <= next {
                 self.update_push();
             }
         }
+    }
+
+    /// How many samples apart a sampled run asks whether it settled: about
+    /// [`super::batch::SETTLE_EVERY`] steps' time, at least every sample.
+    fn settle_samples(&self) -> u64 {
+        let rate = self.digital.as_ref().map_or(1.0, |d| d.rate());
+        let samples = super::batch::SETTLE_EVERY as f64 * self.integrator.dt * rate;
+        if samples >= 1.0 { samples as u64 } else { 1 }
     }
 
     /// [`Sim::advance_until`] with the input as the controller gives it, no sample in between.
@@ -917,7 +950,8 @@ pub trait Simulation: Send + Sync + std::fmt::Debug {
     /// start `(number, public state)` that `next` gives ends in `done` with its simulation and
     /// result; `stop` may end a run early after a step that recorded events, and `settled`
     /// when its public state says its end is known (asked every
-    /// [`super::batch::SETTLE_EVERY`] steps of a fixed-step run without samples or kicks).
+    /// [`super::batch::SETTLE_EVERY`] steps of a fixed-step run without samples or kicks, and
+    /// in a sampled loop at sample instants, about as often).
     /// Every run is the one [`Simulation::advance_to`] gives, bit for bit, up to where it stopped.
     fn run_batch(
         &self,

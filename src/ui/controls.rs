@@ -46,22 +46,23 @@ pub fn controls_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
             .default_open(false)
             .show(ui, |ui| linear_model_ui(session, model, ui));
     }
-    CollapsingHeader::new("Parameters").default_open(true).show(ui, |ui| parameters_ui(session, ui, actions));
-    CollapsingHeader::new("Initial state")
-        .default_open(false)
-        .show(ui, |ui| initial_ui(session, ui, actions));
+    // Each section's header is where the page's tests click to open or close it.
+    let section = |ui: &mut Ui, name: &str, open: bool, body: &mut dyn FnMut(&mut Ui)| {
+        let r = CollapsingHeader::new(name).default_open(open).show(ui, |ui| body(ui));
+        super::widgets::track(ui, name, &r.header_response);
+    };
+    section(ui, "Parameters", true, &mut |ui| parameters_ui(session, ui, actions));
+    section(ui, "Initial state", false, &mut |ui| initial_ui(session, ui, actions));
     if !spec.inputs.is_empty() {
-        CollapsingHeader::new("Control").default_open(true).show(ui, |ui| control_ui(session, ui, actions));
-        CollapsingHeader::new("Sampling, sensors, observer")
-            .default_open(session.setup().control.sampling.is_sampled())
-            .show(ui, |ui| super::sampling::sampling_ui(session, ui, actions));
+        section(ui, "Control", true, &mut |ui| control_ui(session, ui, actions));
+        let sampled = session.setup().control.sampling.is_sampled();
+        section(ui, "Sampling, sensors, observer", sampled, &mut |ui| {
+            super::sampling::sampling_ui(session, ui, actions)
+        });
     }
-    CollapsingHeader::new("Disturbance")
-        .default_open(session.setup().control.disturbance.is_some())
-        .show(ui, |ui| disturbance_ui(session, ui, actions));
-    CollapsingHeader::new("Integrator")
-        .default_open(false)
-        .show(ui, |ui| integrator_ui(session, ui, actions));
+    let disturbed = session.setup().control.disturbance.is_some();
+    section(ui, "Disturbance", disturbed, &mut |ui| disturbance_ui(session, ui, actions));
+    section(ui, "Integrator", false, &mut |ui| integrator_ui(session, ui, actions));
     CollapsingHeader::new("View").default_open(false).show(ui, |ui| {
         let mut follow = session.follow();
         if ui.checkbox(&mut follow, "follow the subject").changed() {
