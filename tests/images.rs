@@ -102,6 +102,41 @@ fn golden_images_of_each_system() {
     }
 }
 
+/// A robot whose body hangs inside its wheels' circle (`r = 0.5 m >= L = 0.4 m`, hanging
+/// under LQR) opens in a view that shows the body between the wheels: from the side, where the
+/// default robot is seen, the near wheel hides it.
+#[test]
+fn the_robot_on_large_wheels_opens_where_its_body_shows() {
+    let scenario = Scenario::from_toml(
+        "system = \"robot\"\n[parameters]\nr = 0.5\n[initial]\ntheta2 = 3.6\n\
+         [control]\nmode = \"lqr\"\n[control.setpoint]\ntheta2 = 3.141592653589793\n",
+    )
+    .unwrap();
+    let mut session = Session::from_scenario(&scenario).unwrap();
+    session.run_to(0.5, 60.0);
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let mut off = Offscreen::new(gpu, WIDTH, HEIGHT).unwrap();
+    // The body's blue mass and green chassis (the sky and the floor are greys and pale blue).
+    let body = |frame: &Frame| {
+        frame
+            .rgba
+            .chunks(4)
+            .filter(|p| {
+                let (r, g, b) = (i32::from(p[0]), i32::from(p[1]), i32::from(p[2]));
+                (b > r + 80 && b > g + 40) || (g > r + 40 && g > b + 15)
+            })
+            .count()
+    };
+    let shown = body(&off.render_scene(&session.scene()).unwrap());
+    let yaw = session.camera().yaw;
+    session.orbit(-yaw, 0.0);
+    let side = body(&off.render_scene(&session.scene()).unwrap());
+    assert!(
+        shown >= 20 && side * 10 < shown,
+        "body pixels: {shown} in the opening view, {side} from the side"
+    );
+}
+
 fn cli(args: &[&str]) -> (i32, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_lagrange-lab")).args(args).output().unwrap();
     (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stderr).into_owned())

@@ -50,9 +50,31 @@ pub fn default_camera(system: SystemKind, params: &[f64]) -> OrbitCamera {
             (0.6, 0.3, 3.2 * l, Vec3::new(0.0, 0.0, 0.6 * l))
         }
         SystemKind::Drone => (0.35, 0.2, 0.9, Vec3::new(0.0, 0.0, 0.12)),
-        SystemKind::Robot => (0.0, 0.18, 1.6, Vec3::new(0.0, 0.0, 0.25)),
+        SystemKind::Robot => {
+            let scale = robot_scale(params);
+            // From the side, but turned and from higher up where the wheels would hide the body
+            // (it then shows between them).
+            let (yaw, pitch) = if robot::hidden_from_the_side(&Robot::from_params(params)) {
+                (1.1, 0.3)
+            } else {
+                (0.0, 0.18)
+            };
+            (yaw, pitch, 1.6 * scale, Vec3::new(0.0, 0.0, 0.25 * scale))
+        }
     };
     OrbitCamera { yaw, pitch, distance, target, ..OrbitCamera::default() }
+}
+
+/// The robot's size `r + L` against the default one's (1 for the defaults): its view grows with
+/// it, so that a wheel of half a metre (`r >= L`, the body hanging inside it) does not fill the
+/// view.
+fn robot_scale(params: &[f64]) -> f32 {
+    let size = |p: &[f64]| {
+        let robot = Robot::from_params(p);
+        robot.r + robot.l
+    };
+    let scale = size(params) / size(&SystemKind::Robot.spec().default_params());
+    if scale.is_finite() && scale > 0.0 { scale as f32 } else { 1.0 }
 }
 
 /// Where the camera target should be for a moving subject (the robot travels, the drone
@@ -60,7 +82,8 @@ pub fn default_camera(system: SystemKind, params: &[f64]) -> OrbitCamera {
 pub fn follow_target(system: SystemKind, params: &[f64], state: &[f64]) -> Option<Vec3> {
     match system {
         SystemKind::Robot => {
-            Some(Vec3::new(Robot::from_params(params).travel(state[THETA1]) as f32, 0.0, 0.25))
+            let height = 0.25 * robot_scale(params);
+            Some(Vec3::new(Robot::from_params(params).travel(state[THETA1]) as f32, 0.0, height))
         }
         SystemKind::Drone => Some(drone::subject(state)),
         SystemKind::Pulleys => Some(pulleys::subject(params, state)),

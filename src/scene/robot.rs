@@ -8,7 +8,21 @@ use crate::dynamics::systems::Robot;
 use crate::dynamics::systems::robot::state::{THETA1, THETA2};
 use crate::render::Scene;
 
+/// Half the distance between the wheels [m], at the least: a wheel larger than that spreads
+/// them to `TRACK_PER_RADIUS r`, so that a body inside the wheels' circle (`r >= L`) shows
+/// between them.
 const TRACK: f32 = 0.12;
+const TRACK_PER_RADIUS: f32 = 0.6;
+
+/// Half the distance between the wheels [m] for wheel radius `r` [m].
+fn track(r: f32) -> f32 {
+    TRACK.max(TRACK_PER_RADIUS * r)
+}
+
+/// Whether the wheels hide the body from the side (the body's mass inside their circle).
+pub fn hidden_from_the_side(robot: &Robot) -> bool {
+    robot.l < robot.r + 0.045
+}
 
 pub fn build(view: &View<'_>, scene: &mut Scene) {
     let p = view.params;
@@ -19,11 +33,12 @@ pub fn build(view: &View<'_>, scene: &mut Scene) {
     let tau = view.input.first().copied().unwrap_or(0.0) as f32;
     let travel = r * theta1;
     let axle = Vec3::new(travel, 0.0, r);
+    let track = track(r);
     scene.ground = Some(floor([travel, 0.0], 4.0, 0.1, 10.0));
 
     // Wheels turn about +y: theta1 > 0 rolls toward +x.
     for side in [-1.0_f32, 1.0] {
-        let c = axle + Vec3::Y * side * TRACK;
+        let c = axle + Vec3::Y * side * track;
         scene.disc(c, Vec3::Y, r, 0.025, [0.12, 0.12, 0.13, 1.0]);
         scene.disc(c, Vec3::Y, r * 0.75, 0.028, STEEL);
         let turn = Quat::from_rotation_y(theta1);
@@ -38,7 +53,7 @@ pub fn build(view: &View<'_>, scene: &mut Scene) {
             );
         }
     }
-    scene.rod(axle - Vec3::Y * TRACK, axle + Vec3::Y * TRACK, 0.008, DARK);
+    scene.rod(axle - Vec3::Y * track, axle + Vec3::Y * track, 0.008, DARK);
 
     // Body: rod from the axle to the point mass, theta2 from upright toward +x.
     let tip = axle + Vec3::new(theta2.sin(), 0.0, theta2.cos()) * l;
@@ -49,7 +64,7 @@ pub fn build(view: &View<'_>, scene: &mut Scene) {
 
     // Motor torque on the wheel: an arc about the axle, 1 N m ~ 1 rad.
     scene.arc_arrow(
-        axle + Vec3::Y * (TRACK + 0.04),
+        axle + Vec3::Y * (track + 0.04),
         -Vec3::Y,
         r + 0.03,
         (tau * 1.0).clamp(-5.0, 5.0),
