@@ -53,9 +53,7 @@ pub fn native_width() -> usize {
 /// The one width the wasm build has (see [`run`]).
 const WASM_WIDTH: usize = 4;
 
-/// How often [`Jobs::settled`] is asked, in accepted steps (by the run's step count, so a lane
-/// and the scalar path ask at the same steps).
-pub const SETTLE_EVERY: u64 = 32;
+pub use super::sim::SETTLE_EVERY;
 
 /// The lane counts [`run`] takes (besides 1, one run at a time).
 pub const WIDTHS: [usize; 6] = [2, 4, 8, 16, 24, 32];

@@ -50,6 +50,11 @@ const NEAR_ZERO: f64 = 1e-50;
 /// and the public state.
 pub type Settled<'a> = dyn Fn(f64, &[f64]) -> bool + 'a;
 
+/// How often a batch's [`super::batch::Jobs::settled`] is asked, in accepted steps (by the
+/// run's step count, so a lane and the scalar path ask at the same steps); a sampled run asks
+/// at sample instants about as often.
+pub const SETTLE_EVERY: u64 = 32;
+
 /// The flush looks every this many accepted steps (the decay between looks is far too small to
 /// reach subnormal numbers from `FLUSH_BELOW`).
 pub(crate) const FLUSH_EVERY: u64 = 64;
@@ -602,10 +607,10 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
     }
 
     /// How many samples apart a sampled run asks whether it settled: about
-    /// [`super::batch::SETTLE_EVERY`] steps' time, at least every sample.
+    /// [`SETTLE_EVERY`] steps' time, at least every sample.
     fn settle_samples(&self) -> u64 {
         let rate = self.digital.as_ref().map_or(1.0, |d| d.rate());
-        let samples = super::batch::SETTLE_EVERY as f64 * self.integrator.dt * rate;
+        let samples = SETTLE_EVERY as f64 * self.integrator.dt * rate;
         if samples >= 1.0 { samples as u64 } else { 1 }
     }
 
