@@ -114,6 +114,31 @@ fn each_cell_is_the_outcome_of_its_own_run() {
     assert_eq!(v["outcome"][0][0], "fell");
 }
 
+/// `count` starts in random directions from `x_eq` (a linear congruential generator from
+/// `seed`): on the zone's valid ellipsoid, or inside it at a half, a tenth, a hundredth of it.
+fn zone_starts(
+    zone: &lagrange_lab::dynamics::roa::SettleZone,
+    x_eq: &[f64],
+    seed: u64,
+    count: usize,
+) -> Vec<Vec<f64>> {
+    let mut seed = seed;
+    (0..count)
+        .map(|k| {
+            let dir: Vec<f64> = x_eq
+                .iter()
+                .map(|_| {
+                    seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                    (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+                })
+                .collect();
+            let unit: Vec<f64> = x_eq.iter().zip(&dir).map(|(e, d)| e + d).collect();
+            let scale = (zone.valid() / zone.value(&unit)).sqrt() * [1.0, 0.5, 0.1, 0.01][k % 4];
+            x_eq.iter().zip(&dir).map(|(e, d)| e + scale * d).collect()
+        })
+        .collect()
+}
+
 /// Checks a settle zone against whole runs of the scalar core: from random points on the valid
 /// ellipsoid's surface (and inside it), `V` falls at least at the zone's rate all the way to the
 /// horizon; and every start the zone calls settled at a time `t` (the loop does not depend on
@@ -126,21 +151,9 @@ fn check_settle_zone(setup: &Setup, tol: &lagrange_lab::dynamics::roa::Tolerance
     let zone =
         SettleZone::new(setup, tol, horizon).unwrap_or_else(|| panic!("{name}'s LQR loop has a settle zone"));
     let x_eq = setup.linearize().unwrap().x_eq;
-    let n = x_eq.len();
     let template = setup.build().unwrap();
-    let mut seed = 7u64;
     let mut settled = 0;
-    for k in 0..40 {
-        let dir: Vec<f64> = (0..n)
-            .map(|_| {
-                seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-                (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-            })
-            .collect();
-        // A point on the surface, or inside at a fraction of it.
-        let unit: Vec<f64> = x_eq.iter().zip(&dir).map(|(e, d)| e + d).collect();
-        let scale = (zone.valid() / zone.value(&unit)).sqrt() * [1.0, 0.5, 0.1, 0.01][k % 4];
-        let x: Vec<f64> = x_eq.iter().zip(&dir).map(|(e, d)| e + scale * d).collect();
+    for x in zone_starts(&zone, &x_eq, 7, 40) {
         let v0 = zone.value(&x);
         let mut sim = template.restarted_at(&x);
         for step in 1..=100 {
@@ -212,25 +225,14 @@ fn check_sampled_settle_zone(setup: &Setup, tol: &lagrange_lab::dynamics::roa::T
     let what = format!("{} at {rate} Hz", setup.system.name());
     let period = 1.0 / rate;
     let x_eq = setup.linearize().unwrap().x_eq;
-    let n = x_eq.len();
     // Samples one tenth of a second apart, and the horizon between two samples.
     let every = (0.1 * rate).round() as u64;
     let horizon = 10.0 + 0.37 * period;
     let zone = SettleZone::new(setup, tol, horizon).unwrap_or_else(|| panic!("{what} has a settle zone"));
     assert!(zone.spread() >= 1.0, "{what}: spread {}", zone.spread());
     let template = setup.build().unwrap();
-    let mut seed = 11u64;
     let mut settled = 0;
-    for k in 0..24 {
-        let dir: Vec<f64> = (0..n)
-            .map(|_| {
-                seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-                (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-            })
-            .collect();
-        let unit: Vec<f64> = x_eq.iter().zip(&dir).map(|(e, d)| e + d).collect();
-        let scale = (zone.valid() / zone.value(&unit)).sqrt() * [1.0, 0.5, 0.1, 0.01][k % 4];
-        let x: Vec<f64> = x_eq.iter().zip(&dir).map(|(e, d)| e + scale * d).collect();
+    for x in zone_starts(&zone, &x_eq, 11, 24) {
         let v0 = zone.value(&x);
         let mut sim = template.restarted_at(&x);
         for step in 1..=100u64 {
