@@ -51,6 +51,20 @@ pub fn zoh(a: &DMatrix<f64>, b: &DMatrix<f64>, period: f64) -> (DMatrix<f64>, DM
     (e.view((0, 0), (n, n)).into_owned(), e.view((0, n), (n, m)).into_owned())
 }
 
+/// Solves the Stein (discrete Lyapunov) equation `F' X F - X = -C` through its Kronecker form
+/// (n <= 6 here), where `F` is stable (every eigenvalue inside the unit circle).
+pub(crate) fn stein(f: &DMatrix<f64>, c: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    let n = f.nrows();
+    let ft = f.transpose();
+    // Column-major vec: vec(F' X F) = (F' ⊗ F') vec X.
+    let big = ft.kronecker(&ft) - DMatrix::<f64>::identity(n * n, n * n);
+    let rhs = DVector::from_iterator(n * n, c.iter().map(|v| -v));
+    let x = big.lu().solve(&rhs)?;
+    let x = DMatrix::from_column_slice(n, n, x.as_slice());
+    let x = (&x + x.transpose()) * 0.5;
+    x.iter().all(|v| v.is_finite()).then_some(x)
+}
+
 /// `A'XA - X - A'XB (R + B'XB)^-1 B'XA + Q`.
 pub fn dare_residual(
     a: &DMatrix<f64>,

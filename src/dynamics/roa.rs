@@ -8,7 +8,7 @@
 use nalgebra::{DMatrix, DVector};
 
 use super::design::{ControlMode, ObserverKind};
-use super::discrete::zoh;
+use super::discrete::{stein, zoh};
 use super::error::{Error, Result};
 use super::format::fmt_num;
 use super::lqr::lyapunov;
@@ -450,20 +450,6 @@ fn angle_mask(spec: &SystemSpec, n: usize) -> Vec<bool> {
 /// swung round a whole turn and came to rest is at the equilibrium).
 fn deviation(difference: f64, angle: bool) -> f64 {
     if angle { wrap_angle(difference) } else { difference }
-}
-
-/// Solves the Stein (discrete Lyapunov) equation `F' X F - X = -C` through its Kronecker form
-/// (n <= 6 here), where `F` is stable (every eigenvalue inside the unit circle).
-fn stein(f: &DMatrix<f64>, c: &DMatrix<f64>) -> Option<DMatrix<f64>> {
-    let n = f.nrows();
-    let ft = f.transpose();
-    // Column-major vec: vec(F' X F) = (F' ⊗ F') vec X.
-    let big = ft.kronecker(&ft) - DMatrix::<f64>::identity(n * n, n * n);
-    let rhs = DVector::from_iterator(n * n, c.iter().map(|v| -v));
-    let x = big.lu().solve(&rhs)?;
-    let x = DMatrix::from_column_slice(n, n, x.as_slice());
-    let x = (&x + x.transpose()) * 0.5;
-    x.iter().all(|v| v.is_finite()).then_some(x)
 }
 
 /// The most `V = δx' P δx` grows from a sample instant to a time `τ` within the period on the
