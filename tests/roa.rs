@@ -191,11 +191,14 @@ fn a_run_stopped_in_the_settle_zone_recovers_when_run_to_the_horizon() {
         assert!(check_settle_zone(&setup, &Tolerance(vec![Some(0.01); n])) > 500, "{}", system.name());
     }
     // No zone where the loop is not the linear model's, or its state is more than the public
-    // state: an input on its way, an estimate, noise; disturbed; open loop.
+    // state and the inputs on their way: an estimate, noise; disturbed; open loop; nor where
+    // the inputs on their way are too many (13 samples of delay: 17 states).
     let mut late = robot();
-    late.control.sampling.sample_rate = Some(100.0);
-    late.control.sampling.delay = 1;
+    late.control.sampling.sample_rate = Some(1000.0);
+    late.control.sampling.delay = 13;
     assert!(SettleZone::new(&late, &tol, 10.0).is_none());
+    late.control.sampling.delay = 12;
+    assert!(SettleZone::new(&late, &tol, 10.0).is_some());
     let mut noisy = robot();
     noisy.control.sampling.sample_rate = Some(100.0);
     noisy.control.sampling.noise[1] = 1e-3;
@@ -225,21 +228,27 @@ fn check_sampled_settle_zone(setup: &Setup, tol: &lagrange_lab::dynamics::roa::T
     let what = format!("{} at {rate} Hz", setup.system.name());
     let period = 1.0 / rate;
     let x_eq = setup.linearize().unwrap().x_eq;
+    let n = x_eq.len();
     // Samples one tenth of a second apart, and the horizon between two samples.
     let every = (0.1 * rate).round() as u64;
     let horizon = 10.0 + 0.37 * period;
     let zone = SettleZone::new(setup, tol, horizon).unwrap_or_else(|| panic!("{what} has a settle zone"));
     assert!(zone.spread() >= 1.0, "{what}: spread {}", zone.spread());
+    // The loop's state: the plant's, then the inputs on their way.
+    let delay = setup.control.sampling.delay as usize;
+    let inputs = setup.spec().inputs.len();
+    assert_eq!(zone.equilibrium().len(), n + delay * inputs, "{what}");
     let template = setup.build().unwrap();
     let mut settled = 0;
-    for x in zone_starts(&zone, &x_eq, 11, 24) {
+    for x in zone_starts(&zone, zone.equilibrium(), 11, 24) {
         let v0 = zone.value(&x);
-        let mut sim = template.restarted_at(&x);
+        // The inputs on their way go in first: the first sample applies the first of them.
+        let mut sim = template.restarted_carrying(&x[..n], &x[n..]);
         for step in 1..=100u64 {
             let samples = step * every;
             let t = samples as f64 / rate;
             sim.advance_to(t).unwrap();
-            let v = zone.value(&sim.state());
+            let v = zone.value(&sim.loop_state());
             assert!(v <= v0 * ((-zone.rate() * t).exp() + 1e-12), "{what} from {x:?}: V {v} at {t}");
             // A run from `x` for `t + 0.37 h`: started at the sample instant `H - that`.
             let run = t + 0.37 * period;
@@ -267,71 +276,85 @@ fn a_sampled_run_stopped_in_its_settle_zone_recovers_when_run_to_the_horizon() {
     use lagrange_lab::dynamics::GainDesign;
     use lagrange_lab::dynamics::roa::Tolerance;
     let tol = Tolerance(vec![None, Some(0.01), None, Some(0.01)]);
-    for (rate, gain) in
-        [(100.0, GainDesign::Continuous), (50.0, GainDesign::Discrete), (20.0, GainDesign::Discrete)]
-    {
+    for (rate, gain, delay) in [
+        (100.0, GainDesign::Continuous, 0),
+        (50.0, GainDesign::Discrete, 0),
+        (20.0, GainDesign::Discrete, 0),
+        (100.0, GainDesign::Continuous, 1),
+        (50.0, GainDesign::Discrete, 3),
+    ] {
         let mut setup = robot();
         setup.control.sampling.sample_rate = Some(rate);
         setup.control.sampling.gain_design = gain;
+        setup.control.sampling.delay = delay;
         let settled = check_sampled_settle_zone(&setup, &tol);
-        assert!(settled > 300, "robot at {rate} Hz: {settled}");
+        assert!(settled > 300, "robot at {rate} Hz, {delay} samples late: {settled}");
     }
-    let mut drone = Setup::new(SystemKind::Drone);
-    drone.control.mode = ControlMode::Lqr;
-    drone.control.sampling.sample_rate = Some(200.0);
-    let n = drone.spec().states.len();
-    assert!(check_sampled_settle_zone(&drone, &Tolerance(vec![Some(0.01); n])) > 300);
+    for delay in [0, 2] {
+        let mut drone = Setup::new(SystemKind::Drone);
+        drone.control.mode = ControlMode::Lqr;
+        drone.control.sampling.sample_rate = Some(200.0);
+        drone.control.sampling.delay = delay;
+        let n = drone.spec().states.len();
+        let settled = check_sampled_settle_zone(&drone, &Tolerance(vec![Some(0.01); n]));
+        assert!(settled > 300, "drone {delay} samples late: {settled}");
+    }
 }
 
 /// A sampled map stops its recovered runs early, at sample instants, in the zone; each cell is
 /// still the outcome of its own whole run (a plain `advance_to` of the scalar core to the
-/// horizon), and each early end is that run's state at that instant, bit for bit.
+/// horizon), and each early end is that run's state at that instant, bit for bit: without delay
+/// and with one sample of it.
 #[test]
 fn a_sampled_map_stops_where_it_settled_and_keeps_each_cells_outcome() {
     use lagrange_lab::dynamics::roa::{SettleZone, Tolerance};
     use lagrange_lab::dynamics::{Event, Simulation};
-    let mut setup = robot();
-    setup.control.sampling.sample_rate = Some(100.0);
-    let horizon = 10.0;
-    let tol = Tolerance(vec![None, Some(0.01), None, Some(0.01)]);
-    let zone = SettleZone::new(&setup, &tol, horizon).unwrap();
-    let template = setup.build().unwrap();
-    let starts: Vec<Vec<f64>> = (0..7)
-        .flat_map(|i| (0..3).map(move |j| vec![0.0, -0.45 + 0.15 * i as f64, 0.0, -0.5 + 0.5 * j as f64]))
-        .collect();
-    let mut ends = vec![None; starts.len()];
-    let mut queue = starts.clone().into_iter().enumerate();
-    let mut next = || queue.next();
-    let stop = |events: &[Event]| events.iter().any(|e| e.kind == EventKind::Fell);
-    let settles = |t: f64, x: &[f64]| zone.settles(t, x);
-    let mut done = |i: usize, sim: &dyn Simulation, result: lagrange_lab::dynamics::Result<()>| {
-        assert!(result.is_ok(), "{result:?}");
-        ends[i] = Some((sim.t(), sim.state(), zone.settles(sim.t(), &sim.state())));
-    };
-    template.run_batch(horizon, 0, &mut next, &stop, Some(&settles), &mut done);
-    let bits = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
-    let mut early = 0;
-    for (start, end) in starts.iter().zip(ends) {
-        let (t, state, in_zone) = end.unwrap();
-        let mut sim = template.restarted_at(start);
-        if t < horizon {
-            if !in_zone {
-                sim.advance_to(horizon).unwrap();
-                assert!(stop(sim.events()), "{start:?} stopped at {t} without falling or settling");
-                continue;
+    for delay in [0, 1] {
+        let mut setup = robot();
+        setup.control.sampling.sample_rate = Some(100.0);
+        setup.control.sampling.delay = delay;
+        let horizon = 10.0;
+        let tol = Tolerance(vec![None, Some(0.01), None, Some(0.01)]);
+        let zone = SettleZone::new(&setup, &tol, horizon).unwrap();
+        let template = setup.build().unwrap();
+        let starts: Vec<Vec<f64>> = (0..7)
+            .flat_map(|i| (0..3).map(move |j| vec![0.0, -0.45 + 0.15 * i as f64, 0.0, -0.5 + 0.5 * j as f64]))
+            .collect();
+        let mut ends = vec![None; starts.len()];
+        let mut queue = starts.clone().into_iter().enumerate();
+        let mut next = || queue.next();
+        let stop = |events: &[Event]| events.iter().any(|e| e.kind == EventKind::Fell);
+        let settles = |t: f64, x: &[f64]| zone.settles(t, x);
+        let mut done = |i: usize, sim: &dyn Simulation, result: lagrange_lab::dynamics::Result<()>| {
+            assert!(result.is_ok(), "{result:?}");
+            ends[i] = Some((sim.t(), sim.loop_state(), zone.settles(sim.t(), &sim.loop_state())));
+        };
+        template.run_batch(horizon, 0, &mut next, &stop, Some(&settles), &mut done);
+        let bits = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        let mut early = 0;
+        for (start, end) in starts.iter().zip(ends) {
+            let (t, state, in_zone) = end.unwrap();
+            let mut sim = template.restarted_at(start);
+            if t < horizon {
+                if !in_zone {
+                    sim.advance_to(horizon).unwrap();
+                    assert!(stop(sim.events()), "{start:?} stopped at {t} without falling or settling");
+                    continue;
+                }
+                early += 1;
+                // At a sample instant (100 Hz), and the whole run's state there, with the inputs
+                // on their way.
+                assert_eq!((t * 100.0).round() / 100.0, t, "{start:?} stopped at {t}");
+                sim.advance_to(t).unwrap();
+                assert_eq!(bits(&state), bits(&sim.loop_state()), "{start:?} at {t}");
             }
-            early += 1;
-            // At a sample instant (100 Hz), and the whole run's state there.
-            assert_eq!((t * 100.0).round() / 100.0, t, "{start:?} stopped at {t}");
-            sim.advance_to(t).unwrap();
-            assert_eq!(bits(&state), bits(&sim.state()), "{start:?} at {t}");
+            sim.advance_to(horizon).unwrap();
+            let x = sim.state();
+            let recovered = !stop(sim.events()) && x[1].abs() <= 0.01 && x[3].abs() <= 0.01;
+            assert_eq!(in_zone || (t == horizon && recovered), recovered, "{start:?} ended at {t}");
         }
-        sim.advance_to(horizon).unwrap();
-        let x = sim.state();
-        let recovered = !stop(sim.events()) && x[1].abs() <= 0.01 && x[3].abs() <= 0.01;
-        assert_eq!(in_zone || (t == horizon && recovered), recovered, "{start:?} ended at {t}");
+        assert!(early >= 5, "{delay} samples late: only {early} runs stopped in the zone");
     }
-    assert!(early >= 5, "only {early} runs stopped in the zone");
 }
 
 /// A sampled loop's runs go one at a time through the whole simulation (its samples, its

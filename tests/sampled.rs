@@ -63,6 +63,43 @@ fn a_held_and_delayed_open_loop_signal_is_the_signal_at_the_sample_it_was_comput
     }
 }
 
+/// The inputs a delayed loop has on their way (the settle zone's state beside the plant's) are
+/// those its next samples apply, oldest first; and a run restarted carrying some applies them,
+/// then its own first input, as the undelayed loop applies that one at once.
+#[test]
+fn the_inputs_on_their_way_are_the_ones_the_next_samples_apply() {
+    let rate = 20.0;
+    let mut setup = robot_lqr();
+    setup.control.sampling.sample_rate = Some(rate);
+    setup.control.sampling.delay = 3;
+    let n = setup.spec().states.len();
+    let template = setup.build().unwrap();
+    for k in [0u32, 1, 2, 5, 11] {
+        let mut sim = template.clone();
+        sim.advance_to(f64::from(k) / rate).unwrap();
+        let on_the_way = sim.loop_state()[n..].to_vec();
+        assert_eq!(on_the_way.len(), 3);
+        for (j, u) in on_the_way.iter().enumerate() {
+            sim.advance_to((f64::from(k) + j as f64 + 0.5) / rate).unwrap();
+            assert_eq!(sim.input()[0], *u, "sample {k}, {j} later");
+        }
+    }
+    // The first inputs, before any computed one arrives, are the law at rest: zero torque.
+    assert_eq!(template.loop_state()[n..], [0.0; 3]);
+    let x = [0.0, 0.04, 0.0, -0.1];
+    let carried = [0.3, -0.2, 0.1];
+    let mut sim = template.restarted_carrying(&x, &carried);
+    assert_eq!(sim.loop_state()[n..], carried);
+    let mut prompt = setup.clone();
+    prompt.control.sampling.delay = 0;
+    let mut at_once = prompt.build().unwrap().restarted_at(&x);
+    at_once.advance_to(0.5 / rate).unwrap();
+    for (j, u) in carried.iter().chain(&at_once.input()).enumerate() {
+        sim.advance_to((j as f64 + 0.5) / rate).unwrap();
+        assert_eq!(sim.input()[0], *u, "{j} samples after the restart");
+    }
+}
+
 /// The largest difference from the continuous loop's trajectory over 3 s of the robot's loop
 /// sampled at 50, 500 and 5000 Hz, each as `configure` leaves it.
 fn differences_from_continuous(configure: impl Fn(&mut Setup)) -> Vec<f64> {

@@ -77,7 +77,8 @@ pub struct Jobs<'a, S: Model<N, M>, const N: usize, const M: usize> {
     pub stop: &'a dyn Fn(&[Event]) -> bool,
     /// Whether a run has settled and may stop here, before its end time (called with the
     /// public state after every [`SETTLE_EVERY`]-th accepted RK4 step, or in a sampled loop at
-    /// sample instants, about as often): its end is known.
+    /// sample instants, about as often, with the loop's state: the public state and any inputs
+    /// on their way): its end is known.
     /// `None`: never (and the lanes do not stop to ask).
     pub settled: Option<&'a Settled<'a>>,
     /// Receives each run when it ends: its number, the simulation (at the end time, where it

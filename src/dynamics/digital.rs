@@ -201,6 +201,38 @@ impl<const N: usize, const M: usize> Digital<N, M> {
         self.applied
     }
 
+    /// Samples of delay.
+    pub fn delay(&self) -> usize {
+        self.delay
+    }
+
+    /// The inputs on their way, flat (`delay · M` values, input by input): the one held now,
+    /// then those the next `delay - 1` samples apply, oldest first. What the loop's future
+    /// depends on besides the plant's state (just after a sample without noise or observer;
+    /// that sample's own input follows from the state). Before the first inputs arrive the
+    /// queue holds the law at rest.
+    pub fn on_the_way_into(&self, out: &mut Vec<f64>) {
+        if self.delay == 0 {
+            return;
+        }
+        out.extend_from_slice(&self.applied);
+        let queued = self.pending.len().saturating_sub(1);
+        for _ in queued..self.delay - 1 {
+            out.extend_from_slice(&self.rest);
+        }
+        for u in self.pending.iter().take(queued) {
+            out.extend_from_slice(u);
+        }
+    }
+
+    /// Puts `inputs` on their way (as [`Digital::on_the_way_into`] gives them, `delay · M`
+    /// values) in a loop that has not sampled yet: its first sample applies the first of them,
+    /// and after it [`Digital::on_the_way_into`] gives `inputs` back.
+    pub fn preload(&mut self, inputs: &[f64]) {
+        self.pending =
+            inputs.chunks_exact(M).take(self.delay).map(|c| std::array::from_fn(|i| c[i])).collect();
+    }
+
     /// The observer's estimate (public states), if one runs.
     pub fn estimate(&self) -> Option<&[f64]> {
         self.observer.as_ref().map(|_| self.estimate.as_slice())

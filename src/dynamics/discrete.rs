@@ -52,7 +52,7 @@ pub fn zoh(a: &DMatrix<f64>, b: &DMatrix<f64>, period: f64) -> (DMatrix<f64>, DM
 }
 
 /// Solves the Stein (discrete Lyapunov) equation `F' X F - X = -C` through its Kronecker form
-/// (n <= 6 here), where `F` is stable (every eigenvalue inside the unit circle).
+/// (n <= 16 here), where `F` is stable (every eigenvalue inside the unit circle).
 pub(crate) fn stein(f: &DMatrix<f64>, c: &DMatrix<f64>) -> Option<DMatrix<f64>> {
     let n = f.nrows();
     let ft = f.transpose();

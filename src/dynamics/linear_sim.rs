@@ -265,6 +265,12 @@ where
         x
     }
 
+    fn loop_state(&self) -> Vec<f64> {
+        let mut x = Vec::new();
+        self.sim.loop_state_into(&mut x);
+        x
+    }
+
     fn input(&self) -> Vec<f64> {
         self.sim.input_now().to_vec()
     }
@@ -375,6 +381,10 @@ where
 
     fn restarted_at(&self, x: &[f64]) -> Box<dyn Simulation> {
         Box::new(Self { sim: self.sim.restarted(x) })
+    }
+
+    fn restarted_carrying(&self, x: &[f64], inputs: &[f64]) -> Box<dyn Simulation> {
+        Box::new(Self { sim: self.sim.restarted_carrying(x, inputs) })
     }
 
     fn run_batch(

@@ -5,7 +5,7 @@
 //!
 //! The runs go through [`Simulation::run_batch`]: lanes side by side on every core.
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DMatrix;
 
 use super::design::{ControlMode, ObserverKind};
 use super::discrete::{stein, zoh};
@@ -14,7 +14,7 @@ use super::format::fmt_num;
 use super::lqr::lyapunov;
 use super::model::EventKind;
 use super::quantity::QuantityKind;
-use super::setup::Setup;
+use super::setup::{Setup, delayed_loop};
 use super::sim::{Settled, Simulation};
 use super::spec::{SystemSpec, lookup};
 use super::spectrum::eigenvalues;
@@ -179,16 +179,26 @@ fn end_digest(cell: usize, sim: &dyn Simulation) -> u64 {
 /// The sampled loop (period `h`, zero-order hold) is the same at its sample instants, where
 /// the state says all of its future: `δx[k+1] = M δx[k]`, `M = A_d - B_d K`, whose slowest
 /// eigenvalue `|z| = e^(-s h)` gives `s`; `P` solves the shifted Stein equation `F' P F - P =
-/// -I`, `F = M / e^(-a h)`, so `V` falls by at least `e^(-2 a h)` a sample. Between samples `V`
-/// may grow, by at most [`SettleZone::spread`] over a period; the last sample before the
-/// horizon is at most `h` before it. Only where nothing else carries the loop's state: every
-/// state measured exactly, no observer, no delay, and the zone is asked at sample instants.
+/// -I`, `F = M / e^(-a h)`, so `V` falls by at least `e^(-2 a h)` a sample. Between samples a
+/// state may get farther from the equilibrium than `V` at the last sample says, by at most
+/// [`SettleZone::spread`] (a factor on `V`); the last sample before the horizon is at most `h`
+/// before it. With a delay of `d` samples the loop's state at a sample
+/// instant is more than the plant's: `ξ = (δx, δu_0, .., δu_(d-1))` with the inputs on their
+/// way ([`Simulation::loop_state`]), `M` the shift register of [`delayed_loop`], and the same
+/// equations in `ξ` (the valid ellipsoid keeps those inputs within the saturation's room too).
+/// Only where nothing else carries the loop's state: every state measured exactly, no
+/// observer, at most [`MAX_LOOP_STATES`] states in `ξ`, and the zone is asked at sample
+/// instants.
 ///
 /// Only for an LQR loop on the plant's own parameters with no disturbance or kicks (the loop
 /// whose linear model it is), in the public states.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SettleZone {
+    /// The equilibrium of the loop's state ([`Simulation::loop_state`]): the plant's public
+    /// states, then the inputs on their way (`u_eq` each).
     x_eq: Vec<f64>,
+    /// How many of those are the plant's public states.
+    states: usize,
     /// Per public state, whether it is an angle on a circle: its `δx` is taken the short way
     /// round ([`wrap_angle`]), so that a body swung round a whole turn is as near as before.
     angle: Vec<bool>,
@@ -203,8 +213,9 @@ pub struct SettleZone {
     sample_rate: Option<f64>,
     /// The sample period [s] (0 for the continuous loop).
     period: f64,
-    /// The most `V` of the linear loop grows over a period from a sample instant (1 for the
-    /// continuous loop).
+    /// How much farther, as a factor on `V`, a state with a tolerance may get from the
+    /// equilibrium within a period than at its sample instant, on the linear loop (1 for the
+    /// continuous loop; see [`spread_over_period`]).
     spread: f64,
 }
 
@@ -214,6 +225,9 @@ const SHIFT: f64 = 0.95;
 const RATE_MARGIN: f64 = 0.95;
 /// The tolerance ellipsoid lies within this share of each tolerance.
 const TOLERANCE_MARGIN: f64 = 0.5;
+/// The most states (the plant's and the inputs on their way) a sampled loop with a delay may
+/// have for a zone: its Stein equation is solved in Kronecker form, `size² x size²`.
+const MAX_LOOP_STATES: usize = 16;
 /// The sampled loop's growth of `V` between samples is taken at this many points of a period.
 const SPREAD_POINTS: usize = 16;
 
@@ -234,10 +248,10 @@ impl SettleZone {
         {
             return None;
         }
-        // A sampled loop whose state at a sample instant is all there is: every state measured
-        // exactly, no observer (its estimate would be state too), no inputs on their way.
+        // A sampled loop whose state at a sample instant is the plant's and the inputs on
+        // their way: every state measured exactly, no observer (its estimate would be state
+        // too).
         let exact = sampling.observer == ObserverKind::None
-            && sampling.delay == 0
             && sampling.measure.iter().all(|m| *m)
             && sampling.noise.iter().all(|v| *v == 0.0)
             && sampling.counts.iter().all(|c| *c == 0);
@@ -251,8 +265,15 @@ impl SettleZone {
             return None;
         }
         let n = lin.a.nrows();
-        let eye = DMatrix::identity(n, n);
-        let (k, p, shift, period, spread) = match sample_rate {
+        let inputs = lin.b.ncols();
+        let delay = if sample_rate.is_some() { sampling.delay as usize } else { 0 };
+        // The loop's state: the plant's, then the inputs on their way.
+        let size = n + delay * inputs;
+        if size > MAX_LOOP_STATES {
+            return None;
+        }
+        let eye = DMatrix::identity(size, size);
+        let (k, p, shift, period) = match sample_rate {
             None => {
                 let slowest = design.closed_loop.iter().map(|l| -l.re).fold(f64::INFINITY, f64::min);
                 if !(slowest.is_finite() && slowest > 0.0) {
@@ -260,29 +281,34 @@ impl SettleZone {
                 }
                 let shift = SHIFT * slowest;
                 let a_cl = &lin.a - &lin.b * &design.k + &eye * shift;
-                (design.k, lyapunov(&a_cl, &eye)?, shift, 0.0, 1.0)
+                (design.k, lyapunov(&a_cl, &eye)?, shift, 0.0)
             }
             Some(rate) => {
                 // The gain the sampled loop runs (continuous or discrete design).
                 let (k, _) = setup.loop_gain().ok()?;
                 let period = 1.0 / rate;
                 let (ad, bd) = zoh(&lin.a, &lin.b, period);
-                let m = &ad - &bd * &k;
+                let m = delayed_loop(&ad, &bd, &k, delay);
                 let largest = eigenvalues(&m)?.iter().map(|z| libm::hypot(z.re, z.im)).fold(0.0, f64::max);
                 if !(largest > 0.0 && largest < 1.0) {
                     return None;
                 }
                 let shift = SHIFT * -libm::log(largest) / period;
                 let f = m / libm::exp(-shift * period);
-                let p = stein(&f, &eye)?;
-                let spread = spread_over_period(&lin.a, &lin.b, &k, &p, period)?;
-                (k, p, shift, period, spread)
+                (k, stein(&f, &eye)?, shift, period)
             }
         };
         let p_inv = p.clone().cholesky()?.inverse();
         // The largest c whose ellipsoid reaches |δx_i| <= bound_i: sqrt(c (P^-1)_ii) = bound_i.
         let within = |bound: f64, i: usize| bound * bound / p_inv[(i, i)];
         let mut valid = (0..n).map(|i| within(VALID_REACH, i)).fold(f64::INFINITY, f64::min);
+        let tolerant: Vec<usize> = (0..n).filter(|&i| tol.0.get(i).copied().flatten().is_some()).collect();
+        let spread = match sample_rate {
+            None => 1.0,
+            Some(_) => spread_over_period(&lin.a, &lin.b, &k, &p_inv, period, delay, &tolerant),
+        };
+        // The state's own input, `-K δx`, acts on the plant's part of it.
+        let k = k.resize_horizontally(size, 0.0);
         let tolerance = (0..n)
             .filter_map(|i| tol.0.get(i).copied().flatten().map(|t| within(TOLERANCE_MARGIN * t, i)))
             .fold(f64::INFINITY, f64::min);
@@ -298,15 +324,26 @@ impl SettleZone {
                 if reach > 0.0 {
                     valid = valid.min(room * room / reach);
                 }
+                // Those on their way keep within the same room.
+                for j in 0..delay {
+                    valid = valid.min(within(room, n + j * inputs + r));
+                }
             }
         }
         if !(valid.is_finite() && valid > 0.0 && horizon.is_finite()) {
             return None;
         }
-        let rows = (0..n).map(|i| (0..n).map(|j| p[(i, j)]).collect()).collect();
+        let rows = (0..size).map(|i| (0..size).map(|j| p[(i, j)]).collect()).collect();
+        let mut x_eq = lin.x_eq.clone();
+        let mut angle = angle_mask(setup.spec(), n);
+        for _ in 0..delay {
+            x_eq.extend_from_slice(&lin.u_eq);
+            angle.extend(std::iter::repeat_n(false, inputs));
+        }
         let mut zone = Self {
-            x_eq: lin.x_eq.clone(),
-            angle: angle_mask(setup.spec(), n),
+            x_eq,
+            angle,
+            states: n,
             p: rows,
             valid,
             tolerance,
@@ -326,8 +363,8 @@ impl SettleZone {
         None
     }
 
-    /// `V(x) = δx' P δx` for public state `x`, `δx = x - x_eq` (the angles' the short way
-    /// round).
+    /// `V(x) = δx' P δx` for the loop's state `x` ([`Simulation::loop_state`]: the public state,
+    /// then any inputs on their way), `δx = x - x_eq` (the angles' the short way round).
     pub fn value(&self, x: &[f64]) -> f64 {
         let delta = |i: usize| deviation(x[i] - self.x_eq[i], self.angle[i]);
         let mut v = 0.0;
@@ -341,6 +378,12 @@ impl SettleZone {
         v
     }
 
+    /// The equilibrium of the loop's state: the setpoint's public state, then `u_eq` for each
+    /// input on its way.
+    pub fn equilibrium(&self) -> &[f64] {
+        &self.x_eq
+    }
+
     /// `c` of the valid ellipsoid.
     pub fn valid(&self) -> f64 {
         self.valid
@@ -351,14 +394,16 @@ impl SettleZone {
         self.rate
     }
 
-    /// The most `V` of the linear loop grows over a sample period from a sample instant, at
-    /// least 1 (1 for the continuous loop).
+    /// How much farther, as a factor on `V`, a state with a tolerance may get from the
+    /// equilibrium within a sample period than at its sample instant, at least 1 (1 for the
+    /// continuous loop).
     pub fn spread(&self) -> f64 {
         self.spread
     }
 
-    /// Whether a run at public state `x` at time `t` [s] is recovered at the horizon (in a
-    /// sampled loop: at a sample instant `t`, just after its sample).
+    /// Whether a run at loop state `x` ([`Simulation::loop_state`]) at time `t` [s] is
+    /// recovered at the horizon (in a sampled loop: at a sample instant `t`, just after its
+    /// sample).
     pub fn settles(&self, t: f64, x: &[f64]) -> bool {
         if x.len() != self.x_eq.len() {
             return false;
@@ -401,11 +446,15 @@ impl SettleZone {
             let unit: Vec<f64> = self.x_eq.iter().zip(d).map(|(e, di)| e + di).collect();
             let scale = libm::sqrt(self.valid / self.value(&unit));
             let x: Vec<f64> = self.x_eq.iter().zip(d).map(|(e, di)| e + scale * di).collect();
-            let mut sim = template.restarted_at(&x);
-            let before = self.value(&sim.state());
+            let (plant, on_the_way) = x.split_at(self.states);
+            let mut sim = template.restarted_carrying(plant, on_the_way);
+            // (The state the simulation holds, after its own conversions.)
+            let mut start = sim.state();
+            start.extend_from_slice(on_the_way);
+            let before = self.value(&start);
             sim.advance_to(span).is_ok()
                 && sim.events().is_empty()
-                && self.value(&sim.state()) <= before * factor
+                && self.value(&sim.loop_state()) <= before * factor
         })
     }
 }
@@ -426,11 +475,11 @@ fn outcome_of(
     if result.is_err() || fell_in(sim.events()) {
         return Outcome::Fell;
     }
-    let end = sim.state();
     // Stopped in the settle zone: it would be inside the tolerance at the horizon.
-    if zone.is_some_and(|z| z.settles(sim.t(), &end)) {
+    if zone.is_some_and(|z| z.settles(sim.t(), &sim.loop_state())) {
         return Outcome::Recovered;
     }
+    let end = sim.state();
     let angle = angle_mask(sim.system().spec(), end.len());
     let inside = tol
         .0
@@ -452,44 +501,42 @@ fn deviation(difference: f64, angle: bool) -> f64 {
     if angle { wrap_angle(difference) } else { difference }
 }
 
-/// The most `V = δx' P δx` grows from a sample instant to a time `τ` within the period on the
-/// linear sampled loop `δx(τ) = (e^(A τ) - Γ(τ) K) δx[k]`: the largest eigenvalue of
-/// `P^-1 N' P N` over [`SPREAD_POINTS`] times `τ` of the period, at least 1 (at `τ = 0`). With
-/// `P = L L'` that is `|L' N L^-T|²`, by the power iteration (plain arithmetic: the same bits
-/// everywhere) with 2 % added for what 200 iterations may leave between close eigenvalues.
+/// How much farther than at a sample instant a state with a tolerance may get from the
+/// equilibrium within the period, as a factor on `V`, on the linear sampled loop: the plant
+/// moves by `δx(τ) = N(τ) ξ[k]`, `N = e^(A τ) - Γ(τ) K` without delay (`ξ = δx`), `N = [e^(A τ),
+/// Γ(τ), 0 ..]` with one (`δu_0`, the input on its way that is held now). Over `V(ξ) <= v` the
+/// largest `δx_i(τ)²` is `v (N P^-1 N')_ii`, against `v (P^-1)_ii` at the sample: the factor is
+/// the largest ratio of the two over the states with a tolerance (`tolerant`) and
+/// [`SPREAD_POINTS`] times `τ` of the period, with 2 % for the times between, at least 1. Then
+/// `v spread <= c_tol` keeps every such state within its tolerance ellipsoid's reach all period.
 fn spread_over_period(
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,
     k: &DMatrix<f64>,
-    p: &DMatrix<f64>,
+    p_inv: &DMatrix<f64>,
     period: f64,
-) -> Option<f64> {
-    let n = a.nrows();
-    let l = p.clone().cholesky()?.l();
-    let l_inv_t = l.clone().try_inverse()?.transpose();
+    delay: usize,
+    tolerant: &[usize],
+) -> f64 {
+    let (n, m) = (a.nrows(), b.ncols());
     let mut spread: f64 = 1.0;
     for j in 1..=SPREAD_POINTS {
         let tau = period * j as f64 / SPREAD_POINTS as f64;
         let (phi, gamma) = zoh(a, b, tau);
-        let w = l.transpose() * (phi - gamma * k) * &l_inv_t;
-        let s = w.transpose() * &w;
-        let mut v = DVector::from_element(n, 1.0);
-        let mut largest = 0.0;
-        for _ in 0..200 {
-            let sv = &s * &v;
-            let norm = libm::sqrt(sv.dot(&sv));
-            if !(norm > 0.0 && norm.is_finite()) {
-                break;
-            }
-            largest = v.dot(&sv) / v.dot(&v);
-            v = sv / norm;
+        let motion = if delay == 0 {
+            phi - gamma * k
+        } else {
+            let mut motion = DMatrix::zeros(n, p_inv.nrows());
+            motion.view_mut((0, 0), (n, n)).copy_from(&phi);
+            motion.view_mut((0, n), (n, m)).copy_from(&gamma);
+            motion
+        };
+        let reach = &motion * p_inv * motion.transpose();
+        for &i in tolerant {
+            spread = spread.max(1.02 * reach[(i, i)] / p_inv[(i, i)]);
         }
-        if !largest.is_finite() {
-            return None;
-        }
-        spread = spread.max(1.02 * largest);
     }
-    Some(spread)
+    spread
 }
 
 /// Runs every start for the horizon and classifies it, on the engine's threads and lanes, with

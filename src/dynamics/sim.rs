@@ -47,7 +47,8 @@ const FAR_OUTSIDE: f64 = 1e3;
 const FLUSH_BELOW: f64 = 1e-100;
 const NEAR_ZERO: f64 = 1e-50;
 /// Whether a run of a batch has settled (see [`super::batch::Jobs::settled`]): the time [s]
-/// and the public state.
+/// and the loop's state ([`Sim::loop_state_into`]: the public state, then in a sampled loop
+/// with a delay the inputs on their way).
 pub type Settled<'a> = dyn Fn(f64, &[f64]) -> bool + 'a;
 
 /// How often a batch's [`super::batch::Jobs::settled`] is asked, in accepted steps (by the
@@ -319,11 +320,33 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
     /// A fresh run like this one from public state `x` at `t = 0`: the same model, law,
     /// integrator, disturbance and kicks, the sampled loop from its start (no hand's push).
     pub fn restarted(&self, x: &[f64]) -> Self {
-        let digital = self.digital().map(|d| d.fresh());
+        self.restarted_carrying(x, &[])
+    }
+
+    /// [`Sim::restarted`] with `inputs` on their way (see [`Digital::preload`]: the first
+    /// sample, taken at the start, applies the first of them); without a delay the same as
+    /// `restarted`.
+    pub fn restarted_carrying(&self, x: &[f64], inputs: &[f64]) -> Self {
+        let digital = self.digital().map(|d| {
+            let mut d = d.fresh();
+            d.preload(inputs);
+            d
+        });
         let mut sim = Self::with_loop(self.model.clone(), x, *self.law(), digital, self.integrator);
         sim.set_disturbance(self.disturbance);
         sim.set_kicks(&self.kicks);
         sim
+    }
+
+    /// The loop's state in the public states, then the inputs on their way where a delay
+    /// holds some ([`Digital::on_the_way_into`]), into `x` (its contents replaced).
+    pub fn loop_state_into(&self, x: &mut Vec<f64>) {
+        x.clear();
+        x.resize(S::SPEC.states.len(), 0.0);
+        self.public_state_into(x);
+        if let Some(d) = self.digital() {
+            d.on_the_way_into(x);
+        }
     }
 
     /// The observer's estimate of the public state, where one runs.
@@ -558,7 +581,7 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
     }
 
     /// [`Sim::advance_until`] that, in a sampled loop, also asks `settled` (the time and the
-    /// public state) at sample instants, just after the sample is taken: every
+    /// loop's state, [`Sim::loop_state_into`]) at sample instants, just after the sample is taken: every
     /// [`Sim::settle_samples`]-th sample, by the sample's number (so the same samples wherever
     /// it runs). `Ok(true)` where `stop` or `settled` stopped it. Without samples `settled` is
     /// not asked.
@@ -593,8 +616,7 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
                 if let Some(settled) = settled
                     && self.digital.as_ref().is_some_and(|d| d.samples_taken().is_multiple_of(every))
                 {
-                    public.resize(S::SPEC.states.len(), 0.0);
-                    self.public_state_into(&mut public);
+                    self.loop_state_into(&mut public);
                     if settled(self.t, &public) {
                         return Ok(true);
                     }
@@ -895,6 +917,10 @@ pub trait Simulation: Send + Sync + std::fmt::Debug {
     fn t(&self) -> f64;
     /// Public state, in `spec().states` order.
     fn state(&self) -> Vec<f64>;
+    /// The public state, then in a sampled loop with a delay the inputs on their way (see
+    /// [`Sim::loop_state_into`]): all the loop's future depends on just after a sample, where
+    /// it has neither noise nor observer.
+    fn loop_state(&self) -> Vec<f64>;
     /// Inputs now, in `spec().inputs` order.
     fn input(&self) -> Vec<f64>;
     /// Parameter values in declaration order.
@@ -950,6 +976,8 @@ pub trait Simulation: Send + Sync + std::fmt::Debug {
     /// A fresh simulation with the same model, controller and integrator, at `t = 0` from
     /// public state `x` (unchecked: the caller validates it).
     fn restarted_at(&self, x: &[f64]) -> Box<dyn Simulation>;
+    /// [`Simulation::restarted_at`] with inputs on their way ([`Sim::restarted_carrying`]).
+    fn restarted_carrying(&self, x: &[f64], inputs: &[f64]) -> Box<dyn Simulation>;
     /// Runs many fresh simulations like [`Simulation::restarted_at`] to `t_end` [s], side by
     /// side in `width` lanes (0: as wide as the machine runs well; see [`super::batch`]). Each
     /// start `(number, public state)` that `next` gives ends in `done` with its simulation and

@@ -29,6 +29,12 @@ where
         x
     }
 
+    fn loop_state(&self) -> Vec<f64> {
+        let mut x = Vec::new();
+        self.loop_state_into(&mut x);
+        x
+    }
+
     fn input(&self) -> Vec<f64> {
         self.input_now().to_vec()
     }
@@ -134,6 +140,10 @@ where
 
     fn restarted_at(&self, x: &[f64]) -> Box<dyn Simulation> {
         Box::new(self.restarted(x))
+    }
+
+    fn restarted_carrying(&self, x: &[f64], inputs: &[f64]) -> Box<dyn Simulation> {
+        Box::new(self.restarted_carrying(x, inputs))
     }
 
     fn run_batch(
