@@ -443,6 +443,21 @@ fn bad_maps_are_refused_by_name() {
     bad(&["robot", "--x", "theta2=0:1:3", "--y", "theta2_dot=0:0:1", "--horizon", "-1"], "--horizon");
     bad(&["robot", "--x", "theta2=0:1:3", "--y", "theta2_dot=0:0:1", "--tol", "0"], "--tol");
     bad(&["robot", "--x", "theta2=0:1:3"], "--y");
+    bad(&["robot", "--x", "foo=0:1:3", "--y", "theta2_dot=0:0:1"], "--x: unknown state 'foo'");
+    bad(
+        &["robot", "--x", "theta2=0:1:3", "--y", "theta2_dot=0:0:1", "--tol", "foo=1"],
+        "--tol: unknown state",
+    );
+    // The same state on both axes, even as a line scan (its one value would overwrite the
+    // other axis's in every start).
+    bad(&["robot", "--x", "theta2=-0.5:0.5:3", "--y", "theta2=0:0:1"], "--x and --y both name theta2");
+    // One point is one value; a span too wide for its spacing; more steps than a map may take.
+    bad(&["robot", "--x", "theta2=0.1:0.2:1", "--y", "theta2_dot=0:0:1"], "one point needs MIN = MAX");
+    bad(&["robot", "--x", "theta2=0:0:1", "--y", "theta2_dot=-1e308:1e308:3"], "beyond what a number holds");
+    bad(
+        &["robot", "--x", "theta2=0:0:1", "--y", "theta2_dot=0:1:3", "--dt", "1e-9", "--horizon", "10000"],
+        "are 3e13 RK4 steps; at most 2e10",
+    );
     // Starts the model does not allow: the body inside the floor (|theta2| > acos(-r/L) =
     // 1.7239 rad here; the tilt itself may be any angle), a state out of its range (the
     // pendulum's theta is in [0, pi]).

@@ -530,7 +530,8 @@ fn parse_axis(
         expected: "NAME=MIN:MAX:N, e.g. theta2=-0.6:0.6:121".into(),
     };
     let (name, range) = text.split_once('=').ok_or_else(malformed)?;
-    let state = crate::dynamics::roa::state_index(setup, name.trim())?;
+    let state = crate::dynamics::roa::state_index(setup, name.trim())
+        .map_err(|e| Failure::BadInput(format!("{flag}: {e}")))?;
     let parts: Vec<&str> = range.split(':').collect();
     let [min, max, n] = parts[..] else { return Err(malformed().into()) };
     let min = crate::dynamics::error::parse_number(&format!("{flag} MIN"), min)?;
@@ -564,7 +565,9 @@ fn roa(args: &RoaArgs, out: &mut impl Write) -> Result<(), Failure> {
         match t.split_once('=') {
             Some(_) => {
                 let (name, value) = super::args::split_assignment("--tol", t)?;
-                tol[crate::dynamics::roa::state_index(&setup, &name)?] = Some(value);
+                let state = crate::dynamics::roa::state_index(&setup, &name)
+                    .map_err(|e| Failure::BadInput(format!("--tol: {e}")))?;
+                tol[state] = Some(value);
             }
             None => tol = vec![Some(crate::dynamics::error::parse_number("--tol", t)?); states.len()],
         }

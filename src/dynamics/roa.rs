@@ -11,6 +11,7 @@ use super::design::{ControlMode, ObserverKind};
 use super::discrete::{stein, zoh};
 use super::error::{Error, Result};
 use super::format::fmt_num;
+use super::integrate::Method;
 use super::lqr::lyapunov;
 use super::model::EventKind;
 use super::quantity::QuantityKind;
@@ -582,6 +583,10 @@ pub fn classify(
     out
 }
 
+/// The most fixed steps a map may take in all (its starts times the steps to the horizon):
+/// about two minutes on two cores, and more than the largest map at the default step.
+pub const MAX_MAP_STEPS: f64 = 2e10;
+
 /// Checks a map's description against the setup: known states, distinct axes, sizes, a
 /// positive horizon and tolerances.
 pub fn check(setup: &Setup, spec: &RoaSpec) -> Result<()> {
@@ -597,6 +602,21 @@ pub fn check(setup: &Setup, spec: &RoaSpec) -> Result<()> {
         if !(axis.min.is_finite() && axis.max.is_finite() && axis.min <= axis.max) {
             return Err(Error::Unsupported(format!("{flag} {name}: needs finite MIN <= MAX")));
         }
+        // (The spacing is `(MAX - MIN) / (N - 1)`: its difference must be a number too.)
+        if !(axis.max - axis.min).is_finite() {
+            return Err(Error::Unsupported(format!(
+                "{flag} {name}: MAX - MIN = {} - ({}) is beyond what a number holds",
+                fmt_num(axis.max),
+                fmt_num(axis.min)
+            )));
+        }
+        if axis.n == 1 && axis.min != axis.max {
+            return Err(Error::Unsupported(format!(
+                "{flag} {name}: one point needs MIN = MAX (a line scan at that value), got {}:{}",
+                fmt_num(axis.min),
+                fmt_num(axis.max)
+            )));
+        }
     }
     if spec.x.n * spec.y.n > MAX_STARTS {
         return Err(Error::Unsupported(format!(
@@ -604,11 +624,30 @@ pub fn check(setup: &Setup, spec: &RoaSpec) -> Result<()> {
             spec.x.n, spec.y.n
         )));
     }
-    if spec.x.state == spec.y.state && spec.y.n > 1 && spec.x.n > 1 {
-        return Err(Error::Unsupported("--x and --y name the same state".into()));
+    // (Even where one is a single value: it would overwrite the other's in every start.)
+    if spec.x.state == spec.y.state {
+        let name = names.get(spec.x.state).map_or("?", |q| q.name);
+        return Err(Error::Unsupported(format!(
+            "--x and --y both name {name}: pick two different states (a single --y value gives a line scan)"
+        )));
     }
     if !(spec.horizon.is_finite() && spec.horizon > 0.0 && spec.horizon <= 1e4) {
         return Err(Error::Unsupported(format!("--horizon must be in (0, 1e4] s, got {}", spec.horizon)));
+    }
+    let integrator = setup.integrator;
+    if integrator.method == Method::Rk4 {
+        let steps = libm::ceil(spec.horizon / integrator.dt) * (spec.x.n * spec.y.n) as f64;
+        if steps > MAX_MAP_STEPS {
+            return Err(Error::Unsupported(format!(
+                "{} starts for --horizon {} s at --dt {} s are {} RK4 steps; at most {} in all \
+                 (fewer starts, a shorter horizon or a longer step)",
+                spec.x.n * spec.y.n,
+                fmt_num(spec.horizon),
+                fmt_num(integrator.dt),
+                fmt_num(steps),
+                fmt_num(MAX_MAP_STEPS)
+            )));
+        }
     }
     if spec.tol.0.iter().flatten().any(|t| !(t.is_finite() && *t > 0.0)) {
         return Err(Error::Unsupported("--tol must be a finite number > 0".into()));
