@@ -10,7 +10,7 @@
 use nalgebra::{Complex, Const, DMatrix, DVector, DimMin, SMatrix};
 
 use super::error::{Error, Result};
-use super::format::fmt_complex;
+use super::format::{fmt_complex, fmt_num};
 use super::spectrum::{eigenvalues, singular_values};
 
 /// An LQR design.
@@ -166,7 +166,7 @@ pub fn lqr(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &[f64], r: &[f64]) -> Result<L
     let q_mat = DMatrix::from_diagonal(&DVector::from_column_slice(q));
     let r_inv = DMatrix::from_diagonal(&DVector::from_iterator(m, r.iter().map(|v| 1.0 / v)));
     let g = b * &r_inv * b.transpose();
-    let no_solution = || no_stabilizing_solution(a, b, q);
+    let no_solution = || no_stabilizing_solution(a, b, q, r);
     let mut p = subspace_solution(a, &g, q).ok_or_else(no_solution)?;
 
     // Newton–Kleinman polish: each step solves (A - BK)'P + P(A - BK) + Q + K'RK = 0.
@@ -198,10 +198,12 @@ pub fn lqr(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &[f64], r: &[f64]) -> Result<L
     Ok(LqrDesign { k, p, closed_loop, residual })
 }
 
-/// Explains why no stabilizing Riccati solution exists.
-fn no_stabilizing_solution(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &[f64]) -> Error {
+/// Explains why no stabilizing Riccati solution exists (or none was found to accuracy).
+fn no_stabilizing_solution(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &[f64], r: &[f64]) -> Error {
+    // (A mode that decays, if slowly against the model's fastest, is no obstacle: only those
+    // on or right of the axis, up to rounding in the mode's own size.)
     let unreachable = uncontrollable_modes(a, b, true);
-    if let Some(l) = unreachable.first() {
+    if let Some(l) = unreachable.iter().find(|l| l.re >= -1e-9 * libm::hypot(l.re, l.im).max(1.0)) {
         return Error::Control(format!(
             "(A, B) is not stabilizable: the mode with eigenvalue {} is not reachable from the \
              inputs and is not stable, so no controller can stabilize it",
@@ -210,10 +212,24 @@ fn no_stabilizing_solution(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &[f64]) -> Err
     }
     let zeros: Vec<String> =
         q.iter().enumerate().filter(|(_, w)| **w == 0.0).map(|(i, _)| format!("#{}", i + 1)).collect();
+    if !zeros.is_empty() {
+        return Error::Control(format!(
+            "no stabilizing LQR solution: Q leaves an unstable or marginal mode unweighted \
+             (zero weights at states {}); give those states a positive weight",
+            zeros.join(", ")
+        ));
+    }
+    // Every state weighted and every unstable mode reachable: a solution exists, and the
+    // Riccati solve lost it to rounding (weights far apart, or a model whose scales are).
+    let weights = q.iter().chain(r);
+    let largest = weights.clone().fold(0.0, |m: f64, w| m.max(*w));
+    let smallest = weights.fold(f64::INFINITY, |m: f64, w| m.min(*w));
     Error::Control(format!(
-        "no stabilizing LQR solution: Q leaves an unstable or marginal mode unweighted \
-         (zero weights at states {}); give those states a positive weight",
-        if zeros.is_empty() { "none".to_string() } else { zeros.join(", ") }
+        "no stabilizing LQR solution found to accuracy: the Riccati equation lost it to rounding \
+         (the weights of Q and R span {} to {}, together with the model's own scales); bring Q \
+         and R closer together",
+        fmt_num(smallest),
+        fmt_num(largest)
     ))
 }
 
@@ -246,4 +262,37 @@ pub fn uncontrollable_modes(a: &DMatrix<f64>, b: &DMatrix<f64>, only_unstable: b
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::dmatrix;
+
+    use super::no_stabilizing_solution;
+
+    /// Where every state is weighted and the system is stabilizable a solution exists: a solve
+    /// that failed there lost it to rounding, and the message says so (not that some mode went
+    /// unweighted, at "states none"); a decaying mode the inputs cannot reach is no obstacle.
+    #[test]
+    fn a_failed_solve_of_a_solvable_problem_blames_rounding() {
+        let a = dmatrix![0.0, 1.0; 0.0, 0.0];
+        let b = dmatrix![0.0; 1.0];
+        let msg = no_stabilizing_solution(&a, &b, &[1e-10, 1.0], &[1e10]).to_string();
+        assert!(msg.contains("rounding") && msg.contains("1e-10 to 1e10"), "{msg}");
+        assert!(!msg.contains("unweighted"), "{msg}");
+        // An unreachable mode at -5 (lightly damped against 1414 rad/s, but decaying).
+        let a = dmatrix![0.0, 1.0, 0.0; 0.0, 0.0, 0.0; 0.0, 0.0, -5.0];
+        let b = dmatrix![0.0; 1.0; 0.0];
+        let msg = no_stabilizing_solution(&a, &b, &[1.0, 1.0, 1.0], &[1.0]).to_string();
+        assert!(msg.contains("rounding") && !msg.contains("not stabilizable"), "{msg}");
+        // One that does not decay is named.
+        let a = dmatrix![0.0, 1.0, 0.0; 0.0, 0.0, 0.0; 0.0, 0.0, 0.5];
+        let msg = no_stabilizing_solution(&a, &b, &[1.0, 1.0, 1.0], &[1.0]).to_string();
+        assert!(msg.contains("not stabilizable") && msg.contains("0.5"), "{msg}");
+        // And a marginal mode left unweighted.
+        let a = dmatrix![0.0, 1.0; 0.0, 0.0];
+        let b = dmatrix![0.0; 1.0];
+        let msg = no_stabilizing_solution(&a, &b, &[0.0, 1.0], &[1.0]).to_string();
+        assert!(msg.contains("unweighted") && msg.contains("#1"), "{msg}");
+    }
 }
