@@ -57,6 +57,15 @@ impl MapPicture<'_> {
         }
     }
 
+    /// The map's extent in the plot, `([x_min, x_max], [y_min, y_max])`: its cells' outer
+    /// edges.
+    pub fn extent(&self) -> Option<([f64; 2], [f64; 2])> {
+        let (x0, x1) = (*self.xs.first()?, *self.xs.last()?);
+        let (y0, y1) = (*self.ys.first()?, *self.ys.last()?);
+        let (hx, hy) = (Self::half_cell(self.xs), Self::half_cell(self.ys));
+        Some(([x0 - hx, x1 + hx], [y0 - hy, y1 + hy]))
+    }
+
     /// The cell under a point of the plot.
     pub fn cell_at(&self, p: PlotPoint) -> Option<(usize, usize)> {
         let index = |values: &[f64], v: f64| {
@@ -199,6 +208,19 @@ pub fn portrait_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
                     format!("computing: {run} of {all} starts")
                 };
                 ui.label(RichText::new(text).weak());
+                let sampling = &session.setup().control.sampling;
+                if sampling.noise.iter().any(|&n| n != 0.0) || sampling.counts.iter().any(|&c| c != 0) {
+                    ui.label(
+                        RichText::new(format!(
+                            "with sensor noise each start is one run through one draw of it (seed {}, \
+                             the same draw for every start): a run near the tolerance at the horizon \
+                             may end on the other side of it at another horizon or seed",
+                            sampling.seed
+                        ))
+                        .weak()
+                        .small(),
+                    );
+                }
                 if let Some(floor) = &map.noise_floor {
                     ui.colored_label(super::style::WARNING_COLOR, floor);
                 }
@@ -232,13 +254,26 @@ pub fn portrait_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
         session.history().iter().map(|s| [s.x[settings.x], s.x[settings.y]]).collect();
     let x_eq = session.linear_model().map(|m| m.linearization.x_eq.clone());
     let start = session.setup().initial_state();
-    let plot = super::widgets::panel_plot(ui, "phase portrait", spec.name)
-        .x_axis_label(axis_label(xq))
-        .y_axis_label(axis_label(yq))
-        .legend(Legend::default().text_style(egui::TextStyle::Small).background_alpha(0.6));
     let texture_id = egui::Id::unique(("lagrange-lab map texture", spec.name));
     let cell_of = |i: usize, j: usize| job.and_then(|j2| j2.shown(i, j));
     let picture = job.map(|job| MapPicture { xs: job.xs(), ys: job.ys(), cell: &cell_of });
+    let mut plot = super::widgets::panel_plot(ui, "phase portrait", spec.name)
+        .x_axis_label(axis_label(xq))
+        .y_axis_label(axis_label(yq));
+    match picture.as_ref().and_then(MapPicture::extent) {
+        // With the map behind, the view is the map: a run that wanders far (the drone's climb
+        // from the ground) does not shrink it, and a cell stays where it was under the pointer.
+        // The view of each extent is its own plot (an edit of the axes opens on the new one);
+        // no legend over its corner (the markers are named below).
+        Some(([x0, x1], [y0, y1])) if x1 > x0 && y1 > y0 => {
+            let key = [x0, x1, y0, y1].map(f64::to_bits);
+            plot = plot
+                .id(egui::Id::unique(("lagrange-lab phase portrait", spec.name, key)))
+                .default_x_bounds(x0, x1)
+                .default_y_bounds(y0, y1);
+        }
+        _ => plot = plot.legend(Legend::default().text_style(egui::TextStyle::Small).background_alpha(0.6)),
+    }
     let response = plot.show(ui, |plot| {
         if let Some(picture) = &picture {
             picture.draw(plot, texture_id);
@@ -280,7 +315,9 @@ pub fn portrait_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
         ui.label(
             RichText::new(format!(
                 "each cell: a run from that ({}, {}), the other states at the equilibrium, for {} s; \
-                 recovered: both within {} of the equilibrium then, and it never fell",
+                 recovered: both within {} of the equilibrium then, and it never fell. Blue line: the \
+                 run so far, from its start (blue diamond) to now (dark dot); black cross: the \
+                 equilibrium; double-click: the whole map again",
                 xq.name,
                 yq.name,
                 fmt_short(settings.horizon, 3),
