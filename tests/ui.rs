@@ -319,6 +319,65 @@ fn on_a_phone_the_view_takes_the_width_and_the_panels_are_tabs() {
     assert!(wide.query_by_label("Plots").is_none());
 }
 
+/// On a phone a finger that swipes up or down over a slider scrolls the panel and leaves the
+/// value alone; one that drags along the track moves it.
+#[test]
+fn on_a_phone_a_swipe_over_a_slider_scrolls_and_a_drag_along_it_slides() {
+    use egui::{Event, PointerButton, Pos2, TouchDeviceId, TouchId, TouchPhase, vec2};
+    let (lab, _) =
+        Lab::new(StartOptions { system: SystemKind::Robot, paused: true, ..StartOptions::default() });
+    let app = App::new(lab, UiState::new(Backend::None, false));
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(390.0, 844.0))
+        .build_ui_state(|ui, app: &mut App| app.show(ui), app);
+    h.run_steps(2);
+    let label = "m1 [kg]";
+    let rect = |h: &Harness<'static, App>| {
+        let rects = lagrange_lab::ui::widgets::rects(&h.ctx);
+        rects.0.iter().find(|(l, _)| l == label).map(|(_, r)| *r).unwrap()
+    };
+    // A finger: egui's web integration sends both the touch and the pointer it moves.
+    let gesture = |h: &mut Harness<'static, App>, from: Pos2, step: egui::Vec2| {
+        let touch = |phase, pos| Event::Touch {
+            device_id: TouchDeviceId(1),
+            id: TouchId(1),
+            phase,
+            pos,
+            force: None,
+        };
+        let button = |pos, pressed| Event::PointerButton {
+            pos,
+            button: PointerButton::Primary,
+            pressed,
+            modifiers: egui::Modifiers::default(),
+        };
+        h.event(touch(TouchPhase::Start, from));
+        h.event(Event::PointerMoved(from));
+        h.event(button(from, true));
+        h.run_steps(1);
+        let mut at = from;
+        for _ in 0..10 {
+            at += step;
+            h.event(touch(TouchPhase::Move, at));
+            h.event(Event::PointerMoved(at));
+            h.run_steps(1);
+        }
+        h.event(touch(TouchPhase::End, at));
+        h.event(button(at, false));
+        h.run_steps(3);
+    };
+    let m1 = |h: &Harness<'static, App>| h.state().lab.session().setup().params[0];
+    let before = m1(&h);
+    let track = rect(&h);
+    gesture(&mut h, track.left_center() + vec2(12.0, 0.0), vec2(1.0, -15.0));
+    assert_eq!(m1(&h), before, "a swipe up over the slider changed it");
+    let moved = rect(&h);
+    assert!(moved.center().y < track.center().y - 100.0, "the panel did not scroll: {track:?} -> {moved:?}");
+    // Along the track: the value follows the finger.
+    gesture(&mut h, moved.left_center() + vec2(12.0, 0.0), vec2(8.0, 0.5));
+    assert_ne!(m1(&h), before, "a drag along the slider left it");
+}
+
 #[test]
 fn the_linear_model_panel_shows_the_matrices_modes_and_controllability() {
     let mut h = harness(SystemKind::Robot);

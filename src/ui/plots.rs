@@ -67,11 +67,26 @@ fn state_groups(session: &Session) -> [Vec<usize>; 3] {
     groups
 }
 
+/// Height of each plot where they stand one above the other [points].
+const STACKED_HEIGHT: f32 = 170.0;
+
+/// The plots side by side, as tall as the panel (the desktop's bottom panel); where the panel
+/// is narrower than [`super::widgets::NARROW_PANEL`] (a phone's sheet), one above the other,
+/// each as wide as the sheet, in a scroll area that a swipe scrolls (the plots then take taps
+/// only, not drags).
 pub fn plots_ui(session: &Session, ui: &mut Ui) {
+    if ui.available_width() < super::widgets::NARROW_PANEL {
+        egui::ScrollArea::vertical().id_salt("plots scroll").show(ui, |ui| plots_in(session, ui, true));
+    } else {
+        plots_in(session, ui, false);
+    }
+}
+
+fn plots_in(session: &Session, ui: &mut Ui, stacked: bool) {
     let spec = session.setup().spec();
-    // Exactly the panel's height: the panel sizes itself to its content, so anything less would
-    // shrink it frame after frame.
-    let height = ui.available_height().max(120.0);
+    // Side by side, exactly the panel's height: the panel sizes itself to its content, so
+    // anything less would shrink it frame after frame.
+    let height = if stacked { STACKED_HEIGHT } else { ui.available_height().max(120.0) };
     let spacing = ui.spacing().item_spacing.x;
     let groups = state_groups(session);
     let mut charts: Vec<(&str, Vec<usize>)> = Vec::new();
@@ -81,9 +96,13 @@ pub fn plots_ui(session: &Session, ui: &mut Ui) {
         }
     }
     let count = charts.len() + usize::from(!spec.inputs.is_empty()) + 1;
-    let log_width = LOG_WIDTH.min(0.2 * ui.available_width());
-    let plot_width =
-        ((ui.available_width() - log_width - (count as f32 + 1.0) * spacing) / count as f32).max(80.0);
+    let (log_width, plot_width) = if stacked {
+        (ui.available_width(), ui.available_width())
+    } else {
+        let log_width = LOG_WIDTH.min(0.2 * ui.available_width());
+        let width = (ui.available_width() - log_width - (count as f32 + 1.0) * spacing) / count as f32;
+        (log_width, width.max(80.0))
+    };
     let plot = |name: &str| {
         Plot::new(name)
             .id(plot_id(session, name))
@@ -92,8 +111,13 @@ pub fn plots_ui(session: &Session, ui: &mut Ui) {
             .height(height)
             .x_axis_label("t [s]")
             .x_grid_spacer(time_grid)
+            .allow_drag(!stacked)
+            .allow_zoom(!stacked)
+            .allow_scroll(!stacked)
+            .allow_boxed_zoom(!stacked)
+            .sense(if stacked { egui::Sense::click() } else { egui::Sense::click_and_drag() })
     };
-    ui.horizontal(|ui| {
+    let charts_ui = |ui: &mut Ui| {
         for (name, indices) in &charts {
             let mut p = plot(name);
             let values = || session.history().iter().flat_map(|s| indices.iter().map(move |&i| s.x[i]));
@@ -176,7 +200,7 @@ pub fn plots_ui(session: &Session, ui: &mut Ui) {
             ui.strong("Events");
             egui::ScrollArea::vertical()
                 .id_salt("events")
-                .max_height(height - 20.0)
+                .max_height(if stacked { 160.0 } else { height - 20.0 })
                 .stick_to_bottom(true)
                 .show(ui, |ui| {
                     if session.log().is_empty() {
@@ -187,7 +211,12 @@ pub fn plots_ui(session: &Session, ui: &mut Ui) {
                     }
                 });
         });
-    });
+    };
+    if stacked {
+        ui.vertical(charts_ui);
+    } else {
+        ui.horizontal(charts_ui);
+    }
 }
 
 /// The linear ghost's series, dashed in the colour of the state it shadows (one legend entry

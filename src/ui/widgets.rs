@@ -78,16 +78,21 @@ pub fn number_slider(
         ui.spacing_mut().slider_width = track_width.clamp(20.0, 160.0);
         // The track reaches the value even where it lies outside the usual span.
         let (lo, hi) = (range.0.min(*value), range.1.max(*value));
+        let before = *value;
         let mut slider = Slider::new(value, lo..=hi).show_value(false).text(text);
         if logarithmic {
             slider = slider.logarithmic(true).smallest_positive(lo.max(f64::MIN_POSITIVE));
         }
         let mut response = ui.add(slider);
+        let swiped = swipe_over(ui, &response);
+        if swiped {
+            *value = before;
+        }
         if let Some(hover) = hover {
             response = response.on_hover_text(hover);
         }
         track(ui, text, &response);
-        if response.changed() {
+        if response.changed() && !swiped {
             changed = true;
             set_refusal(ui, id, None);
         }
@@ -108,6 +113,39 @@ pub fn number_slider(
         ui.colored_label(ERROR_COLOR, refusal);
     }
     changed
+}
+
+/// How far a finger moves on a slider before its gesture counts as a drag along it or a swipe
+/// across it [points].
+const SWIPE_DECIDES: f32 = 6.0;
+
+/// On a touch screen, whether a gesture on this slider is a swipe to scroll the panel (mostly
+/// up or down), not a drag along the track: then the slider's change is held back and the
+/// panel scrolls with the finger. Until the finger has moved [`SWIPE_DECIDES`] it holds back
+/// too (so a tap does not jump the value either; the value box takes typed values). What was
+/// decided lasts to the frame after the finger lifts (egui's slider takes the point where it
+/// lifts). A mouse is never held back.
+fn swipe_over(ui: &Ui, response: &Response) -> bool {
+    let key = response.id.with("swipe");
+    // `Some(None)`: a touch gesture under way, undecided; `Some(Some(across))`: decided.
+    let decided: Option<Option<bool>> = ui.data(|d| d.get_temp(key));
+    let (touching, origin, now, delta) = ui
+        .input(|i| (i.any_touches(), i.pointer.press_origin(), i.pointer.interact_pos(), i.pointer.delta()));
+    if response.is_pointer_button_down_on() && (touching || decided.is_some()) {
+        let moved = origin.zip(now).map(|(a, b)| b - a).unwrap_or_default();
+        let across = decided
+            .flatten()
+            .or_else(|| (moved.length() > SWIPE_DECIDES).then_some(moved.y.abs() > moved.x.abs()));
+        ui.data_mut(|d| d.insert_temp(key, across));
+        if across == Some(true) {
+            ui.scroll_with_delta_animation(egui::vec2(0.0, delta.y), egui::style::ScrollAnimation::none());
+        }
+        return across != Some(false);
+    }
+    let Some(across) = decided else { return false };
+    // The finger lifted: this frame still follows the gesture, the next one is free.
+    ui.data_mut(|d| d.remove::<Option<bool>>(key));
+    across != Some(false)
 }
 
 /// What a value box keeps while it is being edited.
