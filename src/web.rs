@@ -415,6 +415,8 @@ pub async fn start(canvas_id: String) -> Result<(), JsValue> {
             web_options,
             Box::new(move |cc| {
                 crate::ui::install_fonts(&cc.egui_ctx);
+                let touch = web_sys::window().is_some_and(|w| w.navigator().max_touch_points() > 0);
+                crate::ui::widgets::set_touch_screen(&cc.egui_ctx, touch);
                 let backend = crate::ui::register_renderer(cc.wgpu_render_state.as_ref());
                 let (lab, problem) = Lab::new(options);
                 let mut ui = UiState::new(backend, cc.wgpu_render_state.is_some());

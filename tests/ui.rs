@@ -330,13 +330,17 @@ fn on_a_phone_a_swipe_over_a_slider_scrolls_and_a_drag_along_it_slides() {
     let mut h = Harness::builder()
         .with_size(egui::vec2(390.0, 844.0))
         .build_ui_state(|ui, app: &mut App| app.show(ui), app);
+    // (As the page says of a phone.)
+    lagrange_lab::ui::widgets::set_touch_screen(&h.ctx, true);
     h.run_steps(2);
     let label = "m1 [kg]";
     let rect = |h: &Harness<'static, App>| {
         let rects = lagrange_lab::ui::widgets::rects(&h.ctx);
         rects.0.iter().find(|(l, _)| l == label).map(|(_, r)| *r).unwrap()
     };
-    // A finger: egui's web integration sends both the touch and the pointer it moves.
+    // A finger, as eframe's web integration reports one: the press and the touch's start, then
+    // the pointer's and the touch's moves, then the release, the pointer gone and the touch's
+    // end (the web page's frames are slow: two moves a frame).
     let gesture = |h: &mut Harness<'static, App>, from: Pos2, step: egui::Vec2| {
         let touch = |phase, pos| Event::Touch {
             device_id: TouchDeviceId(1),
@@ -351,19 +355,21 @@ fn on_a_phone_a_swipe_over_a_slider_scrolls_and_a_drag_along_it_slides() {
             pressed,
             modifiers: egui::Modifiers::default(),
         };
-        h.event(touch(TouchPhase::Start, from));
-        h.event(Event::PointerMoved(from));
         h.event(button(from, true));
+        h.event(touch(TouchPhase::Start, from));
         h.run_steps(1);
         let mut at = from;
-        for _ in 0..10 {
+        for k in 0..10 {
             at += step;
-            h.event(touch(TouchPhase::Move, at));
             h.event(Event::PointerMoved(at));
-            h.run_steps(1);
+            h.event(touch(TouchPhase::Move, at));
+            if k % 2 == 1 {
+                h.run_steps(1);
+            }
         }
-        h.event(touch(TouchPhase::End, at));
         h.event(button(at, false));
+        h.event(Event::PointerGone);
+        h.event(touch(TouchPhase::End, at));
         h.run_steps(3);
     };
     let m1 = |h: &Harness<'static, App>| h.state().lab.session().setup().params[0];

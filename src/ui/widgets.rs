@@ -119,19 +119,31 @@ pub fn number_slider(
 /// across it [points].
 const SWIPE_DECIDES: f32 = 6.0;
 
+fn touch_screen_id() -> Id {
+    Id::unique("lagrange-lab touch screen")
+}
+
+/// Says whether the device has a touch screen (the page asks the browser at its start): then a
+/// press on a slider waits to see where the finger goes (see [`swipe_over`]).
+pub fn set_touch_screen(ctx: &egui::Context, touch: bool) {
+    ctx.data_mut(|d| d.insert_temp(touch_screen_id(), touch));
+}
+
 /// On a touch screen, whether a gesture on this slider is a swipe to scroll the panel (mostly
 /// up or down), not a drag along the track: then the slider's change is held back and the
 /// panel scrolls with the finger. Until the finger has moved [`SWIPE_DECIDES`] it holds back
 /// too (so a tap does not jump the value either; the value box takes typed values). What was
 /// decided lasts to the frame after the finger lifts (egui's slider takes the point where it
-/// lifts). A mouse is never held back.
+/// lifts). Elsewhere a mouse is never held back. (egui sees the touch only from the frame after
+/// the press: the device's kind decides that first frame.)
 fn swipe_over(ui: &Ui, response: &Response) -> bool {
     let key = response.id.with("swipe");
     // `Some(None)`: a touch gesture under way, undecided; `Some(Some(across))`: decided.
     let decided: Option<Option<bool>> = ui.data(|d| d.get_temp(key));
+    let touch_screen = ui.data(|d| d.get_temp::<bool>(touch_screen_id())).unwrap_or(false);
     let (touching, origin, now, delta) = ui
         .input(|i| (i.any_touches(), i.pointer.press_origin(), i.pointer.interact_pos(), i.pointer.delta()));
-    if response.is_pointer_button_down_on() && (touching || decided.is_some()) {
+    if response.is_pointer_button_down_on() && (touch_screen || touching || decided.is_some()) {
         let moved = origin.zip(now).map(|(a, b)| b - a).unwrap_or_default();
         let across = decided
             .flatten()
