@@ -104,25 +104,6 @@ impl MapPicture<'_> {
     }
 }
 
-/// Grid lines at 1, 2 or 5 times a power of ten, about four labelled ones across the axis
-/// (egui_plot's default steps by powers of ten only: a map of ±0.6 rad showed a lone 0).
-fn nice_grid(input: egui_plot::GridInput) -> Vec<egui_plot::GridMark> {
-    let span = input.bounds.1 - input.bounds.0;
-    if !(span.is_finite() && span > 0.0) {
-        return Vec::new();
-    }
-    let raw = span / 4.0;
-    let power = 10f64.powf(raw.log10().floor());
-    let step = power
-        * match raw / power {
-            r if r < 1.5 => 1.0,
-            r if r < 3.5 => 2.0,
-            r if r < 7.5 => 5.0,
-            _ => 10.0,
-        };
-    egui_plot::uniform_grid_spacer(move |_| [step / 5.0, step, step * 5.0])(input)
-}
-
 /// An axis label: name and unit.
 fn axis_label(q: &Quantity) -> String {
     if q.unit.is_empty() { q.name.to_string() } else { format!("{} [{}]", q.name, q.unit) }
@@ -278,9 +259,7 @@ pub fn portrait_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
     let picture = job.map(|job| MapPicture { xs: job.xs(), ys: job.ys(), cell: &cell_of });
     let mut plot = super::widgets::panel_plot(ui, "phase portrait", spec.name)
         .x_axis_label(axis_label(xq))
-        .y_axis_label(axis_label(yq))
-        .x_grid_spacer(nice_grid)
-        .y_grid_spacer(nice_grid);
+        .y_axis_label(axis_label(yq));
     match picture.as_ref().and_then(MapPicture::extent) {
         // With the map behind, the view is the map: a run that wanders far (the drone's climb
         // from the ground) does not shrink it, and a cell stays where it was under the pointer.
