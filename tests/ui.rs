@@ -273,14 +273,19 @@ fn keyboard_shortcuts_play_step_reset_and_switch() {
     assert!(!h.state().lab.running());
 }
 
-#[test]
-fn on_a_phone_the_view_takes_the_width_and_the_panels_are_tabs() {
+/// The robot on a phone-sized screen (390 x 844 points), paused.
+fn phone_harness() -> Harness<'static, App> {
     let (lab, _) =
         Lab::new(StartOptions { system: SystemKind::Robot, paused: true, ..StartOptions::default() });
     let app = App::new(lab, UiState::new(Backend::None, false));
-    let mut h = Harness::builder()
+    Harness::builder()
         .with_size(egui::vec2(390.0, 844.0))
-        .build_ui_state(|ui, app: &mut App| app.show(ui), app);
+        .build_ui_state(|ui, app: &mut App| app.show(ui), app)
+}
+
+#[test]
+fn on_a_phone_the_view_takes_the_width_and_the_panels_are_tabs() {
+    let mut h = phone_harness();
     h.run_steps(2);
     let view = h.state().ui.view_rect().unwrap();
     // egui_kittest puts an 8-point margin around the app; the page has none.
@@ -324,12 +329,7 @@ fn on_a_phone_the_view_takes_the_width_and_the_panels_are_tabs() {
 #[test]
 fn on_a_phone_a_swipe_over_a_slider_scrolls_and_a_drag_along_it_slides() {
     use egui::{Event, PointerButton, Pos2, TouchDeviceId, TouchId, TouchPhase, vec2};
-    let (lab, _) =
-        Lab::new(StartOptions { system: SystemKind::Robot, paused: true, ..StartOptions::default() });
-    let app = App::new(lab, UiState::new(Backend::None, false));
-    let mut h = Harness::builder()
-        .with_size(egui::vec2(390.0, 844.0))
-        .build_ui_state(|ui, app: &mut App| app.show(ui), app);
+    let mut h = phone_harness();
     // (As the page says of a phone.)
     lagrange_lab::ui::widgets::set_touch_screen(&h.ctx, true);
     h.run_steps(2);
