@@ -201,11 +201,6 @@ impl<const N: usize, const M: usize> Digital<N, M> {
         self.applied
     }
 
-    /// Samples of delay.
-    pub fn delay(&self) -> usize {
-        self.delay
-    }
-
     /// The inputs on their way, flat (`delay · M` values, input by input): the one held now,
     /// then those the next `delay - 1` samples apply, oldest first. What the loop's future
     /// depends on besides the plant's state (just after a sample without noise or observer;

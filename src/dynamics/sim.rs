@@ -581,10 +581,10 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
     }
 
     /// [`Sim::advance_until`] that, in a sampled loop, also asks `settled` (the time and the
-    /// loop's state, [`Sim::loop_state_into`]) at sample instants, just after the sample is taken: every
-    /// [`Sim::settle_samples`]-th sample, by the sample's number (so the same samples wherever
-    /// it runs). `Ok(true)` where `stop` or `settled` stopped it. Without samples `settled` is
-    /// not asked.
+    /// loop's state, [`Sim::loop_state_into`]) at sample instants, just after the sample is
+    /// taken: every [`Sim::settle_samples`]-th sample, by the sample's number (so the same
+    /// samples wherever it runs). `Ok(true)` where `stop` or `settled` stopped it. Without
+    /// samples `settled` is not asked.
     pub(crate) fn advance_sampled_until(
         &mut self,
         t_end: f64,
