@@ -170,6 +170,24 @@ impl Address {
     }
 }
 
+/// Tells the UI, at each press, whether it is a finger's (`pointerType` "touch"): the window
+/// hears a `pointerdown` (capture phase) before eframe's listener on the canvas, which runs a
+/// frame at once, with the press but before the touch that follows it.
+fn listen_for_fingers(ctx: &egui::Context) {
+    let ctx = ctx.clone();
+    let on_press = Closure::<dyn FnMut(web_sys::PointerEvent)>::new(move |event: web_sys::PointerEvent| {
+        crate::ui::widgets::set_press_by_finger(&ctx, event.pointer_type() == "touch");
+    });
+    let listening = web_sys::window().is_some_and(|w| {
+        w.add_event_listener_with_callback_and_bool("pointerdown", on_press.as_ref().unchecked_ref(), true)
+            .is_ok()
+    });
+    if listening {
+        // The page's whole life.
+        on_press.forget();
+    }
+}
+
 /// The page's web workers for the region-of-attraction map (`web/map-worker.js`): each loads
 /// the dynamics core's module (`lagrange_lab_core`, this library without its app, built for
 /// speed; this page's own module where that one does not load) and runs batches of cells with
@@ -415,8 +433,7 @@ pub async fn start(canvas_id: String) -> Result<(), JsValue> {
             web_options,
             Box::new(move |cc| {
                 crate::ui::install_fonts(&cc.egui_ctx);
-                let touch = web_sys::window().is_some_and(|w| w.navigator().max_touch_points() > 0);
-                crate::ui::widgets::set_touch_screen(&cc.egui_ctx, touch);
+                listen_for_fingers(&cc.egui_ctx);
                 let backend = crate::ui::register_renderer(cc.wgpu_render_state.as_ref());
                 let (lab, problem) = Lab::new(options);
                 let mut ui = UiState::new(backend, cc.wgpu_render_state.is_some());

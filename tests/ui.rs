@@ -330,8 +330,8 @@ fn on_a_phone_the_view_takes_the_width_and_the_panels_are_tabs() {
 fn on_a_phone_a_swipe_over_a_slider_scrolls_and_a_drag_along_it_slides() {
     use egui::{Event, PointerButton, Pos2, TouchDeviceId, TouchId, TouchPhase, vec2};
     let mut h = phone_harness();
-    // (As the page says of a phone.)
-    lagrange_lab::ui::widgets::set_touch_screen(&h.ctx, true);
+    // (As the page says of a finger's press.)
+    lagrange_lab::ui::widgets::set_press_by_finger(&h.ctx, true);
     h.run_steps(2);
     let label = "m1 [kg]";
     let rect = |h: &Harness<'static, App>| {
@@ -382,6 +382,43 @@ fn on_a_phone_a_swipe_over_a_slider_scrolls_and_a_drag_along_it_slides() {
     // Along the track: the value follows the finger.
     gesture(&mut h, moved.left_center() + vec2(12.0, 0.0), vec2(8.0, 0.5));
     assert_ne!(m1(&h), before, "a drag along the slider left it");
+}
+
+/// On a device with a touch screen and a mouse (a touch laptop), the mouse is not held back:
+/// a short drag along a slider moves it at once, where a finger's would still wait.
+#[test]
+fn a_mouse_on_a_touch_screen_drags_a_slider_at_once() {
+    use egui::{Event, PointerButton, Pos2, vec2};
+    let short_drag = |finger: bool| {
+        let mut h = phone_harness();
+        h.run_steps(2);
+        let rects = lagrange_lab::ui::widgets::rects(&h.ctx);
+        let track = rects.0.iter().find(|(l, _)| l == "m1 [kg]").map(|(_, r)| *r).unwrap();
+        let from: Pos2 = track.left_center() + vec2(12.0, 0.0);
+        let button = |pos, pressed| Event::PointerButton {
+            pos,
+            button: PointerButton::Primary,
+            pressed,
+            modifiers: egui::Modifiers::default(),
+        };
+        let before = h.state().lab.session().setup().params[0];
+        // What the page says at the press; then eframe's frame with the press alone.
+        lagrange_lab::ui::widgets::set_press_by_finger(&h.ctx, finger);
+        h.event(Event::PointerMoved(from));
+        h.event(button(from, true));
+        h.run_steps(1);
+        // 4 points along the track, under the 6 a finger's press waits for.
+        h.event(Event::PointerMoved(from + vec2(4.0, 0.0)));
+        h.run_steps(1);
+        let during = h.state().lab.session().setup().params[0];
+        h.event(button(from + vec2(4.0, 0.0), false));
+        h.run_steps(2);
+        (before, during)
+    };
+    let (before, during) = short_drag(false);
+    assert_ne!(during, before, "the mouse's drag was held back");
+    let (before, during) = short_drag(true);
+    assert_eq!(during, before, "a finger's 4 points moved the slider");
 }
 
 #[test]

@@ -111,6 +111,7 @@ fn plots_in(session: &Session, ui: &mut Ui, stacked: bool) {
             .height(height)
             .x_axis_label("t [s]")
             .x_grid_spacer(time_grid)
+            .x_axis_formatter(super::widgets::x_grid_label)
             .allow_drag(!stacked)
             .allow_zoom(!stacked)
             .allow_scroll(!stacked)

@@ -382,6 +382,8 @@ pub fn map_figure_ui(ui: &mut Ui, figure: &MapFigure<'_>) {
     let picture = MapPicture { xs: &map.x, ys: &map.y, cell: &cell };
     let boundary: Vec<[f64; 2]> = map.boundary.iter().map(|p| [p.x, p.y]).collect();
     Plot::new("region of attraction figure")
+        .x_grid_spacer(super::widgets::nice_x_grid)
+        .x_axis_formatter(super::widgets::x_grid_label)
         .x_axis_label(figure.x_label)
         .y_axis_label(figure.y_label)
         .allow_drag(false)

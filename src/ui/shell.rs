@@ -33,6 +33,9 @@ const COMPACT_SHEET: f32 = 0.3;
 /// ...and enlarged (its "larger sheet" button), for the maps and plots: the view keeps a third.
 const COMPACT_SHEET_LARGE: f32 = 0.6;
 
+/// Size of small text (legends, captions, hints) in the narrow layout [points]; egui's is 9.
+const PHONE_SMALL_TEXT: f32 = 11.0;
+
 /// The tab shown under the view in the narrow layout.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Sheet {
@@ -382,6 +385,11 @@ impl UiState {
         let share = if self.sheet_large { COMPACT_SHEET_LARGE } else { COMPACT_SHEET };
         let height = ui.max_rect().height() * share;
         egui::Panel::bottom("sheet").resizable(false).exact_size(height).show(ui, |ui| {
+            // egui's small text (legends, captions, hints) is 9 points: on a phone, at arm's
+            // length, too small to read.
+            ui.style_mut()
+                .text_styles
+                .insert(egui::TextStyle::Small, egui::FontId::proportional(PHONE_SMALL_TEXT));
             ui.horizontal(|ui| {
                 for (sheet, label) in [
                     (Sheet::Controls, "Controls"),

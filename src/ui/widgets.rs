@@ -119,14 +119,16 @@ pub fn number_slider(
 /// across it [points].
 const SWIPE_DECIDES: f32 = 6.0;
 
-fn touch_screen_id() -> Id {
-    Id::unique("lagrange-lab touch screen")
+fn finger_id() -> Id {
+    Id::unique("lagrange-lab press by finger")
 }
 
-/// Says whether the device has a touch screen (the page asks the browser at its start): then a
-/// press on a slider waits to see where the finger goes (see [`swipe_over`]).
-pub fn set_touch_screen(ctx: &egui::Context, touch: bool) {
-    ctx.data_mut(|d| d.insert_temp(touch_screen_id(), touch));
+/// Says whether the pointer's latest press is a finger's (the page hears it from the browser's
+/// `pointerdown`, before egui does): then a press on a slider waits to see where the finger
+/// goes (see [`swipe_over`]). A mouse or a pen, even on a device with a touch screen, is not
+/// held back.
+pub fn set_press_by_finger(ctx: &egui::Context, finger: bool) {
+    ctx.data_mut(|d| d.insert_temp(finger_id(), finger));
 }
 
 /// On a touch screen, whether a gesture on this slider is a swipe to scroll the panel (mostly
@@ -134,16 +136,17 @@ pub fn set_touch_screen(ctx: &egui::Context, touch: bool) {
 /// panel scrolls with the finger. Until the finger has moved [`SWIPE_DECIDES`] it holds back
 /// too (so a tap does not jump the value either; the value box takes typed values). What was
 /// decided lasts to the frame after the finger lifts (egui's slider takes the point where it
-/// lifts). Elsewhere a mouse is never held back. (egui sees the touch only from the frame after
-/// the press: the device's kind decides that first frame.)
+/// lifts). A mouse is never held back. (In the page egui sees the touch only from the frame
+/// after the press, which eframe runs at once: the page's word on the press decides that
+/// frame.)
 fn swipe_over(ui: &Ui, response: &Response) -> bool {
     let key = response.id.with("swipe");
     // `Some(None)`: a touch gesture under way, undecided; `Some(Some(across))`: decided.
     let decided: Option<Option<bool>> = ui.data(|d| d.get_temp(key));
-    let touch_screen = ui.data(|d| d.get_temp::<bool>(touch_screen_id())).unwrap_or(false);
+    let finger = ui.data(|d| d.get_temp::<bool>(finger_id())).unwrap_or(false);
     let (touching, origin, now, delta) = ui
         .input(|i| (i.any_touches(), i.pointer.press_origin(), i.pointer.interact_pos(), i.pointer.delta()));
-    if response.is_pointer_button_down_on() && (touch_screen || touching || decided.is_some()) {
+    if response.is_pointer_button_down_on() && (finger || touching || decided.is_some()) {
         let moved = origin.zip(now).map(|(a, b)| b - a).unwrap_or_default();
         let across = decided
             .flatten()
@@ -247,6 +250,39 @@ pub fn rects(ctx: &egui::Context) -> WidgetRects {
 /// Below this width [points] (a phone's sheet) the panels' plots do not pan or zoom.
 pub const NARROW_PANEL: f32 = 450.0;
 
+/// The smallest of 1, 2 or 5 times a power of ten that is at least `v` (`v` finite, > 0).
+fn nice_ceil(v: f64) -> f64 {
+    let p = 10f64.powf(v.log10().floor());
+    [1.0, 2.0, 5.0, 10.0].into_iter().map(|m| m * p).find(|&s| s >= v * (1.0 - 1e-9)).unwrap_or(10.0 * p)
+}
+
+/// Grid lines along x at 1, 2 or 5 times a power of ten, the labelled ones at least 80 points
+/// apart (where egui_plot draws x labels at full strength). egui_plot's own grid steps by powers
+/// of ten only, and labels a step only where its labels are 60 points apart: a map of
+/// ±0.6 rad across a 250-point panel got a single label, "0". Pair it with [`x_grid_label`].
+pub fn nice_x_grid(input: egui_plot::GridInput) -> Vec<egui_plot::GridMark> {
+    // `base_step_size` is the span of the plot's finest grid spacing, 8 points.
+    let base = input.base_step_size.abs();
+    let span = (input.bounds.1 - input.bounds.0).abs();
+    if !(base.is_finite() && base > 0.0 && span.is_finite() && span / base < 1e5) {
+        // Bounds egui_plot could not make sense of (a frame before it recovers): no ticks.
+        return Vec::new();
+    }
+    // Each step a multiple of the one below (a grid of 0.5 beside one of 0.2 would put ticks
+    // 0.1 apart): the labelled step is ten fine ones, the coarse one the next power of ten.
+    let fine = nice_ceil(base);
+    let labelled = nice_ceil(10.0 * base);
+    let coarse = 10f64.powf(labelled.log10().floor() + 1.0);
+    egui_plot::uniform_grid_spacer(move |_| [fine, labelled, coarse])(input)
+}
+
+/// A tick's label with the decimals its step needs: one for 0.5 and 0.2 as for 0.1 (egui_plot's
+/// own formatter rounds the step's logarithm, and wrote 2.5 on a grid of halves as "2").
+pub fn x_grid_label(mark: egui_plot::GridMark, _range: &std::ops::RangeInclusive<f64>) -> String {
+    let decimals = (-mark.step_size.abs().log10() - 1e-9).ceil().clamp(0.0, 15.0) as usize;
+    egui::emath::format_with_decimals_in_range(mark.value, decimals..=decimals)
+}
+
 /// A square-ish plot of the panel's width. On a phone the sheet scrolls by dragging: there a
 /// drag over a plot must scroll the sheet, so the plot neither pans nor zooms, and does not even
 /// sense drags (a widget that senses a drag keeps it from the sheet); clicks still reach it.
@@ -255,9 +291,72 @@ pub fn panel_plot<'a>(ui: &Ui, name: &'a str, system: &str) -> egui_plot::Plot<'
     egui_plot::Plot::new(name)
         .id(egui::Id::unique(("lagrange-lab", name, system)))
         .height(ui.available_width().clamp(160.0, 300.0))
+        .x_grid_spacer(nice_x_grid)
+        .x_axis_formatter(x_grid_label)
         .allow_drag(!narrow)
         .allow_zoom(!narrow)
         .allow_scroll(!narrow)
         .allow_boxed_zoom(!narrow)
         .sense(if narrow { egui::Sense::click() } else { egui::Sense::click_and_drag() })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The labelled ticks egui_plot draws for a plot `width` points wide over `bounds`: those of
+    /// a step at least 80 points wide (the spacer's aim; egui_plot's threshold is 60).
+    fn labels(bounds: (f64, f64), width: f64) -> Vec<(f64, f64, String)> {
+        let per_point = (bounds.1 - bounds.0) / width;
+        let marks = nice_x_grid(egui_plot::GridInput { bounds, base_step_size: 8.0 * per_point });
+        marks
+            .into_iter()
+            .filter(|m| m.step_size / per_point >= 80.0)
+            .map(|m| (m.value, m.step_size, x_grid_label(m, &(bounds.0..=bounds.1))))
+            .collect()
+    }
+
+    #[test]
+    fn a_narrow_map_gets_labels_that_read_as_their_values() {
+        // The case that showed a lone "0": ±0.6 rad across 250 points.
+        let shown: Vec<String> = labels((-0.6, 0.6), 250.0).into_iter().map(|l| l.2).collect();
+        assert_eq!(shown, ["-0.5", "0", "0.5"]);
+        for width in [160.0, 250.0, 400.0, 1000.0] {
+            for (lo, hi) in [
+                (-0.6, 0.6),
+                (0.0, 2.5),
+                (-3.2, 3.2),
+                (1e-4, 7e-4),
+                (-40.0, 15.0),
+                (90.0, 110.0),
+                (-2e6, 3e6),
+            ] {
+                let ticks = labels((lo, hi), width);
+                // Labels stand 80 to 200 points apart (a step of 1, 2 or 5 is at most 2.5 times
+                // what it rounds up), so every 200 points of width has one.
+                assert!(ticks.len() as f64 >= (width / 200.0).floor(), "{lo}..{hi} over {width}: {ticks:?}");
+                for pair in ticks.windows(2) {
+                    let apart = (pair[1].0 - pair[0].0) * width / (hi - lo);
+                    assert!(
+                        (80.0 - 1e-6..=200.0 + 1e-6).contains(&apart),
+                        "{lo}..{hi} over {width}: {ticks:?}"
+                    );
+                }
+                for (value, step, text) in &ticks {
+                    // Each label is its tick's value to well within its step (2.5 read "2").
+                    let read: f64 = text.replace('\u{2212}', "-").parse().unwrap_or(f64::NAN);
+                    assert!((read - value).abs() <= 1e-6 * step, "{text} for {value} (step {step})");
+                    assert!((lo..=hi).contains(value));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_grid_of_nonsense_bounds_is_empty() {
+        let grid = |bounds, base_step_size| nice_x_grid(egui_plot::GridInput { bounds, base_step_size });
+        assert!(grid((0.0, f64::INFINITY), 1.0).is_empty());
+        assert!(grid((0.0, 1.0), f64::NAN).is_empty());
+        assert!(grid((0.0, 1e300), 1e-300).is_empty());
+    }
 }
