@@ -410,6 +410,20 @@ fn a_noisy_sampled_lqg_run_repeats_and_reports_what_it_measured() {
         "--sample-rate: expected a number",
     );
     rejects(&["simulate", "robot", "--gain-design", "discrete", "--t-end", "1"], "needs a sample rate");
+    rejects(
+        &["simulate", "robot", "--control", "lqr", "--delay", "3", "--t-end", "1"],
+        "needs a sample rate",
+    );
+    // A loop too slow for its gain grows until it stops: the reason is the loop, not the step.
+    let (code, _, err) =
+        run(&["simulate", "robot", "--control", "lqr", "--sample-rate", "5", "--t-end", "20"]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("sampled at 5 Hz is unstable") && !err.contains("smaller step"), "{err}");
+    rejects(
+        &["simulate", "robot", "--measure", "theta1,theta1", "--observer", "kalman", "--t-end", "1"],
+        "--measure names 'theta1' twice",
+    );
+    rejects(&["lqr", "robot", "--locus", "r1=1:10:1"], "--locus with N = 1 needs MIN = MAX");
     rejects(&["simulate", "robot", "--measure", "theta1", "--t-end", "1"], "needs an observer");
     rejects(&["simulate", "robot", "--noise", "theta2=-1", "--t-end", "1"], "--noise theta2 must be in [0,");
 }

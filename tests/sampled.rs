@@ -399,3 +399,47 @@ fn the_poles_of_a_delayed_loop_are_the_roots_of_its_characteristic_polynomial_an
         sim.state()
     );
 }
+
+/// A sampled loop too slow for its gain is called unstable, and the run that grows says so
+/// instead of blaming the integrator; where the loop is stable (faster, or the discrete design
+/// for the same rate) it is not. The evidence is the run itself: from a tilt of 1e-4 rad an
+/// unstable loop's tilt grows a hundredfold, a stable one's decays.
+#[test]
+fn a_sampled_loop_too_slow_for_its_gain_is_called_unstable_and_blamed_for_the_growth() {
+    let verdict = |rate: f64, gain: GainDesign| {
+        let mut s = robot_lqr();
+        s.set_init("theta2", 1e-4).unwrap();
+        s.control.sampling.sample_rate = Some(rate);
+        s.control.sampling.gain_design = gain;
+        let (_, poles) = s.loop_gain().unwrap();
+        let poles: Vec<(f64, f64)> = poles.iter().map(|l| (l.re, l.im)).collect();
+        let mut sim = s.build().unwrap();
+        // Where it grows, the tilt's largest size before it falls or diverges.
+        let mut largest: f64 = 0.0;
+        let mut end = None;
+        for k in 1..=300 {
+            if let Err(e) = sim.advance_to(0.02 * k as f64) {
+                end = Some(e.because(s.unstable_loop(&poles)).to_string());
+                break;
+            }
+            largest = largest.max(sim.state()[1].abs());
+            if !sim.events().is_empty() {
+                break;
+            }
+        }
+        (s.unstable_loop(&poles), largest, sim.state()[1].abs(), end)
+    };
+    let (why, largest, _, end) = verdict(5.0, GainDesign::Continuous);
+    let why = why.expect("5 Hz with the continuous gain is unstable");
+    assert!(why.contains("sampled at 5 Hz") && why.contains("grows like"), "{why}");
+    assert!(largest > 1e-2, "the tilt stayed within {largest} rad: not unstable");
+    if let Some(end) = end {
+        assert!(end.contains("sampled at 5 Hz is unstable") && !end.contains("smaller step"), "{end}");
+    }
+    for (rate, gain) in [(100.0, GainDesign::Continuous), (5.0, GainDesign::Discrete)] {
+        let (why, _, last, end) = verdict(rate, gain);
+        assert_eq!(why, None, "{rate} Hz, {gain:?}");
+        assert_eq!(end, None, "{rate} Hz, {gain:?}");
+        assert!(last < 1e-5, "{rate} Hz, {gain:?}: the tilt is {last} rad after 6 s");
+    }
+}

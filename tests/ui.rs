@@ -663,6 +663,33 @@ fn the_map_settings_refuse_junk_inline_and_keep_the_last_good_value() {
     assert_eq!(h.state().lab.session().map().settings.x_span, 0.3);
 }
 
+/// A refusal stays until the box is edited again: then it goes, also where the edit commits the
+/// value the box already shows (it used to stay beside the good value, and wrap the top bar).
+#[test]
+fn a_refusal_goes_when_its_box_is_edited_again() {
+    let mut h = harness(SystemKind::Robot);
+    let label = "speed value";
+    let commit = |h: &mut Harness<'static, App>, text: Option<&str>| {
+        h.get_by_role_and_label(egui::accesskit::Role::TextInput, label).focus();
+        h.run_steps(1);
+        if let Some(text) = text {
+            h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::A);
+            h.run_steps(1);
+            h.get_by_role_and_label(egui::accesskit::Role::TextInput, label).type_text(text);
+            h.run_steps(1);
+        }
+        h.key_press(egui::Key::Enter);
+        h.run_steps(2);
+    };
+    commit(&mut h, Some("abc"));
+    assert!(h.query_by_label_contains("not applied").is_some(), "'abc' is refused inline");
+    assert_eq!(h.state().lab.speed(), 1.0);
+    // Enter on the value the box shows again.
+    commit(&mut h, None);
+    assert!(h.query_by_label_contains("not applied").is_none(), "the refusal outlived the next edit");
+    assert_eq!(h.state().lab.speed(), 1.0);
+}
+
 /// Opens the analysis panel's phase portrait with the map on (the other sections closed).
 fn open_map(h: &mut Harness<'static, App>) {
     h.get_by_label("Analysis").click();

@@ -226,7 +226,8 @@ pub struct SamplingArgs {
     /// Gaussian sensor noise on a measured state: its standard deviation (repeatable).
     #[arg(long, value_name = "NAME=STD", allow_hyphen_values = true)]
     pub noise: Vec<String>,
-    /// Quantize a measured angle like an encoder with this many counts per turn (repeatable).
+    /// Quantize a measured angle like an encoder with this many counts per turn (0: exact;
+    /// repeatable).
     #[arg(long, value_name = "NAME=COUNTS", allow_hyphen_values = true)]
     pub counts: Vec<String>,
     /// Seed of the sensor noise (default 1).
@@ -343,7 +344,20 @@ pub fn parse_kicks(system: SystemKind, texts: &[String]) -> Result<Vec<Kick>> {
 
 /// State names into indices.
 fn parse_states(setup: &Setup, text: &str) -> Result<Vec<usize>> {
-    text.split(',').map(|name| lookup(setup.spec(), QuantityKind::State, name.trim())).collect()
+    let states: Vec<usize> = text
+        .split(',')
+        .map(|name| lookup(setup.spec(), QuantityKind::State, name.trim()))
+        .collect::<Result<_>>()?;
+    for (k, i) in states.iter().enumerate() {
+        if states[..k].contains(i) {
+            // (`--v` goes by this order: a name twice would shift its values.)
+            return Err(Error::Unsupported(format!(
+                "--measure names '{}' twice",
+                setup.spec().states[*i].name
+            )));
+        }
+    }
+    Ok(states)
 }
 
 impl SamplingArgs {

@@ -326,6 +326,13 @@ fn parse_locus(spec: &SystemSpec, text: &str) -> Result<(Weight, Vec<f64>), Fail
             fmt_num(max)
         )));
     }
+    if n == 1 && min != max {
+        return Err(Failure::BadInput(format!(
+            "--locus with N = 1 needs MIN = MAX (one weight), got {}:{}",
+            fmt_num(min),
+            fmt_num(max)
+        )));
+    }
     Ok((weight, log_space(min, max, n)))
 }
 
@@ -385,9 +392,16 @@ fn simulate(args: &SimulateArgs, out: &mut impl Write) -> Result<(), Failure> {
     let mut samples = Vec::new();
     let mut sensed = Vec::new();
     let mut failure = None;
+    // An unstable loop (a sampled one too slow for its gain) is why such a run grows.
+    let unstable = match setup.control.mode {
+        crate::dynamics::ControlMode::Lqr => setup.loop_gain().ok().and_then(|(_, poles)| {
+            setup.unstable_loop(&poles.iter().map(|l| (l.re, l.im)).collect::<Vec<_>>())
+        }),
+        crate::dynamics::ControlMode::OpenLoop => None,
+    };
     for t in sample_times(t_end, every) {
         if let Err(e) = sim.advance_to(t) {
-            failure = Some(e);
+            failure = Some(e.because(unstable.clone()));
             break;
         }
         samples.push((sim.t(), sim.state(), sim.input(), [sim.mechanical_energy(), sim.input_work()]));

@@ -166,6 +166,14 @@ impl LoopConfig {
         if self.gain_design == GainDesign::Discrete && self.sample_rate.is_none() {
             return Err(Error::Control("a discrete LQR design needs a sample rate".into()));
         }
+        // The delay counts the controller's samples: without a sample rate there are none (a
+        // continuous loop would ignore it, and say nothing).
+        if self.delay > 0 && self.sample_rate.is_none() {
+            return Err(Error::Control(format!(
+                "a delay of {} samples needs a sample rate (the delay counts the controller's samples)",
+                self.delay
+            )));
+        }
         let measured = self.measured();
         if measured.is_empty() {
             return Err(Error::Control("measure at least one state".into()));

@@ -97,6 +97,9 @@ pub enum Error {
         /// Whether the run was of the linearization (then growth is what an unstable linear
         /// model does, not an integration failure).
         linear: bool,
+        /// What the caller knows made it grow, where it knows (an unstable closed loop, see
+        /// [`crate::dynamics::Setup::unstable_loop`]): said instead of the integrator hint.
+        cause: Option<String>,
     },
     /// The fixed step is beyond RK4's stability limit for the fastest pole of the
     /// linearization: the run would blow up.
@@ -127,6 +130,19 @@ impl Error {
     /// A setting error: `field` must be `requirement`, got `value`.
     pub fn setting(field: Field, requirement: impl Into<String>, value: f64) -> Self {
         Self::Setting { field, requirement: requirement.into(), value }
+    }
+}
+
+impl Error {
+    /// A divergence with what made it grow (`cause`, where there is one), instead of the
+    /// integrator hint; any other error as it is.
+    pub fn because(self, cause: Option<String>) -> Self {
+        match self {
+            Self::Diverged { system, t, reason, linear, cause: None } => {
+                Self::Diverged { system, t, reason, linear, cause }
+            }
+            other => other,
+        }
     }
 }
 
@@ -184,7 +200,7 @@ impl fmt::Display for Error {
                 }
             }
             Self::Weights(msg) | Self::Control(msg) | Self::Unsupported(msg) => f.write_str(msg),
-            Self::Diverged { system, t, reason, linear } => {
+            Self::Diverged { system, t, reason, linear, cause } => {
                 let t = fmt_num(*t);
                 if *linear {
                     write!(f, "the linear model of '{system}' ")?;
@@ -221,9 +237,12 @@ impl fmt::Display for Error {
                         fmt_num(*window)
                     )?,
                 }
-                f.write_str(
-                    "; stopped at the last good state — try a smaller step or the adaptive integrator",
-                )
+                match cause {
+                    Some(cause) => write!(f, "; stopped at the last good state — {cause}"),
+                    None => f.write_str(
+                        "; stopped at the last good state — try a smaller step or the adaptive integrator",
+                    ),
+                }
             }
             Self::TooStiff { system, closed_loop, pole, steps_per_second } => write!(
                 f,

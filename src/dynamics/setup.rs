@@ -395,6 +395,51 @@ impl Setup {
         Ok((k, poles))
     }
 
+    /// Where the LQR loop as it runs is unstable, says so and why, from its poles (those of
+    /// [`Setup::loop_gain`], `(re, im)` [1/s]): a sampled loop too slow for its gain, or a gain
+    /// designed on other parameters than the plant's. (The continuous design on the plant's own
+    /// parameters is always stable.) `None` where no pole grows, or not under LQR.
+    pub fn unstable_loop(&self, poles: &[(f64, f64)]) -> Option<String> {
+        if self.control.mode != ControlMode::Lqr {
+            return None;
+        }
+        let &(re, im) = poles.iter().max_by(|a, b| a.0.total_cmp(&b.0))?;
+        // (A pole on the axis, to rounding, is not growth.)
+        if !(re > 1e-9 * libm::hypot(re, im).max(1.0)) {
+            return None;
+        }
+        let pole = format!(
+            "its pole at {} /s grows like exp({} t)",
+            super::format::fmt_complex(re, im, 3),
+            super::format::fmt_short(re, 4)
+        );
+        let sampling = &self.control.sampling;
+        Some(match sampling.sample_rate {
+            Some(rate) => {
+                let late = match sampling.delay {
+                    0 => String::new(),
+                    d => format!(", {d} samples late,"),
+                };
+                let remedy = match sampling.gain_design {
+                    GainDesign::Continuous => "raise the sample rate, or design the gain for it (discrete)",
+                    GainDesign::Discrete if sampling.delay > 0 => {
+                        "raise the sample rate, or shorten the delay"
+                    }
+                    GainDesign::Discrete => "raise the sample rate",
+                };
+                format!(
+                    "the closed loop sampled at {} Hz{late} is unstable: {pole}; {remedy}",
+                    super::format::fmt_short(rate, 4)
+                )
+            }
+            None if sampling.design_params.is_some() => format!(
+                "the gain designed on the nominal parameters does not hold this plant: the closed loop is \
+                 unstable, {pole}"
+            ),
+            None => format!("the closed loop is unstable: {pole}"),
+        })
+    }
+
     /// LQR design at the setpoint's equilibrium with the configured weights.
     pub fn lqr(&self) -> Result<(Linearization, LqrDesign)> {
         check_values(self.spec(), QuantityKind::Parameter, &self.params)?;

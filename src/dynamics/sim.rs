@@ -900,7 +900,7 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
     }
 
     fn breakdown(&self, reason: Breakdown) -> Error {
-        Error::Diverged { system: S::SPEC.name, t: self.t, reason, linear: S::LINEARIZED }
+        Error::Diverged { system: S::SPEC.name, t: self.t, reason, linear: S::LINEARIZED, cause: None }
     }
 }
 

@@ -136,6 +136,8 @@ pub struct Session {
     /// Why the simulation stopped by itself (divergence).
     halted: Option<String>,
     lqr: Option<LqrSummary>,
+    /// Why the loop as it runs is unstable, where it is ([`Setup::unstable_loop`]).
+    unstable: Option<String>,
     /// Events already written to the log.
     events_seen: usize,
     /// Kicks that start before this time [s] are in the log.
@@ -197,6 +199,7 @@ impl Session {
             error: None,
             halted: None,
             lqr: None,
+            unstable: None,
             events_seen: 0,
             kicks_logged_to: 0.0,
             generation: 0,
@@ -315,6 +318,11 @@ impl Session {
     /// The LQR design in use (LQR mode only).
     pub fn lqr(&self) -> Option<&LqrSummary> {
         self.lqr.as_ref()
+    }
+
+    /// Why the loop as it runs is unstable (a sampled one too slow for its gain), where it is.
+    pub fn unstable_loop(&self) -> Option<&str> {
+        self.unstable.as_deref()
     }
 
     /// The event log, one line per event.
@@ -642,6 +650,7 @@ impl Session {
             }),
             ControlMode::OpenLoop => None,
         };
+        self.unstable = self.lqr.as_ref().and_then(|l| self.setup.unstable_loop(&l.poles));
         self.update_locus();
     }
 
@@ -760,7 +769,7 @@ impl Session {
             // where a kick starts and ends).
             self.apply_push();
             if let Err(e) = self.sim.advance_to(t) {
-                self.halted = Some(e.to_string());
+                self.halted = Some(e.because(self.unstable.clone()).to_string());
                 break;
             }
             // The ghost and the step metrics follow every piece (a few ms of simulated
@@ -843,7 +852,7 @@ impl Session {
     pub fn single_step(&mut self) {
         if self.can_run() {
             if let Err(e) = self.sim.step() {
-                self.halted = Some(e.to_string());
+                self.halted = Some(e.because(self.unstable.clone()).to_string());
             }
             self.advance_ghost();
             self.push_step();

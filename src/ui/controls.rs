@@ -19,6 +19,9 @@ pub fn controls_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
     }
     if let Some(h) = session.halted() {
         ui.colored_label(ERROR_COLOR, format!("Stopped: {h}"));
+    } else if let Some(why) = session.unstable_loop() {
+        // (A halted run says it in its reason.)
+        ui.colored_label(ERROR_COLOR, why);
     }
     if let Some((warning, dt)) = session.warning() {
         ui.colored_label(WARNING_COLOR, warning);

@@ -36,7 +36,9 @@ pub fn sampling_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
     if response.changed() {
         s.sample_rate = sampled.then_some(100.0);
         if !sampled {
+            // What only a sampled controller has.
             s.gain_design = GainDesign::Continuous;
+            s.delay = 0;
         }
         changed = true;
     }

@@ -195,6 +195,10 @@ fn typed_value(ui: &mut Ui, id: Id, value: &mut f64, name: &str, check: Check<'_
         .accessible_name(format!("{name} value"));
     track(ui, &format!("{name} value"), &response);
     let mut changed = false;
+    if response.gained_focus() {
+        // A new edit: the last one's refusal is history (it would stay beside the good value).
+        set_refusal(ui, id, None);
+    }
     if response.lost_focus() {
         let escaped = ui.input(|i| i.key_pressed(Key::Escape));
         if !escaped && typing.text.trim() != typing.shown.trim() {
