@@ -405,7 +405,7 @@ impl Setup {
         }
         let &(re, im) = poles.iter().max_by(|a, b| a.0.total_cmp(&b.0))?;
         // (A pole on the axis, to rounding, is not growth.)
-        if !(re > 1e-9 * libm::hypot(re, im).max(1.0)) {
+        if re.is_nan() || re <= 1e-9 * libm::hypot(re, im).max(1.0) {
             return None;
         }
         let pole = format!(
