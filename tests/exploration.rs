@@ -343,3 +343,48 @@ fn notices_fade_and_the_keys_are_shown() {
     h.run_steps(2);
     assert!(h.query_by_label_contains("Space plays and pauses").is_some());
 }
+
+/// The run and its plotted history do not depend on the frames: two frame sequences as unlike
+/// as a fast GPU's and software rendering's, at 1x and at 4x, give samples at the same times,
+/// multiples of 20 ms, each the state the core reaches at that time from the same setup (what
+/// `simulate --every 0.02` prints), bit for bit. The robot falls on the way (an impact).
+#[test]
+fn the_history_is_the_same_whatever_the_frames_and_is_the_cores_run_every_20_ms() {
+    let run = |frames: &[f64], speed: f64, seconds: f64| {
+        let (mut lab, _) = Lab::new(StartOptions { system: SystemKind::Robot, ..StartOptions::default() });
+        lab.apply(Action::SetSpeed(speed)).unwrap();
+        let mut wall = 0.0;
+        for dt in frames.iter().cycle() {
+            if wall >= seconds / speed {
+                break;
+            }
+            lab.tick(*dt);
+            wall += dt;
+        }
+        let session = lab.session();
+        let samples: Vec<(f64, Vec<f64>)> = session.history().iter().map(|s| (s.t, s.x.clone())).collect();
+        (session.setup().clone(), samples)
+    };
+    let (setup, smooth) = run(&[1.0 / 60.0], 1.0, 2.5);
+    let (_, jerky) = run(&[0.21, 0.013, 0.25, 0.0371, 0.002, 0.117], 1.0, 2.5);
+    let (_, fast) = run(&[0.19, 0.23, 0.041], 4.0, 2.5);
+    assert!(smooth.len() > 100, "{} samples", smooth.len());
+    for (name, other) in [("jerky frames", &jerky), ("4x", &fast)] {
+        let shared = smooth.len().min(other.len());
+        assert!(shared > 100, "{name}: {shared} samples in common");
+        for (a, b) in smooth.iter().zip(other.iter()).take(shared) {
+            assert_eq!(a.0.to_bits(), b.0.to_bits(), "{name}: samples at {} and {}", a.0, b.0);
+            let same = a.1.iter().zip(&b.1).all(|(p, q)| p.to_bits() == q.to_bits());
+            assert!(same, "{name}: the state at {} s differs: {:?} / {:?}", a.0, a.1, b.1);
+        }
+    }
+    let mut sim = setup.build().unwrap();
+    for (t, x) in &smooth {
+        let k = libm::round(t / 0.02);
+        assert!((t - k * 0.02).abs() < 1e-12, "a sample at {t} s, not on the 20 ms grid");
+        sim.advance_to(k * 0.02).unwrap();
+        let same = sim.state().iter().zip(x).all(|(p, q)| p.to_bits() == q.to_bits());
+        assert!(same, "at {t} s the page has {x:?}, the core {:?}", sim.state());
+    }
+    assert!(sim.events().iter().any(|e| e.kind == lagrange_lab::dynamics::EventKind::Fell), "no fall");
+}

@@ -122,7 +122,8 @@ fn sampling(kind: SystemKind) -> impl Strategy<Value = LoopConfig> {
             }
             let mut c = LoopConfig::new(spec);
             c.sample_rate = rate;
-            c.delay = delay;
+            // (A delay counts the controller's samples: it needs a sample rate.)
+            c.delay = if rate.is_some() { delay } else { 0 };
             c.gain_design =
                 if discrete && rate.is_some() { GainDesign::Discrete } else { GainDesign::Continuous };
             // Both filters, the continuous one for an odd seed.

@@ -399,13 +399,36 @@ fn simulate(args: &SimulateArgs, out: &mut impl Write) -> Result<(), Failure> {
         }),
         crate::dynamics::ControlMode::OpenLoop => None,
     };
+    let fixed = setup.integrator.method == crate::dynamics::Method::Rk4;
+    let dt = setup.integrator.dt;
+    let mut last_copy = None;
     for t in sample_times(t_end, every) {
-        if let Err(e) = sim.advance_to(t) {
+        // The fixed step's run stays on its grid (`Rk4Plan`): a row between grid points is a
+        // short step from the last one, taken by a copy, so that the rows asked for never
+        // change the trajectory.
+        let grid = if fixed { crate::dynamics::sim::grid_point_before(t, dt) } else { t };
+        let between = fixed && crate::dynamics::sim::on_grid(t, dt) != grid;
+        if let Err(e) = sim.advance_to(grid) {
             failure = Some(e.because(unstable.clone()));
             break;
         }
-        samples.push((sim.t(), sim.state(), sim.input(), [sim.mechanical_energy(), sim.input_work()]));
-        sensed.push((sim.measurement(), sim.estimate()));
+        let mut copy = None;
+        if between {
+            let mut c = sim.clone_box();
+            if let Err(e) = c.advance_to(t) {
+                failure = Some(e.because(unstable.clone()));
+                break;
+            }
+            copy = Some(c);
+        }
+        let row: &dyn crate::dynamics::Simulation = copy.as_deref().unwrap_or(sim.as_ref());
+        samples.push((row.t(), row.state(), row.input(), [row.mechanical_energy(), row.input_work()]));
+        sensed.push((row.measurement(), row.estimate()));
+        last_copy = copy;
+    }
+    // The run ends at the last row, between grid points too.
+    if let Some(copy) = last_copy {
+        sim = copy;
     }
     // A sampled loop's measurement and estimate, beside the true state.
     let measured =

@@ -28,7 +28,7 @@
 use super::error::Result;
 use super::integrate::{Method, Step, rk4_step};
 use super::model::{Event, Model, lane_of};
-use super::sim::{EVENT_TIME_TOL, FLUSH_EVERY, Rk4Plan, Settled, Sim, flush_tiny};
+use super::sim::{EVENT_TIME_TOL, FLUSH_EVERY, Rk4Plan, Settled, Sim, flush_tiny, on_grid};
 use super::trig;
 
 /// How many runs this machine steps side by side best: several vectors' worth, so that the
@@ -212,7 +212,8 @@ fn run_one<S: Model<N, M>, const N: usize, const M: usize>(
     stop: &dyn Fn(&[Event]) -> bool,
     settled: Option<&Settled<'_>>,
 ) -> Result<()> {
-    let plan = Rk4Plan::new(sim.time(), t_end, sim.integrator().dt);
+    let dt = sim.integrator().dt;
+    let plan = Rk4Plan::new(sim.time(), on_grid(t_end, dt), dt);
     let mut public = vec![0.0; S::SPEC.states.len()];
     for k in 1..=plan.steps {
         let target = plan.target(k);
@@ -231,8 +232,9 @@ fn run_one<S: Model<N, M>, const N: usize, const M: usize>(
                 }
             }
         }
+        // (As `Sim::advance_to`: on the grid point itself.)
+        sim.end_at(target);
     }
-    sim.end_at(t_end);
     Ok(())
 }
 
@@ -257,11 +259,12 @@ struct Arrays<S: Model<N, M>, const N: usize, const M: usize, const L: usize> {
     same: [bool; L],
     /// Whether the lane holds a run.
     occupied: [bool; L],
-    /// The plan's step under way (from 1), its number of steps, start, step and end [s].
+    /// The plan's step under way (from 1), its number of steps, grid index before its first
+    /// step, step and end [s].
     k: [f64; L],
     plan_steps: [f64; L],
-    t0: [f64; L],
-    plan_h: [f64; L],
+    first: [f64; L],
+    plan_dt: [f64; L],
     t_end: [f64; L],
 }
 
@@ -278,8 +281,8 @@ impl<S: Model<N, M>, const N: usize, const M: usize, const L: usize> Arrays<S, N
             occupied: [false; L],
             k: [0.0; L],
             plan_steps: [0.0; L],
-            t0: [0.0; L],
-            plan_h: [0.0; L],
+            first: [0.0; L],
+            plan_dt: [0.0; L],
             t_end: [0.0; L],
         }
     }
@@ -290,8 +293,8 @@ impl<S: Model<N, M>, const N: usize, const M: usize, const L: usize> Arrays<S, N
         self.occupied[lane] = true;
         self.k[lane] = 1.0;
         self.plan_steps[lane] = plan.steps as f64;
-        self.t0[lane] = plan.t0;
-        self.plan_h[lane] = plan.h;
+        self.first[lane] = plan.first;
+        self.plan_dt[lane] = plan.dt;
         self.t_end[lane] = plan.t_end;
     }
 
@@ -325,7 +328,11 @@ impl<S: Model<N, M>, const N: usize, const M: usize, const L: usize> Arrays<S, N
     /// [`Rk4Plan::target`] of the lane's plan at step `k`.
     #[inline(always)]
     fn target(&self, lane: usize, k: f64) -> f64 {
-        if k == self.plan_steps[lane] { self.t_end[lane] } else { self.t0[lane] + self.plan_h[lane] * k }
+        if k == self.plan_steps[lane] {
+            self.t_end[lane]
+        } else {
+            (self.first[lane] + k) * self.plan_dt[lane]
+        }
     }
 }
 
@@ -348,7 +355,7 @@ fn run_lanes<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
         arrays.occupied[lane] = false;
         *slot = next().map(|(index, x)| {
             let sim = fresh(template, &x);
-            arrays.start(lane, &sim, Rk4Plan::new(sim.time(), t_end, dt));
+            arrays.start(lane, &sim, Rk4Plan::new(sim.time(), on_grid(t_end, dt), dt));
             Lane { index, sim }
         });
     };
@@ -364,12 +371,15 @@ fn run_lanes<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
         // or a step reached twice) lane by lane below.
         let mut ready = [false; L];
         for l in 0..L {
-            let d = arrays.target(l, arrays.k[l]) - arrays.t[l];
+            let target = arrays.target(l, arrays.k[l]);
+            let d = target - arrays.t[l];
             let next_k = arrays.k[l] + 1.0;
-            let d_next = arrays.target(l, next_k) - arrays.t[l];
-            // `!(d > tol)`, as the scalar loop's test fails (NaN included).
+            // `!(d > tol)`, as the scalar loop's test fails (NaN included); a target reached
+            // puts the lane on it, as the scalar loop does.
             let reached = d <= EVENT_TIME_TOL || d.is_nan();
             let advance = reached && arrays.k[l] < arrays.plan_steps[l];
+            arrays.t[l] = if advance { target } else { arrays.t[l] };
+            let d_next = arrays.target(l, next_k) - arrays.t[l];
             arrays.k[l] = if advance { next_k } else { arrays.k[l] };
             h[l] = if advance { d_next } else { d };
             ready[l] = arrays.occupied[l] && h[l] > EVENT_TIME_TOL;
@@ -390,12 +400,13 @@ fn run_lanes<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
                     ready[lane] = true;
                     break;
                 }
+                arrays.t[lane] = target;
                 if arrays.k[lane] < arrays.plan_steps[lane] {
                     arrays.k[lane] += 1.0;
                     continue;
                 }
                 arrays.store(lane, &mut run.sim);
-                run.sim.end_at(t_end);
+                run.sim.end_at(target);
                 done(run.index, &run.sim, Ok(()));
                 take(lane, slot, &mut arrays);
             }

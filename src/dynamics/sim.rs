@@ -116,27 +116,58 @@ enum AfterEvent {
     Stop,
 }
 
-/// How [`Sim::advance_to`] divides a span into RK4 steps: `steps` equal steps no longer than
-/// `dt`, the last one ending exactly at `t_end`.
+/// How [`Sim::advance_to`] divides a span into RK4 steps: to the points `n dt` of one grid,
+/// counted from `t = 0`, that lie in between, then to `t_end` (where an output asked for a
+/// grid point, [`on_grid`] made `t_end` that point). A run stopped and resumed at grid points
+/// (an output row, a frame of the page) thus takes the very steps of a run that never
+/// stopped, and ends in the same bits: the output times do not change the trajectory.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct Rk4Plan {
-    pub t0: f64,
+    /// The grid index before the first step's end, as a float (exact: far below 2^53).
+    pub first: f64,
+    pub dt: f64,
     pub t_end: f64,
-    pub h: f64,
     pub steps: u64,
+}
+
+/// How near a grid point a time counts as that point: far below a step, far above the
+/// rounding of `n dt` (1e-6 of a step; at least [`EVENT_TIME_TOL`]).
+pub(crate) fn grid_tol(dt: f64) -> f64 {
+    (1e-6 * dt).max(EVENT_TIME_TOL)
+}
+
+/// `t` as the grid point `n dt` it is within [`grid_tol`] of (as that point's own bits), or
+/// `t` itself.
+pub(crate) fn on_grid(t: f64, dt: f64) -> f64 {
+    let n = libm::round(t / dt);
+    let point = n * dt;
+    if (t - point).abs() <= grid_tol(dt) { point } else { t }
+}
+
+/// The last grid point at or before `t` (to within [`grid_tol`]).
+pub(crate) fn grid_point_before(t: f64, dt: f64) -> f64 {
+    libm::floor((t + grid_tol(dt)) / dt) * dt
+}
+
+/// The first grid point past `t` (beyond [`grid_tol`]).
+pub(crate) fn next_grid_point(t: f64, dt: f64) -> f64 {
+    (libm::floor((t + grid_tol(dt)) / dt) + 1.0) * dt
 }
 
 impl Rk4Plan {
     pub fn new(t0: f64, t_end: f64, dt: f64) -> Self {
-        let span = t_end - t0;
-        let steps = ((span / dt) * (1.0 - 1e-12)).ceil().max(1.0) as u64;
-        Self { t0, t_end, h: span / steps as f64, steps }
+        let tol = grid_tol(dt);
+        // The grid points strictly inside, clear of both ends.
+        let lo = libm::floor((t0 + tol) / dt) + 1.0;
+        let hi = libm::ceil((t_end - tol) / dt) - 1.0;
+        let inner = (hi - lo + 1.0).max(0.0);
+        Self { first: lo - 1.0, dt, t_end, steps: inner as u64 + 1 }
     }
 
     /// Where step `k` (from 1) ends [s].
     #[inline]
     pub fn target(&self, k: u64) -> f64 {
-        if k == self.steps { self.t_end } else { self.t0 + self.h * k as f64 }
+        if k == self.steps { self.t_end } else { (self.first + k as f64) * self.dt }
     }
 }
 
@@ -591,6 +622,10 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
         stop: &dyn Fn(&[Event]) -> bool,
         settled: Option<&Settled<'_>>,
     ) -> Result<bool> {
+        // An end asked for at a grid point is that point (the fixed step's steps do not depend
+        // on where a run is stopped and resumed; see `Rk4Plan`).
+        let fixed = self.integrator.method == Method::Rk4;
+        let mut t_end = if fixed { on_grid(t_end, self.integrator.dt) } else { t_end };
         if self.digital.is_none() && self.kicks.is_empty() {
             return self.advance_continuous(t_end, stop);
         }
@@ -605,6 +640,11 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
             let sample = self.digital.as_ref().map_or(f64::INFINITY, |d| d.next_time());
             let kick = self.next_kick_edge();
             let next = sample.min(kick);
+            if fixed && (next - t_end).abs() <= grid_tol(self.integrator.dt) {
+                // An end at a sample or a kick's edge, to rounding, is that instant: stopping
+                // there takes the steps an unbroken run takes.
+                t_end = next;
+            }
             if next > t_end {
                 return self.advance_continuous(t_end, stop);
             }
@@ -654,6 +694,9 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
                             return Ok(true);
                         }
                     }
+                    // On the grid point itself, not its rounding by `t + h`: the next step
+                    // starts from the same bits however the span was divided.
+                    self.t = target;
                 }
             }
             Method::Dopri5 => {
@@ -676,10 +719,15 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
             }
             let sample = self.digital.as_ref().map_or(f64::INFINITY, |d| d.next_time());
             let next = sample.min(self.next_kick_edge());
-            return self.advance_to((self.t + self.integrator.dt).min(next));
+            let step_end = match self.integrator.method {
+                Method::Rk4 => next_grid_point(self.t, self.integrator.dt),
+                Method::Dopri5 => self.t + self.integrator.dt,
+            };
+            return self.advance_to(step_end.min(next));
         }
         match self.integrator.method {
-            Method::Rk4 => self.rk4_step_with_events(self.integrator.dt),
+            // To the next grid point (a whole step from one).
+            Method::Rk4 => self.advance_to(next_grid_point(self.t, self.integrator.dt)),
             Method::Dopri5 => {
                 let t_end = self.t + self.integrator.dt;
                 self.dopri5_to(t_end, &|_| false).map(drop)

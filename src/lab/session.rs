@@ -22,6 +22,18 @@ pub const HISTORY_SECONDS: f64 = 10.0;
 /// window, whatever the frame rate or speed (plot cost grows with points).
 const HISTORY_SPACING: f64 = HISTORY_SECONDS / 500.0;
 
+/// Whether [`Session::record`] adds a plot sample.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Keep {
+    /// Always: after a reset or a single step, which the user wants to see, and at the fixed
+    /// step's sample times.
+    Always,
+    /// Where the last is [`HISTORY_SPACING`] ago (the adaptive integrator's runs).
+    IfDue,
+    /// Not: a frame of the fixed step that ended between its sample times.
+    Never,
+}
+
 /// One sample of the plotted history. What is derived (the drifts) is computed when the sample
 /// is taken, so an edit later never rewrites the past.
 #[derive(Clone, Debug)]
@@ -216,7 +228,7 @@ impl Session {
         };
         session.after_change();
         session.restart_step();
-        session.record(true);
+        session.record(Keep::Always);
         Ok(session)
     }
 
@@ -627,7 +639,7 @@ impl Session {
                     self.start_ghost();
                 }
                 self.restart_step();
-                self.record(true);
+                self.record(Keep::Always);
             }
             Err(e) => self.error = Some(e.to_string()),
         }
@@ -761,14 +773,28 @@ impl Session {
         if !self.can_run() || span <= 0.0 {
             return 0.0;
         }
-        let (start, end) = (self.sim.t(), self.sim.t() + span);
-        let pieces = (span / piece.max(span * 1e-6)).round().max(1.0);
-        for k in 1..=pieces as u64 {
-            let t = if k == pieces as u64 { end } else { start + span * k as f64 / pieces };
+        let integrator = self.sim.integrator();
+        if integrator.method != crate::dynamics::Method::Rk4 {
+            return self.advance_adaptive(span, piece, deadline);
+        }
+        // The fixed step: pieces that end at multiples of `piece` counted from t = 0, and
+        // history samples at multiples of `HISTORY_SPACING` in whole pieces, so that the
+        // pieces, the samples and (the steps being on their own grid) the trajectory are the
+        // same whatever the frames: the page's history is `simulate --every` of the same
+        // spacing, bit for bit.
+        let dt = integrator.dt;
+        let piece_steps = libm::round(piece / dt).max(1.0);
+        let sample_steps = piece_steps * libm::round(HISTORY_SPACING / (piece_steps * dt)).max(1.0);
+        let start = self.sim.t();
+        let end = start + span;
+        let tol = 1e-6 * dt;
+        loop {
+            let t = self.sim.t();
+            let next = (libm::floor((t / dt + 1e-6) / piece_steps) + 1.0) * piece_steps * dt;
             // A drag's spring follows the body piece by piece (the simulation itself stops
             // where a kick starts and ends).
             self.apply_push();
-            if let Err(e) = self.sim.advance_to(t) {
+            if let Err(e) = self.sim.advance_to(next.min(end)) {
                 self.halted = Some(e.because(self.unstable.clone()).to_string());
                 break;
             }
@@ -776,11 +802,41 @@ impl Session {
             // time), so the metrics do not depend on the frame rate.
             self.advance_ghost();
             self.push_step();
+            let t = self.sim.t();
+            let n = libm::round(t / dt);
+            let on_sample = (t - n * dt).abs() <= tol && n % sample_steps == 0.0;
+            if on_sample {
+                self.record(Keep::Always);
+            }
+            if t >= end - tol || deadline.is_some_and(|d| web_time::Instant::now() >= d) {
+                if !on_sample {
+                    self.record(Keep::Never);
+                }
+                break;
+            }
+        }
+        self.sim.t() - start
+    }
+
+    /// [`Session::advance_within`] for the adaptive integrator, whose steps are its own: pieces
+    /// of the span, a history sample at the end where one is due.
+    fn advance_adaptive(&mut self, span: f64, piece: f64, deadline: Option<web_time::Instant>) -> f64 {
+        let (start, end) = (self.sim.t(), self.sim.t() + span);
+        let pieces = (span / piece.max(span * 1e-6)).round().max(1.0);
+        for k in 1..=pieces as u64 {
+            let t = if k == pieces as u64 { end } else { start + span * k as f64 / pieces };
+            self.apply_push();
+            if let Err(e) = self.sim.advance_to(t) {
+                self.halted = Some(e.because(self.unstable.clone()).to_string());
+                break;
+            }
+            self.advance_ghost();
+            self.push_step();
             if deadline.is_some_and(|d| web_time::Instant::now() >= d) {
                 break;
             }
         }
-        self.record(false);
+        self.record(Keep::IfDue);
         self.sim.t() - start
     }
 
@@ -856,7 +912,7 @@ impl Session {
             }
             self.advance_ghost();
             self.push_step();
-            self.record(true);
+            self.record(Keep::Always);
         }
     }
 
@@ -865,9 +921,9 @@ impl Session {
         self.halted = None;
     }
 
-    /// Updates the drawing memory and the camera, and adds a plot sample when one is due (or
-    /// `always`: after a reset or a single step, which the user wants to see).
-    fn record(&mut self, always: bool) {
+    /// Updates the drawing memory, the camera and the log, and adds a plot sample as `keep`
+    /// says.
+    fn record(&mut self, keep: Keep) {
         let t = self.sim.t();
         let x = self.sim.state();
         let u = self.sim.input();
@@ -909,7 +965,7 @@ impl Session {
         }
         self.kicks_logged_to = self.kicks_logged_to.max(t);
         let due = self.history.back().is_none_or(|last| t - last.t >= HISTORY_SPACING || t < last.t);
-        if always || due {
+        if keep == Keep::Always || (keep == Keep::IfDue && due) {
             let conserved = self.sim.conserves_energy();
             let momentum_drift = match (self.sim.momentum(), self.momentum_reference) {
                 (Some((_, _, p)), Some(reference)) => Some(p - reference),
