@@ -132,25 +132,25 @@ pub(crate) struct Rk4Plan {
 
 /// How near a grid point a time counts as that point: far below a step, far above the
 /// rounding of `n dt` (1e-6 of a step; at least [`EVENT_TIME_TOL`]).
-pub(crate) fn grid_tol(dt: f64) -> f64 {
+pub fn grid_tol(dt: f64) -> f64 {
     (1e-6 * dt).max(EVENT_TIME_TOL)
 }
 
 /// `t` as the grid point `n dt` it is within [`grid_tol`] of (as that point's own bits), or
 /// `t` itself.
-pub(crate) fn on_grid(t: f64, dt: f64) -> f64 {
+pub fn on_grid(t: f64, dt: f64) -> f64 {
     let n = libm::round(t / dt);
     let point = n * dt;
     if (t - point).abs() <= grid_tol(dt) { point } else { t }
 }
 
 /// The last grid point at or before `t` (to within [`grid_tol`]).
-pub(crate) fn grid_point_before(t: f64, dt: f64) -> f64 {
+pub fn grid_point_before(t: f64, dt: f64) -> f64 {
     libm::floor((t + grid_tol(dt)) / dt) * dt
 }
 
 /// The first grid point past `t` (beyond [`grid_tol`]).
-pub(crate) fn next_grid_point(t: f64, dt: f64) -> f64 {
+pub fn next_grid_point(t: f64, dt: f64) -> f64 {
     (libm::floor((t + grid_tol(dt)) / dt) + 1.0) * dt
 }
 
