@@ -570,6 +570,19 @@ for (const [path, args] of Object.entries(PATHS)) {
       assert.equal(Number(last[0]), s.t);
       assert.deepEqual(last.slice(1, 5).map(Number), Object.values(s.x), 'the last row is the state shown');
       assert.equal(Number(last[5]), s.u.tau);
+      // The rows before the Step's are the history's samples, one every 20 ms of simulated time
+      // whatever the frames: the CLI's run at that spacing, digit for digit.
+      const bin = process.env.LAGRANGE_BIN;
+      if (bin) {
+        const rows = lines.slice(1, -1);
+        assert.ok(rows.length > 20, `only ${rows.length} rows before the step`);
+        const tEnd = rows.at(-1).split(',')[0];
+        const native = execFileSync(bin, ['simulate', 'robot', '--control', 'lqr', '--t-end', tEnd, '--every', '0.02',
+          '--format', 'csv', '--energy']).toString().trimEnd().split('\n');
+        assert.equal(native[0], lines[0]);
+        const byTime = new Map(native.slice(1).map((r) => [r.split(',')[0], r]));
+        for (const row of rows) assert.equal(byTime.get(row.split(',')[0]), row, 'the page and the CLI differ');
+      }
       assert.deepEqual(errors, []);
       await page.close();
     });
