@@ -388,3 +388,27 @@ fn the_history_is_the_same_whatever_the_frames_and_is_the_cores_run_every_20_ms(
     }
     assert!(sim.events().iter().any(|e| e.kind == lagrange_lab::dynamics::EventKind::Fell), "no fall");
 }
+
+/// A parameter in its range that leaves LQR nothing to solve (a feather of a body: the wheel
+/// all but decoupled) is refused beside its box, saying why, and the run keeps the last good
+/// value; a value the design takes is applied.
+#[test]
+fn a_parameter_that_breaks_the_design_is_refused_beside_its_box() {
+    let mut h = harness(SystemKind::Robot, true);
+    let mut control = h.state().lab.session().setup().control.clone();
+    control.mode = ControlMode::Lqr;
+    h.state_mut().lab.apply(Action::SetControl(Box::new(control))).unwrap();
+    h.run_steps(2);
+    type_into(&mut h, "m2 [kg]", "1e-7", 1);
+    h.key_press(egui::Key::Enter);
+    h.run_steps(2);
+    assert_eq!(h.state().lab.session().setup().params[1], 3.5, "m2 changed");
+    assert!(h.query_by_label_contains("not applied").is_some(), "no inline refusal");
+    let inline = h.query_by_label_contains("barely reach");
+    assert!(inline.is_some(), "no inline reason naming the unreachable mode");
+    assert!(h.query_by_label_contains("Not applied:").is_none(), "the reason went to the top of the panel");
+    type_into(&mut h, "m2 [kg]", "2", 1);
+    h.key_press(egui::Key::Enter);
+    h.run_steps(2);
+    assert_eq!(h.state().lab.session().setup().params[1], 2.0);
+}

@@ -220,7 +220,26 @@ fn no_stabilizing_solution(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &[f64], r: &[f
         ));
     }
     // Every state weighted and every unstable mode reachable: a solution exists, and the
-    // Riccati solve lost it to rounding (weights far apart, or a model whose scales are).
+    // Riccati solve lost it to rounding: a mode the inputs barely reach (parameters that all
+    // but decouple it: the solution is huge), or weights far apart.
+    let scale = a.norm() + b.norm() + 1.0;
+    let barely = eigenvalues(a)
+        .unwrap_or_default()
+        .into_iter()
+        .filter(|l| l.re >= -1e-9 * scale)
+        .filter_map(|l| pbh_margin(a, b, l).map(|margin| (l, margin / (scale + libm::hypot(l.re, l.im)))))
+        .filter(|(_, margin)| *margin <= BARELY_REACHABLE)
+        .min_by(|x, y| x.1.total_cmp(&y.1));
+    if let Some((l, margin)) = barely {
+        return Error::Control(format!(
+            "no stabilizing LQR solution found to accuracy: the inputs barely reach the mode with \
+             eigenvalue {} (the PBH test's margin is {} of the model's scale), so with these \
+             parameters the plant is all but uncontrollable and the Riccati solution too large to \
+             compute; change the parameters that decouple that mode from the inputs",
+            fmt_complex(l.re, l.im, 6),
+            super::format::fmt_short(margin, 2)
+        ));
+    }
     let weights = q.iter().chain(r);
     let largest = weights.clone().fold(0.0, |m: f64, w| m.max(*w));
     let smallest = weights.fold(f64::INFINITY, |m: f64, w| m.min(*w));
@@ -233,11 +252,32 @@ fn no_stabilizing_solution(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &[f64], r: &[f
     ))
 }
 
+/// Below this PBH margin (the smallest singular value of `[A - l I, B]`, relative to the
+/// model's scale) a mode counts as barely reachable: a Riccati solution exists but is beyond
+/// what double precision computes.
+const BARELY_REACHABLE: f64 = 1e-6;
+
+/// The smallest singular value of `[A - l I, B]` (zero where the inputs cannot reach the mode
+/// `l`), where it can be computed.
+fn pbh_margin(a: &DMatrix<f64>, b: &DMatrix<f64>, l: Complex<f64>) -> Option<f64> {
+    let n = a.nrows();
+    let m = b.ncols();
+    let mut pbh = DMatrix::<Complex<f64>>::zeros(n, n + m);
+    for i in 0..n {
+        for j in 0..n {
+            pbh[(i, j)] = Complex::new(a[(i, j)], 0.0);
+        }
+        pbh[(i, i)] -= l;
+        for j in 0..m {
+            pbh[(i, n + j)] = Complex::new(b[(i, j)], 0.0);
+        }
+    }
+    singular_values(&pbh).map(|sigma| sigma.iter().copied().fold(f64::INFINITY, f64::min))
+}
+
 /// Eigenvalues `l` of `A` for which `[A - l I, B]` loses rank (PBH test), optionally only those
 /// with `Re l >= 0`.
 pub fn uncontrollable_modes(a: &DMatrix<f64>, b: &DMatrix<f64>, only_unstable: bool) -> Vec<Complex<f64>> {
-    let n = a.nrows();
-    let m = b.ncols();
     let scale = a.norm() + b.norm() + 1.0;
     let mut out = Vec::new();
     // Modes that cannot be computed cannot be named either.
@@ -245,18 +285,7 @@ pub fn uncontrollable_modes(a: &DMatrix<f64>, b: &DMatrix<f64>, only_unstable: b
         if only_unstable && l.re < -1e-9 * scale {
             continue;
         }
-        let mut pbh = DMatrix::<Complex<f64>>::zeros(n, n + m);
-        for i in 0..n {
-            for j in 0..n {
-                pbh[(i, j)] = Complex::new(a[(i, j)], 0.0);
-            }
-            pbh[(i, i)] -= l;
-            for j in 0..m {
-                pbh[(i, n + j)] = Complex::new(b[(i, j)], 0.0);
-            }
-        }
-        let Some(sigma) = singular_values(&pbh) else { continue };
-        let smallest = sigma.iter().copied().fold(f64::INFINITY, f64::min);
+        let Some(smallest) = pbh_margin(a, b, l) else { continue };
         if smallest <= 1e-10 * (scale + libm::hypot(l.re, l.im)) {
             out.push(l);
         }
@@ -294,5 +323,20 @@ mod tests {
         let b = dmatrix![0.0; 1.0];
         let msg = no_stabilizing_solution(&a, &b, &[0.0, 1.0], &[1.0]).to_string();
         assert!(msg.contains("unweighted") && msg.contains("#1"), "{msg}");
+    }
+
+    /// A mode the inputs barely reach (the robot with a feather of a body) is named as the
+    /// cause, not the weights; so is the robot's own case, end to end.
+    #[test]
+    fn a_barely_reachable_mode_is_blamed_not_the_weights() {
+        let a = dmatrix![1.0, 0.0; 0.0, -1.0];
+        let b = dmatrix![1e-9; 1.0];
+        let msg = no_stabilizing_solution(&a, &b, &[1.0, 1.0], &[1.0]).to_string();
+        assert!(msg.contains("barely reach") && msg.contains("eigenvalue 1"), "{msg}");
+        assert!(!msg.contains("closer together"), "{msg}");
+        let mut robot = crate::dynamics::Setup::new(crate::dynamics::SystemKind::Robot);
+        robot.set_param("m2", 1e-7).unwrap();
+        let msg = robot.lqr().unwrap_err().to_string();
+        assert!(msg.contains("barely reach") && !msg.contains("closer together"), "{msg}");
     }
 }

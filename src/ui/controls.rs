@@ -83,9 +83,17 @@ fn parameters_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
     let spec = session.setup().spec();
     let mut params = session.setup().params.clone();
     let mut changed = false;
-    for (q, v) in spec.parameters.iter().zip(params.iter_mut()) {
+    let now = params.clone();
+    for (i, (q, v)) in spec.parameters.iter().zip(params.iter_mut()).enumerate() {
         let range = q.slider_range();
-        let check = |v: f64| check_value(spec, QuantityKind::Parameter, q, v).map_err(|e| e.to_string());
+        // A typed value is checked as the run would take it, the controller's design included
+        // (a feather of a body leaves LQR nothing to solve): refused beside its box.
+        let check = |v: f64| {
+            check_value(spec, QuantityKind::Parameter, q, v).map_err(|e| e.to_string())?;
+            let mut trial = now.clone();
+            trial[i] = v;
+            session.sim().clone_box().set_params(&trial, &session.setup().control).map_err(|e| e.to_string())
+        };
         changed |= quantity_slider(ui, q, v, range, q.is_positive_constant(), Some(q.default), &check);
     }
     if changed {
