@@ -150,3 +150,30 @@ fn robot_falls_and_lies_on_the_floor() {
     assert_eq!(sim.internal_state()[1], floor);
     assert_eq!(sim.internal_state()[3], 0.0);
 }
+
+/// A body that falls twice left the floor in between, and the log says when: also where the
+/// motor's torque lifts it in the very instant it lands (a sampled loop far too slow for its
+/// gain, holding -341 N m as the body hits the floor, throws it over to the other side).
+#[test]
+fn between_two_falls_the_body_lifted_off() {
+    let mut setup = lagrange_lab::dynamics::Setup::new(lagrange_lab::dynamics::SystemKind::Robot);
+    setup.control.mode = lagrange_lab::dynamics::ControlMode::Lqr;
+    setup.control.sampling.sample_rate = Some(5.0);
+    let mut sim = setup.build().unwrap();
+    // It grows until it leaves the model's range; what matters is what it logged by then.
+    let _ = sim.advance_to(1.2);
+    let kinds: Vec<EventKind> = sim.events().iter().map(|e| e.kind).collect();
+    let falls = kinds.iter().filter(|k| **k == EventKind::Fell).count();
+    assert!(falls >= 2, "{kinds:?}");
+    for (i, k) in kinds.iter().enumerate().skip(1) {
+        if *k == EventKind::Fell {
+            let since = kinds[..i].iter().rposition(|k| *k == EventKind::Fell).unwrap();
+            assert!(kinds[since..i].contains(&EventKind::Liftoff), "two falls without a lift-off: {kinds:?}");
+        }
+    }
+    // Landing and lifting at once: the same instant.
+    let events = sim.events();
+    let fell = events.iter().position(|e| e.kind == EventKind::Fell).unwrap();
+    assert_eq!(events[fell + 1].kind, EventKind::Liftoff);
+    assert_eq!(events[fell + 1].t, events[fell].t);
+}

@@ -376,7 +376,13 @@ impl Model<4, 1> for Robot {
                 // The body hits the floor: it stops there (plastic), the wheel keeps p1.
                 self.land(floor, y);
                 events.push(Event::new(t, EventKind::Fell, "body"));
-                self.mode_at(y, u)
+                let next = self.mode_at(y, u);
+                if next == Posture::Free {
+                    // The motor's torque lifts it again at once: stopped by the floor, it
+                    // leaves it (the log says both).
+                    events.push(Event::new(t, EventKind::Liftoff, "body"));
+                }
+                next
             }
             (Posture::Fallen { .. }, _) => {
                 events.push(Event::new(t, EventKind::Liftoff, "body"));
