@@ -810,7 +810,19 @@ impl Check<'_> {
         }
         if let Some(v) = f.v {
             span = v.span();
-            sampling.v = v.into_inner().0;
+            let values = v.into_inner().0;
+            let measured = sampling.measured();
+            sampling.v = if values.len() == measured.len() && values.len() != spec.states.len() {
+                // One per measured state, in state order (as `--v` takes them); the others
+                // keep theirs (unused).
+                let mut all = sampling.v.clone();
+                for (i, value) in measured.into_iter().zip(values) {
+                    all[i] = value;
+                }
+                all
+            } else {
+                values
+            };
         }
         if let Some(p) = f.design_params {
             span = p.span();

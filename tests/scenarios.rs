@@ -443,3 +443,20 @@ fn a_link_with_wrong_keys_keeps_the_rest() {
     assert!(s.is_none());
     assert_eq!(errors.len(), lagrange_lab::scenario::LINK_LEFT_OUT_MAX + 1);
 }
+
+/// `v` may give one value per measured state, as `--v` does (in state order), or one per state;
+/// any other count is refused, naming the key. Either way the file written back has one per
+/// state and reads back the same.
+#[test]
+fn v_takes_one_value_per_measured_state_or_per_state() {
+    let head = "system = \"robot\"\n[control]\nmode = \"lqr\"\n[control.sampling]\nsample_rate = 50\n\
+                measure = [\"theta2\", \"theta1\"]\nobserver = \"kalman\"\n";
+    let short = Scenario::from_toml(&format!("{head}v = [1e-6, 4e-6]\n")).unwrap();
+    let v = &short.setup.control.sampling.v;
+    assert_eq!((v[0], v[1]), (1e-6, 4e-6), "in state order: theta1, then theta2");
+    let full = Scenario::from_toml(&format!("{head}v = [1e-6, 4e-6, {}, {}]\n", v[2], v[3])).unwrap();
+    assert_eq!(full.setup.control.sampling.v, *v);
+    assert_same(&short, &Scenario::from_toml(&short.to_toml()).unwrap());
+    let e = Scenario::from_toml(&format!("{head}v = [1e-6, 4e-6, 1e-6]\n")).unwrap_err().to_string();
+    assert!(e.contains("control.sampling") && e.contains("one value per state"), "{e}");
+}
