@@ -489,7 +489,8 @@ pub struct SimulateArgs {
     pub time: TimeArgs,
     #[arg(long, value_enum, default_value_t = SimulateFormat::Json)]
     pub format: SimulateFormat,
-    /// Add the mechanical energy `T+V` and the inputs' work `W_in` [J] to each sample.
+    /// Add the mechanical energy `T+V` and the inputs' mechanical work `W_in` [J] to each sample
+    /// (0 for the drone, whose input is a voltage).
     #[arg(long)]
     pub energy: bool,
     /// Kick a coordinate (`systems` lists them) at a time: a generalized impulse [N s or N m s]

@@ -154,14 +154,14 @@ fn pole_map_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
         }
         let points = |v: &[(f64, f64)]| v.iter().map(|(re, im)| [*re, *im]).collect::<Vec<_>>();
         plot.points(
-            Points::new("open loop", points(&open))
+            Points::new("open loop (crosses)", points(&open))
                 .shape(MarkerShape::Cross)
                 .radius(5.0)
                 .color(OPEN_LOOP_COLOR),
         );
         if !closed.is_empty() {
             plot.points(
-                Points::new("closed loop", points(&closed))
+                Points::new("closed loop (circles)", points(&closed))
                     .shape(MarkerShape::Circle)
                     .filled(false)
                     .radius(5.0)
