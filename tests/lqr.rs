@@ -164,3 +164,16 @@ fn stiff_drone_gains_stay_stable_at_the_default_step() {
     let fastest = settles(&setup);
     assert!((-2600.0..-2400.0).contains(&fastest), "fastest pole {fastest}");
 }
+
+/// The robot with a feather of a body (m2 = 1e-7 kg, in its range): the wheel is all but
+/// decoupled from the tilt, and the failed design names that mode, not the weights.
+#[test]
+fn a_feather_of_a_body_is_blamed_on_the_plant_not_the_weights() {
+    let mut robot = Setup::new(SystemKind::Robot);
+    robot.set_param("m2", 1e-7).unwrap();
+    let msg = robot.lqr().unwrap_err().to_string();
+    assert!(msg.contains("barely reach") && !msg.contains("closer together"), "{msg}");
+    // A body of 10 g is designed for.
+    robot.set_param("m2", 1e-2).unwrap();
+    assert!(robot.lqr().is_ok());
+}

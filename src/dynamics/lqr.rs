@@ -325,8 +325,8 @@ mod tests {
         assert!(msg.contains("unweighted") && msg.contains("#1"), "{msg}");
     }
 
-    /// A mode the inputs barely reach (the robot with a feather of a body) is named as the
-    /// cause, not the weights; so is the robot's own case, end to end.
+    /// A mode the inputs barely reach is named as the cause, not the weights (the robot's own
+    /// case, a feather of a body, is in `tests/lqr.rs`).
     #[test]
     fn a_barely_reachable_mode_is_blamed_not_the_weights() {
         let a = dmatrix![1.0, 0.0; 0.0, -1.0];
@@ -334,9 +334,5 @@ mod tests {
         let msg = no_stabilizing_solution(&a, &b, &[1.0, 1.0], &[1.0]).to_string();
         assert!(msg.contains("barely reach") && msg.contains("eigenvalue 1"), "{msg}");
         assert!(!msg.contains("closer together"), "{msg}");
-        let mut robot = crate::dynamics::Setup::new(crate::dynamics::SystemKind::Robot);
-        robot.set_param("m2", 1e-7).unwrap();
-        let msg = robot.lqr().unwrap_err().to_string();
-        assert!(msg.contains("barely reach") && !msg.contains("closer together"), "{msg}");
     }
 }

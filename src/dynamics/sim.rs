@@ -596,7 +596,8 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
         Ok(())
     }
 
-    /// Advances to time `t_end` [s] exactly. RK4 takes equal steps no longer than `dt`;
+    /// Advances to time `t_end` [s] exactly (RK4: to the grid point it is within
+    /// [`grid_tol`] of, if any). RK4 steps to the points of its grid of `dt` (`Rk4Plan`);
     /// Dormand–Prince adapts its step to the tolerances. When the run leaves its domain the
     /// state stays at the last good step and the error says when and why.
     pub fn advance_to(&mut self, t_end: f64) -> Result<()> {
