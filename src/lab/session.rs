@@ -809,12 +809,12 @@ impl Session {
                 self.record(Keep::Always);
             }
             if t >= end - tol || deadline.is_some_and(|d| web_time::Instant::now() >= d) {
-                if !on_sample {
-                    self.record(Keep::Never);
-                }
                 break;
             }
         }
+        // The view, the camera and the log at the state reached (a halted run's last good one
+        // included), between samples too.
+        self.record(Keep::Never);
         self.sim.t() - start
     }
 
