@@ -86,3 +86,31 @@ fn pendulum_cartesian_form_agrees_with_the_spherical_equations() {
         assert!((x[i] - y[i]).abs() < 1e-8, "component {i}: spherical {} vs Cartesian {}", x[i], y[i]);
     }
 }
+
+/// The fixed step's steps lie on one grid of `dt`: single steps, one long span and spans cut
+/// anywhere on the grid end in the same bits (the output times never change the run).
+#[test]
+fn single_steps_and_spans_cut_on_the_grid_end_in_the_same_bits() {
+    let mut setup = lagrange_lab::dynamics::Setup::new(lagrange_lab::dynamics::SystemKind::Robot);
+    setup.control.mode = lagrange_lab::dynamics::ControlMode::Lqr;
+    let whole = {
+        let mut sim = setup.build().unwrap();
+        sim.advance_to(0.5).unwrap();
+        sim.state()
+    };
+    let mut stepped = setup.build().unwrap();
+    for _ in 0..500 {
+        stepped.step().unwrap();
+    }
+    let mut cut = setup.build().unwrap();
+    for t in [0.001, 0.25, 0.256, 0.3, 0.3 + 0.1, 0.5] {
+        cut.advance_to(t).unwrap();
+    }
+    for (name, x) in
+        [("500 single steps", stepped.state()), ("spans cut at 1, 250, 256, 300, 400 ms", cut.state())]
+    {
+        let same = x.iter().zip(&whole).all(|(a, b)| a.to_bits() == b.to_bits());
+        assert!(same, "{name}: {x:?} against {whole:?}");
+    }
+    assert_eq!(stepped.t(), cut.t());
+}

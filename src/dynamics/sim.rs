@@ -727,8 +727,15 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
             return self.advance_to(step_end.min(next));
         }
         match self.integrator.method {
-            // To the next grid point (a whole step from one).
-            Method::Rk4 => self.advance_to(next_grid_point(self.t, self.integrator.dt)),
+            // To the next grid point (a whole step from one), as `advance_continuous` steps.
+            Method::Rk4 => {
+                let target = next_grid_point(self.t, self.integrator.dt);
+                while target - self.t > EVENT_TIME_TOL {
+                    self.rk4_step_with_events(target - self.t)?;
+                }
+                self.t = target;
+                Ok(())
+            }
             Method::Dopri5 => {
                 let t_end = self.t + self.integrator.dt;
                 self.dopri5_to(t_end, &|_| false).map(drop)
