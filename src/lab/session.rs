@@ -787,7 +787,7 @@ impl Session {
         let sample_steps = piece_steps * libm::round(HISTORY_SPACING / (piece_steps * dt)).max(1.0);
         let start = self.sim.t();
         let end = start + span;
-        let tol = 1e-6 * dt;
+        let tol = crate::dynamics::sim::grid_tol(dt);
         loop {
             let t = self.sim.t();
             let next = (libm::floor((t / dt + 1e-6) / piece_steps) + 1.0) * piece_steps * dt;
