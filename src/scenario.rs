@@ -68,7 +68,7 @@ use toml::Spanned;
 
 use crate::dynamics::control::check_u_max;
 use crate::dynamics::control::{Disturbance, Kick, MAX_KICKS};
-use crate::dynamics::design::{LoopConfig, MAX_DELAY, MAX_SEED};
+use crate::dynamics::design::{LoopConfig, LoopSetting, MAX_DELAY, MAX_SEED};
 use crate::dynamics::error::{Error, Result};
 use crate::dynamics::format::fmt_num;
 use crate::dynamics::spec::{QuantityKind, check_weights, lookup};
@@ -771,17 +771,23 @@ impl Check<'_> {
             lookup(spec, QuantityKind::State, name).map_err(|e| self.at(k, span, e))
         };
         let mut sampling = LoopConfig::new(spec);
+        // Where each setting was written, for the whole-loop check below to name it.
+        let mut written: Vec<(LoopSetting, String, std::ops::Range<usize>)> = Vec::new();
         if let Some(rate) = f.sample_rate {
+            written.push((LoopSetting::SampleRate, key("sample_rate"), rate.span()));
             sampling.sample_rate = Some(rate.get_ref().0);
         }
         if let Some(d) = f.delay {
+            written.push((LoopSetting::Delay, key("delay"), d.span()));
             sampling.delay = self.whole(&key("delay"), &d, f64::from(MAX_DELAY))? as u32;
         }
         if let Some(g) = f.gain_design {
+            written.push((LoopSetting::GainDesign, key("gain_design"), g.span()));
             sampling.gain_design =
                 g.get_ref().parse().map_err(|e| self.at(&key("gain_design"), g.span(), e))?;
         }
         if let Some(m) = f.measure {
+            written.push((LoopSetting::Measure, key("measure"), m.span()));
             let mut measure = vec![false; spec.states.len()];
             for name in m.get_ref() {
                 measure[state(&key("measure"), name, m.span())?] = true;
@@ -790,26 +796,29 @@ impl Check<'_> {
         }
         for (name, v) in f.noise.map(|t| t.0).unwrap_or_default() {
             let k = format!("{}.{name}", key("noise"));
-            sampling.noise[state(&k, &name, v.span())?] = v.get_ref().0;
+            let i = state(&k, &name, v.span())?;
+            sampling.noise[i] = v.get_ref().0;
+            written.push((LoopSetting::Noise(i), k, v.span()));
         }
         for (name, v) in f.counts.map(|t| t.0).unwrap_or_default() {
             let k = format!("{}.{name}", key("counts"));
             let i = state(&k, &name, v.span())?;
             sampling.counts[i] = self.whole(&k, &v, 1e9)? as u32;
+            written.push((LoopSetting::Counts(i), k, v.span()));
         }
         if let Some(seed) = f.seed {
+            written.push((LoopSetting::Seed, key("seed"), seed.span()));
             sampling.seed = self.whole(&key("seed"), &seed, MAX_SEED as f64)? as u64;
         }
         if let Some(o) = f.observer {
             sampling.observer = o.get_ref().parse().map_err(|e| self.at(&key("observer"), o.span(), e))?;
         }
-        let mut span = 0..0;
         if let Some(w) = f.w {
-            span = w.span();
+            written.push((LoopSetting::W, key("w"), w.span()));
             sampling.w = w.into_inner().0;
         }
         if let Some(v) = f.v {
-            span = v.span();
+            written.push((LoopSetting::V, key("v"), v.span()));
             let values = v.into_inner().0;
             let measured = sampling.measured();
             sampling.v = if values.len() == measured.len() && values.len() != spec.states.len() {
@@ -825,7 +834,7 @@ impl Check<'_> {
             };
         }
         if let Some(p) = f.design_params {
-            span = p.span();
+            written.push((LoopSetting::DesignParams, key("design_params"), p.span()));
             let mut params = setup.params.clone();
             for (name, v) in p.into_inner().0 {
                 let k = format!("{}.{name}", key("design_params"));
@@ -834,9 +843,15 @@ impl Check<'_> {
             }
             sampling.design_params = Some(params);
         }
-        // Checked as a whole (what is measured decides what noise may be on): the error names
-        // the setting.
-        sampling.check(spec).map_err(|e| self.at("control.sampling", span, e))?;
+        // Checked as a whole (what is measured decides what noise may be on). The error names
+        // the key of the setting it is about, so that a link leaves out that key alone; the
+        // table where that setting was not written (a default that the others rule out).
+        sampling.check_setting(spec).map_err(|(setting, e)| {
+            match written.iter().find(|(s, _, _)| *s == setting) {
+                Some((_, k, span)) => self.at(k, span.clone(), e),
+                None => self.at("control.sampling", written.first().map_or(0..0, |w| w.2.clone()), e),
+            }
+        })?;
         setup.control.sampling = sampling;
         Ok(())
     }

@@ -220,6 +220,15 @@ fn bad_input_exits_2_with_one_line_naming_it() {
     rejects(&["equilibrium", "robot", "--setpoint", "theta2=1"], "0 (upright) or pi");
     rejects(&["simulate", "robot", "--t-end", "1", "--bogus"], "--bogus");
     rejects(&["simulate", "robot", "--t-end", "1", "--scenario", "/nonexistent.toml"], "cannot read");
+    // An `--out` that cannot be a file is refused before the work, not after it.
+    let roa = ["roa", "robot", "--control", "lqr", "--x", "theta2=-0.3:0.3:3", "--y", "theta2_dot=0:0:1"];
+    let missing = "/nonexistent-dir/map.json";
+    rejects(&[&roa[..], &["--out", missing]].concat(), "there is no directory '/nonexistent-dir'");
+    rejects(&[&roa[..], &["--format", "png", "--out", "/nonexistent-dir/map.png"]].concat(), "no directory");
+    let tmp = env!("CARGO_TARGET_TMPDIR");
+    rejects(&[&roa[..], &["--out", tmp]].concat(), "is a directory");
+    rejects(&["snapshot", "robot", "--t", "0.1", "--out", "/nonexistent-dir/a.png"], "no directory");
+    rejects(&["record", "robot", "--duration", "0.1", "--out", "/nonexistent-dir/a.gif"], "no directory");
 }
 
 #[test]

@@ -348,7 +348,7 @@ fn bad_scenarios_name_the_key_and_what_is_allowed() {
         ("system = \"robot\"\n[control.sampling]\nrate = 1", &["'control.sampling.rate'", "sample_rate"]),
         (
             "system = \"robot\"\n[control.sampling]\nsample_rate = 0",
-            &["'control.sampling'", "(0, 100000] Hz"],
+            &["'control.sampling.sample_rate'", "(0, 100000] Hz"],
         ),
         (
             "system = \"robot\"\n[control.sampling]\ndelay = 1.5",
@@ -360,15 +360,15 @@ fn bad_scenarios_name_the_key_and_what_is_allowed() {
         ),
         (
             "system = \"robot\"\n[control.sampling]\nmeasure = [\"theta1\"]",
-            &["'control.sampling'", "needs an observer"],
+            &["'control.sampling.measure'", "needs an observer"],
         ),
         (
             "system = \"robot\"\n[control.sampling]\nnoise = { theta2 = -1 }",
-            &["'control.sampling'", "noise on 'theta2'"],
+            &["'control.sampling.noise.theta2'", "noise on 'theta2'"],
         ),
         (
             "system = \"robot\"\n[control.sampling]\ncounts = { theta1_dot = 10 }",
-            &["'control.sampling'", "for angles"],
+            &["'control.sampling.counts.theta1_dot'", "for angles"],
         ),
         ("system = \"robot\"\n[control.sampling]\nseed = -1", &["'control.sampling.seed'", "whole number"]),
         (
@@ -444,6 +444,66 @@ fn a_link_with_wrong_keys_keeps_the_rest() {
     assert_eq!(errors.len(), lagrange_lab::scenario::LINK_LEFT_OUT_MAX + 1);
 }
 
+/// The loop's settings are checked together (what is measured decides where noise may be), and
+/// the error names the key of the one it is about, with its line; a link then leaves out that
+/// key alone and keeps the rest of the table.
+#[test]
+fn a_loop_setting_that_the_others_rule_out_is_named_and_left_out_alone() {
+    let head = "system = \"robot\"\n[control]\nmode = \"lqr\"\n[control.sampling]\nsample_rate = 50\n\
+                seed = 7\nmeasure = [\"theta2\", \"theta2_dot\", \"theta1\", \"theta1_dot\"]\n";
+    let cases = [
+        // Noise on a state that is not measured.
+        (
+            "measure = [\"theta2\"]\nobserver = \"kalman\"\nnoise = { theta1 = 0.01, theta2 = 0.001 }\n",
+            "control.sampling.noise.theta1",
+        ),
+        ("counts = { theta1_dot = 100 }\n", "control.sampling.counts.theta1_dot"),
+        ("measure = [\"theta2\"]\n", "control.sampling.measure"),
+        ("measure = []\n", "control.sampling.measure"),
+        ("w = [1, 1]\n", "control.sampling.w"),
+        ("v = [1e-6, 0, 1e-6, 1e-6]\n", "control.sampling.v"),
+    ];
+    for (extra, key) in cases {
+        // `measure` given twice is not TOML: the head's is replaced.
+        let text = if extra.starts_with("measure") {
+            format!(
+                "{}{extra}",
+                head.replace("measure = [\"theta2\", \"theta2_dot\", \"theta1\", \"theta1_dot\"]\n", "")
+            )
+        } else {
+            format!("{head}{extra}")
+        };
+        let e = Scenario::from_toml(&text).unwrap_err().to_string();
+        assert!(e.contains(&format!("'{key}'")) && e.contains("line"), "{extra}: {e}");
+        let (s, errors) = Scenario::from_toml_lenient(&text);
+        let s = s.unwrap_or_else(|| panic!("{extra}: the rest applies: {errors:?}"));
+        assert_eq!(errors.len(), 1, "{extra}: {errors:?}");
+        let sampling = &s.setup.control.sampling;
+        assert_eq!(
+            (sampling.sample_rate, sampling.seed),
+            (Some(50.0), 7),
+            "{extra}: the rest of the table stays"
+        );
+    }
+    // The other noise stays where only one is wrong.
+    let text = format!(
+        "{}measure = [\"theta2\"]\nobserver = \"kalman\"\nnoise = {{ theta1 = 0.01, theta2 = 0.001 }}\n",
+        head.replace("measure = [\"theta2\", \"theta2_dot\", \"theta1\", \"theta1_dot\"]\n", "")
+    );
+    let (s, _) = Scenario::from_toml_lenient(&text);
+    let sampling = s.unwrap().setup.control.sampling;
+    assert_eq!((sampling.noise[0], sampling.noise[1]), (0.0, 0.001));
+    assert_eq!(sampling.measured(), vec![1]);
+    // A delay without a sample rate names the delay.
+    let e =
+        Scenario::from_toml("system = \"robot\"\n[control.sampling]\ndelay = 2\n").unwrap_err().to_string();
+    assert!(e.contains("'control.sampling.delay'"), "{e}");
+    let e = Scenario::from_toml("system = \"robot\"\n[control.sampling]\ngain_design = \"discrete\"\n")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("'control.sampling.gain_design'"), "{e}");
+}
+
 /// `v` may give one value per measured state, as `--v` does (in state order), or one per state;
 /// any other count is refused, naming the key. Either way the file written back has one per
 /// state and reads back the same.
@@ -458,5 +518,5 @@ fn v_takes_one_value_per_measured_state_or_per_state() {
     assert_eq!(full.setup.control.sampling.v, *v);
     assert_same(&short, &Scenario::from_toml(&short.to_toml()).unwrap());
     let e = Scenario::from_toml(&format!("{head}v = [1e-6, 4e-6, 1e-6]\n")).unwrap_err().to_string();
-    assert!(e.contains("control.sampling") && e.contains("one value per state"), "{e}");
+    assert!(e.contains("'control.sampling.v'") && e.contains("one value per state"), "{e}");
 }

@@ -590,6 +590,9 @@ fn roa(args: &RoaArgs, out: &mut impl Write) -> Result<(), Failure> {
     use crate::dynamics::roa::{Engine, RoaSpec, Tolerance, roa_map};
     let (setup, _) = args.run.setup()?;
     setup.check_step()?;
+    if let Some(path) = args.out.as_deref().filter(|p| !is_stdout(p)) {
+        super::failure::check_out_file(path)?;
+    }
     let x = parse_axis(&setup, "--x", &args.x)?;
     let y = parse_axis(&setup, "--y", &args.y)?;
     let horizon = parse_opt("--horizon", &args.horizon)?.unwrap_or(10.0);

@@ -44,3 +44,19 @@ impl From<Error> for Failure {
         }
     }
 }
+
+/// Checks before any work that `--out` can be a file: not a directory, and in a directory that
+/// exists (a long map or recording should not fail at its end for a mistyped path). Bad input.
+pub fn check_out_file(path: &std::path::Path) -> Result<(), Failure> {
+    if path.is_dir() {
+        return Err(Failure::BadInput(format!("--out '{}' is a directory; name a file", path.display())));
+    }
+    match path.parent().filter(|p| !p.as_os_str().is_empty()) {
+        Some(dir) if !dir.is_dir() => Err(Failure::BadInput(format!(
+            "--out '{}': there is no directory '{}'",
+            path.display(),
+            dir.display()
+        ))),
+        _ => Ok(()),
+    }
+}

@@ -135,6 +135,7 @@ pub fn snapshot(args: &SnapshotArgs) -> Result<(), Failure> {
     if !has_extension(&args.out, &["png"]) {
         return Err(bad(format!("--out must name a .png file, got '{}'", args.out.display())));
     }
+    super::failure::check_out_file(&args.out)?;
     let (mut session, scenario) = session(&args.run, &args.image)?;
     let t = parse_opt("--t", &args.t)?
         .or(scenario.as_ref().and_then(|s| s.time.t))
@@ -179,9 +180,11 @@ fn sink(out: &Path) -> Result<Sink, Failure> {
         }
     }
     if has_extension(out, &["gif"]) {
+        super::failure::check_out_file(out)?;
         return Ok(Sink::Gif(out.to_path_buf()));
     }
     if has_extension(out, &["png", "apng"]) {
+        super::failure::check_out_file(out)?;
         return Ok(Sink::Apng(out.to_path_buf()));
     }
     if out.extension().is_none() {

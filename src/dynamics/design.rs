@@ -89,6 +89,24 @@ pub struct LoopConfig {
 pub const MAX_DELAY: u32 = 1000;
 pub use super::control::MAX_SEED;
 
+/// One setting of a [`LoopConfig`], as [`LoopConfig::check_setting`] names the one a failure
+/// is about (a scenario file's key, a CLI flag).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LoopSetting {
+    SampleRate,
+    Delay,
+    GainDesign,
+    Measure,
+    /// The sensor noise on this state (its index); `0` also where the list has the wrong length.
+    Noise(usize),
+    /// The quantization of this state.
+    Counts(usize),
+    Seed,
+    W,
+    V,
+    DesignParams,
+}
+
 impl LoopConfig {
     pub fn new(spec: &SystemSpec) -> Self {
         let n = spec.states.len();
@@ -129,63 +147,82 @@ impl LoopConfig {
 
     /// Checks every value against `spec` (its own rules; the design checks observability).
     pub fn check(&self, spec: &'static SystemSpec) -> Result<()> {
+        self.check_setting(spec).map_err(|(_, e)| e)
+    }
+
+    /// [`LoopConfig::check`], with the setting a failure is about: where two settings
+    /// disagree, the one that asks for more (noise on a state that is not measured: the
+    /// noise), so that leaving that one out gives a loop that passes.
+    pub fn check_setting(&self, spec: &'static SystemSpec) -> std::result::Result<(), (LoopSetting, Error)> {
+        use LoopSetting as S;
         let n = spec.states.len();
-        for (what, len) in [
-            ("measure", self.measure.len()),
-            ("noise", self.noise.len()),
-            ("counts", self.counts.len()),
-            ("w", self.w.len()),
-            ("v", self.v.len()),
+        for (what, setting, len) in [
+            ("measure", S::Measure, self.measure.len()),
+            ("noise", S::Noise(0), self.noise.len()),
+            ("counts", S::Counts(0), self.counts.len()),
+            ("w", S::W, self.w.len()),
+            ("v", S::V, self.v.len()),
         ] {
             if len != n {
-                return Err(Error::Unsupported(format!(
-                    "{what} needs one value per state of '{}' ({n}), got {len}",
-                    spec.name
-                )));
+                return Err((
+                    setting,
+                    Error::Unsupported(format!(
+                        "{what} needs one value per state of '{}' ({n}), got {len}",
+                        spec.name
+                    )),
+                ));
             }
         }
         if let Some(rate) = self.sample_rate
             && !(rate.is_finite() && rate > 0.0 && rate <= 1e5)
         {
-            return Err(Error::setting(Field::SampleRate, "in (0, 100000] Hz", rate));
+            return Err((S::SampleRate, Error::setting(Field::SampleRate, "in (0, 100000] Hz", rate)));
         }
         if self.delay > MAX_DELAY {
-            return Err(Error::setting(
-                Field::Delay,
-                format!("a whole number of samples in [0, {MAX_DELAY}]"),
-                self.delay as f64,
+            return Err((
+                S::Delay,
+                Error::setting(
+                    Field::Delay,
+                    format!("a whole number of samples in [0, {MAX_DELAY}]"),
+                    self.delay as f64,
+                ),
             ));
         }
         if self.seed > MAX_SEED {
-            return Err(Error::setting(
-                Field::Seed,
-                format!("a whole number from 0 to {MAX_SEED}"),
-                self.seed as f64,
+            return Err((
+                S::Seed,
+                Error::setting(Field::Seed, format!("a whole number from 0 to {MAX_SEED}"), self.seed as f64),
             ));
         }
         if self.gain_design == GainDesign::Discrete && self.sample_rate.is_none() {
-            return Err(Error::Control("a discrete LQR design needs a sample rate".into()));
+            return Err((S::GainDesign, Error::Control("a discrete LQR design needs a sample rate".into())));
         }
         // The delay counts the controller's samples: without a sample rate there are none (a
         // continuous loop would ignore it, and say nothing).
         if self.delay > 0 && self.sample_rate.is_none() {
-            return Err(Error::Control(format!(
-                "a delay of {} samples needs a sample rate (the delay counts the controller's samples)",
-                self.delay
-            )));
+            return Err((
+                S::Delay,
+                Error::Control(format!(
+                    "a delay of {} samples needs a sample rate (the delay counts the controller's samples)",
+                    self.delay
+                )),
+            ));
         }
         let measured = self.measured();
         if measured.is_empty() {
-            return Err(Error::Control("measure at least one state".into()));
+            return Err((S::Measure, Error::Control("measure at least one state".into())));
         }
         for (i, q) in spec.states.iter().enumerate() {
             let noise = self.noise[i];
             let bound = 10.0 * q.range.max.abs().max(q.range.min.abs()).min(1e6);
             if !(noise.is_finite() && noise >= 0.0 && noise <= bound) {
-                return Err(Error::setting(
-                    Field::Noise { state: q.name },
-                    format!("in [0, {bound}] {}", q.unit),
-                    noise,
+                return Err((
+                    S::Noise(i),
+                    Error::setting(
+                        Field::Noise { state: q.name },
+                        format!("in [0, {bound}] {}", q.unit),
+                        noise,
+                    ),
                 ));
             }
             let unmeasured = |what: &str| {
@@ -195,37 +232,46 @@ impl LoopConfig {
                 ))
             };
             if noise > 0.0 && !self.measure[i] {
-                return Err(unmeasured("sensor noise"));
+                return Err((S::Noise(i), unmeasured("sensor noise")));
             }
             if self.counts[i] != 0 {
                 if q.unit != "rad" {
-                    return Err(Error::Control(format!(
-                        "quantization in counts per turn is for angles; '{}' is in {}",
-                        q.name, q.unit
-                    )));
+                    return Err((
+                        S::Counts(i),
+                        Error::Control(format!(
+                            "quantization in counts per turn is for angles; '{}' is in {}",
+                            q.name, q.unit
+                        )),
+                    ));
                 }
                 if !self.measure[i] {
-                    return Err(unmeasured("quantization"));
+                    return Err((S::Counts(i), unmeasured("quantization")));
                 }
             }
             let w = self.w[i];
             if !(w.is_finite() && (0.0..=1e6).contains(&w)) {
-                return Err(Error::setting(Field::ProcessNoise { state: q.name }, "in [0, 1e6]", w));
+                return Err((S::W, Error::setting(Field::ProcessNoise { state: q.name }, "in [0, 1e6]", w)));
             }
             let v = self.v[i];
             if !(v.is_finite() && v > 0.0 && v <= 1e6) {
-                return Err(Error::setting(Field::MeasurementNoise { state: q.name }, "in (0, 1e6]", v));
+                return Err((
+                    S::V,
+                    Error::setting(Field::MeasurementNoise { state: q.name }, "in (0, 1e6]", v),
+                ));
             }
         }
         if self.observer == ObserverKind::None && measured.len() < n {
             let names: Vec<&str> = measured.iter().map(|&i| spec.states[i].name).collect();
-            return Err(Error::Control(format!(
-                "measuring only {} needs an observer to give the controller the whole state: choose the Kalman observer",
-                names.join(", ")
-            )));
+            return Err((
+                S::Measure,
+                Error::Control(format!(
+                    "measuring only {} needs an observer to give the controller the whole state: choose the Kalman observer",
+                    names.join(", ")
+                )),
+            ));
         }
         if let Some(p) = &self.design_params {
-            check_values(spec, QuantityKind::Parameter, p)?;
+            check_values(spec, QuantityKind::Parameter, p).map_err(|e| (S::DesignParams, e))?;
         }
         Ok(())
     }

@@ -36,7 +36,7 @@ pub mod table;
 pub mod trig;
 
 pub use control::{Controller, Signal, Waveform};
-pub use design::{ControlConfig, ControlMode, GainDesign, LoopConfig, ObserverKind};
+pub use design::{ControlConfig, ControlMode, GainDesign, LoopConfig, LoopSetting, ObserverKind};
 pub use error::{Error, Field, Result};
 pub use integrate::{Integrator, Method};
 pub use linearize::{Analysis, LinearModel, Linearization, MatrixFormat, Mode, Stability};
