@@ -461,3 +461,70 @@ fn a_kick_on_the_command_line_gives_its_impulse() {
     let summed = speed_after(&["x=0.1@0", "x=0.2@0"]);
     assert!((summed - theta_dot).abs() < 1e-12, "{summed} vs {theta_dot}");
 }
+
+/// The rows asked for never change the run: with either integrator, `--every 2`, `0.5`,
+/// `0.25`, `0.01` and `0.003` give the same bits at the times they share, for a smooth loop, a
+/// hybrid run with a square-wave input (its jumps and the rotor's events), and a sampled loop.
+/// Dormand–Prince takes the steps of the run to `--t-end`; a row between two of them is a
+/// short step of a copy; its rows agree with a run at a much tighter tolerance.
+#[test]
+fn the_rows_asked_for_never_change_the_run() {
+    let square = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("cli-square-drone.toml");
+    std::fs::write(
+        &square,
+        "system = \"drone\"\n[control.input.V]\nwaveform = \"square\"\noffset = -5\namplitude = 5\nfrequency = 3\n",
+    )
+    .unwrap();
+    let cases: [&[&str]; 3] = [
+        &["robot", "--control", "lqr", "--init", "theta2=0.3"],
+        &["--scenario", square.to_str().unwrap()],
+        &["robot", "--control", "lqr", "--sample-rate", "100"],
+    ];
+    let rows = |case: &[&str], integrator: &[&str], every: &str| -> Vec<(f64, Vec<f64>)> {
+        let mut args = vec!["simulate"];
+        args.extend_from_slice(case);
+        args.extend_from_slice(integrator);
+        args.extend(["--t-end", "2", "--every", every, "--format", "json"]);
+        let v = json(&args);
+        v["samples"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| {
+                let x = s["x"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+                (s["t"].as_f64().unwrap(), x)
+            })
+            .collect()
+    };
+    for case in cases {
+        for integrator in [&["--integrator", "rk4"][..], &["--integrator", "dopri5"][..]] {
+            let coarse = rows(case, integrator, "0.5");
+            for every in ["2", "0.25", "0.01", "0.003"] {
+                let fine = rows(case, integrator, every);
+                for (t, x) in &coarse {
+                    let Some((_, y)) = fine.iter().find(|(s, _)| (s - t).abs() < 1e-12) else {
+                        assert!(every == "2" || every == "0.003", "{case:?} {integrator:?}: no row at {t} s");
+                        continue;
+                    };
+                    let same = x.iter().zip(y).all(|(a, b)| a.to_bits() == b.to_bits());
+                    assert!(same, "{case:?} {integrator:?} --every {every}: at {t} s {y:?}, with 0.5 {x:?}");
+                }
+            }
+            if integrator[1] == "rk4" {
+                continue;
+            }
+            // The copies' short steps are as good as the run's own.
+            let reference =
+                rows(case, &["--integrator", "dopri5", "--rtol", "1e-12", "--atol", "1e-14"], "0.003");
+            for (t, x) in rows(case, integrator, "0.003") {
+                let (_, r) = reference.iter().find(|(s, _)| (s - t).abs() < 1e-9).unwrap();
+                for (a, b) in x.iter().zip(r) {
+                    assert!(
+                        (a - b).abs() <= 1e-6 * (1.0 + b.abs()),
+                        "{case:?} at {t} s: {x:?} against {r:?}"
+                    );
+                }
+            }
+        }
+    }
+}

@@ -310,3 +310,37 @@ fn a_kick_gives_the_impulse_and_a_drag_pulls_the_body_towards_the_pointer() {
     assert!(lab.session().sim().state()[1].abs() < 0.01, "{:?}", lab.session().sim().state());
     assert!(lab.session().halted().is_none());
 }
+
+/// A signal's next edge is the first time at which it has its new value: the float just
+/// before it still has the old one (6 times the float below 5/6 rounds to 5, so a square wave of
+/// 3 Hz switches there already), over many frequencies and times. A step that ends on the
+/// edge then sees, at its end, the value it spans.
+#[test]
+fn a_signals_edge_is_the_first_time_of_its_new_value() {
+    let before = |t: f64| f64::from_bits(t.to_bits() - 1);
+    for waveform in [Waveform::Square, Waveform::Noise] {
+        for frequency in [0.3, 0.5, 1.0, 3.0, 7.0, 10.0, 12.5, 50.0, 1.0 / 3.0, 333.0] {
+            let signal = Signal { waveform, amplitude: 1.0, frequency, seed: 5, ..Signal::default() };
+            let mut t = 0.0;
+            for _ in 0..400 {
+                let edge = signal.next_edge(t).unwrap();
+                assert!(edge > t, "{waveform:?} {frequency} Hz: the edge after {t} is {edge}");
+                // The value over (t, edge) is the one just after t; it changes at the edge
+                // (noise may draw the same value twice: compare the periods).
+                let period = |s: f64| {
+                    libm::floor(s * frequency * if waveform == Waveform::Square { 2.0 } else { 1.0 })
+                };
+                assert_eq!(
+                    period(before(edge)),
+                    period(f64::from_bits(t.to_bits() + 1)),
+                    "{waveform:?} {frequency} Hz before {edge}"
+                );
+                assert!(period(edge) > period(before(edge)), "{waveform:?} {frequency} Hz at {edge}");
+                if waveform == Waveform::Square {
+                    assert_ne!(signal.at(edge), signal.at(before(edge)));
+                }
+                t = edge;
+            }
+        }
+    }
+}

@@ -114,3 +114,31 @@ fn single_steps_and_spans_cut_on_the_grid_end_in_the_same_bits() {
     }
     assert_eq!(stepped.t(), cut.t());
 }
+
+/// A jump of an input inside a step would make RK4 first order there (the drone below was off
+/// by 0.5 % in `x_m` after 2 s at 1 ms). Its steps end on each jump, and the step onto one
+/// sees at its end the value it spans: fourth order again. The drone under a 3 Hz square wave
+/// of voltage (the rotor breaks free at 1/6 s, then a jump every sixth of a second), against
+/// Dormand–Prince at a tolerance of 1e-13, which also has to get across the jumps.
+#[test]
+fn rk4_stays_fourth_order_across_the_jumps_of_an_input() {
+    let scenario = "system = \"drone\"\n[control.input.V]\nwaveform = \"square\"\noffset = -5\namplitude = 5\nfrequency = 3\n";
+    let run = |integrator: Integrator| {
+        let mut setup = lagrange_lab::scenario::Scenario::from_toml(scenario).unwrap().setup;
+        setup.set_integrator(integrator).unwrap();
+        let mut sim = setup.build().unwrap();
+        sim.advance_to(2.0).unwrap();
+        sim.state()
+    };
+    let exact = run(Integrator::dopri5(1e-13, 1e-15));
+    let error = |dt: f64| {
+        let x = run(Integrator::rk4(dt));
+        x.iter().zip(&exact).map(|(a, b)| (a - b).abs() / (1.0 + b.abs())).fold(0.0, f64::max)
+    };
+    let errors: Vec<f64> = [1e-3, 5e-4, 2.5e-4].into_iter().map(error).collect();
+    assert!(errors[0] < 1e-8, "RK4 at 1 ms: {errors:?}");
+    for pair in errors.windows(2) {
+        let order = (pair[0] / pair[1]).log2();
+        assert!(order > 3.5, "halving the step: order {order:.2} ({errors:?})");
+    }
+}

@@ -399,21 +399,21 @@ fn simulate(args: &SimulateArgs, out: &mut impl Write) -> Result<(), Failure> {
         }),
         crate::dynamics::ControlMode::OpenLoop => None,
     };
-    let fixed = setup.integrator.method == crate::dynamics::Method::Rk4;
-    let dt = setup.integrator.dt;
     let mut last_copy = None;
     for t in sample_times(t_end, every) {
-        // The fixed step's run stays on its grid (`Rk4Plan`): a row between grid points is a
-        // short step from the last one, taken by a copy, so that the rows asked for never
-        // change the trajectory.
-        let grid = if fixed { crate::dynamics::sim::grid_point_before(t, dt) } else { t };
-        let between = fixed && crate::dynamics::sim::on_grid(t, dt) != grid;
-        if let Err(e) = sim.advance_to(grid) {
-            failure = Some(e.because(unstable.clone()));
-            break;
-        }
+        // The run takes its own steps (RK4's grid, Dormand–Prince's sizes as its error
+        // control chose them for the run to `t_end`): a row between two steps is a short step
+        // from the last one, taken by a copy, so that the rows asked for never change the
+        // trajectory.
+        let reached = match sim.advance_naturally(t, t_end) {
+            Ok(reached) => reached,
+            Err(e) => {
+                failure = Some(e.because(unstable.clone()));
+                break;
+            }
+        };
         let mut copy = None;
-        if between {
+        if !reached {
             let mut c = sim.clone_box();
             if let Err(e) = c.advance_to(t) {
                 failure = Some(e.because(unstable.clone()));

@@ -105,9 +105,11 @@ pub fn run<S: Model<N, M>, const N: usize, const M: usize>(
         || template.digital().is_some()
         || template.disturbance().is_some()
         || !template.kicks().is_empty()
+        || template.next_signal_edge().is_finite()
     {
         // The adaptive integrator's steps differ per run, a sampled loop stops at its samples,
-        // and the lanes' equations have no forces from outside (nor kicks): one at a time.
+        // a run also at its inputs' jumps, and the lanes' equations have no forces from
+        // outside (nor kicks): one at a time.
         return run_scalar(template, t_end, jobs);
     }
     let width = if width == 0 { native_width() } else { width };
@@ -187,12 +189,14 @@ fn run_scalar<S: Model<N, M>, const N: usize, const M: usize>(
     t_end: f64,
     jobs: Jobs<'_, S, N, M>,
 ) {
-    // Fixed steps without samples or kicks: step by step as the lanes do, asking to stop where
-    // they ask; otherwise the whole run (the adaptive steps, the samples, the kicks' edges),
+    // Fixed steps without samples, kicks or jumps of a signal: step by step as the lanes do,
+    // asking to stop where they ask; otherwise the whole run (the adaptive steps, the samples,
+    // the kicks' and the signals' edges),
     // stopped where `stop` says, or `settled` at a sample instant.
     let stepwise = template.integrator().method == Method::Rk4
         && template.digital().is_none()
-        && template.kicks().is_empty();
+        && template.kicks().is_empty()
+        && template.next_signal_edge() == f64::INFINITY;
     while let Some((index, x)) = (jobs.next)() {
         let mut sim = fresh(template, &x);
         let result = if stepwise {

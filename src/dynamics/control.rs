@@ -133,6 +133,10 @@ impl Signal {
                 while libm::floor(f * edge) < k {
                     edge = f64::from_bits(edge.to_bits() + 1);
                 }
+                // And the other way: `f * t` can round up onto `k` just before it.
+                while libm::floor(f * f64::from_bits(edge.to_bits() - 1)) >= k {
+                    edge = f64::from_bits(edge.to_bits() - 1);
+                }
                 Some(edge)
             }
             Waveform::Square => {
@@ -146,6 +150,11 @@ impl Signal {
                 // k / 2f can round to just before the switch of `floor(2 f t)`: move it onto it.
                 while libm::floor(two_f * edge) < k {
                     edge = f64::from_bits(edge.to_bits() + 1);
+                }
+                // And the other way: `2 f t` can round up onto `k` just before it (6 times the
+                // float below 5/6 is 5).
+                while libm::floor(two_f * f64::from_bits(edge.to_bits() - 1)) >= k {
+                    edge = f64::from_bits(edge.to_bits() - 1);
                 }
                 Some(edge)
             }

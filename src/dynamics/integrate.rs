@@ -81,12 +81,18 @@ pub struct ClosedLoop<'a, S: Model<N, M>, const N: usize, const M: usize> {
     pub disturbance: Option<&'a Disturbance>,
     /// Constant forces from outside (a drag with the pointer), where they act.
     pub push: Option<External>,
+    /// The signals (the open-loop inputs, the disturbance's) are taken at `min(t, until)` [s]:
+    /// a step that ends on a jump of one has `until` just before the jump, so that its last
+    /// stage sees the value the step spans (the left limit), not the next one. Infinite
+    /// otherwise.
+    pub until: f64,
 }
 
 impl<S: Model<N, M>, const N: usize, const M: usize> ClosedLoop<'_, S, N, M> {
     /// `dy/dt` at time `t` [s], and the power the inputs (and a disturbance) put in [W].
     #[inline(always)]
     pub fn derivative(&self, t: f64, y: &[f64; N]) -> ([f64; N], f64) {
+        let t = t.min(self.until);
         let u = self.controller.eval(t, y);
         match (self.disturbance, self.push) {
             (None, None) => (self.model.rhs(self.mode, y, &u), self.model.input_power(y, &u)),
@@ -104,6 +110,7 @@ impl<S: Model<N, M>, const N: usize, const M: usize> ClosedLoop<'_, S, N, M> {
     /// [`ClosedLoop::derivative`] with `(sin, cos)` of the model's [`Model::trig_state`] given.
     #[inline(always)]
     pub fn derivative_at(&self, t: f64, y: &[f64; N], sin_cos: (f64, f64)) -> ([f64; N], f64) {
+        let t = t.min(self.until);
         let u = self.controller.eval(t, y);
         match (self.disturbance, self.push) {
             (None, None) => (self.model.rhs_at(self.mode, y, &u, sin_cos), self.model.input_power(y, &u)),

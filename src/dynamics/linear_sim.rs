@@ -323,6 +323,10 @@ where
         self.sim.advance_to(t_end)
     }
 
+    fn advance_naturally(&mut self, t: f64, bound: f64) -> Result<bool> {
+        self.sim.advance_naturally(t, bound)
+    }
+
     fn step(&mut self) -> Result<()> {
         self.sim.step()
     }

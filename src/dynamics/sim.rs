@@ -130,6 +130,12 @@ pub(crate) struct Rk4Plan {
     pub steps: u64,
 }
 
+/// The largest float below `t` (`t` finite and positive): where a signal that jumps at `t`
+/// still has its earlier value.
+fn just_before(t: f64) -> f64 {
+    if t > 0.0 { f64::from_bits(t.to_bits() - 1) } else { t }
+}
+
 /// How near a grid point a time counts as that point: far below a step, far above the
 /// rounding of `n dt` (1e-6 of a step; at least [`EVENT_TIME_TOL`]).
 pub fn grid_tol(dt: f64) -> f64 {
@@ -192,6 +198,12 @@ pub struct Sim<S: Model<N, M>, const N: usize, const M: usize> {
     integrator: Integrator,
     /// Proposed next step of the adaptive integrator [s].
     h_next: f64,
+    /// While [`Sim::advance_naturally`] runs, the time no adaptive step may end after [s]: the
+    /// run stops before such a step instead of cutting it short (infinite otherwise).
+    pause_after: f64,
+    /// While a step that ends on a jump of a signal is taken, the time just before the jump
+    /// ([`ClosedLoop::until`]); infinite otherwise.
+    signals_until: f64,
     events: Vec<Event>,
     stats: Stats,
     /// Work the inputs did on the mechanics since the start [J].
@@ -236,6 +248,8 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
             aux,
             controller,
             h_next: integrator.dt,
+            pause_after: f64::INFINITY,
+            signals_until: f64::INFINITY,
             integrator,
             events: Vec::new(),
             stats: Stats::default(),
@@ -290,6 +304,16 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
     /// The first start or end of a kick after now [s] (infinite where none is left).
     fn next_kick_edge(&self) -> f64 {
         self.kicks.iter().flat_map(|k| [k.at, k.end()]).filter(|e| *e > self.t).fold(f64::INFINITY, f64::min)
+    }
+
+    /// The first jump after now of a signal in the equations (an open-loop input's, the
+    /// disturbance's) [s], if any: infinite where there is none.
+    pub fn next_signal_edge(&self) -> f64 {
+        let pushed = self.disturbance.as_ref().and_then(|d| d.signal.next_edge(self.t));
+        match (self.controller.next_edge(self.t), pushed) {
+            (Some(a), Some(b)) => a.min(b),
+            (a, b) => a.or(b).unwrap_or(f64::INFINITY),
+        }
     }
 
     /// The forces from outside now besides the disturbance: the hand's and the kicks' acting
@@ -584,6 +608,7 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
             controller: &self.controller,
             disturbance: self.disturbance.as_ref(),
             push: self.push,
+            until: self.signals_until,
         }
     }
 
@@ -602,6 +627,27 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
     /// state stays at the last good step and the error says when and why.
     pub fn advance_to(&mut self, t_end: f64) -> Result<()> {
         self.advance_until(t_end, &|_| false).map(drop)
+    }
+
+    /// Advances with the steps that a run to `bound` [s] takes, up to the last of them that
+    /// ends at or before `t` [s] (`t <= bound`), and says whether that is `t` itself: so the
+    /// times a caller looks at never change the run's steps. A state between two steps is then
+    /// one short step from the earlier, taken by a copy ([`Simulation::clone_box`], then
+    /// [`Sim::advance_to`]). RK4's steps are on their grid (`Rk4Plan`) whatever the end;
+    /// Dormand–Prince's would otherwise be cut short at every `t` asked for, which changes the
+    /// step sizes after it.
+    pub fn advance_naturally(&mut self, t: f64, bound: f64) -> Result<bool> {
+        if self.integrator.method == Method::Rk4 {
+            let dt = self.integrator.dt;
+            let grid = grid_point_before(t, dt);
+            self.advance_to(grid)?;
+            return Ok(on_grid(t, dt) == grid);
+        }
+        self.pause_after = t;
+        let result = self.advance_sampled_until(bound, &|_| false, None);
+        self.pause_after = f64::INFINITY;
+        result?;
+        Ok(self.t == t)
     }
 
     /// [`Sim::advance_to`], stopped early after the first step whose events `stop` accepts
@@ -627,7 +673,9 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
         // on where a run is stopped and resumed; see `Rk4Plan`).
         let fixed = self.integrator.method == Method::Rk4;
         let mut t_end = if fixed { on_grid(t_end, self.integrator.dt) } else { t_end };
-        if self.digital.is_none() && self.kicks.is_empty() {
+        // (The adaptive integrator meets the signals' jumps by itself.)
+        let signal_edge = |sim: &Self| if fixed { sim.next_signal_edge() } else { f64::INFINITY };
+        if self.digital.is_none() && self.kicks.is_empty() && signal_edge(self) == f64::INFINITY {
             return self.advance_continuous(t_end, stop);
         }
         if t_end.is_nan() || t_end <= self.t {
@@ -635,12 +683,14 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
         }
         let every = self.settle_samples();
         let mut public = Vec::new();
-        // The integration stops at every sample time, where the held input changes, and where
-        // a kick starts or ends.
+        // The integration stops at every sample time, where the held input changes, where a
+        // kick starts or ends, and (RK4) where a signal jumps: a step across a jump would be
+        // first order there.
         loop {
             let sample = self.digital.as_ref().map_or(f64::INFINITY, |d| d.next_time());
             let kick = self.next_kick_edge();
-            let next = sample.min(kick);
+            let jump = signal_edge(self);
+            let next = sample.min(kick).min(jump);
             if fixed && (next - t_end).abs() <= grid_tol(self.integrator.dt) {
                 // An end at a sample or a kick's edge, to rounding, is that instant: stopping
                 // there takes the steps an unbroken run takes.
@@ -649,7 +699,12 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
             if next > t_end {
                 return self.advance_continuous(t_end, stop);
             }
-            if self.advance_continuous(next, stop)? {
+            if jump <= next {
+                self.signals_until = just_before(jump);
+            }
+            let stopped = self.advance_continuous(next, stop);
+            self.signals_until = f64::INFINITY;
+            if stopped? {
                 return Ok(true);
             }
             if sample <= next {
@@ -713,13 +768,16 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
     /// One step of the configured integrator (RK4: `dt`; Dormand–Prince: one accepted step of
     /// at most `dt`).
     pub fn step(&mut self) -> Result<()> {
-        if self.digital.is_some() || !self.kicks.is_empty() {
-            // Up to the next sample or kick's edge at most, and a sample due taken.
+        let fixed = self.integrator.method == Method::Rk4;
+        let jump = if fixed { self.next_signal_edge() } else { f64::INFINITY };
+        if self.digital.is_some() || !self.kicks.is_empty() || jump.is_finite() {
+            // Up to the next sample, kick's edge or (RK4) jump of a signal at most, and a
+            // sample due taken.
             if self.digital.as_ref().is_some_and(|d| d.next_time() <= self.t) {
                 self.take_sample();
             }
             let sample = self.digital.as_ref().map_or(f64::INFINITY, |d| d.next_time());
-            let next = sample.min(self.next_kick_edge());
+            let next = sample.min(self.next_kick_edge()).min(jump);
             let step_end = match self.integrator.method {
                 Method::Rk4 => next_grid_point(self.t, self.integrator.dt),
                 Method::Dopri5 => self.t + self.integrator.dt,
@@ -763,9 +821,16 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
         .map(|_| ())
     }
 
-    /// Dormand–Prince steps to `t_end`, or to the first step whose events `stop` accepts
-    /// (`Ok(true)`).
+    /// Dormand–Prince steps to `t_end`, or to the first step whose events `stop` accepts, or
+    /// to before the first step that would end after `pause_after` (both `Ok(true)`).
     fn dopri5_to(&mut self, t_end: f64, stop: &dyn Fn(&[Event]) -> bool) -> Result<bool> {
+        let result = self.dopri5_steps_to(t_end, stop);
+        self.signals_until = f64::INFINITY;
+        result
+    }
+
+    /// [`Sim::dopri5_to`]'s steps (each sets `signals_until` for itself).
+    fn dopri5_steps_to(&mut self, t_end: f64, stop: &dyn Fn(&[Event]) -> bool) -> Result<bool> {
         let Integrator { rtol, atol, dt, .. } = self.integrator;
         while t_end - self.t > 1e-14 * t_end.abs().max(1.0) {
             let remaining = t_end - self.t;
@@ -786,6 +851,12 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
             if let Some(e) = edge {
                 h = e - self.t;
             }
+            if self.t + h > self.pause_after {
+                // `advance_naturally`: this step is for a later call to take, whole.
+                return Ok(true);
+            }
+            // A step onto a jump sees the value before it at its end.
+            self.signals_until = edge.map_or(f64::INFINITY, just_before);
             let (stepped, err) = dopri5_step(&self.closed_loop(), self.t, &self.y, h);
             let norm = error_norm(&self.y, &stepped.0, &err, rtol, atol);
             let factor = step_factor(norm);
@@ -1002,6 +1073,9 @@ pub trait Simulation: Send + Sync + std::fmt::Debug {
 
     /// Advances to `t_end` [s] exactly.
     fn advance_to(&mut self, t_end: f64) -> Result<()>;
+    /// Advances with a run's own steps to the last one that ends by `t` [s]; whether that is
+    /// `t` ([`Sim::advance_naturally`]).
+    fn advance_naturally(&mut self, t: f64, bound: f64) -> Result<bool>;
     /// One step of the configured integrator.
     fn step(&mut self) -> Result<()>;
     /// The disturbance's force now, where one acts.

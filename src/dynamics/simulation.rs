@@ -87,6 +87,10 @@ where
         Sim::advance_to(self, t_end)
     }
 
+    fn advance_naturally(&mut self, t: f64, bound: f64) -> Result<bool> {
+        Sim::advance_naturally(self, t, bound)
+    }
+
     fn step(&mut self) -> Result<()> {
         Sim::step(self)
     }
