@@ -473,6 +473,25 @@ fn bad_maps_are_refused_by_name() {
         &["pendulum", "--x", "theta=-1:1:5", "--y", "theta_dot=0:0:1"],
         "'theta' of 'pendulum' must be in [0,",
     );
+    // Several points on one value; a horizon under a step; a tolerance given twice; a
+    // picture's name for text.
+    bad(&["robot", "--x", "theta2=0.1:0.1:3", "--y", "theta2_dot=0:0:1"], "3 points need MIN < MAX");
+    bad(
+        &["robot", "--x", "theta2=0:1:3", "--y", "theta2_dot=0:0:1", "--horizon", "1e-9"],
+        "shorter than one step",
+    );
+    let line = ["robot", "--x", "theta2=0:1:3", "--y", "theta2_dot=0:0:1"];
+    bad(&[&line[..], &["--tol", "theta2=0.1", "--tol", "theta2=0.2"]].concat(), "--tol names theta2 twice");
+    bad(&[&line[..], &["--tol", "0.1", "--tol", "0.2"]].concat(), "--tol T is given twice");
+    bad(&[&line[..], &["--out", "map.png"]].concat(), "names a picture");
+    // A bare tolerance bounds the states not named, in either order.
+    for tols in [["--tol", "theta2=0.1", "--tol", "0.5"], ["--tol", "0.5", "--tol", "theta2=0.1"]] {
+        let v = roa(&[&line[..], &tols[..]].concat());
+        assert_eq!(
+            (v["tolerance"]["theta2"].as_f64(), v["tolerance"]["theta1"].as_f64()),
+            (Some(0.1), Some(0.5))
+        );
+    }
     // At the floor is a start (lying there).
     let at_floor = format!("theta2=0:{}:3", (-0.061f64 / 0.4).acos());
     roa(&["robot", "--x", &at_floor, "--y", "theta2_dot=0:0:1"]);
@@ -534,4 +553,120 @@ fn every_lane_width_gives_the_same_map() {
         assert_eq!(out.status.code(), Some(2), "--lanes {wrong}: {err}");
         assert!(err.contains("--lanes"), "--lanes {wrong}: {err}");
     }
+}
+
+/// A start on the floor rising from it swings up (it froze there, its rate counted as motion);
+/// one lying there at rest is down, "fell", though it never fell.
+#[test]
+fn a_start_on_the_floor_rises_or_lies_there_fallen() {
+    let setup = robot();
+    let floor = (-setup.params[5] / setup.params[4]).acos();
+    let spec = setup.spec();
+    assert_eq!((spec.parameters[5].name, spec.parameters[4].name), ("r", "L"));
+    for (theta2, rate) in [(floor, -3.0), (-floor, 3.0)] {
+        let mut s = setup.clone();
+        s.init = vec![Some(0.0), Some(theta2), Some(0.0), Some(rate)];
+        let mut sim = s.build().unwrap();
+        sim.advance_to(0.05).unwrap();
+        let x = sim.state();
+        // Off the floor and on its way up: the angle follows the rate.
+        assert!(x[1].abs() < floor - 0.05 && x[1] * theta2 > 0.0, "from {theta2} at {rate} rad/s: {x:?}");
+        assert!(!sim.is_down());
+    }
+    let map = roa(&[
+        "robot",
+        "--control",
+        "lqr",
+        "--u-max",
+        "5",
+        "--x",
+        &format!("theta2={floor}:{floor}:1"),
+        "--y",
+        "theta2_dot=0:0:1",
+    ]);
+    assert_eq!(map["outcome"][0][0], "fell", "{map}");
+}
+
+/// A constant disturbance moves the state the loop holds (no integral action): the map measures
+/// from there, which for a small force is the linear loop's `x_eq - (A - B K)^-1 b F` to first
+/// order, and says so. The undisturbed map is unchanged; a varying disturbance says it has no
+/// such state.
+#[test]
+fn a_constant_disturbance_moves_the_state_the_map_measures_from() {
+    use lagrange_lab::dynamics::control::{Disturbance, Signal};
+    use lagrange_lab::dynamics::roa::{Tolerance, target_state};
+    let mut setup = robot();
+    let torque = 0.05;
+    let body = SystemKind::Robot.forced_coordinate("theta2").unwrap();
+    setup.control.disturbance = Some(Disturbance { coordinate: body, signal: Signal::constant(torque) });
+    let (lin, design) = setup.lqr().unwrap();
+    let closed = &lin.a - &lin.b * &design.k;
+    // The disturbance's column: the rate of the linearization with the torque less without.
+    let mut pushed = setup.clone();
+    pushed.control.mode = ControlMode::OpenLoop;
+    let b_force = {
+        let mut free = pushed.clone();
+        free.control.disturbance = None;
+        let rate = |s: &Setup| {
+            let mut sim = s.build().unwrap();
+            let x0 = sim.state();
+            sim.advance_to(1e-6).unwrap();
+            sim.state().iter().zip(&x0).map(|(a, b)| (a - b) / 1e-6).collect::<Vec<_>>()
+        };
+        let (a, b) = (rate(&pushed), rate(&free));
+        nalgebra::DVector::from_iterator(4, a.iter().zip(&b).map(|(a, b)| a - b))
+    };
+    let shift = -closed.lu().solve(&b_force).unwrap();
+    let tol = Tolerance(vec![None, Some(0.01), None, Some(0.01)]);
+    let (target, note) = target_state(&setup, &lin.x_eq, &tol);
+    assert!(
+        (target[1] - shift[1]).abs() < 0.02 * shift[1].abs(),
+        "theta2 held at {} against {}",
+        target[1],
+        shift[1]
+    );
+    assert!(note.as_deref().is_some_and(|n| n.contains("theta2 = ")), "{note:?}");
+    // The CLI's map with the push recovers about as much as the one without.
+    fn args<'a>(extra: &[&'a str]) -> Vec<&'a str> {
+        let mut a = vec![
+            "robot",
+            "--control",
+            "lqr",
+            "--u-max",
+            "5",
+            "--x",
+            "theta2=-0.4:0.4:9",
+            "--y",
+            "theta2_dot=0:0:1",
+            "--tol",
+            "theta2=0.01",
+            "--tol",
+            "theta2_dot=0.01",
+        ];
+        a.extend_from_slice(extra);
+        a
+    }
+    let plain = roa(&args(&[]));
+    assert!(plain.get("target_note").is_none());
+    let disturbed = roa(&args(&["--disturbance", "theta2=0.05"]));
+    assert!(disturbed["target_note"].as_str().is_some_and(|n| n.contains("constant disturbance")));
+    let share = |v: &Value| v["recovered_fraction"].as_f64().unwrap();
+    assert!(
+        share(&disturbed) > 0.5 * share(&plain) && share(&plain) > 0.5,
+        "{} / {}",
+        share(&disturbed),
+        share(&plain)
+    );
+    // A varying push holds no state: measured from the equilibrium, and said.
+    setup.control.disturbance = Some(Disturbance {
+        coordinate: body,
+        signal: Signal {
+            waveform: lagrange_lab::dynamics::Waveform::Sine,
+            amplitude: 0.05,
+            ..Signal::default()
+        },
+    });
+    let (target, note) = target_state(&setup, &lin.x_eq, &tol);
+    assert_eq!(target, lin.x_eq);
+    assert!(note.is_some_and(|n| n.contains("varying")));
 }

@@ -585,7 +585,7 @@ fn the_map_fills_coarse_first_and_a_click_restarts_from_the_cell() {
         "{}",
         map.recovered_fraction()
     );
-    assert!(h.query_by_label_contains("recovered; click a cell").is_some());
+    assert!(h.query_by_label_contains("recovered; click or tap a cell").is_some());
     // The centre cell's outcome against a plain run from its start.
     let (i, j) = (8, 8);
     let start = job.start(i, j);

@@ -592,26 +592,43 @@ fn roa(args: &RoaArgs, out: &mut impl Write) -> Result<(), Failure> {
     setup.check_step()?;
     if let Some(path) = args.out.as_deref().filter(|p| !is_stdout(p)) {
         super::failure::check_out_file(path)?;
+        if !matches!(args.format, RoaFormat::Png) && super::render::has_extension(path, &["png"]) {
+            return Err(Failure::BadInput(format!(
+                "--out '{}' names a picture, but --format is not png (add --format png, or name a .json or .csv file)",
+                path.display()
+            )));
+        }
     }
     let x = parse_axis(&setup, "--x", &args.x)?;
     let y = parse_axis(&setup, "--y", &args.y)?;
     let horizon = parse_opt("--horizon", &args.horizon)?.unwrap_or(10.0);
     let states = setup.spec().states;
-    let mut tol = vec![None; states.len()];
-    if args.tol.is_empty() {
-        tol = vec![Some(0.01); states.len()];
-    }
+    // `--tol T` bounds every state, `--tol NAME=T` only the named ones; together, the named
+    // ones take theirs and the others T, whatever the order. Each once.
+    let mut every = None;
+    let mut named = vec![None; states.len()];
     for t in &args.tol {
         match t.split_once('=') {
             Some(_) => {
                 let (name, value) = super::args::split_assignment("--tol", t)?;
                 let state = crate::dynamics::roa::state_index(&setup, &name)
                     .map_err(|e| Failure::BadInput(format!("--tol: {e}")))?;
-                tol[state] = Some(value);
+                if named[state].replace(value).is_some() {
+                    return Err(Failure::BadInput(format!("--tol names {name} twice")));
+                }
             }
-            None => tol = vec![Some(crate::dynamics::error::parse_number("--tol", t)?); states.len()],
+            None => {
+                let value = crate::dynamics::error::parse_number("--tol", t)?;
+                if every.replace(value).is_some() {
+                    return Err(Failure::BadInput(
+                        "--tol T is given twice (one for every state; NAME=T for one)".into(),
+                    ));
+                }
+            }
         }
     }
+    let default = if args.tol.is_empty() { Some(0.01) } else { every };
+    let tol: Vec<Option<f64>> = named.iter().map(|t| t.or(default)).collect();
     let spec = RoaSpec { x, y, horizon, tol: Tolerance(tol) };
     let mut engine = Engine::all_cores();
     if let Some(threads) = parse_opt("--threads", &args.threads)? {
@@ -632,6 +649,12 @@ fn roa(args: &RoaArgs, out: &mut impl Write) -> Result<(), Failure> {
         engine.lanes = lanes as usize;
     }
     let map = roa_map(&setup, &spec, args.refine, engine)?;
+    if let Some(note) = &map.target_note
+        && !matches!(args.format, RoaFormat::Json)
+    {
+        // (JSON carries it as `target_note`.)
+        eprintln!("note: {note}");
+    }
     let (xq, yq) = (&states[spec.x.state], &states[spec.y.state]);
     let text = match args.format {
         RoaFormat::Json => {
@@ -642,7 +665,7 @@ fn roa(args: &RoaArgs, out: &mut impl Write) -> Result<(), Failure> {
                 .iter()
                 .map(|p| json!({ "x": p.x, "y": p.y, "along": if p.along_x { xq.name } else { yq.name } }))
                 .collect();
-            let doc = json!({
+            let mut doc = json!({
                 "system": setup.spec().name,
                 "x_name": xq.name,
                 "y_name": yq.name,
@@ -655,7 +678,11 @@ fn roa(args: &RoaArgs, out: &mut impl Write) -> Result<(), Failure> {
                 "boundary": boundary,
                 "refined": args.refine,
                 "digest": format!("{:016x}", map.digest),
+                "target": named_states(&setup, &map.target),
             });
+            if let Some(note) = &map.target_note {
+                doc["target_note"] = json!(note);
+            }
             serde_json::to_string_pretty(&doc).map_err(|e| Failure::Runtime(e.to_string()))? + "\n"
         }
         RoaFormat::Csv => {
@@ -691,7 +718,7 @@ fn roa_figure(
     let states = setup.spec().states;
     let (xq, yq) = (&states[spec.x.state], &states[spec.y.state]);
     let horizon = spec.horizon;
-    let x_eq = setup.linearize()?.x_eq;
+    let x_eq = &map.target;
     let control = match setup.control.mode {
         crate::dynamics::ControlMode::Lqr => "LQR",
         crate::dynamics::ControlMode::OpenLoop => "open loop",
@@ -704,14 +731,16 @@ fn roa_figure(
     let bounded: Vec<String> = states
         .iter()
         .zip(&spec.tol.0)
-        .zip(&x_eq)
+        .zip(x_eq)
         .filter_map(|((q, t), &eq)| {
+            let t = (*t)?;
             let from = match eq {
-                0.0 => q.name.to_string(),
+                // (A held state's rest of a rate, far inside the tolerance, is its zero.)
+                eq if eq.abs() <= 1e-3 * t => q.name.to_string(),
                 eq if eq < 0.0 => format!("{} + {}", q.name, fmt_short(-eq, 4)),
                 eq => format!("{} - {}", q.name, fmt_short(eq, 4)),
             };
-            Some(format!("|{from}| <= {}", fmt_num((*t)?)))
+            Some(format!("|{from}| <= {}", fmt_num(t)))
         })
         .collect();
     let figure = super::render::RoaPicture {

@@ -154,7 +154,7 @@ pub fn snapshot(args: &SnapshotArgs) -> Result<(), Failure> {
     Ok(())
 }
 
-fn has_extension(path: &Path, allowed: &[&str]) -> bool {
+pub(super) fn has_extension(path: &Path, allowed: &[&str]) -> bool {
     path.extension()
         .and_then(|e| e.to_str())
         .is_some_and(|e| allowed.iter().any(|a| a.eq_ignore_ascii_case(e)))

@@ -203,8 +203,9 @@ impl LoopConfig {
             return Err((
                 S::Delay,
                 Error::Control(format!(
-                    "a delay of {} samples needs a sample rate (the delay counts the controller's samples)",
-                    self.delay
+                    "a delay of {} sample{} needs a sample rate (the delay counts the controller's samples)",
+                    self.delay,
+                    if self.delay == 1 { "" } else { "s" }
                 )),
             ));
         }

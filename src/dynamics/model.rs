@@ -159,6 +159,11 @@ pub trait Model<const N: usize, const M: usize>:
     fn describe_mode(&self, _mode: Self::Mode) -> String {
         String::new()
     }
+    /// Whether the mode is a fallen one (the robot lying on the floor): a map counts a run that
+    /// ends there as fallen, also one that started there.
+    fn is_down(&self, _mode: Self::Mode) -> bool {
+        false
+    }
     /// The mode consistent with a state and input, with the state made consistent with it:
     /// where a body rests on a contact, the velocity the contact forbids is removed (by the
     /// system's impact law), and a body found inside a contact is put onto it. `previous` is

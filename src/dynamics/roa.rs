@@ -10,7 +10,7 @@ use nalgebra::DMatrix;
 use super::design::{ControlMode, ObserverKind};
 use super::discrete::{stein, zoh};
 use super::error::{Error, Result};
-use super::format::fmt_num;
+use super::format::{fmt_num, fmt_short};
 use super::integrate::Method;
 use super::lqr::lyapunov;
 use super::model::EventKind;
@@ -112,6 +112,10 @@ pub struct RoaMap {
     pub boundary: Vec<BoundaryPoint>,
     /// The sum of the cells' end digests (see [`end_digest`]; cell `j * nx + i`).
     pub digest: u64,
+    /// The state the runs must end near (public order; see [`target_state`]), and what it is
+    /// where it is not simply the setpoint's equilibrium.
+    pub target: Vec<f64>,
+    pub target_note: Option<String>,
 }
 
 impl RoaMap {
@@ -465,6 +469,92 @@ fn fell_in(events: &[super::model::Event]) -> bool {
     events.iter().any(|e| e.kind == EventKind::Fell)
 }
 
+/// The longest the run from the equilibrium is followed to find the state the loop holds [s].
+pub const HOLD_SEARCH: f64 = 300.0;
+
+/// Where a map's runs must end: the setpoint's equilibrium `x_eq`, or the state the loop holds
+/// instead. A constant disturbance pushes the loop off its equilibrium (LQR has no integral
+/// action: it holds the state where its input and the force balance), and so does a gain
+/// designed on other parameters than the plant's. That state is where the run from `x_eq`
+/// comes to rest: it is followed a second at a time until no state with a tolerance moves by
+/// a ten-thousandth of its tolerance in a second (at most [`HOLD_SEARCH`] s). The note says
+/// what was measured from, where it is not simply the equilibrium: a state held elsewhere, a
+/// loop that holds none (its run from the equilibrium falls or keeps moving), a disturbance
+/// that varies. Sensor noise is left to its own note (a noisy loop never comes to rest).
+pub fn target_state(setup: &Setup, x_eq: &[f64], tol: &Tolerance) -> (Vec<f64>, Option<String>) {
+    let control = &setup.control;
+    if control.mode != ControlMode::Lqr {
+        return (x_eq.to_vec(), None);
+    }
+    let pushed = control.disturbance.as_ref().filter(|d| d.signal.is_constant() && d.signal.offset != 0.0);
+    if control.disturbance.as_ref().is_some_and(|d| !d.signal.is_constant()) {
+        return (
+            x_eq.to_vec(),
+            Some(
+                "a varying disturbance keeps the loop moving: the tolerance is taken about the undisturbed \
+                 equilibrium, which a run may only pass through"
+                    .into(),
+            ),
+        );
+    }
+    let sampling = &control.sampling;
+    let noisy = sampling.noise.iter().any(|&n| n != 0.0) || sampling.counts.iter().any(|&c| c != 0);
+    if (pushed.is_none() && sampling.design_params.is_none()) || noisy {
+        return (x_eq.to_vec(), None);
+    }
+    let why =
+        if pushed.is_some() { "the constant disturbance" } else { "a gain designed on other parameters" };
+    let mut at_rest = setup.clone();
+    at_rest.init = x_eq.iter().map(|&v| Some(v)).collect();
+    at_rest.control.kicks.clear();
+    let names = setup.spec().states;
+    let angle = angle_mask(setup.spec(), x_eq.len());
+    let none = |what: String| {
+        (
+            x_eq.to_vec(),
+            Some(format!(
+                "{why} leaves the loop no state to hold: {what}; the tolerance is taken about the equilibrium"
+            )),
+        )
+    };
+    let Ok(mut sim) = at_rest.build() else {
+        return (x_eq.to_vec(), None);
+    };
+    let mut last = sim.state();
+    for second in 1..=HOLD_SEARCH as u32 {
+        if let Err(e) = sim.advance_to(f64::from(second)) {
+            return none(format!("its run from the equilibrium stopped ({e})"));
+        }
+        if fell_in(sim.events()) {
+            return none(format!(
+                "its run from the equilibrium fell at {} s",
+                fmt_short(sim.events()[0].t, 3)
+            ));
+        }
+        let now = sim.state();
+        let still = tol
+            .0
+            .iter()
+            .enumerate()
+            .all(|(i, t)| t.is_none_or(|t| deviation(now[i] - last[i], angle[i]).abs() <= 1e-4 * t));
+        if still {
+            let moved: Vec<String> = (0..now.len())
+                .filter(|&i| tol.0[i].is_some_and(|t| deviation(now[i] - x_eq[i], angle[i]).abs() > 1e-3 * t))
+                .map(|i| format!("{} = {} {}", names[i].name, fmt_short(now[i], 4), names[i].unit))
+                .collect();
+            let note = (!moved.is_empty()).then(|| {
+                format!(
+                    "{why} moves the state the loop holds to {}: \"recovered\" is measured from there",
+                    moved.join(", ")
+                )
+            });
+            return (now, note);
+        }
+        last = now;
+    }
+    none(format!("its run from the equilibrium still moves after {} s", fmt_short(HOLD_SEARCH, 3)))
+}
+
 /// What a run that ended says about its start.
 fn outcome_of(
     sim: &dyn Simulation,
@@ -473,7 +563,8 @@ fn outcome_of(
     tol: &Tolerance,
     zone: Option<&SettleZone>,
 ) -> Outcome {
-    if result.is_err() || fell_in(sim.events()) {
+    // (Lying on the floor from the start is down too, though it never fell.)
+    if result.is_err() || fell_in(sim.events()) || sim.is_down() {
         return Outcome::Fell;
     }
     // Stopped in the settle zone: it would be inside the tolerance at the horizon.
@@ -610,6 +701,14 @@ pub fn check(setup: &Setup, spec: &RoaSpec) -> Result<()> {
                 fmt_num(axis.min)
             )));
         }
+        if axis.n > 1 && axis.min == axis.max {
+            return Err(Error::Unsupported(format!(
+                "{flag} {name}: {} points need MIN < MAX, got {}:{} (one value is a line scan: N = 1)",
+                axis.n,
+                fmt_num(axis.min),
+                fmt_num(axis.max)
+            )));
+        }
         if axis.n == 1 && axis.min != axis.max {
             return Err(Error::Unsupported(format!(
                 "{flag} {name}: one point needs MIN = MAX (a line scan at that value), got {}:{}",
@@ -635,6 +734,13 @@ pub fn check(setup: &Setup, spec: &RoaSpec) -> Result<()> {
         return Err(Error::Unsupported(format!("--horizon must be in (0, 1e4] s, got {}", spec.horizon)));
     }
     let integrator = setup.integrator;
+    if integrator.method == Method::Rk4 && spec.horizon < integrator.dt {
+        return Err(Error::Unsupported(format!(
+            "--horizon {} s is shorter than one step (--dt {} s): no run would move",
+            fmt_num(spec.horizon),
+            fmt_num(integrator.dt)
+        )));
+    }
     if integrator.method == Method::Rk4 {
         let steps = libm::ceil(spec.horizon / integrator.dt) * (spec.x.n * spec.y.n) as f64;
         if steps > MAX_MAP_STEPS {
@@ -684,7 +790,7 @@ pub fn check_starts(setup: &Setup, spec: &RoaSpec, base: &[f64]) -> Result<()> {
 pub fn roa_map(setup: &Setup, spec: &RoaSpec, refine: bool, engine: Engine) -> Result<RoaMap> {
     check(setup, spec)?;
     let template = setup.build()?;
-    let x_eq = setup.linearize()?.x_eq;
+    let (x_eq, target_note) = target_state(setup, &setup.linearize()?.x_eq, &spec.tol);
     let x0 = template.state();
     check_starts(setup, spec, &x0)?;
     let (xs, ys) = (spec.x.values(), spec.y.values());
@@ -713,7 +819,7 @@ pub fn roa_map(setup: &Setup, spec: &RoaSpec, refine: bool, engine: Engine) -> R
     } else {
         boundary.iter().map(|(a, b)| midpoint(a, b)).collect()
     };
-    Ok(RoaMap { x: xs, y: ys, outcome, boundary, digest })
+    Ok(RoaMap { x: xs, y: ys, outcome, boundary, digest, target: x_eq, target_note })
 }
 
 /// Neighbours on a grid line that differ in whether they recovered.
@@ -794,7 +900,11 @@ impl Default for BoundaryPoint {
 #[derive(Clone, Debug)]
 pub struct RoaProgress {
     template: Box<dyn Simulation>,
+    /// The setpoint's equilibrium (public order).
     x_eq: Vec<f64>,
+    /// Where the runs must end ([`target_state`]), and what that is.
+    target: Vec<f64>,
+    target_note: Option<String>,
     /// The setup, for the settle zone.
     setup: Setup,
     /// The settle zone, built where cells first run here: a map whose cells all run elsewhere
@@ -822,6 +932,7 @@ impl RoaProgress {
         check_starts(setup, &spec, &base)?;
         let template = setup.build()?;
         let x_eq = setup.linearize()?.x_eq;
+        let (target, target_note) = target_state(setup, &x_eq, &spec.tol);
         let (xs, ys) = (spec.x.values(), spec.y.values());
         let (nx, ny) = (xs.len(), ys.len());
         let mut order = Vec::with_capacity(nx * ny);
@@ -842,6 +953,8 @@ impl RoaProgress {
         Ok(Self {
             template,
             x_eq,
+            target,
+            target_note,
             setup: setup.clone(),
             zone: std::sync::OnceLock::new(),
             base,
@@ -872,9 +985,19 @@ impl RoaProgress {
         &self.ys
     }
 
-    /// The equilibrium the runs must reach (public order).
+    /// The setpoint's equilibrium (public order), about which the axes are laid out.
     pub fn equilibrium(&self) -> &[f64] {
         &self.x_eq
+    }
+
+    /// The state the runs must end near (public order): see [`target_state`].
+    pub fn target(&self) -> &[f64] {
+        &self.target
+    }
+
+    /// What [`RoaProgress::target`] is, where it is not simply the setpoint's equilibrium.
+    pub fn target_note(&self) -> Option<&str> {
+        self.target_note.as_deref()
     }
 
     /// The start of cell `(i, j)` (public order).
@@ -924,7 +1047,7 @@ impl RoaProgress {
                 Some((cell, x))
             };
             let zone = self.zone.get().and_then(Option::as_ref);
-            let (x_eq, tol) = (&self.x_eq, &self.spec.tol);
+            let (x_eq, tol) = (&self.target, &self.spec.tol);
             let mut done = |cell: usize, sim: &dyn Simulation, result: Result<()>| {
                 results.push((cell, outcome_of(sim, &result, x_eq, tol, zone), end_digest(cell, sim)));
             };
@@ -961,7 +1084,7 @@ impl RoaProgress {
             x[self.spec.y.state] = self.ys[cell / nx];
             Some((cell, x))
         };
-        let (x_eq, tol, zone) = (&self.x_eq, &self.spec.tol, self.zone());
+        let (x_eq, tol, zone) = (&self.target, &self.spec.tol, self.zone());
         let mut results = Vec::new();
         let mut done = |cell: usize, sim: &dyn Simulation, result: Result<()>| {
             results.push((cell, outcome_of(sim, &result, x_eq, tol, zone), end_digest(cell, sim)));
@@ -1014,6 +1137,14 @@ impl RoaProgress {
             .map(|row| row.iter().map(|o| o.unwrap_or_default()).collect())
             .collect();
         let boundary = boundary(&outcome, &self.xs, &self.ys).iter().map(|(a, b)| midpoint(a, b)).collect();
-        Some(RoaMap { x: self.xs.clone(), y: self.ys.clone(), outcome, boundary, digest: self.digest })
+        Some(RoaMap {
+            x: self.xs.clone(),
+            y: self.ys.clone(),
+            outcome,
+            boundary,
+            digest: self.digest,
+            target: self.target.clone(),
+            target_note: self.target_note.clone(),
+        })
     }
 }

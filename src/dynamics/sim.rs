@@ -1066,6 +1066,10 @@ pub trait Simulation: Send + Sync + std::fmt::Debug {
     fn events(&self) -> &[Event];
     /// The hybrid mode in words (`"rotor stuck, load on the ground"`), empty when smooth.
     fn mode_text(&self) -> String;
+    /// Whether the system is down (the robot lying on the floor; [`Model::is_down`]).
+    fn is_down(&self) -> bool {
+        false
+    }
     /// What the model computes now that its physics would not do (see [`Model::caveats`]).
     fn caveats(&self) -> Vec<String>;
     fn stats(&self) -> Stats;

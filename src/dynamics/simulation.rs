@@ -71,6 +71,10 @@ where
         self.model().describe_mode(self.mode())
     }
 
+    fn is_down(&self) -> bool {
+        self.model().is_down(self.mode())
+    }
+
     fn caveats(&self) -> Vec<String> {
         self.model().caveats(self.internal_state())
     }

@@ -81,7 +81,7 @@ impl MapSettings {
     }
 
     /// Checks the settings for `setup`'s system: distinct known states, spans and a tolerance
-    /// above zero, 2 to [`MAX_CELLS`] cells, a horizon in (0, 100] s.
+    /// above zero, 2 to [`MAX_CELLS`] cells, a horizon in (0, 100] s and of at least a step.
     pub fn check(&self, setup: &Setup) -> Result<()> {
         let n = setup.spec().states.len();
         let bad = |what: String| Err(Error::Unsupported(what));
@@ -97,7 +97,17 @@ impl MapSettings {
             return bad(format!("the map has 2 to {MAX_CELLS} cells per axis, got {}", self.cells));
         }
         if !(self.horizon.is_finite() && self.horizon > 0.0 && self.horizon <= 100.0) {
-            return bad(format!("the map's horizon must be in (0, 100] s, got {}", self.horizon));
+            return bad(format!(
+                "the map's horizon must be in (0, 100] s (live; the command line's roa takes up to 1e4 s), got {}",
+                self.horizon
+            ));
+        }
+        let dt = setup.integrator.dt;
+        if setup.integrator.method == crate::dynamics::Method::Rk4 && self.horizon < dt {
+            return bad(format!(
+                "the map's horizon ({} s) is shorter than one step ({} s): no run would move",
+                self.horizon, dt
+            ));
         }
         Ok(())
     }

@@ -32,6 +32,9 @@ pub struct MapPicture<'a> {
     pub xs: &'a [f64],
     pub ys: &'a [f64],
     pub cell: &'a dyn Fn(usize, usize) -> Option<(Outcome, bool)>,
+    /// Half the height of a single row or the width of a single column (a line scan): how
+    /// far the strip reaches on either side of its one value.
+    pub single_half: f64,
 }
 
 impl MapPicture<'_> {
@@ -50,10 +53,10 @@ impl MapPicture<'_> {
     }
 
     /// Half a cell on each side: cells are centred on the grid's values.
-    fn half_cell(values: &[f64]) -> f64 {
+    fn half_cell(&self, values: &[f64]) -> f64 {
         match values {
             [a, .., b] => 0.5 * (b - a) / (values.len() - 1) as f64,
-            _ => 0.5,
+            _ => self.single_half,
         }
     }
 
@@ -62,14 +65,14 @@ impl MapPicture<'_> {
     pub fn extent(&self) -> Option<([f64; 2], [f64; 2])> {
         let (x0, x1) = (*self.xs.first()?, *self.xs.last()?);
         let (y0, y1) = (*self.ys.first()?, *self.ys.last()?);
-        let (hx, hy) = (Self::half_cell(self.xs), Self::half_cell(self.ys));
+        let (hx, hy) = (self.half_cell(self.xs), self.half_cell(self.ys));
         Some(([x0 - hx, x1 + hx], [y0 - hy, y1 + hy]))
     }
 
     /// The cell under a point of the plot.
     pub fn cell_at(&self, p: PlotPoint) -> Option<(usize, usize)> {
         let index = |values: &[f64], v: f64| {
-            let half = Self::half_cell(values);
+            let half = self.half_cell(values);
             let (first, last) = (*values.first()?, *values.last()?);
             if v < first - half || v > last + half {
                 return None;
@@ -97,7 +100,7 @@ impl MapPicture<'_> {
             None => ctx.load_texture("region of attraction", image, TextureOptions::NEAREST),
         };
         ctx.data_mut(|d| d.insert_temp(id, texture.clone()));
-        let (hx, hy) = (Self::half_cell(self.xs), Self::half_cell(self.ys));
+        let (hx, hy) = (self.half_cell(self.xs), self.half_cell(self.ys));
         let center = PlotPoint::new(0.5 * (x0 + x1), 0.5 * (y0 + y1));
         let size = egui::vec2((x1 - x0 + 2.0 * hx) as f32, (y1 - y0 + 2.0 * hy) as f32);
         plot.image(PlotImage::new("", texture.id(), center, size));
@@ -203,7 +206,10 @@ pub fn portrait_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
                 let (run, all) = job.progress();
                 let text = if job.done() {
                     let recovered = job.map().map_or(0.0, |m| m.recovered_fraction());
-                    format!("{all} starts, {:.0} % recovered; click a cell to start there", 100.0 * recovered)
+                    format!(
+                        "{all} starts, {:.0} % recovered; click or tap a cell to start there",
+                        100.0 * recovered
+                    )
                 } else {
                     format!("computing: {run} of {all} starts")
                 };
@@ -223,6 +229,9 @@ pub fn portrait_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
                 }
                 if let Some(floor) = &map.noise_floor {
                     ui.colored_label(super::style::WARNING_COLOR, floor);
+                }
+                if let Some(note) = job.target_note() {
+                    ui.colored_label(super::style::WARNING_COLOR, note);
                 }
                 // Where the model allows less than the spans, the axes stop there: said, not hidden.
                 let axes = job.spec();
@@ -252,11 +261,15 @@ pub fn portrait_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
     // The run so far, the equilibrium and the start.
     let trajectory: Vec<[f64; 2]> =
         session.history().iter().map(|s| [s.x[settings.x], s.x[settings.y]]).collect();
-    let x_eq = session.linear_model().map(|m| m.linearization.x_eq.clone());
+    // Where the map's runs must end (the state the loop holds, where a constant disturbance
+    // moves it), else the setpoint's equilibrium.
+    let x_eq = job
+        .map(|j| j.target().to_vec())
+        .or_else(|| session.linear_model().map(|m| m.linearization.x_eq.clone()));
     let start = session.setup().initial_state();
     let texture_id = egui::Id::unique(("lagrange-lab map texture", spec.name));
     let cell_of = |i: usize, j: usize| job.and_then(|j2| j2.shown(i, j));
-    let picture = job.map(|job| MapPicture { xs: job.xs(), ys: job.ys(), cell: &cell_of });
+    let picture = job.map(|job| MapPicture { xs: job.xs(), ys: job.ys(), cell: &cell_of, single_half: 0.5 });
     let mut plot = super::widgets::panel_plot(ui, "phase portrait", spec.name)
         .x_axis_label(axis_label(xq))
         .y_axis_label(axis_label(yq));
@@ -378,30 +391,41 @@ pub fn map_figure_ui(ui: &mut Ui, figure: &MapFigure<'_>) {
         ui.label(RichText::new(figure.subtitle).weak());
     });
     legend_ui(ui);
+    let line_scan = map.y.len() == 1;
+    ui.label(
+        RichText::new(if line_scan {
+            "a line scan: one row of starts, drawn as a strip at its value; black cross: the equilibrium; \
+             dark dots: the boundary"
+        } else {
+            "black cross: the equilibrium; dark dots: the boundary"
+        })
+        .small(),
+    );
     let cell = |i: usize, j: usize| Some((map.outcome[j][i], true));
-    let picture = MapPicture { xs: &map.x, ys: &map.y, cell: &cell };
+    // A single row is a strip a twentieth of the plot's height: no neighbouring starts seem run.
+    let picture = MapPicture { xs: &map.x, ys: &map.y, cell: &cell, single_half: 0.05 };
     let boundary: Vec<[f64; 2]> = map.boundary.iter().map(|p| [p.x, p.y]).collect();
-    Plot::new("region of attraction figure")
+    let mut plot = Plot::new("region of attraction figure")
         .x_grid_spacer(super::widgets::nice_x_grid)
         .x_axis_formatter(super::widgets::x_grid_label)
         .x_axis_label(figure.x_label)
         .y_axis_label(figure.y_label)
         .allow_drag(false)
         .allow_zoom(false)
-        .allow_scroll(false)
-        .legend(Legend::default().text_style(egui::TextStyle::Small).background_alpha(0.7))
-        .show(ui, |plot| {
-            picture.draw(plot, egui::Id::unique("lagrange-lab figure texture"));
+        .allow_scroll(false);
+    if let ([y], true) = (&map.y[..], line_scan) {
+        plot = plot.include_y(y - 1.0).include_y(y + 1.0);
+    }
+    plot.show(ui, |plot| {
+        picture.draw(plot, egui::Id::unique("lagrange-lab figure texture"));
+        plot.points(Points::new("boundary", boundary).radius(1.5).filled(true).color(Color32::from_gray(20)));
+        if let Some((x, y)) = figure.equilibrium {
             plot.points(
-                Points::new("boundary", boundary).radius(1.5).filled(true).color(Color32::from_gray(20)),
+                Points::new("equilibrium", vec![[x, y]])
+                    .shape(MarkerShape::Plus)
+                    .radius(8.0)
+                    .color(Color32::BLACK),
             );
-            if let Some((x, y)) = figure.equilibrium {
-                plot.points(
-                    Points::new("equilibrium", vec![[x, y]])
-                        .shape(MarkerShape::Plus)
-                        .radius(8.0)
-                        .color(Color32::BLACK),
-                );
-            }
-        });
+        }
+    });
 }

@@ -47,8 +47,8 @@ pub fn sampling_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
         let period = 1.0 / *rate;
         ui.horizontal(|ui| {
             ui.label("delay");
-            let response =
-                ui.add(DragValue::new(&mut s.delay).range(0..=MAX_DELAY).speed(0.05).suffix(" samples"));
+            let unit = if s.delay == 1 { " sample" } else { " samples" };
+            let response = ui.add(DragValue::new(&mut s.delay).range(0..=MAX_DELAY).speed(0.05).suffix(unit));
             track(ui, "delay", &response);
             changed |= response.changed();
             ui.label(RichText::new(format!("= {} ms", fmt_num(1e3 * period * f64::from(s.delay)))).weak());

@@ -260,6 +260,19 @@ fn nice_ceil(v: f64) -> f64 {
     [1.0, 2.0, 5.0, 10.0].into_iter().map(|m| m * p).find(|&s| s >= v * (1.0 - 1e-9)).unwrap_or(10.0 * p)
 }
 
+/// The 1-2-5 step below `step` (itself one): 0.5 below 1, 2 below 5, 1 below 2.
+fn nice_below(step: f64) -> f64 {
+    let p = 10f64.powf(step.log10().floor());
+    let mantissa = step / p;
+    if mantissa > 3.0 {
+        2.0 * p
+    } else if mantissa > 1.5 {
+        p
+    } else {
+        0.5 * p
+    }
+}
+
 /// Grid lines along x at 1, 2 or 5 times a power of ten, the labelled ones at least 80 points
 /// apart (where egui_plot draws x labels at full strength). egui_plot's own grid steps by powers
 /// of ten only, and labels a step only where its labels are 60 points apart: a map of
@@ -274,8 +287,28 @@ pub fn nice_x_grid(input: egui_plot::GridInput) -> Vec<egui_plot::GridMark> {
     }
     // Each step a multiple of the one below (a grid of 0.5 beside one of 0.2 would put ticks
     // 0.1 apart): the labelled step is ten fine ones, the coarse one the next power of ten.
-    let fine = nice_ceil(base);
-    let labelled = nice_ceil(10.0 * base);
+    let mut fine = nice_ceil(base);
+    let mut labelled = nice_ceil(10.0 * base);
+    let labels_in = |step: f64| (input.bounds.1 / step).floor() - (input.bounds.0 / step).ceil() + 1.0;
+    if labels_in(labelled) < 2.0 {
+        // One label on a whole axis (±1.72 rad over 250 points at steps of 2): the step below,
+        // where its labels still stand more than egui_plot's 60 points apart, faded a little.
+        let below = nice_below(labelled);
+        if below >= 7.75 * base && labels_in(below) >= 2.0 {
+            labelled = below;
+            // A fine step that divides it: a tenth, a quarter or a fifth (1, 2 and 5 times
+            // a power of ten).
+            let mantissa = labelled / 10f64.powf(labelled.log10().floor());
+            fine = labelled
+                / if mantissa < 1.5 {
+                    10.0
+                } else if mantissa < 3.0 {
+                    4.0
+                } else {
+                    5.0
+                };
+        }
+    }
     let coarse = 10f64.powf(labelled.log10().floor() + 1.0);
     egui_plot::uniform_grid_spacer(move |_| [fine, labelled, coarse])(input)
 }
@@ -309,13 +342,13 @@ mod tests {
     use super::*;
 
     /// The labelled ticks egui_plot draws for a plot `width` points wide over `bounds`: those of
-    /// a step at least 80 points wide (the spacer's aim; egui_plot's threshold is 60).
+    /// a step more than 60 points wide (egui_plot's threshold; the spacer aims at 80).
     fn labels(bounds: (f64, f64), width: f64) -> Vec<(f64, f64, String)> {
         let per_point = (bounds.1 - bounds.0) / width;
         let marks = nice_x_grid(egui_plot::GridInput { bounds, base_step_size: 8.0 * per_point });
         marks
             .into_iter()
-            .filter(|m| m.step_size / per_point >= 80.0)
+            .filter(|m| m.step_size / per_point > 60.0)
             .map(|m| (m.value, m.step_size, x_grid_label(m, &(bounds.0..=bounds.1))))
             .collect()
     }
@@ -334,15 +367,19 @@ mod tests {
                 (-40.0, 15.0),
                 (90.0, 110.0),
                 (-2e6, 3e6),
+                (-1.7239, 1.7239),
             ] {
                 let ticks = labels((lo, hi), width);
                 // Labels stand 80 to 200 points apart (a step of 1, 2 or 5 is at most 2.5 times
                 // what it rounds up), so every 200 points of width has one.
+                // Two labels from 250 points on (the robot's map clipped at the floor,
+                // ±1.7239 rad, over 250 points read "0" alone).
+                assert!(width < 250.0 || ticks.len() >= 2, "{lo}..{hi} over {width}: {ticks:?}");
                 assert!(ticks.len() as f64 >= (width / 200.0).floor(), "{lo}..{hi} over {width}: {ticks:?}");
                 for pair in ticks.windows(2) {
                     let apart = (pair[1].0 - pair[0].0) * width / (hi - lo);
                     assert!(
-                        (80.0 - 1e-6..=200.0 + 1e-6).contains(&apart),
+                        (62.0 - 1e-6..=200.0 + 1e-6).contains(&apart),
                         "{lo}..{hi} over {width}: {ticks:?}"
                     );
                 }

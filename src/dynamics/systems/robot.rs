@@ -197,6 +197,10 @@ impl Model<4, 1> for Robot {
         }
     }
 
+    fn is_down(&self, mode: Posture) -> bool {
+        matches!(mode, Posture::Fallen { .. })
+    }
+
     fn settle(&self, previous: Option<Posture>, y: &mut [f64; 4], u: &[f64; 1]) -> Posture {
         if let Some(floor) = self.floor_angle() {
             let at_floor = y[THETA2].abs() >= floor;
@@ -235,6 +239,8 @@ impl Model<4, 1> for Robot {
 
     fn mode_at(&self, y: &[f64; 4], u: &[f64; 1]) -> Posture {
         match self.floor_angle() {
+            // At the floor and moving away from it (a start there, rising): free.
+            Some(floor) if y[1].abs() >= floor && y[1] * y[3] < 0.0 => Posture::Free,
             Some(floor) if y[1].abs() >= floor => {
                 let forward = y[1] > 0.0;
                 let (_, theta2_ddot) = self.accelerations(y[1], y[2], 0.0, u[0]);
