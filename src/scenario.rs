@@ -50,6 +50,15 @@
 //! pitch = 0.35
 //! distance = 2.5
 //! target = [0, 0, 0.3]
+//! [map]                   # the app's phase portrait and the map behind it
+//! x = "theta2"            # the states along the axes
+//! y = "theta2_dot"
+//! x_span = 0.6            # half-widths about the equilibrium
+//! y_span = 3
+//! cells = 32              # per axis, 2 to 64
+//! horizon = 10            # s
+//! tol = 0.01              # both mapped states within this at the horizon
+//! on = true               # the map drawn (the panel open)
 //! [time]
 //! t_end = 10              # simulate
 //! every = 0.01
@@ -71,6 +80,7 @@ use crate::dynamics::control::{Disturbance, Kick, MAX_KICKS};
 use crate::dynamics::design::{LoopConfig, LoopSetting, MAX_DELAY, MAX_SEED};
 use crate::dynamics::error::{Error, Result};
 use crate::dynamics::format::fmt_num;
+use crate::dynamics::roa::{MAX_CELLS, MapSettings};
 use crate::dynamics::spec::{QuantityKind, check_weights, lookup};
 use crate::dynamics::{Setup, Signal, SystemKind};
 use crate::render::camera::OrbitCamera;
@@ -97,6 +107,16 @@ pub struct Scenario {
     /// `None`: the system's default view.
     pub camera: Option<OrbitCamera>,
     pub time: TimeSpec,
+    /// The app's phase portrait and map; `None`: the system's default, not drawn.
+    pub map: Option<MapView>,
+}
+
+/// The app's phase portrait and region-of-attraction map: what it covers, and whether it is
+/// drawn (the analysis panel then opens on it).
+#[derive(Clone, Debug, PartialEq)]
+pub struct MapView {
+    pub settings: MapSettings,
+    pub on: bool,
 }
 
 /// How many wrong keys [`Scenario::from_toml_lenient`] leaves out before it gives up on a link.
@@ -129,7 +149,7 @@ fn err(key: &str, message: impl Into<String>) -> Error {
 impl Scenario {
     /// A scenario with every default for `system`.
     pub fn new(system: SystemKind) -> Self {
-        Self { setup: Setup::new(system), camera: None, time: TimeSpec::default() }
+        Self { setup: Setup::new(system), camera: None, time: TimeSpec::default(), map: None }
     }
 
     pub fn load(path: &Path) -> Result<Self> {
@@ -308,6 +328,18 @@ impl Scenario {
             let t = cam.target;
             let _ = writeln!(s, "target = [{:?}, {:?}, {:?}]", t.x, t.y, t.z);
         }
+        if let Some(view) = &self.map {
+            let m = &view.settings;
+            let _ = writeln!(s, "\n[map]");
+            let _ = writeln!(s, "x = \"{}\"", spec.states[m.x].name);
+            let _ = writeln!(s, "y = \"{}\"", spec.states[m.y].name);
+            let _ = writeln!(s, "x_span = {}", num(m.x_span));
+            let _ = writeln!(s, "y_span = {}", num(m.y_span));
+            let _ = writeln!(s, "cells = {}", m.cells);
+            let _ = writeln!(s, "horizon = {}", num(m.horizon));
+            let _ = writeln!(s, "tol = {}", num(m.tol));
+            let _ = writeln!(s, "on = {}", view.on);
+        }
         let t = &self.time;
         let times =
             [("t_end", t.t_end), ("every", t.every), ("t", t.t), ("duration", t.duration), ("fps", t.fps)];
@@ -443,6 +475,20 @@ struct File {
     integrator: Option<IntegratorFile>,
     camera: Option<Spanned<CameraFile>>,
     time: Option<TimeFile>,
+    map: Option<Spanned<MapFile>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct MapFile {
+    x: Option<Spanned<String>>,
+    y: Option<Spanned<String>>,
+    x_span: Option<Number>,
+    y_span: Option<Number>,
+    cells: Option<Spanned<Number>>,
+    horizon: Option<Number>,
+    tol: Option<Number>,
+    on: Option<bool>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -638,6 +684,9 @@ impl Check<'_> {
         }
         if let Some(time) = file.time {
             scenario.time = self.time(time)?;
+        }
+        if let Some(map) = file.map {
+            scenario.map = Some(self.map(&scenario.setup, map)?);
         }
         Ok(scenario)
     }
@@ -893,6 +942,36 @@ impl Check<'_> {
             duration: read("duration", t.duration)?,
             fps: read("fps", t.fps)?,
         })
+    }
+
+    /// The map's table: the system's default for what is not given, checked as the app
+    /// checks its own settings (after the integrator: the horizon is at least a step).
+    fn map(&self, setup: &Setup, file: Spanned<MapFile>) -> Result<MapView> {
+        let span = file.span();
+        let m = file.into_inner();
+        let mut settings = MapSettings::default_for(setup.system);
+        let spec = setup.spec();
+        for (key, name, slot) in [("map.x", m.x, &mut settings.x), ("map.y", m.y, &mut settings.y)] {
+            if let Some(name) = name {
+                *slot = lookup(spec, QuantityKind::State, name.get_ref())
+                    .map_err(|e| self.at(key, name.span(), e))?;
+            }
+        }
+        for (value, slot) in [
+            (m.x_span, &mut settings.x_span),
+            (m.y_span, &mut settings.y_span),
+            (m.horizon, &mut settings.horizon),
+            (m.tol, &mut settings.tol),
+        ] {
+            if let Some(v) = value {
+                *slot = v.0;
+            }
+        }
+        if let Some(cells) = m.cells {
+            settings.cells = self.whole("map.cells", &cells, MAX_CELLS as f64)? as usize;
+        }
+        settings.check(setup).map_err(|e| self.at("map", span, e))?;
+        Ok(MapView { settings, on: m.on.unwrap_or(false) })
     }
 
     fn camera(&self, file: Spanned<CameraFile>) -> Result<OrbitCamera> {

@@ -91,6 +91,35 @@ fn integrator(default_dt: f64) -> impl Strategy<Value = Integrator> {
     ]
 }
 
+/// Any map of a system's states (two different ones), drawn or not.
+fn map_view(kind: SystemKind) -> impl Strategy<Value = lagrange_lab::scenario::MapView> {
+    let n = kind.spec().states.len();
+    (
+        0..n,
+        1..n,
+        log_uniform(1e-4, 1e3),
+        log_uniform(1e-4, 1e3),
+        2..=lagrange_lab::dynamics::roa::MAX_CELLS,
+        log_uniform(0.1, 100.0),
+        log_uniform(1e-6, 10.0),
+        any::<bool>(),
+    )
+        .prop_map(move |(x, shift, x_span, y_span, cells, horizon, tol, on)| {
+            lagrange_lab::scenario::MapView {
+                settings: lagrange_lab::dynamics::roa::MapSettings {
+                    x,
+                    y: (x + shift) % n,
+                    x_span,
+                    y_span,
+                    cells,
+                    horizon,
+                    tol,
+                },
+                on,
+            }
+        })
+}
+
 fn time() -> impl Strategy<Value = TimeSpec> {
     let opt = || prop::option::of(0.0..100.0_f64);
     (opt(), opt(), opt(), opt(), opt()).prop_map(|(t_end, every, t, duration, fps)| TimeSpec {
@@ -156,7 +185,12 @@ fn scenario(kind: SystemKind) -> impl Strategy<Value = Scenario> {
     let r = prop::collection::vec(log_uniform(1e-3, 1e3), spec.inputs.len());
     let mode = prop_oneof![Just(ControlMode::OpenLoop), Just(ControlMode::Lqr)];
     let control = (mode, signals, q, r, values(spec.setpoints), prop::option::of(log_uniform(1e-3, 1e3)));
-    let loop_config = (prop::option::of(sampling(kind)), prop::option::of(disturbance(kind)), kicks(kind));
+    let loop_config = (
+        prop::option::of(sampling(kind)),
+        prop::option::of(disturbance(kind)),
+        kicks(kind),
+        prop::option::of(map_view(kind)),
+    );
     (
         values(spec.parameters),
         init,
@@ -187,14 +221,14 @@ fn scenario(kind: SystemKind) -> impl Strategy<Value = Scenario> {
                     setup.control.u_max = u_max;
                 }
                 setup.control.setpoint = setpoint;
-                let (sampling, disturbance, kicks) = sampling;
+                let (sampling, disturbance, kicks, map) = sampling;
                 if let Some(sampling) = sampling {
                     setup.control.sampling = sampling;
                 }
                 setup.control.disturbance = disturbance;
                 setup.control.kicks = kicks;
                 setup.integrator = integrator;
-                Scenario { setup, camera, time }
+                Scenario { setup, camera, time, map }
             },
         )
 }
@@ -218,6 +252,7 @@ fn assert_same(a: &Scenario, b: &Scenario) {
     assert_eq!(a.setup.integrator, b.setup.integrator);
     assert_eq!(a.camera, b.camera);
     assert_eq!(a.time, b.time);
+    assert_eq!(a.map, b.map);
 }
 
 proptest! {
@@ -371,6 +406,12 @@ fn bad_scenarios_name_the_key_and_what_is_allowed() {
             &["'control.sampling.counts.theta1_dot'", "for angles"],
         ),
         ("system = \"robot\"\n[control.sampling]\nseed = -1", &["'control.sampling.seed'", "whole number"]),
+        ("system = \"robot\"\n[map]\nx = \"theta9\"", &["'map.x'", "theta9"]),
+        ("system = \"robot\"\n[map]\ncells = 100", &["'map.cells'", "whole number from 0 to 64"]),
+        ("system = \"robot\"\n[map]\ncells = 1", &["'map'", "2 to 64 cells"]),
+        ("system = \"robot\"\n[map]\nx = \"theta2_dot\"", &["'map'", "two different states"]),
+        ("system = \"robot\"\n[map]\nhorizon = 0", &["'map'", "horizon"]),
+        ("system = \"robot\"\n[map]\nzoom = 2", &["'map.zoom'"]),
         (
             "system = \"robot\"\n[control.sampling]\nobserver = \"luenberger\"",
             &["'control.sampling.observer'", "kalman"],

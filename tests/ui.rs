@@ -932,3 +932,36 @@ fn the_disturbance_panel_pushes_a_coordinate_with_a_signal_and_refuses_junk() {
     assert!(h.state().lab.session().setup().control.kicks.is_empty());
     assert!(h.query_by_label_contains("kicks (replayed").is_none());
 }
+
+/// A link (a scenario) with a map opens the app on it: the analysis panel, the phase portrait
+/// and the map with the link's settings, computing; the app's own link then carries them back.
+#[test]
+fn a_link_with_a_map_opens_on_the_map_and_carries_it() {
+    let text = "system = \"robot\"\n[control]\nmode = \"lqr\"\nu_max = 5\n\
+                [map]\nx_span = 0.5\ncells = 16\nhorizon = 3\ntol = 0.05\non = true\n";
+    let scenario = lagrange_lab::scenario::Scenario::from_toml(text).unwrap();
+    let (lab, problem) =
+        Lab::new(StartOptions { scenario: Some(scenario), paused: true, ..StartOptions::default() });
+    assert!(problem.is_none(), "{problem:?}");
+    let app = App::new(lab, UiState::new(Backend::None, false));
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1280.0, 800.0))
+        .build_ui_state(|ui, app: &mut App| app.show(ui), app);
+    h.run_steps(3);
+    let session = h.state().lab.session();
+    assert!(session.map_on());
+    let settings = &session.map().settings;
+    assert_eq!((settings.x_span, settings.cells, settings.horizon, settings.tol), (0.5, 16, 3.0, 0.05));
+    assert!(h.query_by_label("Phase portrait").is_some(), "the analysis panel is open");
+    assert!(session.map().job().is_some(), "the map computes: {:?}", session.map().error);
+    assert!(
+        h.query_all_by_label_contains("of 256 starts").next().is_some()
+            || h.query_all_by_label_contains("256 starts").next().is_some()
+    );
+    // The app's link holds the map again, and reads back to the same.
+    let back = lagrange_lab::scenario::Scenario::from_toml(&session.scenario().to_toml()).unwrap();
+    assert_eq!(back.map.as_ref().map(|m| (&m.settings, m.on)), Some((settings, true)));
+    // A setup without a map writes none.
+    let plain = harness(SystemKind::Robot);
+    assert!(plain.state().lab.session().scenario().map.is_none());
+}

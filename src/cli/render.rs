@@ -48,7 +48,8 @@ fn session(run: &RunArgs, image: &ImageArgs) -> Result<(Session, Option<Scenario
     }
     let camera = scenario.as_ref().and_then(|s| s.camera);
     let mut session =
-        Session::from_scenario(&Scenario { setup, camera, time: Default::default() }).map_err(bad)?;
+        Session::from_scenario(&Scenario { setup, camera, time: Default::default(), map: None })
+            .map_err(bad)?;
     if image.ghost {
         session.set_ghost(true);
         if let Some(e) = session.error() {

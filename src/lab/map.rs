@@ -5,10 +5,11 @@
 
 use std::cell::RefCell;
 
-use crate::dynamics::error::{Error, Result};
+use crate::dynamics::Setup;
+use crate::dynamics::error::Result;
 use crate::dynamics::format::fmt_short;
 use crate::dynamics::roa::{Axis, RoaProgress, RoaSpec, Tolerance};
-use crate::dynamics::{Setup, SystemKind};
+pub use crate::dynamics::roa::{MAX_CELLS, MapSettings};
 pub use crate::map_job::{Batch, job_text, run_job};
 
 /// Where a map's cells can run away from the frames: the page's web workers. A batch goes out
@@ -45,73 +46,6 @@ const BATCH: usize = 16;
 
 /// The most cells a batch holds: tens of milliseconds of a worker's time.
 const MAX_BATCH: usize = 128;
-
-/// What the map covers and what counts as recovered.
-#[derive(Clone, Debug, PartialEq)]
-pub struct MapSettings {
-    /// The states along the axes (public order).
-    pub x: usize,
-    pub y: usize,
-    /// Half-widths of the axes about the equilibrium, in each state's unit.
-    pub x_span: f64,
-    pub y_span: f64,
-    /// Cells along each axis.
-    pub cells: usize,
-    /// Simulated time each start runs [s].
-    pub horizon: f64,
-    /// Recovered: both mapped states within this of the equilibrium at the horizon (in their
-    /// units), and never fell.
-    pub tol: f64,
-}
-
-/// Most cells along an axis the app maps (a 64 x 64 map is a few seconds of time slices).
-pub const MAX_CELLS: usize = 64;
-
-impl MapSettings {
-    /// The map each system opens with: the robot's tilt and its rate, the drone's load height
-    /// and rotor speed, the first coordinate and its rate for the others.
-    pub fn default_for(system: SystemKind) -> Self {
-        let (x, y, x_span, y_span, tol) = match system {
-            SystemKind::Robot => (1, 3, 0.6, 3.0, 0.01),
-            SystemKind::Drone => (3, 0, 0.05, 300.0, 0.01),
-            SystemKind::Pulleys => (0, 3, 0.05, 0.5, 0.01),
-            SystemKind::Pendulum => (0, 2, 1.0, 2.0, 0.01),
-        };
-        Self { x, y, x_span, y_span, cells: 32, horizon: 10.0, tol }
-    }
-
-    /// Checks the settings for `setup`'s system: distinct known states, spans and a tolerance
-    /// above zero, 2 to [`MAX_CELLS`] cells, a horizon in (0, 100] s and of at least a step.
-    pub fn check(&self, setup: &Setup) -> Result<()> {
-        let n = setup.spec().states.len();
-        let bad = |what: String| Err(Error::Unsupported(what));
-        if self.x >= n || self.y >= n || self.x == self.y {
-            return bad("the map needs two different states".into());
-        }
-        for (name, v) in [("x span", self.x_span), ("y span", self.y_span), ("tolerance", self.tol)] {
-            if !(v.is_finite() && v > 0.0) {
-                return bad(format!("the map's {name} must be a finite number > 0, got {v}"));
-            }
-        }
-        if !(2..=MAX_CELLS).contains(&self.cells) {
-            return bad(format!("the map has 2 to {MAX_CELLS} cells per axis, got {}", self.cells));
-        }
-        if !(self.horizon.is_finite() && self.horizon > 0.0 && self.horizon <= 100.0) {
-            return bad(format!(
-                "the map's horizon must be in (0, 100] s (live; the command line's roa takes up to 1e4 s), got {}",
-                self.horizon
-            ));
-        }
-        let dt = setup.integrator.dt;
-        if setup.integrator.method == crate::dynamics::Method::Rk4 && self.horizon < dt {
-            return bad(format!(
-                "the map's horizon ({} s) is shorter than one step ({} s): no run would move",
-                self.horizon, dt
-            ));
-        }
-        Ok(())
-    }
-}
 
 /// The starts the model allows in `state` (the others aside): its range, and where the model
 /// allows less for these parameters (the robot's tilt stops at the floor). A map's axis is the

@@ -11,7 +11,7 @@ use crate::dynamics::{
     ControlConfig, ControlMode, EventKind, Integrator, Setup, Simulation, Stability, StepTracker, SystemKind,
 };
 use crate::render::{OrbitCamera, Scene};
-use crate::scenario::Scenario;
+use crate::scenario::{MapView, Scenario};
 use crate::scene::{View, Visuals};
 
 use super::map::{Map, MapSettings};
@@ -239,6 +239,10 @@ impl Session {
         if let Some(cam) = scenario.camera {
             session.camera = cam;
             session.follow = false;
+        }
+        if let Some(view) = &scenario.map {
+            session.set_map_settings(view.settings.clone());
+            session.set_map_on(view.on);
         }
         Ok(session)
     }
@@ -609,7 +613,12 @@ impl Session {
 
     /// The current setup as a scenario (with this camera).
     pub fn scenario(&self) -> Scenario {
-        Scenario { setup: self.setup.clone(), camera: Some(self.camera), time: Default::default() }
+        // The map's settings where they are not the system's default or the map is drawn: a
+        // link to a map opens on it.
+        let settings = &self.map.settings;
+        let map = (self.map_on || *settings != MapSettings::default_for(self.setup.system))
+            .then(|| MapView { settings: settings.clone(), on: self.map_on });
+        Scenario { setup: self.setup.clone(), camera: Some(self.camera), time: Default::default(), map }
     }
 
     /// Advances to simulated time `t` in frames of at most `1 / fps` seconds, as the app would

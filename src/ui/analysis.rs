@@ -66,7 +66,7 @@ fn pole_map_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
     );
     if lqr && !spec.inputs.is_empty() {
         ui.horizontal(|ui| {
-            ui.label("root locus of");
+            let label_id = ui.label("root locus of").id;
             let current = session.locus_weight();
             let name = |w: Option<Weight>| match w {
                 None => "none".to_string(),
@@ -86,7 +86,8 @@ fn pole_map_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
                         }
                     }
                 });
-            super::widgets::track(ui, "locus weight", &combo.response);
+            let response = combo.response.labelled_by(label_id);
+            super::widgets::track(ui, "locus weight", &response);
         });
         if let Some(value) = session.locus_weight().and_then(|w| w.get(control)) {
             ui.label(

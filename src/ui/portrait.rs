@@ -139,7 +139,13 @@ fn default_span(q: &Quantity) -> f64 {
     }
 }
 
-fn state_combo(ui: &mut Ui, spec: &SystemSpec, label: &str, current: usize) -> Option<usize> {
+fn state_combo(
+    ui: &mut Ui,
+    spec: &SystemSpec,
+    label: &str,
+    label_id: egui::Id,
+    current: usize,
+) -> Option<usize> {
     let mut chosen = None;
     let combo = egui::ComboBox::from_id_salt(("portrait axis", label, spec.name))
         .selected_text(spec.states[current].name)
@@ -152,7 +158,9 @@ fn state_combo(ui: &mut Ui, spec: &SystemSpec, label: &str, current: usize) -> O
                 }
             }
         });
-    super::widgets::track(ui, &format!("portrait {label}"), &combo.response);
+    // Named by its label, for screen readers.
+    let response = combo.response.labelled_by(label_id);
+    super::widgets::track(ui, &format!("portrait {label}"), &response);
     chosen
 }
 
@@ -163,11 +171,11 @@ pub fn portrait_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
     let mut edited = settings.clone();
     ui.horizontal(|ui| {
         for label in ["x", "y"] {
-            ui.label(label);
+            let label_id = ui.label(label).id;
             // (this axis, the other) as (state, span), in `edited`.
             let (state, other) =
                 if label == "x" { (settings.x, settings.y) } else { (settings.y, settings.x) };
-            if let Some(i) = state_combo(ui, spec, label, state) {
+            if let Some(i) = state_combo(ui, spec, label, label_id, state) {
                 let span = if label == "x" { settings.x_span } else { settings.y_span };
                 let (mine, theirs) = if label == "x" {
                     ((&mut edited.x, &mut edited.x_span), (&mut edited.y, &mut edited.y_span))
@@ -232,6 +240,18 @@ pub fn portrait_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
                 }
                 if let Some(note) = job.target_note() {
                     ui.colored_label(super::style::WARNING_COLOR, note);
+                }
+                let kicks = session.setup().control.kicks.len();
+                if kicks > 0 {
+                    ui.label(
+                        RichText::new(format!(
+                            "every cell's run gets the run's {kicks} kick{} at {} times (forget the kicks for the map without)",
+                            if kicks == 1 { "" } else { "s" },
+                            if kicks == 1 { "its" } else { "their" }
+                        ))
+                        .weak()
+                        .small(),
+                    );
                 }
                 // Where the model allows less than the spans, the axes stop there: said, not hidden.
                 let axes = job.spec();

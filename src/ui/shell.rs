@@ -73,6 +73,9 @@ pub struct UiState {
     sheet_large: bool,
     /// Whether the wide layout shows the analysis panel (pole map, ghost, step metrics).
     analysis: bool,
+    /// Whether the session's map was drawn last frame: a map switched on from outside the
+    /// panel (a link, a loaded scenario) opens the panel on it.
+    map_seen: bool,
 }
 
 /// Width of the analysis panel in the wide layout [points].
@@ -108,6 +111,7 @@ impl UiState {
             sheet: Sheet::Controls,
             sheet_large: false,
             analysis: false,
+            map_seen: false,
             link_base: std::env::var("LAGRANGE_LAB_URL")
                 .unwrap_or_else(|_| crate::platform::DEFAULT_LINK_BASE.to_string()),
         }
@@ -151,6 +155,12 @@ impl UiState {
         self.adapt_quality(frame_dt, lab.running());
         lab.tick(frame_dt);
 
+        let map_on = lab.session().map_on();
+        if map_on && !self.map_seen {
+            self.analysis = true;
+            self.sheet = Sheet::Analysis;
+        }
+        self.map_seen = map_on;
         let mut actions = Vec::new();
         widgets::clear_rects(ui.ctx());
         shortcuts(ui.ctx(), lab, &mut actions);
@@ -171,6 +181,8 @@ impl UiState {
                 .show(ui, |ui| plots::plots_ui(lab.session(), ui));
             if self.analysis {
                 egui::Panel::right("analysis").resizable(false).exact_size(ANALYSIS_WIDTH).show(ui, |ui| {
+                    // A scroll bar beside the map, not over its last column of cells.
+                    ui.spacing_mut().scroll = egui::style::ScrollStyle::solid();
                     egui::ScrollArea::vertical()
                         .id_salt("analysis scroll")
                         .show(ui, |ui| analysis::analysis_ui(lab.session(), ui, &mut actions));
