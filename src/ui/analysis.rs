@@ -23,11 +23,15 @@ const CLOSED_LOOP_COLOR: Color32 = Color32::from_rgb(40, 110, 200);
 const LOWER_COLOR: Color32 = Color32::from_rgb(90, 170, 230);
 const HIGHER_COLOR: Color32 = Color32::from_rgb(230, 140, 30);
 
-pub fn analysis_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
+/// The analysis panel. `reveal_map`: scroll to the phase portrait (a link opened the map).
+pub fn analysis_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>, reveal_map: bool) {
     // Each section's header is where the page's tests click to open or close it.
     let section = |ui: &mut Ui, name: &str, open: bool, body: &mut dyn FnMut(&mut Ui)| {
         let r = egui::CollapsingHeader::new(name).default_open(open).show(ui, |ui| body(ui));
         super::widgets::track(ui, name, &r.header_response);
+        if reveal_map && name == "Phase portrait" {
+            r.header_response.scroll_to_me(Some(egui::Align::Min));
+        }
     };
     section(ui, "Pole map", true, &mut |ui| pole_map_ui(session, ui, actions));
     section(ui, "Linear ghost", true, &mut |ui| ghost_ui(session, ui, actions));

@@ -350,7 +350,7 @@ pub fn portrait_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
                 "each cell: a run from that ({}, {}), the other states at the equilibrium, for {} s; \
                  recovered: both within {} of the equilibrium then, and it never fell. Blue line: the \
                  run so far, from its start (blue diamond) to now (dark dot); black cross: the \
-                 equilibrium; double-click: the whole map again",
+                 equilibrium (or the state the loop holds, where a constant disturbance moves it)",
                 xq.name,
                 yq.name,
                 fmt_short(settings.horizon, 3),

@@ -76,6 +76,9 @@ pub struct UiState {
     /// Whether the session's map was drawn last frame: a map switched on from outside the
     /// panel (a link, a loaded scenario) opens the panel on it.
     map_seen: bool,
+    /// Frames left in which the analysis panel scrolls to the phase portrait (its layout
+    /// settles over the first few).
+    reveal_map: u8,
 }
 
 /// Width of the analysis panel in the wide layout [points].
@@ -112,6 +115,7 @@ impl UiState {
             sheet_large: false,
             analysis: false,
             map_seen: false,
+            reveal_map: 0,
             link_base: std::env::var("LAGRANGE_LAB_URL")
                 .unwrap_or_else(|_| crate::platform::DEFAULT_LINK_BASE.to_string()),
         }
@@ -159,8 +163,10 @@ impl UiState {
         if map_on && !self.map_seen {
             self.analysis = true;
             self.sheet = Sheet::Analysis;
+            self.reveal_map = 3;
         }
         self.map_seen = map_on;
+        let reveal_map = self.reveal_map > 0;
         let mut actions = Vec::new();
         widgets::clear_rects(ui.ctx());
         shortcuts(ui.ctx(), lab, &mut actions);
@@ -185,7 +191,7 @@ impl UiState {
                     ui.spacing_mut().scroll = egui::style::ScrollStyle::solid();
                     egui::ScrollArea::vertical()
                         .id_salt("analysis scroll")
-                        .show(ui, |ui| analysis::analysis_ui(lab.session(), ui, &mut actions));
+                        .show(ui, |ui| analysis::analysis_ui(lab.session(), ui, &mut actions, reveal_map));
                 });
             }
         }
@@ -217,6 +223,10 @@ impl UiState {
             }
         }
         self.frame_ms = started.elapsed().as_secs_f64() * 1e3;
+        if self.reveal_map > 0 {
+            self.reveal_map -= 1;
+            ui.ctx().request_repaint();
+        }
         if lab.running() {
             ui.ctx().request_repaint();
         }
@@ -432,9 +442,10 @@ impl UiState {
                         .show(ui, |ui| controls::controls_ui(lab.session(), ui, actions));
                 }
                 Sheet::Analysis => {
+                    let reveal_map = self.reveal_map > 0;
                     egui::ScrollArea::vertical()
                         .id_salt("analysis scroll")
-                        .show(ui, |ui| analysis::analysis_ui(lab.session(), ui, actions));
+                        .show(ui, |ui| analysis::analysis_ui(lab.session(), ui, actions, reveal_map));
                 }
                 Sheet::Plots => plots::plots_ui(lab.session(), ui),
                 Sheet::Run => {
