@@ -964,4 +964,15 @@ fn a_link_with_a_map_opens_on_the_map_and_carries_it() {
     // A setup without a map writes none.
     let plain = harness(SystemKind::Robot);
     assert!(plain.state().lab.session().scenario().map.is_none());
+    // On a phone: the analysis tab, its sheet enlarged for the map.
+    let scenario = lagrange_lab::scenario::Scenario::from_toml(text).unwrap();
+    let (lab, _) =
+        Lab::new(StartOptions { scenario: Some(scenario), paused: true, ..StartOptions::default() });
+    let app = App::new(lab, UiState::new(Backend::None, false));
+    let mut phone = Harness::builder()
+        .with_size(egui::vec2(390.0, 844.0))
+        .build_ui_state(|ui, app: &mut App| app.show(ui), app);
+    phone.run_steps(3);
+    assert!(phone.query_by_label("smaller sheet").is_some(), "the sheet is enlarged");
+    assert!(phone.query_by_label("Phase portrait").is_some(), "on the analysis tab");
 }

@@ -162,7 +162,9 @@ impl UiState {
         let map_on = lab.session().map_on();
         if map_on && !self.map_seen {
             self.analysis = true;
+            // On a phone: the larger sheet, which has room for the map.
             self.sheet = Sheet::Analysis;
+            self.sheet_large = true;
             self.reveal_map = 3;
         }
         self.map_seen = map_on;
