@@ -164,7 +164,7 @@ impl Offscreen {
         let mut output = None;
         // A few passes: egui sizes panels and text from the previous pass. Textures are
         // uploaded after every pass, or the font atlas of the first one is lost.
-        for _ in 0..3 {
+        for _ in 0..5 {
             let raw = egui::RawInput { screen_rect: Some(screen), ..Default::default() };
             let mut out = ctx.run_ui(raw, &mut draw);
             for (id, deltas) in &out.textures_delta.set {

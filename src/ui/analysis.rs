@@ -30,7 +30,9 @@ pub fn analysis_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>, re
         let r = egui::CollapsingHeader::new(name).default_open(open).show(ui, |ui| body(ui));
         super::widgets::track(ui, name, &r.header_response);
         if reveal_map && name == "Phase portrait" {
-            r.header_response.scroll_to_me(Some(egui::Align::Min));
+            // At once (a snapshot has a few passes, not an animation's time).
+            r.header_response
+                .scroll_to_me_animation(Some(egui::Align::Min), egui::style::ScrollAnimation::none());
         }
     };
     section(ui, "Pole map", true, &mut |ui| pole_map_ui(session, ui, actions));

@@ -4,7 +4,7 @@
 //! run from it. The same picture is what `roa --format png` writes.
 
 use egui::{Color32, ColorImage, RichText, TextureHandle, TextureOptions, Ui};
-use egui_plot::{Legend, Line, MarkerShape, Plot, PlotImage, PlotPoint, PlotPoints, PlotUi, Points};
+use egui_plot::{Line, MarkerShape, Plot, PlotImage, PlotPoint, PlotPoints, PlotUi, Points};
 
 use crate::dynamics::format::fmt_short;
 use crate::dynamics::roa::Outcome;
@@ -296,16 +296,20 @@ pub fn portrait_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
     match picture.as_ref().and_then(MapPicture::extent) {
         // With the map behind, the view is the map: a run that wanders far (the drone's climb
         // from the ground) does not shrink it, and a cell stays where it was under the pointer.
-        // The view of each extent is its own plot (an edit of the axes opens on the new one);
-        // no legend over its corner (the markers are named below).
+        // The view of each extent is its own plot (an edit of the axes opens on the new one),
+        // held still: a press on it is a click on a cell, and the wheel scrolls the panel.
         Some(([x0, x1], [y0, y1])) if x1 > x0 && y1 > y0 => {
             let key = [x0, x1, y0, y1].map(f64::to_bits);
             plot = plot
                 .id(egui::Id::unique(("lagrange-lab phase portrait", spec.name, key)))
                 .default_x_bounds(x0, x1)
-                .default_y_bounds(y0, y1);
+                .default_y_bounds(y0, y1)
+                .allow_drag(false)
+                .allow_zoom(false)
+                .allow_scroll(false)
+                .allow_boxed_zoom(false);
         }
-        _ => plot = plot.legend(Legend::default().text_style(egui::TextStyle::Small).background_alpha(0.6)),
+        _ => {}
     }
     let response = plot.show(ui, |plot| {
         if let Some(picture) = &picture {
@@ -344,22 +348,23 @@ pub fn portrait_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
         // The cell's start, as the initial state: the run restarts from it.
         actions.push(Action::SetInit(job.start(i, j).into_iter().map(Some).collect()));
     }
-    if on {
-        ui.label(
-            RichText::new(format!(
-                "each cell: a run from that ({}, {}), the other states at the equilibrium, for {} s; \
-                 recovered: both within {} of the equilibrium then, and it never fell. Blue line: the \
-                 run so far, from its start (blue diamond) to now (dark dot); black cross: the \
-                 equilibrium (or the state the loop holds, where a constant disturbance moves it)",
-                xq.name,
-                yq.name,
-                fmt_short(settings.horizon, 3),
-                fmt_short(settings.tol, 3)
-            ))
-            .weak()
-            .small(),
-        );
-    }
+    // The markers named here, not in a legend over the plot's corner (where the start can be).
+    let markers = "Blue line: the run so far, from its start (blue diamond) to now (dark dot); black \
+                   cross: the equilibrium";
+    let text = if on {
+        format!(
+            "each cell: a run from that ({}, {}), the other states at the equilibrium, for {} s; \
+             recovered: both within {} of the equilibrium then, and it never fell. {markers} (or \
+             the state the loop holds, where a constant disturbance moves it)",
+            xq.name,
+            yq.name,
+            fmt_short(settings.horizon, 3),
+            fmt_short(settings.tol, 3)
+        )
+    } else {
+        format!("{markers}.")
+    };
+    ui.label(RichText::new(text).weak().small());
 }
 
 fn map_settings_ui(ui: &mut Ui, setup: &crate::dynamics::Setup, s: &mut MapSettings) {
