@@ -36,6 +36,11 @@ fn recovers(theta2: f64) -> bool {
     outcome(theta2, 0.0) == "recovered"
 }
 
+/// `roa` of [`robot`]'s setup with `args` (the axes and the rest).
+fn robot_roa(args: &[&str]) -> Value {
+    roa(&[&["robot", "--control", "lqr", "--u-max", "5"][..], args].concat())
+}
+
 fn roa(args: &[&str]) -> Value {
     let out = Command::new(env!("CARGO_BIN_EXE_lagrange-lab")).arg("roa").args(args).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
@@ -573,17 +578,7 @@ fn a_start_on_the_floor_rises_or_lies_there_fallen() {
         assert!(x[1].abs() < floor - 0.05 && x[1] * theta2 > 0.0, "from {theta2} at {rate} rad/s: {x:?}");
         assert!(!sim.is_down());
     }
-    let map = roa(&[
-        "robot",
-        "--control",
-        "lqr",
-        "--u-max",
-        "5",
-        "--x",
-        &format!("theta2={floor}:{floor}:1"),
-        "--y",
-        "theta2_dot=0:0:1",
-    ]);
+    let map = robot_roa(&["--x", &format!("theta2={floor}:{floor}:1"), "--y", "theta2_dot=0:0:1"]);
     assert_eq!(map["outcome"][0][0], "fell", "{map}");
 }
 
@@ -627,28 +622,19 @@ fn a_constant_disturbance_moves_the_state_the_map_measures_from() {
     );
     assert!(note.as_deref().is_some_and(|n| n.contains("theta2 = ")), "{note:?}");
     // The CLI's map with the push recovers about as much as the one without.
-    fn args<'a>(extra: &[&'a str]) -> Vec<&'a str> {
-        let mut a = vec![
-            "robot",
-            "--control",
-            "lqr",
-            "--u-max",
-            "5",
-            "--x",
-            "theta2=-0.4:0.4:9",
-            "--y",
-            "theta2_dot=0:0:1",
-            "--tol",
-            "theta2=0.01",
-            "--tol",
-            "theta2_dot=0.01",
-        ];
-        a.extend_from_slice(extra);
-        a
-    }
-    let plain = roa(&args(&[]));
+    let line = [
+        "--x",
+        "theta2=-0.4:0.4:9",
+        "--y",
+        "theta2_dot=0:0:1",
+        "--tol",
+        "theta2=0.01",
+        "--tol",
+        "theta2_dot=0.01",
+    ];
+    let plain = robot_roa(&line);
     assert!(plain.get("target_note").is_none());
-    let disturbed = roa(&args(&["--disturbance", "theta2=0.05"]));
+    let disturbed = robot_roa(&[&line[..], &["--disturbance", "theta2=0.05"]].concat());
     assert!(disturbed["target_note"].as_str().is_some_and(|n| n.contains("constant disturbance")));
     let share = |v: &Value| v["recovered_fraction"].as_f64().unwrap();
     assert!(
