@@ -643,6 +643,13 @@ fn a_constant_disturbance_moves_the_state_the_map_measures_from() {
         share(&disturbed),
         share(&plain)
     );
+    // With sensor noise the held state is not found: measured from the equilibrium, and said.
+    let mut noisy = setup.clone();
+    noisy.control.sampling.sample_rate = Some(100.0);
+    noisy.control.sampling.noise[1] = 1e-3;
+    let (target, note) = target_state(&noisy, &lin.x_eq, &tol);
+    assert_eq!(target, lin.x_eq);
+    assert!(note.is_some_and(|n| n.contains("sensor noise")));
     // A varying push holds no state: measured from the equilibrium, and said.
     setup.control.disturbance = Some(Disturbance {
         coordinate: body,

@@ -567,8 +567,20 @@ pub fn target_state(setup: &Setup, x_eq: &[f64], tol: &Tolerance) -> (Vec<f64>, 
     }
     let sampling = &control.sampling;
     let noisy = sampling.noise.iter().any(|&n| n != 0.0) || sampling.counts.iter().any(|&c| c != 0);
-    if (pushed.is_none() && sampling.design_params.is_none()) || noisy {
+    if pushed.is_none() && sampling.design_params.is_none() {
         return (x_eq.to_vec(), None);
+    }
+    if noisy {
+        // (Else the noise's own note would blame the noise for the whole shift.)
+        return (
+            x_eq.to_vec(),
+            Some(
+                "with sensor noise the loop never comes to rest, so the state it holds off the equilibrium \
+                 (a constant disturbance, or a gain designed on other parameters, moves it) is not found: \
+                 the tolerance is taken about the equilibrium"
+                    .into(),
+            ),
+        );
     }
     let why =
         if pushed.is_some() { "the constant disturbance" } else { "a gain designed on other parameters" };
