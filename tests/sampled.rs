@@ -443,3 +443,47 @@ fn a_sampled_loop_too_slow_for_its_gain_is_called_unstable_and_blamed_for_the_gr
         assert!(last < 1e-5, "{rate} Hz, {gain:?}: the tilt is {last} rad after 6 s");
     }
 }
+
+/// Where the loop does not grow, its verdict names the slowest pole, and the run bears it out:
+/// from a small tilt the state's size decays late in the run at that pole's rate (measured on
+/// the nonlinear run, not taken from the poles), for the continuous loop and for the discrete
+/// design at 5 Hz. An unstable loop and the open loop get no such verdict.
+#[test]
+fn a_stable_loops_verdict_names_the_slowest_pole_and_the_run_decays_at_its_rate() {
+    let decay = |rate: Option<f64>| {
+        let mut s = robot_lqr();
+        s.set_init("theta2", 1e-4).unwrap();
+        s.control.sampling.sample_rate = rate;
+        if rate.is_some() {
+            s.control.sampling.gain_design = GainDesign::Discrete;
+        }
+        let (_, poles) = s.loop_gain().unwrap();
+        let poles: Vec<(f64, f64)> = poles.iter().map(|l| (l.re, l.im)).collect();
+        let verdict = s.stable_loop(&poles).expect("a stable loop has a verdict");
+        let slowest = poles.iter().map(|p| p.0).fold(f64::NEG_INFINITY, f64::max);
+        let mut sim = s.build().unwrap();
+        let size = |sim: &dyn Simulation| sim.state().iter().map(|v| v * v).sum::<f64>().sqrt();
+        // Whole sample periods apart, so that a sampled run is compared at like phases.
+        sim.advance_to(10.0).unwrap();
+        let early = size(sim.as_ref());
+        sim.advance_to(12.0).unwrap();
+        let late = size(sim.as_ref());
+        (verdict, slowest, libm::log(late / early) / 2.0)
+    };
+    for (rate, which) in [(None, "closed loop:"), (Some(5.0), "closed loop sampled at 5 Hz:")] {
+        let (verdict, slowest, measured) = decay(rate);
+        assert!(verdict.starts_with(which) && verdict.contains("asymptotically stable"), "{verdict}");
+        assert!(verdict.contains(&lagrange_lab::dynamics::format::fmt_complex(slowest, 0.0, 3)), "{verdict}");
+        assert!(
+            (measured - slowest).abs() < 0.02 * slowest.abs(),
+            "{rate:?}: the run decays at {measured} /s, the slowest pole is {slowest} /s"
+        );
+    }
+    let mut s = robot_lqr();
+    s.control.sampling.sample_rate = Some(5.0);
+    let (_, poles) = s.loop_gain().unwrap();
+    let poles: Vec<(f64, f64)> = poles.iter().map(|l| (l.re, l.im)).collect();
+    assert!(s.unstable_loop(&poles).is_some() && s.stable_loop(&poles).is_none());
+    s.control.mode = ControlMode::OpenLoop;
+    assert_eq!(s.stable_loop(&poles), None);
+}

@@ -395,6 +395,43 @@ impl Setup {
         Ok((k, poles))
     }
 
+    /// The LQR loop's verdict where it does not grow (the other case is
+    /// [`Setup::unstable_loop`]), from the same poles `(re, im)` [1/s]: asymptotically stable
+    /// with its slowest pole and time constant, or marginally stable where a pole lies on the
+    /// axis (to rounding). Beside the open-loop verdict, so that under LQR the status says what
+    /// the loop does, not only what the plant alone would. `None` where a pole grows, where there
+    /// are none, or not under LQR.
+    pub fn stable_loop(&self, poles: &[(f64, f64)]) -> Option<String> {
+        if self.control.mode != ControlMode::Lqr || self.unstable_loop(poles).is_some() {
+            return None;
+        }
+        let &(re, im) = poles.iter().max_by(|a, b| a.0.total_cmp(&b.0))?;
+        if re.is_nan() {
+            return None;
+        }
+        let sampling = &self.control.sampling;
+        let which = match (sampling.sample_rate, sampling.delay) {
+            (Some(rate), 0) => format!("closed loop sampled at {} Hz", super::format::fmt_short(rate, 4)),
+            (Some(rate), d) => format!(
+                "closed loop sampled at {} Hz, {d} sample{} late",
+                super::format::fmt_short(rate, 4),
+                if d == 1 { "" } else { "s" }
+            ),
+            (None, _) => "closed loop".to_owned(),
+        };
+        let pole = super::format::fmt_complex(re, im, 3);
+        // The same threshold as `unstable_loop`'s: below it the pole is on the axis.
+        if re.abs() <= 1e-9 * libm::hypot(re, im).max(1.0) {
+            return Some(format!(
+                "{which}: marginally stable (a pole at {pole} /s neither grows nor decays)"
+            ));
+        }
+        Some(format!(
+            "{which}: asymptotically stable (slowest pole {pole} /s, time constant {})",
+            super::format::fmt_duration(-1.0 / re)
+        ))
+    }
+
     /// Where the LQR loop as it runs is unstable, says so and why, from its poles (those of
     /// [`Setup::loop_gain`], `(re, im)` [1/s]): a sampled loop too slow for its gain, or a gain
     /// designed on other parameters than the plant's. (The continuous design on the plant's own

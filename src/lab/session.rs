@@ -341,6 +341,11 @@ impl Session {
         self.unstable.as_deref()
     }
 
+    /// Under LQR, the loop's verdict where it does not grow ([`Setup::stable_loop`]).
+    pub fn stable_loop(&self) -> Option<String> {
+        self.lqr.as_ref().and_then(|l| self.setup.stable_loop(&l.poles))
+    }
+
     /// The event log, one line per event.
     pub fn log(&self) -> &[String] {
         &self.log

@@ -44,6 +44,13 @@ pub fn controls_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
             .on_hover_text("the linearization at the setpoint's equilibrium");
         ui.label(RichText::new(why).weak());
     }
+    if let Some(verdict) = session.stable_loop() {
+        ui.label(verdict).on_hover_text(
+            "the linearization of the loop at the setpoint's equilibrium: near it; how far from it the \
+             loop still recovers (the saturation, the nonlinear model) is the region-of-attraction map's \
+             question (Analysis, Phase portrait)",
+        );
+    }
     if let Some(model) = session.linear_model() {
         CollapsingHeader::new("Linear model")
             .default_open(false)
