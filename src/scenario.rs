@@ -80,7 +80,7 @@ use crate::dynamics::control::{Disturbance, Kick, MAX_KICKS};
 use crate::dynamics::design::{LoopConfig, LoopSetting, MAX_DELAY, MAX_SEED};
 use crate::dynamics::error::{Error, Result};
 use crate::dynamics::format::fmt_num;
-use crate::dynamics::roa::{MAX_CELLS, MapSettings};
+use crate::dynamics::roa::{MAX_CELLS, MapKey, MapSettings};
 use crate::dynamics::spec::{QuantityKind, check_weights, lookup};
 use crate::dynamics::{Setup, Signal, SystemKind};
 use crate::render::camera::OrbitCamera;
@@ -483,11 +483,11 @@ struct File {
 struct MapFile {
     x: Option<Spanned<String>>,
     y: Option<Spanned<String>>,
-    x_span: Option<Number>,
-    y_span: Option<Number>,
+    x_span: Option<Spanned<Number>>,
+    y_span: Option<Spanned<Number>>,
     cells: Option<Spanned<Number>>,
-    horizon: Option<Number>,
-    tol: Option<Number>,
+    horizon: Option<Spanned<Number>>,
+    tol: Option<Spanned<Number>>,
     on: Option<bool>,
 }
 
@@ -801,14 +801,18 @@ impl Check<'_> {
 
     /// A whole number in `[0, max]` at `key`.
     fn whole(&self, key: &str, v: &Spanned<Number>, max: f64) -> Result<f64> {
+        self.whole_in(key, v, 0.0, max)
+    }
+
+    fn whole_in(&self, key: &str, v: &Spanned<Number>, min: f64, max: f64) -> Result<f64> {
         let value = v.get_ref().0;
-        if value.fract() == 0.0 && (0.0..=max).contains(&value) {
+        if value.fract() == 0.0 && (min..=max).contains(&value) {
             Ok(value)
         } else {
             Err(self.message_at(
                 key,
                 v.span(),
-                format!("must be a whole number from 0 to {max}, got {}", fmt_num(value)),
+                format!("must be a whole number from {min} to {max}, got {}", fmt_num(value)),
             ))
         }
     }
@@ -947,30 +951,39 @@ impl Check<'_> {
     /// The map's table: the system's default for what is not given, checked as the app
     /// checks its own settings (after the integrator: the horizon is at least a step).
     fn map(&self, setup: &Setup, file: Spanned<MapFile>) -> Result<MapView> {
-        let span = file.span();
+        let table = file.span();
         let m = file.into_inner();
         let mut settings = MapSettings::default_for(setup.system);
         let spec = setup.spec();
-        for (key, name, slot) in [("map.x", m.x, &mut settings.x), ("map.y", m.y, &mut settings.y)] {
+        // Where each key was written, for the check below to name the one it refuses.
+        let mut spans: Vec<(MapKey, std::ops::Range<usize>)> = Vec::new();
+        for (key, name, slot) in [(MapKey::X, m.x, &mut settings.x), (MapKey::Y, m.y, &mut settings.y)] {
             if let Some(name) = name {
                 *slot = lookup(spec, QuantityKind::State, name.get_ref())
-                    .map_err(|e| self.at(key, name.span(), e))?;
+                    .map_err(|e| self.at(&format!("map.{}", key.name()), name.span(), e))?;
+                spans.push((key, name.span()));
             }
         }
-        for (value, slot) in [
-            (m.x_span, &mut settings.x_span),
-            (m.y_span, &mut settings.y_span),
-            (m.horizon, &mut settings.horizon),
-            (m.tol, &mut settings.tol),
+        for (key, value, slot) in [
+            (MapKey::XSpan, m.x_span, &mut settings.x_span),
+            (MapKey::YSpan, m.y_span, &mut settings.y_span),
+            (MapKey::Horizon, m.horizon, &mut settings.horizon),
+            (MapKey::Tol, m.tol, &mut settings.tol),
         ] {
             if let Some(v) = value {
-                *slot = v.0;
+                *slot = v.get_ref().0;
+                spans.push((key, v.span()));
             }
         }
         if let Some(cells) = m.cells {
-            settings.cells = self.whole("map.cells", &cells, MAX_CELLS as f64)? as usize;
+            settings.cells = self.whole_in("map.cells", &cells, 2.0, MAX_CELLS as f64)? as usize;
         }
-        settings.check(setup).map_err(|e| self.at("map", span, e))?;
+        settings.check_key(setup).map_err(|(key, e)| match spans.iter().find(|(k, _)| *k == key) {
+            Some((_, span)) => self.at(&format!("map.{}", key.name()), span.clone(), e),
+            // A default refused for another key's sake (`y` left at the default `x` took)
+            // has no line of its own: the table is what is wrong.
+            None => self.at("map", table.clone(), e),
+        })?;
         Ok(MapView { settings, on: m.on.unwrap_or(false) })
     }
 

@@ -407,10 +407,14 @@ fn bad_scenarios_name_the_key_and_what_is_allowed() {
         ),
         ("system = \"robot\"\n[control.sampling]\nseed = -1", &["'control.sampling.seed'", "whole number"]),
         ("system = \"robot\"\n[map]\nx = \"theta9\"", &["'map.x'", "theta9"]),
-        ("system = \"robot\"\n[map]\ncells = 100", &["'map.cells'", "whole number from 0 to 64"]),
-        ("system = \"robot\"\n[map]\ncells = 1", &["'map'", "2 to 64 cells"]),
+        ("system = \"robot\"\n[map]\ncells = 100", &["'map.cells'", "whole number from 2 to 64"]),
+        ("system = \"robot\"\n[map]\ncells = 1", &["'map.cells'", "whole number from 2 to 64"]),
+        // `y` left at its default, the state `x` took: the table as a whole is wrong.
         ("system = \"robot\"\n[map]\nx = \"theta2_dot\"", &["'map'", "two different states"]),
-        ("system = \"robot\"\n[map]\nhorizon = 0", &["'map'", "horizon"]),
+        ("system = \"robot\"\n[map]\nx = \"theta1\"\ny = \"theta1\"", &["'map.y'", "two different states"]),
+        ("system = \"robot\"\n[map]\nhorizon = 0", &["'map.horizon'", "horizon"]),
+        ("system = \"robot\"\n[map]\ntol = -1", &["'map.tol'", "tolerance"]),
+        ("system = \"robot\"\n[map]\ny_span = inf", &["'map.y_span'", "y span"]),
         ("system = \"robot\"\n[map]\nzoom = 2", &["'map.zoom'"]),
         (
             "system = \"robot\"\n[control.sampling]\nobserver = \"luenberger\"",
@@ -560,4 +564,30 @@ fn v_takes_one_value_per_measured_state_or_per_state() {
     assert_same(&short, &Scenario::from_toml(&short.to_toml()).unwrap());
     let e = Scenario::from_toml(&format!("{head}v = [1e-6, 4e-6, 1e-6]\n")).unwrap_err().to_string();
     assert!(e.contains("'control.sampling.v'") && e.contains("one value per state"), "{e}");
+}
+
+/// A wrong key of the map's table costs that key alone in a link: the map still opens, with
+/// the rest of its settings.
+#[test]
+fn a_wrong_map_key_in_a_link_leaves_the_rest_of_the_map() {
+    for (bad, key) in [
+        ("cells = 1", "map.cells"),
+        ("cells = 500", "map.cells"),
+        ("horizon = 1e9", "map.horizon"),
+        ("tol = 0", "map.tol"),
+        ("x_span = -1", "map.x_span"),
+    ] {
+        let text = format!("system = \"robot\"\n[map]\n{bad}\nx_span = 0.3\ny_span = 2\non = true\n");
+        let text = if key == "map.x_span" { text.replace("x_span = 0.3\n", "") } else { text };
+        let (s, errors) = Scenario::from_toml_lenient(&text);
+        let s = s.unwrap_or_else(|| panic!("{bad}: {errors:?}"));
+        assert_eq!(errors.len(), 1, "{bad}: {errors:?}");
+        assert!(errors[0].to_string().contains(&format!("'{key}'")), "{bad}: {}", errors[0]);
+        let map = s.map.expect("the map stays");
+        let default = lagrange_lab::lab::MapSettings::default_for(SystemKind::Robot);
+        assert!(map.on, "{bad}: the map still opens");
+        assert_eq!(map.settings.y_span, 2.0, "{bad}");
+        assert_eq!(map.settings.cells, default.cells, "{bad}");
+        assert_eq!(map.settings.horizon, default.horizon, "{bad}");
+    }
 }

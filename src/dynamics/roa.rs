@@ -97,33 +97,92 @@ impl MapSettings {
     /// Checks the settings for `setup`'s system: distinct known states, spans and a tolerance
     /// above zero, 2 to [`MAX_CELLS`] cells, a horizon in (0, 100] s and of at least a step.
     pub fn check(&self, setup: &Setup) -> Result<()> {
+        self.check_key(setup).map_err(|(_, e)| e)
+    }
+
+    /// [`MapSettings::check`], naming the setting it refuses (a link then leaves out that key
+    /// alone, not the whole map).
+    pub fn check_key(&self, setup: &Setup) -> std::result::Result<(), (MapKey, Error)> {
         let n = setup.spec().states.len();
-        let bad = |what: String| Err(Error::Unsupported(what));
-        if self.x >= n || self.y >= n || self.x == self.y {
-            return bad("the map needs two different states".into());
+        let bad = |key: MapKey, what: String| Err((key, Error::Unsupported(what)));
+        if self.x >= n {
+            return bad(MapKey::X, format!("the map's x must be one of the {n} states"));
         }
-        for (name, v) in [("x span", self.x_span), ("y span", self.y_span), ("tolerance", self.tol)] {
+        if self.y >= n || self.x == self.y {
+            return bad(MapKey::Y, "the map needs two different states".into());
+        }
+        for (key, v) in [(MapKey::XSpan, self.x_span), (MapKey::YSpan, self.y_span), (MapKey::Tol, self.tol)]
+        {
             if !(v.is_finite() && v > 0.0) {
-                return bad(format!("the map's {name} must be a finite number > 0, got {v}"));
+                return bad(
+                    key,
+                    format!("the map's {} must be a finite number > 0, got {v}", key.describe()),
+                );
             }
         }
         if !(2..=MAX_CELLS).contains(&self.cells) {
-            return bad(format!("the map has 2 to {MAX_CELLS} cells per axis, got {}", self.cells));
+            return bad(
+                MapKey::Cells,
+                format!("the map has 2 to {MAX_CELLS} cells per axis, got {}", self.cells),
+            );
         }
         if !(self.horizon.is_finite() && self.horizon > 0.0 && self.horizon <= 100.0) {
-            return bad(format!(
-                "the map's horizon must be in (0, 100] s (live; the command line's roa takes up to 1e4 s), got {}",
-                self.horizon
-            ));
+            return bad(
+                MapKey::Horizon,
+                format!(
+                    "the map's horizon must be in (0, 100] s (live; the command line's roa takes up to 1e4 s), got {}",
+                    self.horizon
+                ),
+            );
         }
         let dt = setup.integrator.dt;
         if setup.integrator.method == Method::Rk4 && self.horizon < dt {
-            return bad(format!(
-                "the map's horizon ({} s) is shorter than one step ({} s): no run would move",
-                self.horizon, dt
-            ));
+            return bad(
+                MapKey::Horizon,
+                format!(
+                    "the map's horizon ({} s) is shorter than one step ({} s): no run would move",
+                    self.horizon, dt
+                ),
+            );
         }
         Ok(())
+    }
+}
+
+/// One of the map's settings (the keys of a scenario's `[map]` table).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MapKey {
+    X,
+    Y,
+    XSpan,
+    YSpan,
+    Cells,
+    Horizon,
+    Tol,
+}
+
+impl MapKey {
+    /// Its key in a scenario's `[map]` table.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::X => "x",
+            Self::Y => "y",
+            Self::XSpan => "x_span",
+            Self::YSpan => "y_span",
+            Self::Cells => "cells",
+            Self::Horizon => "horizon",
+            Self::Tol => "tol",
+        }
+    }
+
+    /// In words, for a message.
+    fn describe(self) -> &'static str {
+        match self {
+            Self::XSpan => "x span",
+            Self::YSpan => "y span",
+            Self::Tol => "tolerance",
+            other => other.name(),
+        }
     }
 }
 

@@ -38,46 +38,53 @@ pub struct MapPicture<'a> {
 }
 
 impl MapPicture<'_> {
-    /// The image, row 0 at the top (the largest `y`).
+    /// The image, row 0 at the top (the largest `y`). Along an axis of `n > 1` values it has
+    /// `2 (n - 1)` texels of half a cell each: the edge cells are half cells, so that the
+    /// picture covers the span the starts were taken over and not half a cell beyond it (with
+    /// few cells, a map of ±0.6 rad would seem to reach ±1.2). A single value is one texel.
     fn image(&self) -> ColorImage {
-        let (nx, ny) = (self.xs.len(), self.ys.len());
-        let mut pixels = Vec::with_capacity(nx * ny);
-        for row in 0..ny {
-            let j = ny - 1 - row;
-            for i in 0..nx {
+        // The start each texel shows: texel `k` covers `[v0 + k h, v0 + (k + 1) h]`.
+        let texels = |n: usize| -> Vec<usize> {
+            if n > 1 { (0..2 * (n - 1)).map(|k| (k + 1) / 2).collect() } else { vec![0; n] }
+        };
+        let (columns, rows) = (texels(self.xs.len()), texels(self.ys.len()));
+        let mut pixels = Vec::with_capacity(columns.len() * rows.len());
+        for &j in rows.iter().rev() {
+            for &i in &columns {
                 pixels
                     .push((self.cell)(i, j).map_or(Color32::TRANSPARENT, |(o, exact)| cell_color(o, exact)));
             }
         }
-        ColorImage::new([nx, ny], pixels)
+        ColorImage::new([columns.len(), rows.len()], pixels)
     }
 
-    /// Half a cell on each side: cells are centred on the grid's values.
-    fn half_cell(&self, values: &[f64]) -> f64 {
-        match values {
-            [a, .., b] => 0.5 * (b - a) / (values.len() - 1) as f64,
-            _ => self.single_half,
-        }
+    /// How far the picture reaches beyond the first and last values: nothing along an axis of
+    /// several (the edge cells are half cells), [`MapPicture::single_half`] for a single one.
+    fn overhang(&self, values: &[f64]) -> f64 {
+        if values.len() > 1 { 0.0 } else { self.single_half }
     }
 
-    /// The map's extent in the plot, `([x_min, x_max], [y_min, y_max])`: its cells' outer
-    /// edges.
+    /// The map's extent in the plot, `([x_min, x_max], [y_min, y_max])`: the span of its starts.
     pub fn extent(&self) -> Option<([f64; 2], [f64; 2])> {
         let (x0, x1) = (*self.xs.first()?, *self.xs.last()?);
         let (y0, y1) = (*self.ys.first()?, *self.ys.last()?);
-        let (hx, hy) = (self.half_cell(self.xs), self.half_cell(self.ys));
+        let (hx, hy) = (self.overhang(self.xs), self.overhang(self.ys));
         Some(([x0 - hx, x1 + hx], [y0 - hy, y1 + hy]))
     }
 
-    /// The cell under a point of the plot.
+    /// The cell under a point of the plot: the nearest start, within the picture.
     pub fn cell_at(&self, p: PlotPoint) -> Option<(usize, usize)> {
         let index = |values: &[f64], v: f64| {
-            let half = self.half_cell(values);
+            let half = self.overhang(values);
             let (first, last) = (*values.first()?, *values.last()?);
             if v < first - half || v > last + half {
                 return None;
             }
-            let k = if values.len() > 1 { ((v - first) / (2.0 * half)).round() } else { 0.0 };
+            let k = if values.len() > 1 {
+                ((v - first) / (last - first) * (values.len() - 1) as f64).round()
+            } else {
+                0.0
+            };
             Some((k.max(0.0) as usize).min(values.len() - 1))
         };
         Some((index(self.xs, p.x)?, index(self.ys, p.y)?))
@@ -85,9 +92,7 @@ impl MapPicture<'_> {
 
     /// Draws the map into a plot (its texture kept under `id`, updated in place).
     pub fn draw(&self, plot: &mut PlotUi<'_>, id: egui::Id) {
-        let (Some(x0), Some(x1), Some(y0), Some(y1)) =
-            (self.xs.first(), self.xs.last(), self.ys.first(), self.ys.last())
-        else {
+        let Some(([x0, x1], [y0, y1])) = self.extent() else {
             return;
         };
         let ctx = plot.ctx().clone();
@@ -100,9 +105,8 @@ impl MapPicture<'_> {
             None => ctx.load_texture("region of attraction", image, TextureOptions::NEAREST),
         };
         ctx.data_mut(|d| d.insert_temp(id, texture.clone()));
-        let (hx, hy) = (self.half_cell(self.xs), self.half_cell(self.ys));
         let center = PlotPoint::new(0.5 * (x0 + x1), 0.5 * (y0 + y1));
-        let size = egui::vec2((x1 - x0 + 2.0 * hx) as f32, (y1 - y0 + 2.0 * hy) as f32);
+        let size = egui::vec2((x1 - x0) as f32, (y1 - y0) as f32);
         plot.image(PlotImage::new("", texture.id(), center, size));
     }
 }
@@ -453,4 +457,37 @@ pub fn map_figure_ui(ui: &mut Ui, figure: &MapFigure<'_>) {
             );
         }
     });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_map_picture_covers_the_span_of_its_starts_and_no_more() {
+        let xs = [-0.6, -0.3, 0.0, 0.3, 0.6];
+        let ys = [-3.0, 3.0];
+        // Each cell coloured by its column's parity, to see which start a texel shows.
+        let cell =
+            |i: usize, _j: usize| Some((if i % 2 == 0 { Outcome::Recovered } else { Outcome::Fell }, true));
+        let picture = MapPicture { xs: &xs, ys: &ys, cell: &cell, single_half: 0.5 };
+        assert_eq!(picture.extent(), Some(([-0.6, 0.6], [-3.0, 3.0])));
+        let image = picture.image();
+        assert_eq!(image.size, [8, 2]);
+        // Half cells at the edges, whole ones between: starts 0, 1, 1, 2, 2, 3, 3, 4.
+        let columns: Vec<bool> =
+            image.pixels[..8].iter().map(|&p| p == cell_color(Outcome::Recovered, true)).collect();
+        assert_eq!(columns, [true, false, false, true, true, false, false, true]);
+        // A click goes to the nearest start, and outside the span to none.
+        assert_eq!(picture.cell_at(PlotPoint::new(-0.46, 2.9)), Some((0, 1)));
+        assert_eq!(picture.cell_at(PlotPoint::new(-0.44, -0.1)), Some((1, 0)));
+        assert_eq!(picture.cell_at(PlotPoint::new(0.6, 0.0)), Some((4, 1)));
+        assert_eq!(picture.cell_at(PlotPoint::new(0.61, 0.0)), None);
+        assert_eq!(picture.cell_at(PlotPoint::new(0.0, -3.01)), None);
+        // A line scan is a strip of `single_half` either side of its one value.
+        let line = MapPicture { xs: &xs, ys: &[0.0], cell: &cell, single_half: 0.05 };
+        assert_eq!(line.extent(), Some(([-0.6, 0.6], [-0.05, 0.05])));
+        assert_eq!(line.image().size, [8, 1]);
+        assert_eq!(line.cell_at(PlotPoint::new(0.0, 0.04)), Some((2, 0)));
+    }
 }
