@@ -77,7 +77,7 @@ use toml::Spanned;
 
 use crate::dynamics::control::check_u_max;
 use crate::dynamics::control::{Disturbance, Kick, MAX_KICKS};
-use crate::dynamics::design::{LoopConfig, LoopSetting, MAX_DELAY, MAX_SEED};
+use crate::dynamics::design::{LoopConfig, LoopSetting, MAX_COUNTS, MAX_DELAY, MAX_SEED};
 use crate::dynamics::error::{Error, Result};
 use crate::dynamics::format::fmt_num;
 use crate::dynamics::roa::{MAX_CELLS, MapKey, MapSettings};
@@ -856,7 +856,7 @@ impl Check<'_> {
         for (name, v) in f.counts.map(|t| t.0).unwrap_or_default() {
             let k = format!("{}.{name}", key("counts"));
             let i = state(&k, &name, v.span())?;
-            sampling.counts[i] = self.whole(&k, &v, 1e9)? as u32;
+            sampling.counts[i] = self.whole(&k, &v, f64::from(MAX_COUNTS))? as u32;
             written.push((LoopSetting::Counts(i), k, v.span()));
         }
         if let Some(seed) = f.seed {

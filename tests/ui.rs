@@ -976,3 +976,55 @@ fn a_link_with_a_map_opens_on_the_map_and_carries_it() {
     assert!(phone.query_by_label("smaller sheet").is_some(), "the sheet is enlarged");
     assert!(phone.query_by_label("Phase portrait").is_some(), "on the analysis tab");
 }
+
+/// The whole-number boxes (encoder counts, the delay in samples, the noise seed) refuse what
+/// is not one of theirs inline, naming the range, and keep the last good value; they used to
+/// clamp it without a word (1e9 counts became 1000000, -1 became 0).
+#[test]
+fn whole_number_boxes_refuse_junk_inline_instead_of_clamping() {
+    let text = "system = \"robot\"\n[control]\nmode = \"lqr\"\n[control.sampling]\nsample_rate = 100\n\
+                measure = [\"theta1\", \"theta2\", \"theta1_dot\", \"theta2_dot\"]\ncounts = { theta1 = 2048 }\n\
+                noise = { theta2 = 0.001 }\n";
+    let scenario = lagrange_lab::scenario::Scenario::from_toml(text).unwrap();
+    let (lab, _) =
+        Lab::new(StartOptions { scenario: Some(scenario), paused: true, ..StartOptions::default() });
+    let app = App::new(lab, UiState::new(Backend::None, false));
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1280.0, 1600.0))
+        .build_ui_state(|ui, app: &mut App| app.show(ui), app);
+    h.run_steps(3);
+    let commit = |h: &mut Harness<'static, App>, label: &str, text: &str| {
+        h.get_by_role_and_label(egui::accesskit::Role::TextInput, label).focus();
+        h.run_steps(1);
+        h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::A);
+        h.run_steps(1);
+        h.get_by_role_and_label(egui::accesskit::Role::TextInput, label).type_text(text);
+        h.run_steps(1);
+        h.key_press(egui::Key::Enter);
+        h.run_steps(2);
+    };
+    let sampling = |h: &Harness<'static, App>| h.state().lab.session().setup().control.sampling.clone();
+    let before = sampling(&h);
+    for (label, junk, range) in [
+        ("counts theta1 value", "2e9", "from 0 to 1000000000"),
+        ("counts theta1 value", "-1", "from 0 to 1000000000, got -1"),
+        ("counts theta1 value", "2.5", "whole number from 0 to 1000000000, got 2.5"),
+        ("delay value", "1001", "whole number from 0 to 1000,"),
+        ("noise seed value", "abc", "noise seed: expected a number, got 'abc'"),
+        ("noise seed value", "1e300", "whole number from 0 to 9007199254740991"),
+    ] {
+        commit(&mut h, label, junk);
+        assert!(
+            h.query_all_by_label_contains(range).next().is_some(),
+            "'{junk}' in {label} is refused inline: {range}"
+        );
+        assert_eq!(sampling(&h), before, "{label} '{junk}' changed the loop");
+    }
+    // A good value is taken in full.
+    commit(&mut h, "counts theta1 value", "1e9");
+    assert_eq!(sampling(&h).counts[0], 1_000_000_000);
+    commit(&mut h, "noise seed value", "9007199254740991");
+    assert_eq!(sampling(&h).seed, (1 << 53) - 1);
+    commit(&mut h, "delay value", "2");
+    assert_eq!(sampling(&h).delay, 2);
+}

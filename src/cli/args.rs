@@ -386,8 +386,11 @@ impl SamplingArgs {
         for text in &self.counts {
             let (name, _) = split_assignment("--counts", text)?;
             let count = text.split_once('=').map_or("", |(_, c)| c);
-            sampling.counts[lookup(spec, QuantityKind::State, &name)?] =
-                parse_count(&format!("--counts {name}"), count, 1e9)? as u32;
+            sampling.counts[lookup(spec, QuantityKind::State, &name)?] = parse_count(
+                &format!("--counts {name}"),
+                count,
+                f64::from(crate::dynamics::design::MAX_COUNTS),
+            )? as u32;
         }
         if let Some(seed) = &self.seed {
             sampling.seed = seed.trim().parse().map_err(|_| Error::Malformed {

@@ -87,6 +87,10 @@ pub struct LoopConfig {
 
 /// Most samples of delay.
 pub const MAX_DELAY: u32 = 1000;
+
+/// The most encoder counts per turn an angle's sensor may have (far finer than any encoder:
+/// the bound only keeps the quantum a normal float).
+pub const MAX_COUNTS: u32 = 1_000_000_000;
 pub use super::control::MAX_SEED;
 
 /// One setting of a [`LoopConfig`], as [`LoopConfig::check_setting`] names the one a failure

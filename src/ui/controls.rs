@@ -294,10 +294,9 @@ pub fn signal_editor(
             changed |= log_slider(ui, "new value every 1/f, f [Hz]", &mut s.frequency, 0.1, 1000.0, &c);
             ui.horizontal(|ui| {
                 ui.label("seed");
-                let response =
-                    ui.add(egui::DragValue::new(&mut s.seed).range(0..=crate::dynamics::control::MAX_SEED));
-                super::widgets::track(ui, &format!("{} seed", q.name), &response);
-                changed |= response.changed();
+                let name = format!("{} seed", q.name);
+                changed |=
+                    super::widgets::whole_box(ui, &name, &mut s.seed, 0, crate::dynamics::control::MAX_SEED);
             });
         }
         Waveform::Step => {
@@ -377,10 +376,18 @@ fn disturbance_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
             if impulse == 0.0 {
                 impulse = if forced[coordinate].unit == "N" { 0.1 } else { 0.5 };
             }
-            let unit = format!(" {} s", forced[coordinate].unit);
-            let response = ui
-                .add(egui::DragValue::new(&mut impulse).speed(0.01).range(-MAX_KICK..=MAX_KICK).suffix(unit));
-            super::widgets::track(ui, "kick impulse", &response);
+            let check = |v: f64| {
+                if v.is_finite() && v != 0.0 && v.abs() <= MAX_KICK {
+                    Ok(())
+                } else {
+                    Err(format!(
+                        "a kick's impulse must be a number other than 0 in [-{MAX_KICK}, {MAX_KICK}], got {}",
+                        fmt_num(v)
+                    ))
+                }
+            };
+            super::widgets::value_box(ui, "kick impulse", &mut impulse, &check);
+            ui.label(format!("{} s", forced[coordinate].unit));
             if super::widgets::button(ui, "kick").clicked() {
                 actions.push(Action::Kick { coordinate, impulse });
             }

@@ -3,11 +3,11 @@
 //! edits a copy of the control configuration and returns it as one action; the core checks it
 //! (an unobservable choice is refused with the mode it cannot see, shown here and at the top).
 
-use egui::{DragValue, RichText, Ui};
+use egui::{RichText, Ui};
 
 use super::style::{ERROR_COLOR, WARNING_COLOR};
-use super::widgets::{log_slider, number_slider, track};
-use crate::dynamics::design::{MAX_DELAY, MAX_SEED};
+use super::widgets::{log_slider, number_slider, track, whole_box};
+use crate::dynamics::design::{MAX_COUNTS, MAX_DELAY, MAX_SEED};
 use crate::dynamics::digital::SENSOR_RATE;
 use crate::dynamics::format::{fmt_complex, fmt_num};
 use crate::dynamics::{ControlMode, Error, Field, GainDesign, ObserverKind};
@@ -47,10 +47,8 @@ pub fn sampling_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
         let period = 1.0 / *rate;
         ui.horizontal(|ui| {
             ui.label("delay");
-            let unit = if s.delay == 1 { " sample" } else { " samples" };
-            let response = ui.add(DragValue::new(&mut s.delay).range(0..=MAX_DELAY).speed(0.05).suffix(unit));
-            track(ui, "delay", &response);
-            changed |= response.changed();
+            changed |= whole_box(ui, "delay", &mut s.delay, 0, MAX_DELAY);
+            ui.label(if s.delay == 1 { "sample" } else { "samples" });
             ui.label(RichText::new(format!("= {} ms", fmt_num(1e3 * period * f64::from(s.delay)))).weak());
         });
         if lqr {
@@ -80,9 +78,7 @@ pub fn sampling_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
                 changed = true;
             }
             if q.unit == "rad" && s.measure[i] {
-                let response = ui.add(DragValue::new(&mut s.counts[i]).range(0..=1_000_000).speed(8.0));
-                track(ui, &format!("counts {}", q.name), &response);
-                changed |= response.changed();
+                changed |= whole_box(ui, &format!("counts {}", q.name), &mut s.counts[i], 0, MAX_COUNTS);
                 ui.label(RichText::new(if s.counts[i] == 0 { "counts (0: exact)" } else { "counts" }).weak());
             }
         });
@@ -108,9 +104,7 @@ pub fn sampling_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
     if s.noise.iter().any(|v| *v > 0.0) {
         ui.horizontal(|ui| {
             ui.label("noise seed");
-            let response = ui.add(DragValue::new(&mut s.seed).range(0..=MAX_SEED));
-            track(ui, "seed", &response);
-            changed |= response.changed();
+            changed |= whole_box(ui, "noise seed", &mut s.seed, 0, MAX_SEED);
         });
     }
 

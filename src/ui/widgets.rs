@@ -183,15 +183,28 @@ fn set_refusal(ui: &Ui, id: Id, refusal: Option<String>) {
 /// The value box: shows the value; typed text is applied on Enter or when focus leaves, if it
 /// parses and `check` accepts it; Escape gives up the edit.
 fn typed_value(ui: &mut Ui, id: Id, value: &mut f64, name: &str, check: Check<'_>) -> bool {
+    typed_value_shown(ui, id, value, name, check, &|v| fmt_short(v, 6), 68.0)
+}
+
+/// [`typed_value`] showing the value with `show`, in a box `width` points wide.
+fn typed_value_shown(
+    ui: &mut Ui,
+    id: Id,
+    value: &mut f64,
+    name: &str,
+    check: Check<'_>,
+    show: &dyn Fn(f64) -> String,
+    width: f32,
+) -> bool {
     let text_id = id.with("text");
     let editing = ui.memory(|m| m.has_focus(text_id));
-    let current = fmt_short(*value, 6);
+    let current = show(*value);
     let mut typing: Typing = ui.data(|d| d.get_temp(text_id)).unwrap_or_default();
     if !editing {
         typing = Typing { text: current.clone(), shown: current.clone() };
     }
     let response = ui
-        .add(TextEdit::singleline(&mut typing.text).id(text_id).desired_width(68.0))
+        .add(TextEdit::singleline(&mut typing.text).id(text_id).desired_width(width))
         .accessible_name(format!("{name} value"));
     track(ui, &format!("{name} value"), &response);
     let mut changed = false;
@@ -216,6 +229,51 @@ fn typed_value(ui: &mut Ui, id: Id, value: &mut f64, name: &str, check: Check<'_
     }
     ui.data_mut(|d| d.insert_temp(text_id, typing));
     changed
+}
+
+/// A box for a number alone, without a slider (a kick's impulse), in a row: a typed value is
+/// applied when committed and only if `check` accepts it; otherwise the reason shows beside the
+/// box and the last good value stays. Its label for tests and screen readers is `name`.
+pub fn value_box(ui: &mut Ui, name: &str, value: &mut f64, check: Check<'_>) -> bool {
+    let id = Id::unique(("value box", name));
+    let changed = typed_value_shown(ui, id, value, name, check, &|v| fmt_short(v, 6), 60.0);
+    if let Some(refusal) = refusal(ui, id) {
+        ui.colored_label(ERROR_COLOR, refusal);
+    }
+    changed
+}
+
+/// A box for a whole number in `[min, max]` (a delay in samples, encoder counts, a seed), in a
+/// row, shown in full: as [`value_box`], a value that is not one is refused beside the box,
+/// not clamped.
+pub fn whole_box<T>(ui: &mut Ui, name: &str, value: &mut T, min: T, max: T) -> bool
+where
+    T: Copy + Into<u64>,
+    u64: TryInto<T>,
+{
+    let (lo, hi) = (min.into(), max.into());
+    let check = |v: f64| {
+        // (`hi` is at most 2^53 - 1, the seeds' bound: every whole number to it is a float.)
+        if v.fract() == 0.0 && (lo as f64..=hi as f64).contains(&v) {
+            Ok(())
+        } else {
+            Err(format!("{name} must be a whole number from {lo} to {hi}, got {}", fmt_num(v)))
+        }
+    };
+    let id = Id::unique(("value box", name));
+    let mut number = (*value).into() as f64;
+    let width = if hi > 1_000_000 { 120.0 } else { 60.0 };
+    let changed = typed_value_shown(ui, id, &mut number, name, &check, &|v| format!("{}", v as u64), width);
+    if let Some(refusal) = refusal(ui, id) {
+        ui.colored_label(ERROR_COLOR, refusal);
+    }
+    match (number as u64).try_into() {
+        Ok(v) if changed => {
+            *value = v;
+            true
+        }
+        _ => false,
+    }
 }
 
 /// A button whose position the test hook reports.
