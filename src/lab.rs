@@ -266,7 +266,7 @@ impl Lab {
             "u": named(spec.inputs, &s.sim().input()),
             "control": s.setup().control.mode.as_str(),
             "params": named(spec.parameters, &s.setup().params),
-            "running": self.running,
+            "running": self.running(),
             "halted": s.halted(),
             "error": s.error(),
             "events": events,

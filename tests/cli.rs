@@ -528,3 +528,45 @@ fn the_rows_asked_for_never_change_the_run() {
         }
     }
 }
+
+/// A controller that asks for more than its input's declared range says so on standard
+/// error, with the largest value among the rows (read from the rows themselves here); a run
+/// that then breaks down names that as its cause instead of advising a smaller step; and a
+/// run within the range says nothing.
+#[test]
+fn an_input_beyond_its_declared_range_is_said_and_blamed() {
+    let args =
+        ["simulate", "drone", "--control", "lqr", "--setpoint", "x_m=5", "--t-end", "2", "--every", "0.01"];
+    let (code, out, err) = run(&args);
+    assert_eq!(code, 0, "{err}");
+    let doc: Value = serde_json::from_str(&out).unwrap();
+    let largest = doc["samples"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["u"][0].as_f64().unwrap())
+        .fold(0.0_f64, |a, v| if v.abs() > a.abs() { v } else { a });
+    assert!(largest.abs() > 50.0, "the drone's V stayed within its range: {largest}");
+    let said: f64 = err
+        .split("reached ")
+        .nth(1)
+        .and_then(|rest| rest.split(' ').next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("no value in {err:?}"));
+    assert!((said - largest).abs() <= 1e-3 * largest.abs(), "said {said}, the rows' largest {largest}");
+    assert!(err.starts_with("warning: the controller's V") && err.contains("[-50, 50] V"), "{err}");
+    assert!(err.contains("saturate |u| <= 50"), "{err}");
+    // With a saturation above the range, the advice is to lower it.
+    let (_, _, err) = run(&[&args[..], &["--u-max", "100"]].concat());
+    assert!(err.contains("lower u_max (100) to 50 or less"), "{err}");
+    // A setpoint a billion radians away: the torque, not the step, is why the body fell through.
+    let (code, _, err) =
+        run(&["simulate", "robot", "--control", "lqr", "--setpoint", "theta1=1e9", "--t-end", "1"]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("the controller's tau reached") && !err.contains("smaller step"), "{err}");
+    // Within the range: nothing on standard error.
+    for system in ["drone", "robot", "pulleys"] {
+        let (code, _, err) = run(&["simulate", system, "--control", "lqr", "--t-end", "2"]);
+        assert_eq!((code, err.as_str()), (0, ""), "{system}");
+    }
+}

@@ -412,3 +412,30 @@ fn a_parameter_that_breaks_the_design_is_refused_beside_its_box() {
     h.run_steps(2);
     assert_eq!(h.state().lab.session().setup().params[1], 2.0);
 }
+
+/// A setpoint dragged far makes the controller ask for more than the motor is declared for:
+/// the panel says so (the value and the range), and a change starts the account afresh.
+#[test]
+fn the_app_says_when_the_controller_asks_beyond_the_inputs_range() {
+    let mut h = harness(SystemKind::Drone, true);
+    let lab = &mut h.state_mut().lab;
+    let mut control = lab.session().setup().control.clone();
+    control.mode = ControlMode::Lqr;
+    lab.apply(Action::SetControl(Box::new(control.clone()))).unwrap();
+    assert!(
+        lab.session().caveats().iter().all(|c| !c.contains("declared for it")),
+        "the default stays within"
+    );
+    control.setpoint[0] = 5.0;
+    lab.apply(Action::SetControl(Box::new(control.clone()))).unwrap();
+    h.run_steps(2);
+    let shows =
+        |h: &Harness<'static, App>, needle: &str| h.query_all_by_label_contains(needle).next().is_some();
+    assert!(shows(&h, "the controller's V reached"), "{:?}", h.state().lab.session().caveats());
+    assert!(shows(&h, "beyond the [-50, 50] V declared for it"));
+    // Saturated at the range, nothing is beyond it.
+    control.u_max = Some(50.0);
+    h.state_mut().lab.apply(Action::SetControl(Box::new(control))).unwrap();
+    h.run_steps(2);
+    assert!(!shows(&h, "the controller's V reached"));
+}

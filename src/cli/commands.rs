@@ -399,6 +399,13 @@ fn simulate(args: &SimulateArgs, out: &mut impl Write) -> Result<(), Failure> {
         }),
         crate::dynamics::ControlMode::OpenLoop => None,
     };
+    // The controller's input furthest beyond its declared range, seen at the rows (and where
+    // the run broke down): said on standard error, and the cause of a breakdown.
+    let mut excess = crate::dynamics::control::InputExcess::default();
+    let cause = |excess: &mut crate::dynamics::control::InputExcess, at: &dyn crate::dynamics::Simulation| {
+        excess.note(spec, at.t(), &at.input());
+        unstable.clone().or_else(|| excess.describe(spec, setup.control.u_max))
+    };
     let mut last_copy = None;
     for t in sample_times(t_end, every) {
         // The run takes its own steps (RK4's grid, Dormand–Prince's sizes as its error
@@ -408,7 +415,7 @@ fn simulate(args: &SimulateArgs, out: &mut impl Write) -> Result<(), Failure> {
         let reached = match sim.advance_naturally(t, t_end) {
             Ok(reached) => reached,
             Err(e) => {
-                failure = Some(e.because(unstable.clone()));
+                failure = Some(e.because(cause(&mut excess, sim.as_ref())));
                 break;
             }
         };
@@ -416,12 +423,13 @@ fn simulate(args: &SimulateArgs, out: &mut impl Write) -> Result<(), Failure> {
         if !reached {
             let mut c = sim.clone_box();
             if let Err(e) = c.advance_to(t) {
-                failure = Some(e.because(unstable.clone()));
+                failure = Some(e.because(cause(&mut excess, c.as_ref())));
                 break;
             }
             copy = Some(c);
         }
         let row: &dyn crate::dynamics::Simulation = copy.as_deref().unwrap_or(sim.as_ref());
+        excess.note(spec, row.t(), &row.input());
         samples.push((row.t(), row.state(), row.input(), [row.mechanical_energy(), row.input_work()]));
         sensed.push((row.measurement(), row.estimate()));
         last_copy = copy;
@@ -429,6 +437,11 @@ fn simulate(args: &SimulateArgs, out: &mut impl Write) -> Result<(), Failure> {
     // The run ends at the last row, between grid points too.
     if let Some(copy) = last_copy {
         sim = copy;
+    }
+    if failure.is_none()
+        && let Some(text) = excess.describe(spec, setup.control.u_max)
+    {
+        eprintln!("warning: {text}");
     }
     // A sampled loop's measurement and estimate, beside the true state.
     let measured =

@@ -519,3 +519,68 @@ mod tests {
         }
     }
 }
+
+/// The input furthest beyond its declared range in a run: where LQR runs without saturation,
+/// or with a `u_max` above the range, the controller may ask for more than the actuator the
+/// model describes was declared for (a setpoint dragged far, a large start). The run goes on
+/// (the equations take any input), but it is outside what the model stands for, and a run
+/// that then breaks down broke down for this reason, not for its integrator.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct InputExcess {
+    /// `(input, value, t)`: the input (public order), its value and when [s].
+    worst: Option<(usize, f64, f64)>,
+}
+
+impl InputExcess {
+    /// Notes the inputs `u` at time `t` [s]; keeps the one furthest beyond its range, measured
+    /// in multiples of the bound it passed (a non-finite input is the run's own failure).
+    pub fn note(&mut self, spec: &SystemSpec, t: f64, u: &[f64]) {
+        for (i, (q, &v)) in spec.inputs.iter().zip(u).enumerate() {
+            if !v.is_finite() || q.range.contains(v) {
+                continue;
+            }
+            if self.worst.is_none_or(|(j, w, _)| excess_of(spec, i, v) > excess_of(spec, j, w)) {
+                self.worst = Some((i, v, t));
+            }
+        }
+    }
+
+    /// Whether an input went beyond its range.
+    pub fn is_some(&self) -> bool {
+        self.worst.is_some()
+    }
+
+    /// In words, with what holds the input within its range (`u_max` the loop's saturation):
+    /// "the controller's V reached 180 V at t = 0 s, beyond the [-50, 50] V declared for it;
+    /// saturate |u| <= 50 to keep it there".
+    pub fn describe(&self, spec: &SystemSpec, u_max: Option<f64>) -> Option<String> {
+        let (i, v, t) = self.worst?;
+        let q = &spec.inputs[i];
+        let bound = q.range.max.abs().min(q.range.min.abs());
+        let remedy = match u_max {
+            Some(limit) => {
+                format!(
+                    "lower u_max ({}) to {} or less",
+                    super::format::fmt_num(limit),
+                    super::format::fmt_num(bound)
+                )
+            }
+            None => format!("saturate |u| <= {} to keep it there", super::format::fmt_num(bound)),
+        };
+        Some(format!(
+            "the controller's {} reached {} {} at t = {} s, beyond the {} declared for it; {remedy}",
+            q.name,
+            super::format::fmt_short(v, 4),
+            q.unit,
+            super::format::fmt_short(t, 4),
+            q.range_text()
+        ))
+    }
+}
+
+/// How far input `i`'s value `v` lies beyond its range, in multiples of the bound it passed.
+fn excess_of(spec: &SystemSpec, i: usize, v: f64) -> f64 {
+    let q = &spec.inputs[i];
+    let bound = if v > q.range.max { q.range.max } else { q.range.min };
+    (v - bound).abs() / bound.abs().max(f64::MIN_POSITIVE)
+}

@@ -150,6 +150,9 @@ pub struct Session {
     lqr: Option<LqrSummary>,
     /// Why the loop as it runs is unstable, where it is ([`Setup::unstable_loop`]).
     unstable: Option<String>,
+    /// The controller's input furthest beyond its declared range since the last change (seen
+    /// at the ends of the run's pieces, a few milliseconds apart).
+    input_excess: crate::dynamics::control::InputExcess,
     /// Events already written to the log.
     events_seen: usize,
     /// Kicks that start before this time [s] are in the log.
@@ -212,6 +215,7 @@ impl Session {
             halted: None,
             lqr: None,
             unstable: None,
+            input_excess: Default::default(),
             events_seen: 0,
             kicks_logged_to: 0.0,
             generation: 0,
@@ -580,6 +584,7 @@ impl Session {
     /// what it means.
     pub fn caveats(&self) -> Vec<String> {
         let mut out = self.sim.caveats();
+        out.extend(self.input_excess_text());
         let (x, u) = (self.sim.state(), self.sim.input());
         let view = View {
             system: self.setup.system,
@@ -677,7 +682,27 @@ impl Session {
             ControlMode::OpenLoop => None,
         };
         self.unstable = self.lqr.as_ref().and_then(|l| self.setup.unstable_loop(&l.poles));
+        self.input_excess = Default::default();
+        self.note_inputs();
         self.update_locus();
+    }
+
+    /// Notes the inputs of the state reached against their declared ranges.
+    fn note_inputs(&mut self) {
+        let spec = self.setup.spec();
+        self.input_excess.note(spec, self.sim.t(), &self.sim.input());
+    }
+
+    /// The controller's input beyond its declared range since the last change, in words.
+    fn input_excess_text(&self) -> Option<String> {
+        self.input_excess.describe(self.setup.spec(), self.setup.control.u_max)
+    }
+
+    /// Why a run that broke down did: an unstable loop, else an input beyond its range (the
+    /// state it stopped at included), else nothing known (the integrator is blamed).
+    fn cause(&mut self) -> Option<String> {
+        self.note_inputs();
+        self.unstable.clone().or_else(|| self.input_excess_text())
     }
 
     /// Applies new parameter values; on error keeps the old ones and says why.
@@ -809,11 +834,12 @@ impl Session {
             // where a kick starts and ends).
             self.apply_push();
             if let Err(e) = self.sim.advance_to(next.min(end)) {
-                self.halted = Some(e.because(self.unstable.clone()).to_string());
+                self.halted = Some(e.because(self.cause()).to_string());
                 break;
             }
             // The ghost and the step metrics follow every piece (a few ms of simulated
             // time), so the metrics do not depend on the frame rate.
+            self.note_inputs();
             self.advance_ghost();
             self.push_step();
             let t = self.sim.t();
@@ -841,9 +867,10 @@ impl Session {
             let t = if k == pieces as u64 { end } else { start + span * k as f64 / pieces };
             self.apply_push();
             if let Err(e) = self.sim.advance_to(t) {
-                self.halted = Some(e.because(self.unstable.clone()).to_string());
+                self.halted = Some(e.because(self.cause()).to_string());
                 break;
             }
+            self.note_inputs();
             self.advance_ghost();
             self.push_step();
             if deadline.is_some_and(|d| web_time::Instant::now() >= d) {
@@ -922,8 +949,9 @@ impl Session {
     pub fn single_step(&mut self) {
         if self.can_run() {
             if let Err(e) = self.sim.step() {
-                self.halted = Some(e.because(self.unstable.clone()).to_string());
+                self.halted = Some(e.because(self.cause()).to_string());
             }
+            self.note_inputs();
             self.advance_ghost();
             self.push_step();
             self.record(Keep::Always);

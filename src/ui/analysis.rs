@@ -299,8 +299,9 @@ fn step_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
                     let mut control = setup.control.clone();
                     control.setpoint[0] = v;
                     actions.push(Action::SetControl(Box::new(control)));
-                    // Next time, one more step of the same size.
-                    text = fmt_num(2.0 * v - setup.control.setpoint[0]);
+                    // The box keeps the target it applied (it used to offer the next step of
+                    // the same size, a number nobody typed).
+                    text = fmt_num(v);
                     error = None;
                 }
                 Err(e) => error = Some(e.to_string()),
