@@ -37,7 +37,7 @@ const BUDGET_PIECE: f64 = 0.004;
 const REALTIME_MEMORY: f64 = 3.0;
 
 /// Speeds the lab runs at (simulated seconds per wall-clock second).
-pub const SPEED_RANGE: std::ops::RangeInclusive<f64> = 0.1..=4.0;
+pub use crate::scenario::SPEED_RANGE;
 
 /// What the page or the command line asks the app to start with.
 #[derive(Clone, Debug, Default)]
@@ -58,6 +58,8 @@ pub struct Lab {
     running: bool,
     /// Simulated seconds per wall-clock second, in [`SPEED_RANGE`].
     speed: f64,
+    /// Scenarios loaded so far: the UI applies the view each new one asks for.
+    loads: u32,
     /// Wall-clock time not yet simulated, at speed [s] (RK4 advances in whole steps).
     accumulator: f64,
     /// Simulated and wall-clock seconds of the recent frames, exponentially weighted: their
@@ -83,6 +85,7 @@ impl Lab {
             current: options.system,
             running: !options.paused,
             speed: 1.0,
+            loads: 0,
             accumulator: 0.0,
             simulated: 0.0,
             elapsed: 0.0,
@@ -140,6 +143,21 @@ impl Lab {
     /// Simulated seconds per wall-clock second.
     pub fn speed(&self) -> f64 {
         self.speed
+    }
+
+    /// How many scenarios were loaded (a link at the start, the Scenario window, back and
+    /// forward): each asks the UI for its view ([`Session::view_asked`]).
+    pub fn loads(&self) -> u32 {
+        self.loads
+    }
+
+    /// The setup as a scenario, with what the UI shows (`analysis`: the analysis panel is open)
+    /// and the speed: what "Copy link" and the page's address hold.
+    pub fn scenario_with(&self, analysis: bool) -> crate::scenario::Scenario {
+        let mut scenario = self.session().scenario();
+        scenario.view.analysis = analysis;
+        scenario.view.speed = self.speed;
+        scenario
     }
 
     /// Replaces the session of its system and switches to it.
@@ -201,7 +219,12 @@ impl Lab {
             Action::SetLocus(weight) => self.session_mut().set_locus(weight),
             Action::SetMapSettings(settings) => self.session_mut().set_map_settings(settings),
             Action::SetMapOn(on) => self.session_mut().set_map_on(on),
-            Action::LoadScenario(scenario) => self.install(Session::from_scenario(&scenario)?),
+            Action::LoadScenario(scenario) => {
+                self.install(Session::from_scenario(&scenario)?);
+                // (Checked when it was read: in SPEED_RANGE.)
+                self.speed = scenario.view.speed;
+                self.loads += 1;
+            }
         }
         Ok(())
     }

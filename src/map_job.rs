@@ -15,8 +15,13 @@ pub type Batch = std::result::Result<Vec<(usize, Outcome, u64)>, String>;
 /// A map's job as text for a remote worker: the setup (a scenario), the map's axes, horizon
 /// and tolerance, and the start of the other states (public order).
 pub fn job_text(setup: &Setup, spec: &RoaSpec, base: &[f64]) -> String {
-    let scenario =
-        crate::scenario::Scenario { setup: setup.clone(), camera: None, time: Default::default(), map: None };
+    let scenario = crate::scenario::Scenario {
+        setup: setup.clone(),
+        camera: None,
+        time: Default::default(),
+        map: None,
+        view: Default::default(),
+    };
     let axis = |a: &Axis| serde_json::json!({ "state": a.state, "min": a.min, "max": a.max, "n": a.n });
     serde_json::json!({
         "scenario": scenario.to_toml(),

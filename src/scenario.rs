@@ -59,6 +59,11 @@
 //! horizon = 10            # s
 //! tol = 0.01              # both mapped states within this at the horizon
 //! on = true               # the map drawn (the panel open)
+//! [view]                  # the app's: what else is shown, and how fast
+//! analysis = true         # the analysis panel open
+//! ghost = true            # the linear ghost beside the run
+//! locus = "q2"            # the pole map's root locus of a weight (q1.., r1..)
+//! speed = 0.5             # simulated seconds per second, 0.1 to 4
 //! [time]
 //! t_end = 10              # simulate
 //! every = 0.01
@@ -77,7 +82,7 @@ use toml::Spanned;
 
 use crate::dynamics::control::check_u_max;
 use crate::dynamics::control::{Disturbance, Kick, MAX_KICKS};
-use crate::dynamics::design::{LoopConfig, LoopSetting, MAX_COUNTS, MAX_DELAY, MAX_SEED};
+use crate::dynamics::design::{LoopConfig, LoopSetting, MAX_COUNTS, MAX_DELAY, MAX_SEED, Weight};
 use crate::dynamics::error::{Error, Result};
 use crate::dynamics::format::fmt_num;
 use crate::dynamics::roa::{MAX_CELLS, MapKey, MapSettings};
@@ -109,6 +114,31 @@ pub struct Scenario {
     pub time: TimeSpec,
     /// The app's phase portrait and map; `None`: the system's default, not drawn.
     pub map: Option<MapView>,
+    /// The app's other views and its speed (the default: none, at 1x).
+    pub view: AppView,
+}
+
+/// The app's speed, simulated seconds per wall-clock second.
+pub const SPEED_RANGE: std::ops::RangeInclusive<f64> = 0.1..=4.0;
+
+/// What the app shows beside the run, and how fast it runs: a link to a root locus or a
+/// ghost opens on it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AppView {
+    /// The analysis panel is open (on a phone, its tab).
+    pub analysis: bool,
+    /// The linear ghost runs beside the model.
+    pub ghost: bool,
+    /// The pole map draws the root locus of this weight.
+    pub locus: Option<Weight>,
+    /// Simulated seconds per wall-clock second, in [`SPEED_RANGE`]; default 1.
+    pub speed: f64,
+}
+
+impl Default for AppView {
+    fn default() -> Self {
+        Self { analysis: false, ghost: false, locus: None, speed: 1.0 }
+    }
 }
 
 /// The app's phase portrait and region-of-attraction map: what it covers, and whether it is
@@ -149,7 +179,13 @@ fn err(key: &str, message: impl Into<String>) -> Error {
 impl Scenario {
     /// A scenario with every default for `system`.
     pub fn new(system: SystemKind) -> Self {
-        Self { setup: Setup::new(system), camera: None, time: TimeSpec::default(), map: None }
+        Self {
+            setup: Setup::new(system),
+            camera: None,
+            time: TimeSpec::default(),
+            map: None,
+            view: AppView::default(),
+        }
     }
 
     pub fn load(path: &Path) -> Result<Self> {
@@ -340,6 +376,16 @@ impl Scenario {
             let _ = writeln!(s, "tol = {}", num(m.tol));
             let _ = writeln!(s, "on = {}", view.on);
         }
+        let v = &self.view;
+        if *v != AppView::default() {
+            let _ = writeln!(s, "\n[view]");
+            let _ = writeln!(s, "analysis = {}", v.analysis);
+            let _ = writeln!(s, "ghost = {}", v.ghost);
+            if let Some(w) = v.locus {
+                let _ = writeln!(s, "locus = \"{}\"", w.name());
+            }
+            let _ = writeln!(s, "speed = {}", num(v.speed));
+        }
         let t = &self.time;
         let times =
             [("t_end", t.t_end), ("every", t.every), ("t", t.t), ("duration", t.duration), ("fps", t.fps)];
@@ -476,6 +522,16 @@ struct File {
     camera: Option<Spanned<CameraFile>>,
     time: Option<TimeFile>,
     map: Option<Spanned<MapFile>>,
+    view: Option<ViewFile>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ViewFile {
+    analysis: Option<bool>,
+    ghost: Option<bool>,
+    locus: Option<Spanned<String>>,
+    speed: Option<Spanned<Number>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -687,6 +743,9 @@ impl Check<'_> {
         }
         if let Some(map) = file.map {
             scenario.map = Some(self.map(&scenario.setup, map)?);
+        }
+        if let Some(view) = file.view {
+            scenario.view = self.view(&scenario.setup, view)?;
         }
         Ok(scenario)
     }
@@ -985,6 +1044,33 @@ impl Check<'_> {
             None => self.at("map", table.clone(), e),
         })?;
         Ok(MapView { settings, on: m.on.unwrap_or(false) })
+    }
+
+    fn view(&self, setup: &Setup, v: ViewFile) -> Result<AppView> {
+        let mut view = AppView {
+            analysis: v.analysis.unwrap_or(false),
+            ghost: v.ghost.unwrap_or(false),
+            ..AppView::default()
+        };
+        if let Some(locus) = v.locus {
+            let weight = Weight::parse(setup.spec(), locus.get_ref())
+                .map_err(|e| self.at("view.locus", locus.span(), e))?;
+            view.locus = Some(weight);
+        }
+        if let Some(speed) = v.speed {
+            let value = speed.get_ref().0;
+            if !SPEED_RANGE.contains(&value) {
+                let message = format!(
+                    "must be in [{}, {}] (simulated seconds per second), got {}",
+                    SPEED_RANGE.start(),
+                    SPEED_RANGE.end(),
+                    fmt_num(value)
+                );
+                return Err(self.message_at("view.speed", speed.span(), message));
+            }
+            view.speed = value;
+        }
+        Ok(view)
     }
 
     fn camera(&self, file: Spanned<CameraFile>) -> Result<OrbitCamera> {

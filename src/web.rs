@@ -57,7 +57,7 @@ struct Address {
 /// left out (a page opened from the address follows again); a camera the user placed is kept.
 fn setup_text(app: &App) -> String {
     let session = app.lab.session();
-    let mut scenario = session.scenario();
+    let mut scenario = app.ui.scenario(&app.lab);
     if session.follow() {
         scenario.camera = None;
     }

@@ -120,6 +120,17 @@ fn map_view(kind: SystemKind) -> impl Strategy<Value = lagrange_lab::scenario::M
         })
 }
 
+fn app_view(kind: SystemKind) -> impl Strategy<Value = lagrange_lab::scenario::AppView> {
+    use lagrange_lab::dynamics::design::Weight;
+    let spec = kind.spec();
+    let (n, m) = (spec.states.len(), spec.inputs.len());
+    let weights: Vec<Weight> = (0..n).map(Weight::Q).chain((0..m).map(Weight::R)).collect();
+    let locus = prop::option::of(prop::sample::select(weights));
+    (any::<bool>(), any::<bool>(), locus, 0.1..=4.0_f64).prop_map(|(analysis, ghost, locus, speed)| {
+        lagrange_lab::scenario::AppView { analysis, ghost, locus, speed }
+    })
+}
+
 fn time() -> impl Strategy<Value = TimeSpec> {
     let opt = || prop::option::of(0.0..100.0_f64);
     (opt(), opt(), opt(), opt(), opt()).prop_map(|(t_end, every, t, duration, fps)| TimeSpec {
@@ -190,6 +201,7 @@ fn scenario(kind: SystemKind) -> impl Strategy<Value = Scenario> {
         prop::option::of(disturbance(kind)),
         kicks(kind),
         prop::option::of(map_view(kind)),
+        app_view(kind),
     );
     (
         values(spec.parameters),
@@ -221,14 +233,14 @@ fn scenario(kind: SystemKind) -> impl Strategy<Value = Scenario> {
                     setup.control.u_max = u_max;
                 }
                 setup.control.setpoint = setpoint;
-                let (sampling, disturbance, kicks, map) = sampling;
+                let (sampling, disturbance, kicks, map, view) = sampling;
                 if let Some(sampling) = sampling {
                     setup.control.sampling = sampling;
                 }
                 setup.control.disturbance = disturbance;
                 setup.control.kicks = kicks;
                 setup.integrator = integrator;
-                Scenario { setup, camera, time, map }
+                Scenario { setup, camera, time, map, view }
             },
         )
 }
@@ -253,6 +265,8 @@ fn assert_same(a: &Scenario, b: &Scenario) {
     assert_eq!(a.camera, b.camera);
     assert_eq!(a.time, b.time);
     assert_eq!(a.map, b.map);
+    assert_eq!(a.view, b.view);
+    assert_eq!(a.view.speed.to_bits(), b.view.speed.to_bits());
 }
 
 proptest! {
@@ -416,6 +430,11 @@ fn bad_scenarios_name_the_key_and_what_is_allowed() {
         ("system = \"robot\"\n[map]\ntol = -1", &["'map.tol'", "tolerance"]),
         ("system = \"robot\"\n[map]\ny_span = inf", &["'map.y_span'", "y span"]),
         ("system = \"robot\"\n[map]\nzoom = 2", &["'map.zoom'"]),
+        ("system = \"robot\"\n[view]\nlocus = \"q9\"", &["'view.locus'", "q1, q2, q3, q4, r1"]),
+        ("system = \"robot\"\n[view]\nspeed = 10", &["'view.speed'", "[0.1, 4]"]),
+        ("system = \"robot\"\n[view]\nspeed = 0", &["'view.speed'", "[0.1, 4]"]),
+        ("system = \"robot\"\n[view]\nghost = 1", &["'view.ghost'"]),
+        ("system = \"robot\"\n[view]\npanel = true", &["'view.panel'"]),
         (
             "system = \"robot\"\n[control.sampling]\nobserver = \"luenberger\"",
             &["'control.sampling.observer'", "kalman"],

@@ -1028,3 +1028,41 @@ fn whole_number_boxes_refuse_junk_inline_instead_of_clamping() {
     commit(&mut h, "delay value", "2");
     assert_eq!(sampling(&h).delay, 2);
 }
+
+/// A link with a `[view]` opens on what it names: the analysis panel, the linear ghost, the
+/// root locus of a weight and the speed; the app's own link (what the address and "Copy link"
+/// hold) carries them back, and a panel closed again is left out.
+#[test]
+fn a_link_with_a_view_opens_on_the_ghost_the_locus_and_the_speed_and_carries_them() {
+    let text = "system = \"robot\"\n[control]\nmode = \"lqr\"\n\
+                [view]\nanalysis = true\nghost = true\nlocus = \"q2\"\nspeed = 0.5\n";
+    let scenario = lagrange_lab::scenario::Scenario::from_toml(text).unwrap();
+    let (lab, problem) =
+        Lab::new(StartOptions { scenario: Some(scenario), paused: true, ..StartOptions::default() });
+    assert!(problem.is_none(), "{problem:?}");
+    let app = App::new(lab, UiState::new(Backend::None, false));
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1280.0, 800.0))
+        .build_ui_state(|ui, app: &mut App| app.show(ui), app);
+    h.run_steps(3);
+    let session = h.state().lab.session();
+    assert!(session.ghost_on());
+    assert_eq!(session.locus_weight(), Some(lagrange_lab::dynamics::design::Weight::Q(1)));
+    assert!(!session.locus().is_empty(), "the locus is traced");
+    assert_eq!(h.state().lab.speed(), 0.5);
+    assert!(h.query_by_label("Pole map").is_some(), "the analysis panel is open");
+    let back = h.state().ui.scenario(&h.state().lab);
+    let view = &back.view;
+    assert!(view.analysis && view.ghost && view.speed == 0.5, "{view:?}");
+    assert_eq!(view.locus, Some(lagrange_lab::dynamics::design::Weight::Q(1)));
+    let again = lagrange_lab::scenario::Scenario::from_toml(&back.to_toml()).unwrap();
+    assert_eq!(again.view, back.view);
+    // The panel closed: the link no longer opens it.
+    h.get_by_label("Analysis").click();
+    h.run_steps(2);
+    assert!(h.query_by_label("Pole map").is_none());
+    assert!(!h.state().ui.scenario(&h.state().lab).view.analysis);
+    // A plain setup writes no view.
+    let plain = harness(SystemKind::Robot);
+    assert!(!plain.state().ui.scenario(&plain.state().lab).to_toml().contains("[view]"));
+}

@@ -47,9 +47,14 @@ fn session(run: &RunArgs, image: &ImageArgs) -> Result<(Session, Option<Scenario
         return Err(bad("--locus sweeps an LQR weight: it needs --control lqr"));
     }
     let camera = scenario.as_ref().and_then(|s| s.camera);
-    let mut session =
-        Session::from_scenario(&Scenario { setup, camera, time: Default::default(), map: None })
-            .map_err(bad)?;
+    let mut session = Session::from_scenario(&Scenario {
+        setup,
+        camera,
+        time: Default::default(),
+        map: None,
+        view: Default::default(),
+    })
+    .map_err(bad)?;
     if image.ghost {
         session.set_ghost(true);
         if let Some(e) = session.error() {

@@ -150,6 +150,9 @@ pub struct Session {
     lqr: Option<LqrSummary>,
     /// Why the loop as it runs is unstable, where it is ([`Setup::unstable_loop`]).
     unstable: Option<String>,
+    /// The view the scenario this session was loaded from asked for (the panel and speed are
+    /// the app's to apply).
+    view_asked: crate::scenario::AppView,
     /// The controller's input furthest beyond its declared range since the last change (seen
     /// at the ends of the run's pieces, a few milliseconds apart).
     input_excess: crate::dynamics::control::InputExcess,
@@ -216,6 +219,7 @@ impl Session {
             lqr: None,
             unstable: None,
             input_excess: Default::default(),
+            view_asked: Default::default(),
             events_seen: 0,
             kicks_logged_to: 0.0,
             generation: 0,
@@ -248,6 +252,10 @@ impl Session {
             session.set_map_settings(view.settings.clone());
             session.set_map_on(view.on);
         }
+        session.set_ghost(scenario.view.ghost);
+        session.set_locus(scenario.view.locus);
+        // What the app makes of the rest (the panel, the speed).
+        session.view_asked = scenario.view.clone();
         Ok(session)
     }
 
@@ -343,6 +351,12 @@ impl Session {
     /// Why the loop as it runs is unstable (a sampled one too slow for its gain), where it is.
     pub fn unstable_loop(&self) -> Option<&str> {
         self.unstable.as_deref()
+    }
+
+    /// The view the scenario this session came from asked for (default where it came from
+    /// none).
+    pub fn view_asked(&self) -> &crate::scenario::AppView {
+        &self.view_asked
     }
 
     /// Under LQR, the loop's verdict where it does not grow ([`Setup::stable_loop`]).
@@ -628,7 +642,9 @@ impl Session {
         let settings = &self.map.settings;
         let map = (self.map_on || *settings != MapSettings::default_for(self.setup.system))
             .then(|| MapView { settings: settings.clone(), on: self.map_on });
-        Scenario { setup: self.setup.clone(), camera: Some(self.camera), time: Default::default(), map }
+        let view =
+            crate::scenario::AppView { ghost: self.ghost_on, locus: self.locus_weight, ..Default::default() };
+        Scenario { setup: self.setup.clone(), camera: Some(self.camera), time: Default::default(), map, view }
     }
 
     /// Advances to simulated time `t` in frames of at most `1 / fps` seconds, as the app would

@@ -45,7 +45,7 @@ impl MapPicture<'_> {
     fn image(&self) -> ColorImage {
         // The start each texel shows: texel `k` covers `[v0 + k h, v0 + (k + 1) h]`.
         let texels = |n: usize| -> Vec<usize> {
-            if n > 1 { (0..2 * (n - 1)).map(|k| (k + 1) / 2).collect() } else { vec![0; n] }
+            if n > 1 { (0..2 * (n - 1)).map(|k| k.div_ceil(2)).collect() } else { vec![0; n] }
         };
         let (columns, rows) = (texels(self.xs.len()), texels(self.ys.len()));
         let mut pixels = Vec::with_capacity(columns.len() * rows.len());

@@ -79,6 +79,10 @@ pub struct UiState {
     /// Frames left in which the analysis panel scrolls to the phase portrait (its layout
     /// settles over the first few).
     reveal_map: u8,
+    /// The lab's scenario loads already applied ([`Lab::loads`]).
+    loads_seen: u32,
+    /// Whether the last frame had the narrow layout.
+    compact: bool,
 }
 
 /// Width of the analysis panel in the wide layout [points].
@@ -116,9 +120,22 @@ impl UiState {
             analysis: false,
             map_seen: false,
             reveal_map: 0,
+            loads_seen: 0,
+            compact: false,
             link_base: std::env::var("LAGRANGE_LAB_URL")
                 .unwrap_or_else(|_| crate::platform::DEFAULT_LINK_BASE.to_string()),
         }
+    }
+
+    /// Whether the analysis panel is open (on a phone: its tab is the one shown).
+    pub fn analysis_open(&self) -> bool {
+        if self.compact { self.sheet == Sheet::Analysis } else { self.analysis }
+    }
+
+    /// The setup as a scenario with what is shown and the speed: what "Copy link" and the
+    /// page's address hold.
+    pub fn scenario(&self, lab: &Lab) -> crate::scenario::Scenario {
+        lab.scenario_with(self.analysis_open())
     }
 
     /// The message shown over the 3D view, if any.
@@ -159,6 +176,15 @@ impl UiState {
         self.adapt_quality(frame_dt, lab.running());
         lab.tick(frame_dt);
 
+        // A scenario loaded (a link, the Scenario window, back or forward) opens the panel
+        // it asks for.
+        if lab.loads() != self.loads_seen {
+            self.loads_seen = lab.loads();
+            if lab.session().view_asked().analysis {
+                self.analysis = true;
+                self.sheet = Sheet::Analysis;
+            }
+        }
         let map_on = lab.session().map_on();
         if map_on && !self.map_seen {
             self.analysis = true;
@@ -175,6 +201,7 @@ impl UiState {
         // Panels can leave a sliver uncovered at the edges; never show the raw framebuffer there.
         ui.painter().rect_filled(ui.max_rect(), 0.0, ui.visuals().panel_fill);
         let compact = ui.max_rect().width() < COMPACT_WIDTH;
+        self.compact = compact;
         if compact {
             self.compact_layout(lab, ui, &mut actions);
         } else {
@@ -358,7 +385,7 @@ impl UiState {
             .on_hover_text("copy this setup as a scenario file, or load one")
             .clicked()
         {
-            self.editor = Some(ScenarioEditor { text: lab.session().scenario().to_toml(), error: None });
+            self.editor = Some(ScenarioEditor { text: self.scenario(lab).to_toml(), error: None });
         }
         ui.separator();
         ui.label(format!("t = {:.2} s", lab.session().sim().t()));
