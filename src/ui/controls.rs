@@ -103,6 +103,8 @@ fn parameters_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
         };
         changed |= quantity_slider(ui, q, v, range, q.is_positive_constant(), Some(q.default), &check);
     }
+    // (A pendulum lengthened while it swings keeps its rate, so its energy jumps: say it.)
+    ui.label(RichText::new("an edit while it runs keeps the state: positions and rates").small().weak());
     if changed {
         actions.push(Action::SetParams(params));
     }
