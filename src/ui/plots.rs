@@ -122,7 +122,8 @@ fn plots_in(session: &Session, ui: &mut Ui, stacked: bool) {
         for (name, indices) in &charts {
             let mut p = plot(name);
             let values = || session.history().iter().flat_map(|s| indices.iter().map(move |&i| s.x[i]));
-            for y in min_span(values(), 1e-6) {
+            let rows = indices.len() + usize::from(session.ghost_on());
+            for y in y_bounds(values(), 1e-6, rows, height) {
                 p = p.include_y(y);
             }
             p.show(ui, |plot| {
@@ -148,7 +149,11 @@ fn plots_in(session: &Session, ui: &mut Ui, stacked: bool) {
                     s.u.iter().copied().chain(s.disturbance.filter(|v| v.is_finite())).chain(s.drag)
                 })
             };
-            for y in min_span(values(), 1e-6) {
+            let rows = spec.inputs.len()
+                + usize::from(session.ghost_on())
+                + usize::from(dragged)
+                + usize::from(pushed);
+            for y in y_bounds(values(), 1e-6, rows, height) {
                 p = p.include_y(y);
             }
             p.show(ui, |plot| {
@@ -192,7 +197,7 @@ fn plots_in(session: &Session, ui: &mut Ui, stacked: bool) {
         } else {
             session.history().iter().flat_map(|s| [s.mechanical, s.work]).collect()
         };
-        for y in min_span(values.into_iter(), if conserved { 1e-12 } else { 1e-6 }) {
+        for y in y_bounds(values.into_iter(), if conserved { 1e-12 } else { 1e-6 }, 2, height) {
             p = p.include_y(y);
         }
         p.show(ui, |plot| energy_plot(session, conserved, plot));
@@ -277,18 +282,30 @@ fn color(i: usize) -> Color32 {
 /// The heights to include so that the plot spans at least a thousandth of its values' size
 /// (and at least `floor`): a value that is constant to rounding does not fill the plot with its
 /// noise. None where the data span enough already.
-fn min_span(values: impl Iterator<Item = f64>, floor: f64) -> Vec<f64> {
+/// The y values a plot includes besides its data: a span of at least `floor` (and a
+/// thousandth of the values' size: a constant series still gets an axis), and room above the
+/// data for the legend's `rows` in its top corner, in a plot `height` points high, so that
+/// the legend does not hide the top of a line (the robot's `T + V`, flat at the top of its
+/// plot). Nothing where there is nothing to plot.
+fn y_bounds(values: impl Iterator<Item = f64>, floor: f64, rows: usize, height: f32) -> Vec<f64> {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for v in values.filter(|v| plottable(*v)) {
         lo = lo.min(v);
         hi = hi.max(v);
     }
-    let least = (1e-3 * lo.abs().max(hi.abs())).max(floor);
-    if lo > hi || hi - lo >= least {
+    if lo > hi {
         return Vec::new();
     }
-    let middle = 0.5 * (lo + hi);
-    vec![middle - 0.5 * least, middle + 0.5 * least]
+    let least = (1e-3 * lo.abs().max(hi.abs())).max(floor);
+    if hi - lo < least {
+        let middle = 0.5 * (lo + hi);
+        (lo, hi) = (middle - 0.5 * least, middle + 0.5 * least);
+    }
+    // The legend's rows of small text and its frame, against what the data has of the plot's
+    // height (less the axis labels).
+    let legend = 8.0 + 14.0 * rows as f32;
+    let data = (height - 34.0 - legend).max(40.0);
+    vec![lo, hi + (hi - lo) * f64::from(legend / data)]
 }
 
 /// The largest magnitude a plot shows: beyond it the plot's own arithmetic (spans, ticks)
