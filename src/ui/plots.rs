@@ -122,7 +122,18 @@ fn plots_in(session: &Session, ui: &mut Ui, stacked: bool) {
         for (name, indices) in &charts {
             let mut p = plot(name);
             let values = || session.history().iter().flat_map(|s| indices.iter().map(move |&i| s.x[i]));
-            let rows = indices.len() + usize::from(session.ghost_on());
+            // One legend row per line name: the states, the ghost, the measurement, the estimate.
+            let history = session.history();
+            let measured = history.iter().any(|s| {
+                s.measured
+                    .as_ref()
+                    .is_some_and(|m| indices.iter().any(|&i| m.get(i).is_some_and(|v| v.is_finite())))
+            });
+            let estimated = history.iter().any(|s| s.estimate.is_some());
+            let rows = indices.len()
+                + usize::from(session.ghost_on())
+                + usize::from(measured)
+                + usize::from(estimated);
             for y in y_bounds(values(), 1e-6, rows, height) {
                 p = p.include_y(y);
             }
