@@ -38,6 +38,19 @@ fn harness(system: SystemKind) -> Harness<'static, App> {
     h
 }
 
+/// The app opened from a link (a scenario's text), paused, `size` points large, after three
+/// frames.
+fn harness_for_link(text: &str, size: egui::Vec2) -> Harness<'static, App> {
+    let scenario = lagrange_lab::scenario::Scenario::from_toml(text).unwrap();
+    let (lab, problem) =
+        Lab::new(StartOptions { scenario: Some(scenario), paused: true, ..StartOptions::default() });
+    assert!(problem.is_none(), "{problem:?}");
+    let app = App::new(lab, UiState::new(Backend::None, false));
+    let mut h = Harness::builder().with_size(size).build_ui_state(|ui, app: &mut App| app.show(ui), app);
+    h.run_steps(3);
+    h
+}
+
 #[test]
 fn every_parameter_slider_is_labelled_with_name_and_unit() {
     for system in SystemKind::ALL {
@@ -939,15 +952,7 @@ fn the_disturbance_panel_pushes_a_coordinate_with_a_signal_and_refuses_junk() {
 fn a_link_with_a_map_opens_on_the_map_and_carries_it() {
     let text = "system = \"robot\"\n[control]\nmode = \"lqr\"\nu_max = 5\n\
                 [map]\nx_span = 0.5\ncells = 16\nhorizon = 3\ntol = 0.05\non = true\n";
-    let scenario = lagrange_lab::scenario::Scenario::from_toml(text).unwrap();
-    let (lab, problem) =
-        Lab::new(StartOptions { scenario: Some(scenario), paused: true, ..StartOptions::default() });
-    assert!(problem.is_none(), "{problem:?}");
-    let app = App::new(lab, UiState::new(Backend::None, false));
-    let mut h = Harness::builder()
-        .with_size(egui::vec2(1280.0, 800.0))
-        .build_ui_state(|ui, app: &mut App| app.show(ui), app);
-    h.run_steps(3);
+    let h = harness_for_link(text, egui::vec2(1280.0, 800.0));
     let session = h.state().lab.session();
     assert!(session.map_on());
     let settings = &session.map().settings;
@@ -965,14 +970,7 @@ fn a_link_with_a_map_opens_on_the_map_and_carries_it() {
     let plain = harness(SystemKind::Robot);
     assert!(plain.state().lab.session().scenario().map.is_none());
     // On a phone: the analysis tab, its sheet enlarged for the map.
-    let scenario = lagrange_lab::scenario::Scenario::from_toml(text).unwrap();
-    let (lab, _) =
-        Lab::new(StartOptions { scenario: Some(scenario), paused: true, ..StartOptions::default() });
-    let app = App::new(lab, UiState::new(Backend::None, false));
-    let mut phone = Harness::builder()
-        .with_size(egui::vec2(390.0, 844.0))
-        .build_ui_state(|ui, app: &mut App| app.show(ui), app);
-    phone.run_steps(3);
+    let phone = harness_for_link(text, egui::vec2(390.0, 844.0));
     assert!(phone.query_by_label("smaller sheet").is_some(), "the sheet is enlarged");
     assert!(phone.query_by_label("Phase portrait").is_some(), "on the analysis tab");
 }
@@ -985,14 +983,7 @@ fn whole_number_boxes_refuse_junk_inline_instead_of_clamping() {
     let text = "system = \"robot\"\n[control]\nmode = \"lqr\"\n[control.sampling]\nsample_rate = 100\n\
                 measure = [\"theta1\", \"theta2\", \"theta1_dot\", \"theta2_dot\"]\ncounts = { theta1 = 2048 }\n\
                 noise = { theta2 = 0.001 }\n";
-    let scenario = lagrange_lab::scenario::Scenario::from_toml(text).unwrap();
-    let (lab, _) =
-        Lab::new(StartOptions { scenario: Some(scenario), paused: true, ..StartOptions::default() });
-    let app = App::new(lab, UiState::new(Backend::None, false));
-    let mut h = Harness::builder()
-        .with_size(egui::vec2(1280.0, 1600.0))
-        .build_ui_state(|ui, app: &mut App| app.show(ui), app);
-    h.run_steps(3);
+    let mut h = harness_for_link(text, egui::vec2(1280.0, 1600.0));
     let commit = |h: &mut Harness<'static, App>, label: &str, text: &str| {
         h.get_by_role_and_label(egui::accesskit::Role::TextInput, label).focus();
         h.run_steps(1);
@@ -1036,15 +1027,7 @@ fn whole_number_boxes_refuse_junk_inline_instead_of_clamping() {
 fn a_link_with_a_view_opens_on_the_ghost_the_locus_and_the_speed_and_carries_them() {
     let text = "system = \"robot\"\n[control]\nmode = \"lqr\"\n\
                 [view]\nanalysis = true\nghost = true\nlocus = \"q2\"\nspeed = 0.5\n";
-    let scenario = lagrange_lab::scenario::Scenario::from_toml(text).unwrap();
-    let (lab, problem) =
-        Lab::new(StartOptions { scenario: Some(scenario), paused: true, ..StartOptions::default() });
-    assert!(problem.is_none(), "{problem:?}");
-    let app = App::new(lab, UiState::new(Backend::None, false));
-    let mut h = Harness::builder()
-        .with_size(egui::vec2(1280.0, 800.0))
-        .build_ui_state(|ui, app: &mut App| app.show(ui), app);
-    h.run_steps(3);
+    let mut h = harness_for_link(text, egui::vec2(1280.0, 800.0));
     let session = h.state().lab.session();
     assert!(session.ghost_on());
     assert_eq!(session.locus_weight(), Some(lagrange_lab::dynamics::design::Weight::Q(1)));

@@ -468,8 +468,9 @@ mod tests {
         let xs = [-0.6, -0.3, 0.0, 0.3, 0.6];
         let ys = [-3.0, 3.0];
         // Each cell coloured by its column's parity, to see which start a texel shows.
-        let cell =
-            |i: usize, _j: usize| Some((if i % 2 == 0 { Outcome::Recovered } else { Outcome::Fell }, true));
+        let cell = |i: usize, _j: usize| {
+            Some((if i.is_multiple_of(2) { Outcome::Recovered } else { Outcome::Fell }, true))
+        };
         let picture = MapPicture { xs: &xs, ys: &ys, cell: &cell, single_half: 0.5 };
         assert_eq!(picture.extent(), Some(([-0.6, 0.6], [-3.0, 3.0])));
         let image = picture.image();
