@@ -120,7 +120,14 @@ fn pole_map_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
         .data_aspect(1.0)
         .x_axis_label("Re [1/s]")
         .y_axis_label("Im [rad/s]")
-        .legend(Legend::default().text_style(egui::TextStyle::Small).background_alpha(0.6))
+        // The corner poles least often reach (the right half plane, below the axis; the
+        // damping lines' labels are at the top).
+        .legend(
+            Legend::default()
+                .position(egui_plot::Corner::RightBottom)
+                .text_style(egui::TextStyle::Small)
+                .background_alpha(0.6),
+        )
         .label_formatter(|pos| match pos {
             HoverPosition::NearDataPoint { plot_name, position, .. } if !plot_name.is_empty() => {
                 Some(pole_hover(plot_name, position.x, position.y))
