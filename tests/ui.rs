@@ -51,6 +51,21 @@ fn harness_for_link(text: &str, size: egui::Vec2) -> Harness<'static, App> {
     h
 }
 
+/// Focuses the text box `label`, replaces what it shows with `text` (or leaves it: `None`,
+/// as typing alone appends) and presses Enter.
+fn commit_text(h: &mut Harness<'static, App>, label: &str, text: Option<&str>) {
+    h.get_by_role_and_label(egui::accesskit::Role::TextInput, label).focus();
+    h.run_steps(1);
+    if let Some(text) = text {
+        h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::A);
+        h.run_steps(1);
+        h.get_by_role_and_label(egui::accesskit::Role::TextInput, label).type_text(text);
+        h.run_steps(1);
+    }
+    h.key_press(egui::Key::Enter);
+    h.run_steps(2);
+}
+
 #[test]
 fn every_parameter_slider_is_labelled_with_name_and_unit() {
     for system in SystemKind::ALL {
@@ -682,18 +697,7 @@ fn the_map_settings_refuse_junk_inline_and_keep_the_last_good_value() {
 fn a_refusal_goes_when_its_box_is_edited_again() {
     let mut h = harness(SystemKind::Robot);
     let label = "speed value";
-    let commit = |h: &mut Harness<'static, App>, text: Option<&str>| {
-        h.get_by_role_and_label(egui::accesskit::Role::TextInput, label).focus();
-        h.run_steps(1);
-        if let Some(text) = text {
-            h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::A);
-            h.run_steps(1);
-            h.get_by_role_and_label(egui::accesskit::Role::TextInput, label).type_text(text);
-            h.run_steps(1);
-        }
-        h.key_press(egui::Key::Enter);
-        h.run_steps(2);
-    };
+    let commit = |h: &mut Harness<'static, App>, text: Option<&str>| commit_text(h, label, text);
     commit(&mut h, Some("abc"));
     assert!(h.query_by_label_contains("not applied").is_some(), "'abc' is refused inline");
     assert_eq!(h.state().lab.speed(), 1.0);
@@ -984,16 +988,7 @@ fn whole_number_boxes_refuse_junk_inline_instead_of_clamping() {
                 measure = [\"theta1\", \"theta2\", \"theta1_dot\", \"theta2_dot\"]\ncounts = { theta1 = 2048 }\n\
                 noise = { theta2 = 0.001 }\n";
     let mut h = harness_for_link(text, egui::vec2(1280.0, 1600.0));
-    let commit = |h: &mut Harness<'static, App>, label: &str, text: &str| {
-        h.get_by_role_and_label(egui::accesskit::Role::TextInput, label).focus();
-        h.run_steps(1);
-        h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::A);
-        h.run_steps(1);
-        h.get_by_role_and_label(egui::accesskit::Role::TextInput, label).type_text(text);
-        h.run_steps(1);
-        h.key_press(egui::Key::Enter);
-        h.run_steps(2);
-    };
+    let commit = |h: &mut Harness<'static, App>, label: &str, text: &str| commit_text(h, label, Some(text));
     let sampling = |h: &Harness<'static, App>| h.state().lab.session().setup().control.sampling.clone();
     let before = sampling(&h);
     for (label, junk, range) in [
