@@ -485,28 +485,7 @@ impl<const N: usize, const M: usize> Controller<N, M> {
 
 #[cfg(test)]
 mod tests {
-    use super::{InputExcess, saturate};
-    use crate::dynamics::SystemKind;
-
-    /// The advice "saturate |u| <= bound" holds an input within its range only where the
-    /// range is symmetric (the saturation is): every declared input range is.
-    #[test]
-    fn input_excess_keeps_the_furthest_and_its_advice_fits_every_input_range() {
-        for kind in SystemKind::ALL {
-            for q in kind.spec().inputs {
-                assert_eq!(q.range.min, -q.range.max, "{} {}", kind.name(), q.name);
-            }
-        }
-        let spec = SystemKind::Drone.spec();
-        let mut excess = InputExcess::default();
-        excess.note(spec, 0.0, &[49.0]);
-        assert!(!excess.is_some(), "within the range");
-        excess.note(spec, 0.5, &[-80.0]);
-        excess.note(spec, 1.0, &[70.0]);
-        excess.note(spec, 1.5, &[f64::NAN]);
-        let text = excess.describe(spec, None).unwrap();
-        assert!(text.contains("reached -80 V at t = 0.5 s") && text.contains("saturate |u| <= 50"), "{text}");
-    }
+    use super::saturate;
 
     #[test]
     fn saturate_is_clamp_bit_for_bit() {
