@@ -556,9 +556,9 @@ impl InputExcess {
     pub fn describe(&self, spec: &SystemSpec, u_max: Option<f64>) -> Option<String> {
         let (i, v, t) = self.worst?;
         let q = &spec.inputs[i];
-        // The bound it passed (the saturation is symmetric: |u| <= that bound keeps it there
-        // where the range is; every declared input range is symmetric about zero).
-        let bound = if v > q.range.max { q.range.max } else { q.range.min }.abs();
+        // (The saturation is symmetric: |u| <= the bound passed keeps the input there, as
+        // every declared input range is symmetric about zero.)
+        let bound = bound_passed(q, v).abs();
         let remedy = match u_max {
             Some(limit) => {
                 format!(
@@ -580,9 +580,13 @@ impl InputExcess {
     }
 }
 
+/// The end of `q`'s range that `v`, outside it, passed.
+fn bound_passed(q: &super::quantity::Quantity, v: f64) -> f64 {
+    if v > q.range.max { q.range.max } else { q.range.min }
+}
+
 /// How far input `i`'s value `v` lies beyond its range, in multiples of the bound it passed.
 fn excess_of(spec: &SystemSpec, i: usize, v: f64) -> f64 {
-    let q = &spec.inputs[i];
-    let bound = if v > q.range.max { q.range.max } else { q.range.min };
+    let bound = bound_passed(&spec.inputs[i], v);
     (v - bound).abs() / bound.abs().max(f64::MIN_POSITIVE)
 }
