@@ -293,3 +293,36 @@ fn image_commands_reject_bad_input_with_exit_2() {
         assert_eq!(err.lines().filter(|l| l.starts_with("error")).count(), 1, "{err}");
     }
 }
+
+/// A scenario's `[view]` and `[map]` (what a link from the page holds) give the picture the
+/// flags give: the analysis panel, the ghost, the root locus and the map.
+#[test]
+fn snapshot_reads_the_views_a_scenario_asks_for() {
+    let setup = "system = \"robot\"\n[control]\nmode = \"lqr\"\nu_max = 5\n";
+    let with_views = temp("views.toml");
+    std::fs::write(&with_views, format!("{setup}[map]\ncells = 8\non = true\n[view]\nghost = true\nlocus = \"q2\"\n"))
+        .unwrap();
+    let bare = temp("bare.toml");
+    std::fs::write(&bare, format!("{setup}[map]\ncells = 8\n")).unwrap();
+    let shot = |name: &str, scenario: &Path, flags: &[&str]| {
+        let out = temp(name);
+        let mut args = vec!["snapshot", "--scenario", scenario.to_str().unwrap(), "--t", "0.5"];
+        args.extend_from_slice(&["--width", "800", "--height", "500", "--out", out.to_str().unwrap()]);
+        args.extend_from_slice(flags);
+        let (code, err) = cli(&args);
+        assert_eq!(code, 0, "{err}");
+        (image::open(&out).unwrap().to_rgba8(), err)
+    };
+    let (from_scenario, _) = shot("views-scenario.png", &with_views, &["--ui"]);
+    let (from_flags, _) =
+        shot("views-flags.png", &bare, &["--ui", "--analysis", "--ghost", "--locus", "q2", "--map"]);
+    let (plain, _) = shot("views-plain.png", &bare, &["--ui"]);
+    assert!(from_scenario == from_flags, "the scenario's views and the flags' give different pictures");
+    assert!(from_scenario != plain, "the scenario's views were not drawn");
+
+    // Without --ui only the ghost is the scene's; the panel is named as not drawn.
+    let (scene, note) = shot("views-scene.png", &with_views, &[]);
+    let (ghost, _) = shot("views-ghost.png", &bare, &["--ghost"]);
+    assert!(scene == ghost, "the scenario's ghost is not drawn in the scene");
+    assert!(note.contains("analysis panel and its map, which is drawn with --ui only"), "{note}");
+}

@@ -528,17 +528,21 @@ pub struct ImageArgs {
     /// Include the egui panels as the page shows them.
     #[arg(long)]
     pub ui: bool,
-    /// Draw the linear ghost: the linearization run beside the model from the same start.
+    /// Draw the linear ghost: the linearization run beside the model from the same start (as
+    /// does a scenario's `[view] ghost = true`).
     #[arg(long)]
     pub ghost: bool,
-    /// With --ui: open the analysis panel (pole map, ghost, step metrics).
+    /// With --ui: open the analysis panel (pole map, ghost, step metrics), as a scenario's
+    /// `[view] analysis = true` or `[map] on = true` does.
     #[arg(long)]
     pub analysis: bool,
-    /// With --analysis: the LQR weight whose root locus the pole map draws (q1..qn, r1..rm).
+    /// With --analysis: the LQR weight whose root locus the pole map draws (q1..qn, r1..rm);
+    /// it replaces a scenario's `[view] locus`.
     #[arg(long, value_name = "WEIGHT", allow_hyphen_values = true)]
     pub locus: Option<String>,
     /// With --analysis: open the phase portrait with the region-of-attraction map behind it
-    /// (computed in full before the picture is taken).
+    /// (computed in full before the picture is taken), over a scenario's `[map]` axes if it
+    /// has them.
     #[arg(long)]
     pub map: bool,
     /// Kick a coordinate (`systems` lists them) at a time: a generalized impulse [N s or N m s]

@@ -31,48 +31,65 @@ fn size(image: &ImageArgs, default: (u32, u32)) -> Result<(u32, u32), Failure> {
     Ok((read("--width", &image.width, default.0)?, read("--height", &image.height, default.1)?))
 }
 
-/// The session to render: setup from the flags and scenario, camera from the scenario, the
-/// ghost and the locus as asked.
-fn session(run: &RunArgs, image: &ImageArgs) -> Result<(Session, Option<Scenario>), Failure> {
+/// The session to render: setup from the flags and scenario, the camera and the app's views
+/// (`[map]`, `[view]`) from the scenario, and the flags' views on top of those (a flag turns a
+/// view on or names the locus; it cannot turn off one the scenario asks for).
+fn session(run: &RunArgs, image: &ImageArgs) -> Result<(Session, Option<Scenario>, bool), Failure> {
     let (setup, scenario) = run.setup()?;
     setup.check_step()?;
+    let asked = scenario.as_ref().map(|s| s.view.clone()).unwrap_or_default();
+    let map_asked = scenario.as_ref().and_then(|s| s.map.clone());
+    let scenario_analysis = asked.analysis || map_asked.as_ref().is_some_and(|m| m.on);
     if image.analysis && !image.ui {
         return Err(bad("--analysis shows a panel of the app: it needs --ui"));
     }
-    if image.locus.is_some() && !image.analysis {
-        return Err(bad("--locus draws on the analysis panel's pole map: it needs --ui --analysis"));
+    let analysis = image.analysis || (image.ui && scenario_analysis);
+    if !image.ui && scenario_analysis {
+        // Not an error: the same scenario makes pictures of the scene alone as well.
+        eprintln!(
+            "note: the scenario asks for the analysis panel{}, which is drawn with --ui only",
+            if map_asked.as_ref().is_some_and(|m| m.on) { " and its map" } else { "" }
+        );
     }
-    let locus = image.locus.as_deref().map(|w| Weight::parse(setup.spec(), w)).transpose()?;
+    if image.locus.is_some() && !analysis {
+        return Err(bad(
+            "--locus draws on the analysis panel's pole map: it needs --ui --analysis (or a scenario with [view] analysis = true)",
+        ));
+    }
+    let locus = match image.locus.as_deref() {
+        Some(w) => Some(Weight::parse(setup.spec(), w)?),
+        None => asked.locus,
+    };
     if locus.is_some() && setup.control.mode != crate::dynamics::ControlMode::Lqr {
         return Err(bad("--locus sweeps an LQR weight: it needs --control lqr"));
     }
+    if image.map && !analysis {
+        return Err(bad("--map draws on the analysis panel's phase portrait: it needs --ui --analysis"));
+    }
+    // The map is computed only where it is drawn: with --ui.
+    let map = map_asked.map(|m| crate::scenario::MapView { on: image.ui && (m.on || image.map), ..m });
     let camera = scenario.as_ref().and_then(|s| s.camera);
     let mut session = Session::from_scenario(&Scenario {
         setup,
         camera,
         time: Default::default(),
-        map: None,
-        view: Default::default(),
+        map,
+        view: crate::scenario::AppView { ghost: image.ghost || asked.ghost, locus, analysis, ..asked },
     })
     .map_err(bad)?;
-    if image.ghost {
-        session.set_ghost(true);
-        if let Some(e) = session.error() {
-            return Err(bad(e.to_string()));
-        }
+    if let Some(e) = session.error() {
+        return Err(bad(e.to_string()));
     }
-    session.set_locus(locus);
     if image.map {
-        if !image.analysis {
-            return Err(bad("--map draws on the analysis panel's phase portrait: it needs --ui --analysis"));
-        }
         session.set_map_on(true);
+    }
+    if session.map_on() {
         session.work_on_map(&mut || true);
         if let Some(e) = &session.map().error {
             return Err(bad(format!("no map: {e}")));
         }
     }
-    Ok((session, scenario))
+    Ok((session, scenario, analysis))
 }
 
 /// Adds the kicks of `--kick NAME=IMPULSE@T` to the session's (a scenario's own come first).
@@ -113,12 +130,13 @@ fn render(
     off: &mut Offscreen,
     session: &Session,
     image: &ImageArgs,
+    analysis: bool,
     picture: &mut Option<AppPicture>,
 ) -> Result<Frame, Failure> {
     if image.ui {
         let backend = off.gpu.backend();
         let AppPicture { ctx, app } =
-            picture.get_or_insert_with(|| AppPicture::new(backend, session).with_analysis(image.analysis));
+            picture.get_or_insert_with(|| AppPicture::new(backend, session).with_analysis(analysis));
         app.lab = Lab::showing(session.clone());
         return off.render_ui(ctx, |ui| app.show(ui)).map_err(Failure::Runtime);
     }
@@ -142,7 +160,7 @@ pub fn snapshot(args: &SnapshotArgs) -> Result<(), Failure> {
         return Err(bad(format!("--out must name a .png file, got '{}'", args.out.display())));
     }
     super::failure::check_out_file(&args.out)?;
-    let (mut session, scenario) = session(&args.run, &args.image)?;
+    let (mut session, scenario, analysis) = session(&args.run, &args.image)?;
     let t = parse_opt("--t", &args.t)?
         .or(scenario.as_ref().and_then(|s| s.time.t))
         .ok_or_else(|| bad("--t SECONDS is required (the simulated time of the frame)"))?;
@@ -154,7 +172,7 @@ pub fn snapshot(args: &SnapshotArgs) -> Result<(), Failure> {
     session.run_to(t, VISUAL_FPS);
     check_halted(&session)?;
     let mut off = offscreen(w, h)?;
-    let frame = render(&mut off, &session, &args.image, &mut None)?;
+    let frame = render(&mut off, &session, &args.image, analysis, &mut None)?;
     write_png(&args.out, &frame)?;
     eprintln!("wrote {} ({w} x {h}, t = {} s, {})", args.out.display(), fmt_num(t), off.gpu.describe());
     Ok(())
@@ -205,7 +223,7 @@ fn sink(out: &Path) -> Result<Sink, Failure> {
 
 pub fn record(args: &RecordArgs) -> Result<(), Failure> {
     let out = sink(&args.out)?;
-    let (mut session, scenario) = session(&args.run, &args.image)?;
+    let (mut session, scenario, analysis) = session(&args.run, &args.image)?;
     let duration = parse_opt("--duration", &args.duration)?
         .or(scenario.as_ref().and_then(|s| s.time.duration))
         .ok_or_else(|| bad("--duration S is required"))?;
@@ -250,7 +268,7 @@ pub fn record(args: &RecordArgs) -> Result<(), Failure> {
     for i in 0..frames {
         session.run_to(i as f64 / fps, VISUAL_FPS.max(fps));
         check_halted(&session)?;
-        let frame = render(&mut off, &session, &args.image, &mut picture)?;
+        let frame = render(&mut off, &session, &args.image, analysis, &mut picture)?;
         match &out {
             Sink::Sequence(path) => write_png(&path(i), &frame)?,
             _ => rendered.push(frame),
