@@ -7,10 +7,45 @@
 use std::cell::RefCell;
 
 use crate::dynamics::Setup;
-use crate::dynamics::roa::{Axis, Outcome, RoaProgress, RoaSpec, Tolerance};
+use crate::dynamics::roa::{Axis, CellEnd, Outcome, RoaProgress, RoaSpec, Tolerance};
 
-/// A batch's cells, each with its outcome and end digest, or why the batch failed.
-pub type Batch = std::result::Result<Vec<(usize, Outcome, u64)>, String>;
+/// A batch's cells, how each ended, or why the batch failed.
+pub type Batch = std::result::Result<Vec<CellEnd>, String>;
+
+/// Four words per cell, what a worker sends back: `[cell, outcome | beyond << 8, digest low,
+/// digest high]` (see [`Outcome::code`]; `beyond` is [`CellEnd::beyond`]).
+pub fn cells_to_words(cells: &[CellEnd]) -> Vec<u32> {
+    cells
+        .iter()
+        .flat_map(|end| {
+            let code = end.outcome.code() | (u32::from(end.beyond) << 8);
+            [end.cell as u32, code, end.digest as u32, (end.digest >> 32) as u32]
+        })
+        .collect()
+}
+
+/// [`cells_to_words`] read back; `None` where a word is not one it writes.
+pub fn cells_from_words(words: &[u32]) -> Option<Vec<CellEnd>> {
+    if !words.len().is_multiple_of(4) {
+        return None;
+    }
+    words
+        .chunks_exact(4)
+        .map(|w| {
+            let beyond = match w[1] >> 8 {
+                0 => false,
+                1 => true,
+                _ => return None,
+            };
+            Some(CellEnd {
+                cell: w[0] as usize,
+                outcome: Outcome::from_code(w[1] & 0xff)?,
+                beyond,
+                digest: u64::from(w[2]) | (u64::from(w[3]) << 32),
+            })
+        })
+        .collect()
+}
 
 /// A map's job as text for a remote worker: the setup (a scenario), the map's axes, horizon
 /// and tolerance, and the start of the other states (public order).
@@ -81,7 +116,7 @@ fn read_job(job: &str) -> std::result::Result<RoaProgress, String> {
 }
 
 /// Runs a batch of a region-of-attraction map's cells (what `web/map-worker.js` calls): four
-/// words per cell, `[cell, outcome, digest low, digest high]` (see [`Outcome::code`]).
+/// words per cell ([`cells_to_words`]).
 #[cfg(target_arch = "wasm32")]
 #[wasm_bindgen::prelude::wasm_bindgen]
 pub fn lagrange_lab_map_cells(
@@ -90,12 +125,7 @@ pub fn lagrange_lab_map_cells(
 ) -> std::result::Result<Vec<u32>, wasm_bindgen::JsValue> {
     let cells: Vec<usize> = cells.iter().map(|&c| c as usize).collect();
     let results = run_job(job, &cells).map_err(|e| wasm_bindgen::JsValue::from_str(&e))?;
-    Ok(results
-        .into_iter()
-        .flat_map(|(cell, outcome, digest)| {
-            [cell as u32, outcome.code(), digest as u32, (digest >> 32) as u32]
-        })
-        .collect())
+    Ok(cells_to_words(&results))
 }
 
 /// Runs a small map of the robot's (2 x 2 cells, saturated LQR) and forgets it: a worker does it

@@ -8,7 +8,6 @@ use std::rc::Rc;
 use wasm_bindgen::JsCast as _;
 use wasm_bindgen::prelude::*;
 
-use crate::dynamics::roa::Outcome;
 use crate::lab::Batch;
 
 use crate::dynamics::{ControlMode, SystemKind};
@@ -240,21 +239,11 @@ impl Workers {
                     let batch = match get("error").and_then(|e| e.as_string()) {
                         Some(e) => Err(e),
                         None => get("result")
-                            .map(|r| js_sys::Uint32Array::new(&r).to_vec())
-                            .map(|words| {
-                                words
-                                    .chunks_exact(4)
-                                    .filter_map(|w| {
-                                        let outcome = Outcome::from_code(w[1])?;
-                                        Some((
-                                            w[0] as usize,
-                                            outcome,
-                                            u64::from(w[2]) | (u64::from(w[3]) << 32),
-                                        ))
-                                    })
-                                    .collect()
-                            })
-                            .ok_or_else(|| "a batch came back without its result".to_string()),
+                            .ok_or_else(|| "a batch came back without its result".to_string())
+                            .and_then(|r| {
+                                crate::map_job::cells_from_words(&js_sys::Uint32Array::new(&r).to_vec())
+                                    .ok_or_else(|| "a batch came back malformed".to_string())
+                            }),
                     };
                     sink.borrow_mut().insert(ticket, batch);
                     ctx_in.request_repaint();

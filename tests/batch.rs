@@ -26,6 +26,8 @@ struct End {
     events: Vec<(u64, &'static str)>,
     steps: u64,
     work: u64,
+    /// An input beyond its declared range on the way (the runs' inputs are watched).
+    beyond: bool,
     failed: Option<String>,
 }
 
@@ -36,6 +38,7 @@ fn end_of(sim: &dyn Simulation, result: lagrange_lab::dynamics::Result<()>) -> E
         events: sim.events().iter().map(|e: &Event| (e.t.to_bits(), e.kind.as_str())).collect(),
         steps: sim.stats().steps,
         work: sim.input_work().to_bits(),
+        beyond: sim.input_beyond(),
         failed: result.err().map(|e| e.to_string()),
     }
 }
@@ -54,8 +57,12 @@ fn starts(setup: &Setup, count: usize, spread: &[f64], seed: u64) -> Vec<Vec<f64
         .collect()
 }
 
-fn compare(setup: &Setup, starts: &[Vec<f64>], t_end: f64) -> usize {
-    let template = setup.build().unwrap();
+/// Runs every start alone and in every lane width, with the inputs watched, and checks that
+/// each lane ends as its run alone does; returns how many met an event and how many went
+/// beyond an input's range.
+fn compare_watched(setup: &Setup, starts: &[Vec<f64>], t_end: f64) -> (usize, usize) {
+    let mut template = setup.build().unwrap();
+    template.watch_inputs(true);
     let plain: Vec<End> = starts
         .iter()
         .map(|x| {
@@ -80,7 +87,27 @@ fn compare(setup: &Setup, starts: &[Vec<f64>], t_end: f64) -> usize {
             );
         }
     }
-    plain.iter().filter(|e| !e.events.is_empty()).count()
+    (plain.iter().filter(|e| !e.events.is_empty()).count(), plain.iter().filter(|e| e.beyond).count())
+}
+
+fn compare(setup: &Setup, starts: &[Vec<f64>], t_end: f64) -> usize {
+    compare_watched(setup, starts, t_end).0
+}
+
+/// Unsaturated, the controller asks the robot's motor for more than its declared ±50 N m from
+/// the larger starts: each lane notes it as its run alone does, at the same steps (a lane that
+/// goes beyond at one step and a run that goes beyond at another would still agree at the end,
+/// so the starts straddle the edge: some go beyond by a little, some stay within by a little).
+#[test]
+fn the_lanes_note_an_input_beyond_its_range_as_the_scalar_run_does() {
+    let mut setup = Setup::new(SystemKind::Robot);
+    setup.control.mode = ControlMode::Lqr;
+    let starts = starts(&setup, 64, &[0.5, 0.9, 1.0, 5.0], 7);
+    let (_, beyond) = compare_watched(&setup, &starts, 3.0);
+    assert!(beyond >= 8 && beyond + 8 <= starts.len(), "{beyond} of {} went beyond", starts.len());
+    // Saturated at the range's end: none.
+    setup.control.u_max = Some(50.0);
+    assert_eq!(compare_watched(&setup, &starts, 3.0).1, 0);
 }
 
 #[test]

@@ -300,8 +300,11 @@ fn image_commands_reject_bad_input_with_exit_2() {
 fn snapshot_reads_the_views_a_scenario_asks_for() {
     let setup = "system = \"robot\"\n[control]\nmode = \"lqr\"\nu_max = 5\n";
     let with_views = temp("views.toml");
-    std::fs::write(&with_views, format!("{setup}[map]\ncells = 8\non = true\n[view]\nghost = true\nlocus = \"q2\"\n"))
-        .unwrap();
+    std::fs::write(
+        &with_views,
+        format!("{setup}[map]\ncells = 8\non = true\n[view]\nghost = true\nlocus = \"q2\"\n"),
+    )
+    .unwrap();
     let bare = temp("bare.toml");
     std::fs::write(&bare, format!("{setup}[map]\ncells = 8\n")).unwrap();
     let shot = |name: &str, scenario: &Path, flags: &[&str]| {

@@ -9,11 +9,11 @@ use std::cell::RefCell;
 use std::collections::HashMap;
 use std::rc::Rc;
 
-use lagrange_lab::dynamics::roa::Outcome;
+use lagrange_lab::dynamics::roa::CellEnd;
 use lagrange_lab::dynamics::{ControlMode, SystemKind};
 use lagrange_lab::lab::{Action, Lab, Remote, StartOptions, run_job, set_remote};
 
-type Batch = Result<Vec<(usize, Outcome, u64)>, String>;
+type Batch = Result<Vec<CellEnd>, String>;
 
 /// Runs what it was sent when asked for anything after (as a worker would between frames).
 #[derive(Default)]

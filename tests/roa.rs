@@ -512,12 +512,11 @@ fn csv_has_one_row_per_start() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = String::from_utf8(out.stdout).unwrap();
     let lines: Vec<&str> = text.lines().collect();
-    assert_eq!(lines[0], "theta2 [rad],theta2_dot [rad/s],outcome");
+    assert_eq!(lines[0], "theta2 [rad],theta2_dot [rad/s],outcome,input_beyond_range");
     assert_eq!(lines.len(), 1 + 6);
     assert!(
-        lines[1..]
-            .iter()
-            .all(|l| l.ends_with(",recovered") || l.ends_with(",fell") || l.ends_with(",not_settled"))
+        lines[1..].iter().all(|l| [",recovered,", ",fell,", ",not_settled,"].iter().any(|o| l.contains(o))
+            && (l.ends_with(",0") || l.ends_with(",1")))
     );
 }
 
@@ -662,4 +661,62 @@ fn a_constant_disturbance_moves_the_state_the_map_measures_from() {
     let (target, note) = target_state(&setup, &lin.x_eq, &tol);
     assert_eq!(target, lin.x_eq);
     assert!(note.is_some_and(|n| n.contains("varying")));
+}
+
+/// Unsaturated, the controller asks the robot's motor for more than its declared ±50 N m from
+/// the map's far corners: `roa` marks exactly the starts whose torque, read at every 1 ms step
+/// of a plain run of the whole horizon (the settle zone's early ends included: a run stopped
+/// there must not go beyond later), was beyond it, and says so on standard error. Saturated
+/// within the range, none.
+#[test]
+fn the_map_marks_the_starts_whose_input_went_beyond_its_declared_range() {
+    let args = ["--x", "theta2=-0.6:0.6:12", "--y", "theta2_dot=-3:3:12", "--tol", "0.01"];
+    let cmd = |extra: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_lagrange-lab"))
+            .args(["roa", "robot", "--control", "lqr"])
+            .args(args)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let out = cmd(&[]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let map: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let (xs, ys) = (map["x"].as_array().unwrap(), map["y"].as_array().unwrap());
+    let mut marked = 0;
+    for (j, y) in ys.iter().enumerate() {
+        for (i, x) in xs.iter().enumerate() {
+            let beyond = map["input_beyond_range"][j][i].as_bool().unwrap();
+            marked += usize::from(beyond);
+            if map["outcome"][j][i] != "recovered" {
+                continue;
+            }
+            let mut setup = Setup::new(SystemKind::Robot);
+            setup.control.mode = ControlMode::Lqr;
+            setup.init = vec![Some(0.0), x.as_f64(), Some(0.0), y.as_f64()];
+            let mut sim = setup.build().unwrap();
+            let mut peak = sim.input()[0].abs();
+            for k in 1..=10_000 {
+                sim.advance_to(k as f64 * 1e-3).unwrap();
+                peak = peak.max(sim.input()[0].abs());
+            }
+            assert_eq!(beyond, peak > 50.0, "start ({x}, {y}): |tau| reached {peak} N m");
+        }
+    }
+    assert!((2..40).contains(&marked), "{marked} of 144 starts marked");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains(&format!("warning: in {marked} of the 144 starts"))
+            && err.contains("(tau: [-50, 50] N m); saturate |u| <= 50"),
+        "{err}"
+    );
+
+    let out = cmd(&["--u-max", "50"]);
+    let map: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let rows = map["input_beyond_range"].as_array().unwrap();
+    assert!(rows.iter().flat_map(|r| r.as_array().unwrap()).all(|b| b == false));
+    assert!(!String::from_utf8_lossy(&out.stderr).contains("warning"));
+    // A saturation beyond the range: the advice is to lower it.
+    let out = cmd(&["--u-max", "80"]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("lower u_max (80) to 50 or less"));
 }

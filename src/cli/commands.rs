@@ -668,6 +668,12 @@ fn roa(args: &RoaArgs, out: &mut impl Write) -> Result<(), Failure> {
         // (JSON carries it as `target_note`.)
         eprintln!("note: {note}");
     }
+    let cells = map.outcome.iter().flatten().copied().zip(map.beyond.iter().flatten().copied());
+    if let Some(beyond) = crate::dynamics::roa::beyond_text(&setup, cells) {
+        // The map is what the equations give; that they were asked more than the actuator the
+        // model describes is said, as `simulate` says it.
+        eprintln!("warning: {beyond}");
+    }
     let (xq, yq) = (&states[spec.x.state], &states[spec.y.state]);
     let text = match args.format {
         RoaFormat::Json => {
@@ -687,6 +693,7 @@ fn roa(args: &RoaArgs, out: &mut impl Write) -> Result<(), Failure> {
                 "horizon": horizon,
                 "tolerance": states.iter().zip(&spec.tol.0).filter_map(|(q, t)| Some((q.name.to_string(), json!((*t)?)))).collect::<Map<_, _>>(),
                 "outcome": outcome,
+                "input_beyond_range": map.beyond,
                 "recovered_fraction": map.recovered_fraction(),
                 "boundary": boundary,
                 "refined": args.refine,
@@ -699,10 +706,12 @@ fn roa(args: &RoaArgs, out: &mut impl Write) -> Result<(), Failure> {
             serde_json::to_string_pretty(&doc).map_err(|e| Failure::Runtime(e.to_string()))? + "\n"
         }
         RoaFormat::Csv => {
-            let mut text = format!("{} [{}],{} [{}],outcome\n", xq.name, xq.unit, yq.name, yq.unit);
+            let mut text =
+                format!("{} [{}],{} [{}],outcome,input_beyond_range\n", xq.name, xq.unit, yq.name, yq.unit);
             for (j, row) in map.outcome.iter().enumerate() {
                 for (i, o) in row.iter().enumerate() {
-                    text.push_str(&format!("{:?},{:?},{}\n", map.x[i], map.y[j], o.as_str()));
+                    let beyond = u8::from(map.beyond[j][i]);
+                    text.push_str(&format!("{:?},{:?},{},{beyond}\n", map.x[i], map.y[j], o.as_str()));
                 }
             }
             text

@@ -257,6 +257,9 @@ struct Arrays<S: Model<N, M>, const N: usize, const M: usize, const L: usize> {
     y: [[f64; L]; N],
     work: [f64; L],
     steps: [u64; L],
+    /// Whether an input was beyond its declared range (where the runs' inputs are watched:
+    /// [`Sim::watch_inputs`]).
+    beyond: [bool; L],
     mode: [S::Mode; L],
     /// The mode the lanes step together in, and whether each lane is in it.
     batch_mode: S::Mode,
@@ -279,6 +282,7 @@ impl<S: Model<N, M>, const N: usize, const M: usize, const L: usize> Arrays<S, N
             y: [[0.0; L]; N],
             work: [0.0; L],
             steps: [0; L],
+            beyond: [false; L],
             mode: [mode; L],
             batch_mode: mode,
             same: [true; L],
@@ -303,13 +307,14 @@ impl<S: Model<N, M>, const N: usize, const M: usize, const L: usize> Arrays<S, N
     }
 
     fn load(&mut self, lane: usize, sim: &Sim<S, N, M>) {
-        let (t, y, work, steps) = sim.lane_state();
+        let (t, y, work, steps, beyond) = sim.lane_state();
         self.t[lane] = t;
         for i in 0..N {
             self.y[i][lane] = y[i];
         }
         self.work[lane] = work;
         self.steps[lane] = steps;
+        self.beyond[lane] = beyond;
         self.mode[lane] = sim.mode();
         self.same[lane] = self.mode[lane] == self.batch_mode;
     }
@@ -326,7 +331,7 @@ impl<S: Model<N, M>, const N: usize, const M: usize, const L: usize> Arrays<S, N
 
     fn store(&self, lane: usize, sim: &mut Sim<S, N, M>) {
         let y = lane_of(&self.y, lane);
-        sim.set_lane_state((self.t[lane], y, self.work[lane], self.steps[lane]));
+        sim.set_lane_state((self.t[lane], y, self.work[lane], self.steps[lane], self.beyond[lane]));
     }
 
     /// [`Rk4Plan::target`] of the lane's plan at step `k`.
@@ -351,6 +356,7 @@ fn run_lanes<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
     let controller = *template.controller();
     let model = template.model();
     let far = *template.far();
+    let watch = template.watches_inputs();
     let mut lanes: [Option<Lane<S, N, M>>; L] = std::array::from_fn(|_| None);
     let mut arrays = Arrays::<S, N, M, L>::new(template.mode());
     let mut public = vec![0.0; S::SPEC.states.len()];
@@ -452,6 +458,21 @@ fn run_lanes<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
             }
         }
         let inside = model.in_domain_lanes(mode, &y_new);
+        // The input at each step's end against the declared ranges, where watched (as
+        // `Sim::accept` notes it: at the projected state, before the flush).
+        let mut beyond = [false; L];
+        if watch {
+            let mut t_next = [0.0; L];
+            for l in 0..L {
+                t_next[l] = arrays.t[l] + h[l];
+            }
+            let u = controller.eval_lanes(&t_next, &y_new);
+            for (q, ui) in S::SPEC.inputs.iter().zip(&u) {
+                for l in 0..L {
+                    beyond[l] |= super::control::beyond_range(q, ui[l]);
+                }
+            }
+        }
         // The checks, the new state taken by the accepted lanes, and the marks of the lanes
         // that need more than that (the reporting memory, the flush, the question whether they
         // settled, or the scalar step) for the lane-by-lane pass: one loop, so that the lanes'
@@ -479,6 +500,7 @@ fn run_lanes<S: Model<N, M>, const N: usize, const M: usize, const L: usize>(
             arrays.t[l] = pick(take_new, arrays.t[l] + h[l], arrays.t[l]);
             arrays.work[l] = pick(take_new, arrays.work[l] + work[l], arrays.work[l]);
             arrays.steps[l] += take_new & 1;
+            arrays.beyond[l] |= ok & beyond[l];
             let every = arrays.steps[l] & every_mask == 0;
             pass[l] = ready[l] && (!ok || aux || every);
         }

@@ -580,6 +580,13 @@ impl InputExcess {
     }
 }
 
+/// Whether input value `v` lies beyond `q`'s declared range (NaN does not: a non-finite input
+/// is a run's own failure).
+#[inline(always)]
+pub fn beyond_range(q: &super::quantity::Quantity, v: f64) -> bool {
+    v < q.range.min || v > q.range.max
+}
+
 /// The end of `q`'s range that `v`, outside it, passed.
 fn bound_passed(q: &super::quantity::Quantity, v: f64) -> f64 {
     if v > q.range.max { q.range.max } else { q.range.min }

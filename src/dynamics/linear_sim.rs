@@ -291,6 +291,14 @@ where
         self.sim.input_work()
     }
 
+    fn watch_inputs(&mut self, on: bool) {
+        self.sim.watch_inputs(on)
+    }
+
+    fn input_beyond(&self) -> bool {
+        self.sim.input_beyond()
+    }
+
     fn conserves_energy(&self) -> bool {
         false
     }

@@ -60,6 +60,20 @@ impl Outcome {
     }
 }
 
+/// What one start's run came to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct CellEnd {
+    /// The start's number (a map's cell `j * nx + i`).
+    pub cell: usize,
+    pub outcome: Outcome,
+    /// The controller asked for an input beyond its declared range on the way (at the start,
+    /// at the end of a step or at an event; only where the saturation does not keep every
+    /// input within its range: see [`inputs_may_leave_range`]).
+    pub beyond: bool,
+    /// The run's end digest ([`end_digest`]).
+    pub digest: u64,
+}
+
 /// What the map covers and what counts as recovered.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MapSettings {
@@ -236,6 +250,9 @@ pub struct RoaMap {
     pub x: Vec<f64>,
     pub y: Vec<f64>,
     pub outcome: Vec<Vec<Outcome>>,
+    /// `beyond[j][i]`: the controller asked for an input beyond its declared range on the way
+    /// (see [`CellEnd::beyond`]).
+    pub beyond: Vec<Vec<bool>>,
     pub boundary: Vec<BoundaryPoint>,
     /// The sum of the cells' end digests (see [`end_digest`]; cell `j * nx + i`).
     pub digest: u64,
@@ -252,6 +269,47 @@ impl RoaMap {
         let recovered = self.outcome.iter().flatten().filter(|o| **o == Outcome::Recovered).count();
         recovered as f64 / all as f64
     }
+}
+
+/// Whether a run of `setup` may ask for an input beyond its declared range: where no
+/// saturation holds every input within it (none, or a `u_max` beyond a range's end). A map then
+/// watches its runs' inputs ([`Simulation::watch_inputs`]); elsewhere that would cost steps
+/// for nothing.
+pub fn inputs_may_leave_range(setup: &Setup) -> bool {
+    setup.control.u_max.is_none_or(|limit| {
+        setup.spec().inputs.iter().any(|q| !(q.range.min <= -limit && limit <= q.range.max))
+    })
+}
+
+/// The cells beyond the inputs' ranges in words, where any are: "in 36 of the 1024 starts (36
+/// of them recovered) the controller asked for more than the range declared for its input
+/// (tau: [-50, 50] N m); saturate |u| <= 50 to map what the actuator can do". `cells`: each
+/// start's outcome and whether it went beyond.
+pub fn beyond_text(setup: &Setup, cells: impl Iterator<Item = (Outcome, bool)>) -> Option<String> {
+    let (mut all, mut beyond, mut recovered) = (0usize, 0usize, 0usize);
+    for (outcome, b) in cells {
+        all += 1;
+        if b {
+            beyond += 1;
+            recovered += usize::from(outcome == Outcome::Recovered);
+        }
+    }
+    if beyond == 0 {
+        return None;
+    }
+    let spec = setup.spec();
+    let ranges: Vec<String> = spec.inputs.iter().map(|q| format!("{}: {}", q.name, q.range_text())).collect();
+    // Every declared input range is symmetric about zero (a test holds it): `|u| <=` its end.
+    let bound = spec.inputs.iter().map(|q| q.range.max).fold(f64::INFINITY, f64::min);
+    let remedy = match setup.control.u_max {
+        Some(limit) => format!("lower u_max ({}) to {} or less", fmt_short(limit, 4), fmt_short(bound, 4)),
+        None => format!("saturate |u| <= {} to map what the actuator can do", fmt_short(bound, 4)),
+    };
+    Some(format!(
+        "in {beyond} of the {all} starts ({recovered} of them recovered) the controller asked for more than the range declared for {} ({}); {remedy}",
+        if spec.inputs.len() == 1 { "its input" } else { "its inputs" },
+        ranges.join(", ")
+    ))
 }
 
 /// Reads a state's name for an axis or a tolerance.
@@ -444,10 +502,21 @@ impl SettleZone {
         let tolerance = (0..n)
             .filter_map(|i| tol.0.get(i).copied().flatten().map(|t| within(TOLERANCE_MARGIN * t, i)))
             .fold(f64::INFINITY, f64::min);
-        // The input's excursion over the ellipsoid is sqrt(c k P^-1 k') per input.
-        if let Some(u_max) = control.u_max {
+        // The input's excursion over the ellipsoid is sqrt(c k P^-1 k') per input: within the
+        // saturation, and where that does not hold the input within its declared range (a map
+        // then notes every input beyond it), within that range, so that a run stopped here
+        // would not have gone beyond it later.
+        let watched = inputs_may_leave_range(setup);
+        if control.u_max.is_some() || watched {
             for (r, u_eq) in lin.u_eq.iter().enumerate() {
-                let room = 0.5 * (u_max - u_eq.abs());
+                let declared =
+                    setup.spec().inputs.get(r).map_or(f64::INFINITY, |q| q.range.max.min(-q.range.min));
+                let limit = match control.u_max {
+                    Some(u_max) if watched => u_max.min(declared),
+                    Some(u_max) => u_max,
+                    None => declared,
+                };
+                let room = 0.5 * (limit - u_eq.abs());
                 if room <= 0.0 {
                     return None;
                 }
@@ -702,6 +771,7 @@ fn outcome_of(
     tol: &Tolerance,
     zone: Option<&SettleZone>,
 ) -> Outcome {
+    // (Where the inputs are watched, `sim.input_beyond()` says the rest: see `cell_end`.)
     // (Lying on the floor from the start is down too, though it never fell.)
     if result.is_err() || fell_in(sim.events()) || sim.is_down() {
         return Outcome::Fell;
@@ -719,6 +789,32 @@ fn outcome_of(
         .zip(angle)
         .all(|((t, (v, eq)), angle)| t.is_none_or(|t| deviation(v - eq, angle).abs() <= t));
     if inside { Outcome::Recovered } else { Outcome::NotSettled }
+}
+
+/// A run's end as a map's cell: [`outcome_of`], whether its input went beyond its range, and
+/// its digest.
+fn cell_end(
+    cell: usize,
+    sim: &dyn Simulation,
+    result: &Result<()>,
+    x_eq: &[f64],
+    tol: &Tolerance,
+    zone: Option<&SettleZone>,
+) -> CellEnd {
+    CellEnd {
+        cell,
+        outcome: outcome_of(sim, result, x_eq, tol, zone),
+        beyond: sim.input_beyond(),
+        digest: end_digest(cell, sim),
+    }
+}
+
+/// The template a map's starts run from: `setup`'s simulation, its inputs watched where they
+/// may leave their ranges.
+fn map_template(setup: &Setup) -> Result<Box<dyn Simulation>> {
+    let mut template = setup.build()?;
+    template.watch_inputs(inputs_may_leave_range(setup));
+    Ok(template)
 }
 
 /// Per public state of `spec` (`n` of them), whether it is an angle on a circle.
@@ -771,7 +867,8 @@ fn spread_over_period(
 }
 
 /// Runs every start for the horizon and classifies it, on the engine's threads and lanes, with
-/// the digest of its end (see [`end_digest`], numbered by its place in `starts`). A run that
+/// whether its input went beyond its range and the digest of its end (see [`end_digest`],
+/// numbered by its place in `starts`; `template`'s inputs watched as [`map_template`] does). A run that
 /// fell is stopped there (it is `Fell` whatever follows).
 /// With a settle zone, a run that enters it stops there (recovered).
 pub fn classify(
@@ -782,10 +879,10 @@ pub fn classify(
     tol: &Tolerance,
     zone: Option<&SettleZone>,
     engine: Engine,
-) -> Vec<(Outcome, u64)> {
+) -> Vec<CellEnd> {
     let counter = std::sync::atomic::AtomicUsize::new(0);
     let threads = engine.threads.clamp(1, 64).min(starts.len().max(1));
-    let parts: Vec<Vec<(usize, (Outcome, u64))>> = std::thread::scope(|scope| {
+    let parts: Vec<Vec<CellEnd>> = std::thread::scope(|scope| {
         let workers: Vec<_> = (0..threads)
             .map(|_| {
                 scope.spawn(|| {
@@ -795,7 +892,7 @@ pub fn classify(
                         starts.get(i).map(|x| (i, x.clone()))
                     };
                     let mut done = |i: usize, sim: &dyn Simulation, result: Result<()>| {
-                        found.push((i, (outcome_of(sim, &result, x_eq, tol, zone), end_digest(i, sim))));
+                        found.push(cell_end(i, sim, &result, x_eq, tol, zone));
                     };
                     let settles = |t: f64, x: &[f64]| zone.is_some_and(|z| z.settles(t, x));
                     let settled: Option<&Settled<'_>> = zone.map(|_| &settles as _);
@@ -806,9 +903,11 @@ pub fn classify(
             .collect();
         workers.into_iter().map(|w| w.join().unwrap_or_default()).collect()
     });
-    let mut out = vec![(Outcome::default(), 0); starts.len()];
-    for (i, end) in parts.into_iter().flatten() {
-        out[i] = end;
+    let mut out: Vec<CellEnd> = (0..starts.len())
+        .map(|cell| CellEnd { cell, outcome: Outcome::default(), beyond: false, digest: 0 })
+        .collect();
+    for end in parts.into_iter().flatten() {
+        out[end.cell] = end;
     }
     out
 }
@@ -928,7 +1027,7 @@ pub fn check_starts(setup: &Setup, spec: &RoaSpec, base: &[f64]) -> Result<()> {
 /// grid line to within `1e-6` in the coordinate.
 pub fn roa_map(setup: &Setup, spec: &RoaSpec, refine: bool, engine: Engine) -> Result<RoaMap> {
     check(setup, spec)?;
-    let template = setup.build()?;
+    let template = map_template(setup)?;
     let (x_eq, target_note) = target_state(setup, &setup.linearize()?.x_eq, &spec.tol);
     let x0 = template.state();
     check_starts(setup, spec, &x0)?;
@@ -943,22 +1042,24 @@ pub fn roa_map(setup: &Setup, spec: &RoaSpec, refine: bool, engine: Engine) -> R
         ys.iter().flat_map(|&b| xs.iter().map(move |&a| (a, b))).map(|(a, b)| start(a, b)).collect();
     let zone = SettleZone::new(setup, &spec.tol, spec.horizon);
     let flat = classify(template.as_ref(), &starts, spec.horizon, &x_eq, &spec.tol, zone.as_ref(), engine);
-    let digest = flat.iter().fold(0u64, |sum, (_, d)| sum.wrapping_add(*d));
+    let digest = flat.iter().fold(0u64, |sum, end| sum.wrapping_add(end.digest));
     let outcome: Vec<Vec<Outcome>> =
-        flat.chunks(xs.len()).map(|row| row.iter().map(|(o, _)| *o).collect()).collect();
+        flat.chunks(xs.len()).map(|row| row.iter().map(|end| end.outcome).collect()).collect();
+    let beyond: Vec<Vec<bool>> =
+        flat.chunks(xs.len()).map(|row| row.iter().map(|end| end.beyond).collect()).collect();
     let boundary = boundary(&outcome, &xs, &ys);
     let boundary = if refine {
         bisect(&boundary, |points| {
             let starts: Vec<Vec<f64>> = points.iter().map(|p| start(p.0, p.1)).collect();
             classify(template.as_ref(), &starts, spec.horizon, &x_eq, &spec.tol, zone.as_ref(), engine)
                 .into_iter()
-                .map(|(o, _)| o == Outcome::Recovered)
+                .map(|end| end.outcome == Outcome::Recovered)
                 .collect()
         })
     } else {
         boundary.iter().map(|(a, b)| midpoint(a, b)).collect()
     };
-    Ok(RoaMap { x: xs, y: ys, outcome, boundary, digest, target: x_eq, target_note })
+    Ok(RoaMap { x: xs, y: ys, outcome, beyond, boundary, digest, target: x_eq, target_note })
 }
 
 /// Neighbours on a grid line that differ in whether they recovered.
@@ -1055,6 +1156,8 @@ pub struct RoaProgress {
     ys: Vec<f64>,
     /// `cells[j * nx + i]`: the start `(xs[i], ys[j])`, once run.
     cells: Vec<Option<Outcome>>,
+    /// `beyond[j * nx + i]`: its input went beyond its range ([`CellEnd::beyond`]).
+    beyond: Vec<bool>,
     order: Vec<usize>,
     next: usize,
     /// The sum of the end digests of the cells run so far.
@@ -1069,7 +1172,7 @@ impl RoaProgress {
     pub fn new(setup: &Setup, spec: RoaSpec, base: Vec<f64>) -> Result<Self> {
         check(setup, &spec)?;
         check_starts(setup, &spec, &base)?;
-        let template = setup.build()?;
+        let template = map_template(setup)?;
         let x_eq = setup.linearize()?.x_eq;
         let (target, target_note) = target_state(setup, &x_eq, &spec.tol);
         let (xs, ys) = (spec.x.values(), spec.y.values());
@@ -1101,6 +1204,7 @@ impl RoaProgress {
             xs,
             ys,
             cells: vec![None; nx * ny],
+            beyond: vec![false; nx * ny],
             order,
             next: 0,
             digest: 0,
@@ -1188,15 +1292,16 @@ impl RoaProgress {
             let zone = self.zone.get().and_then(Option::as_ref);
             let (x_eq, tol) = (&self.target, &self.spec.tol);
             let mut done = |cell: usize, sim: &dyn Simulation, result: Result<()>| {
-                results.push((cell, outcome_of(sim, &result, x_eq, tol, zone), end_digest(cell, sim)));
+                results.push(cell_end(cell, sim, &result, x_eq, tol, zone));
             };
             let settles = |t: f64, x: &[f64]| zone.is_some_and(|z| z.settles(t, x));
             let settled: Option<&Settled<'_>> = zone.map(|_| &settles as _);
             self.template.run_batch(self.spec.horizon, lanes, &mut take, &fell_in, settled, &mut done);
         }
-        for &(cell, outcome, digest) in &results {
-            self.cells[cell] = Some(outcome);
-            self.digest = self.digest.wrapping_add(digest);
+        for end in &results {
+            self.cells[end.cell] = Some(end.outcome);
+            self.beyond[end.cell] = end.beyond;
+            self.digest = self.digest.wrapping_add(end.digest);
         }
         results.len()
     }
@@ -1210,9 +1315,9 @@ impl RoaProgress {
         cells
     }
 
-    /// Runs `cells`, `lanes` side by side (0: the widest): each one's outcome and end digest.
-    /// Cells out of range are skipped.
-    pub fn run_cells(&self, cells: &[usize], lanes: usize) -> Vec<(usize, Outcome, u64)> {
+    /// Runs `cells`, `lanes` side by side (0: the widest): how each one ended. Cells out of
+    /// range are skipped.
+    pub fn run_cells(&self, cells: &[usize], lanes: usize) -> Vec<CellEnd> {
         let nx = self.xs.len();
         let total = self.cells.len();
         let mut queue = cells.iter().copied().filter(|&c| c < total);
@@ -1226,7 +1331,7 @@ impl RoaProgress {
         let (x_eq, tol, zone) = (&self.target, &self.spec.tol, self.zone());
         let mut results = Vec::new();
         let mut done = |cell: usize, sim: &dyn Simulation, result: Result<()>| {
-            results.push((cell, outcome_of(sim, &result, x_eq, tol, zone), end_digest(cell, sim)));
+            results.push(cell_end(cell, sim, &result, x_eq, tol, zone));
         };
         let settles = |t: f64, x: &[f64]| zone.is_some_and(|z| z.settles(t, x));
         let settled: Option<&Settled<'_>> = zone.map(|_| &settles as _);
@@ -1236,15 +1341,27 @@ impl RoaProgress {
 
     /// Takes the outcomes of cells run elsewhere (see [`RoaProgress::take_cells`]); cells out of
     /// range or already known are ignored.
-    pub fn ingest(&mut self, results: &[(usize, Outcome, u64)]) {
-        for &(cell, outcome, digest) in results {
-            if let Some(slot) = self.cells.get_mut(cell)
+    pub fn ingest(&mut self, results: &[CellEnd]) {
+        for end in results {
+            if let Some(slot) = self.cells.get_mut(end.cell)
                 && slot.is_none()
             {
-                *slot = Some(outcome);
-                self.digest = self.digest.wrapping_add(digest);
+                *slot = Some(end.outcome);
+                self.beyond[end.cell] = end.beyond;
+                self.digest = self.digest.wrapping_add(end.digest);
             }
         }
+    }
+
+    /// The cells run so far whose input went beyond its range, in words ([`beyond_text`]).
+    pub fn beyond_text(&self) -> Option<String> {
+        let run = self.cells.iter().zip(&self.beyond).filter_map(|(c, b)| c.map(|o| (o, *b)));
+        beyond_text(&self.setup, run)
+    }
+
+    /// Whether cell `(i, j)` was run and its input went beyond its range.
+    pub fn beyond(&self, i: usize, j: usize) -> bool {
+        self.beyond.get(j * self.xs.len() + i).copied().unwrap_or(false)
     }
 
     /// The outcome of cell `(i, j)` if it was run, else that of its nearest run coarser cell
@@ -1275,11 +1392,13 @@ impl RoaProgress {
             .chunks(self.xs.len())
             .map(|row| row.iter().map(|o| o.unwrap_or_default()).collect())
             .collect();
+        let beyond = self.beyond.chunks(self.xs.len()).map(<[bool]>::to_vec).collect();
         let boundary = boundary(&outcome, &self.xs, &self.ys).iter().map(|(a, b)| midpoint(a, b)).collect();
         Some(RoaMap {
             x: self.xs.clone(),
             y: self.ys.clone(),
             outcome,
+            beyond,
             boundary,
             digest: self.digest,
             target: self.target.clone(),

@@ -37,6 +37,10 @@ pub const CHATTER_WINDOW: f64 = 0.1;
 /// model's domain (a blow-up caught before it overflows).
 const FAR_OUTSIDE: f64 = 1e3;
 
+/// What [`Sim::lane_state`] hands a batch: time, integrated state, work, steps, whether an input
+/// was beyond its range.
+pub(crate) type LaneState<const N: usize> = (f64, [f64; N], f64, u64, bool);
+
 /// Integrated values below [`NEAR_ZERO`] decay towards zero; once all of them are below
 /// `FLUSH_BELOW`, they are set to exactly zero together, after the step. A state that decays
 /// (a balanced robot) would otherwise become subnormal floats after some hundred seconds,
@@ -223,6 +227,12 @@ pub struct Sim<S: Model<N, M>, const N: usize, const M: usize> {
     hand: Option<External>,
     /// Kicks to give (all of them: those past, acting and to come).
     kicks: Vec<Kick>,
+    /// Whether each accepted step's input is held against the inputs' declared ranges (see
+    /// [`Sim::watch_inputs`]); off by default, so that a step costs nothing for it.
+    watch_inputs: bool,
+    /// Whether an input was beyond its declared range at the start or at the end of an
+    /// accepted step, while watched.
+    input_beyond: bool,
 }
 
 impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
@@ -262,6 +272,8 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
             push: None,
             hand: None,
             kicks: Vec::new(),
+            watch_inputs: false,
+            input_beyond: false,
         }
     }
 
@@ -390,7 +402,34 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
         let mut sim = Self::with_loop(self.model.clone(), x, *self.law(), digital, self.integrator);
         sim.set_disturbance(self.disturbance);
         sim.set_kicks(&self.kicks);
+        sim.watch_inputs(self.watch_inputs);
         sim
+    }
+
+    /// Holds the input against the inputs' declared ranges from now on (at the current state,
+    /// then at the end of each accepted step and at each event), or stops: what a
+    /// region-of-attraction map asks of its runs, whose controller may need more than the
+    /// actuator was declared for. [`Sim::input_beyond`] says whether it did.
+    pub fn watch_inputs(&mut self, on: bool) {
+        self.watch_inputs = on;
+        if on {
+            self.note_input(&self.controller.eval(self.t, &self.y));
+        }
+    }
+
+    /// Whether the input was beyond an input's declared range while watched
+    /// ([`Sim::watch_inputs`]).
+    pub fn input_beyond(&self) -> bool {
+        self.input_beyond
+    }
+
+    /// Notes whether input `u` lies beyond a declared range (a non-finite input is the run's
+    /// own failure, not this).
+    #[inline]
+    fn note_input(&mut self, u: &[f64; M]) {
+        for (q, &v) in S::SPEC.inputs.iter().zip(u) {
+            self.input_beyond |= super::control::beyond_range(q, v);
+        }
     }
 
     /// The loop's state in the public states, then the inputs on their way where a delay
@@ -505,14 +544,20 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
     }
 
     /// The part of the state a batch keeps in its arrays while a lane steps there: time,
-    /// integrated state, the inputs' work, accepted steps.
-    pub(crate) fn lane_state(&self) -> (f64, [f64; N], f64, u64) {
-        (self.t, self.y, self.work, self.stats.steps)
+    /// integrated state, the inputs' work, accepted steps, whether an input was beyond its
+    /// range.
+    pub(crate) fn lane_state(&self) -> LaneState<N> {
+        (self.t, self.y, self.work, self.stats.steps, self.input_beyond)
     }
 
     /// Puts back what [`Sim::lane_state`] gave, after the batch stepped it.
-    pub(crate) fn set_lane_state(&mut self, (t, y, work, steps): (f64, [f64; N], f64, u64)) {
-        (self.t, self.y, self.work, self.stats.steps) = (t, y, work, steps);
+    pub(crate) fn set_lane_state(&mut self, (t, y, work, steps, beyond): LaneState<N>) {
+        (self.t, self.y, self.work, self.stats.steps, self.input_beyond) = (t, y, work, steps, beyond);
+    }
+
+    /// Whether the inputs are watched ([`Sim::watch_inputs`]).
+    pub(crate) fn watches_inputs(&self) -> bool {
+        self.watch_inputs
     }
 
     /// What [`Sim::accept`] checks a stepped state against: the bound of each value.
@@ -938,6 +983,9 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
             self.work += at_hi.1;
             self.model.project(&mut self.y);
             let u = self.controller.eval(self.t, &self.y);
+            if self.watch_inputs {
+                self.note_input(&u);
+            }
             self.switch(&u);
             self.model.update_aux(&self.y, &mut self.aux);
             self.check_chatter()?;
@@ -974,6 +1022,10 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Sim<S, N, M> {
         self.y = y_new;
         self.t += h;
         self.work += work;
+        if self.watch_inputs {
+            // Before the flush below (the batch's lanes note it there too).
+            self.note_input(&self.controller.eval(self.t, &self.y));
+        }
         self.model.update_aux(&self.y, &mut self.aux);
         self.stats.steps += 1;
         // Values decay by little over a few dozen steps, so the flush need not look every step.
@@ -1058,6 +1110,11 @@ pub trait Simulation: Send + Sync + std::fmt::Debug {
     fn mechanical_energy(&self) -> f64;
     /// Work the inputs did since the start, `W_in` [J].
     fn input_work(&self) -> f64;
+    /// Holds the inputs against their declared ranges from now on, or stops (see
+    /// [`Sim::watch_inputs`]).
+    fn watch_inputs(&mut self, on: bool);
+    /// Whether an input was beyond its declared range while watched.
+    fn input_beyond(&self) -> bool;
     /// Whether the energy balance is conserved with these parameters (nothing dissipates).
     fn conserves_energy(&self) -> bool;
     /// A second conserved quantity `(name, unit, value)`, if the system has one.

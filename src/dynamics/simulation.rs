@@ -55,6 +55,14 @@ where
         Sim::input_work(self)
     }
 
+    fn watch_inputs(&mut self, on: bool) {
+        Sim::watch_inputs(self, on)
+    }
+
+    fn input_beyond(&self) -> bool {
+        Sim::input_beyond(self)
+    }
+
     fn conserves_energy(&self) -> bool {
         self.model().conserves_energy()
     }

@@ -15,6 +15,8 @@ pub const RECOVERED_COLOR: Color32 = Color32::from_rgb(70, 170, 90);
 pub const FELL_COLOR: Color32 = Color32::from_rgb(215, 75, 60);
 pub const NOT_SETTLED_COLOR: Color32 = Color32::from_rgb(235, 175, 50);
 const TRAJECTORY_COLOR: Color32 = Color32::from_rgb(40, 90, 200);
+/// The cross on a cell whose input went beyond its declared range.
+const BEYOND_COLOR: Color32 = Color32::from_gray(25);
 
 /// The colour of a cell: full where it was run, paler where a coarser cell stands in for it.
 pub fn cell_color(outcome: Outcome, exact: bool) -> Color32 {
@@ -116,8 +118,9 @@ fn axis_label(q: &Quantity) -> String {
     if q.unit.is_empty() { q.name.to_string() } else { format!("{} [{}]", q.name, q.unit) }
 }
 
-/// A legend line of what the colours mean.
-pub fn legend_ui(ui: &mut Ui) {
+/// A legend line of what the colours mean (`beyond`: and the mark of a cell whose input went
+/// beyond its declared range, where the map has one).
+pub fn legend_ui(ui: &mut Ui, beyond: bool) {
     ui.horizontal_wrapped(|ui| {
         for (color, text) in [
             (RECOVERED_COLOR, "recovered"),
@@ -129,7 +132,30 @@ pub fn legend_ui(ui: &mut Ui) {
             ui.painter().rect_filled(rect, 2.0, color);
             ui.label(RichText::new(text).small());
         }
+        if beyond {
+            let (rect, _) = ui.allocate_exact_size(egui::vec2(12.0, 12.0), egui::Sense::hover());
+            let (c, r) = (rect.center(), 3.5);
+            let stroke = egui::Stroke::new(1.2, BEYOND_COLOR);
+            ui.painter().line_segment([c + egui::vec2(-r, -r), c + egui::vec2(r, r)], stroke);
+            ui.painter().line_segment([c + egui::vec2(-r, r), c + egui::vec2(r, -r)], stroke);
+            ui.label(RichText::new("the input beyond its declared range").small());
+        }
     });
+}
+
+/// The marks of the cells whose input went beyond its declared range: a cross at each start.
+fn beyond_marks(xs: &[f64], ys: &[f64], beyond: impl Fn(usize, usize) -> bool) -> Option<Points<'static>> {
+    let marks: Vec<[f64; 2]> = ys
+        .iter()
+        .enumerate()
+        .flat_map(|(j, &y)| xs.iter().enumerate().map(move |(i, &x)| (i, j, x, y)))
+        .filter(|&(i, j, _, _)| beyond(i, j))
+        .map(|(_, _, x, y)| [x, y])
+        .collect();
+    // Small enough for a 64-cell axis to keep its colours visible.
+    (!marks.is_empty()).then(|| {
+        Points::new("input beyond its range", marks).shape(MarkerShape::Cross).radius(2.0).color(BEYOND_COLOR)
+    })
 }
 
 /// A span that suits a state's unit, for a newly chosen axis.
@@ -245,6 +271,9 @@ pub fn portrait_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
                 if let Some(note) = job.target_note() {
                     ui.colored_label(super::style::WARNING_COLOR, note);
                 }
+                if let Some(beyond) = job.beyond_text() {
+                    ui.colored_label(super::style::WARNING_COLOR, beyond);
+                }
                 let kicks = session.setup().control.kicks.len();
                 if kicks > 0 {
                     ui.label(
@@ -279,7 +308,7 @@ pub fn portrait_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
                 ui.label(RichText::new("computing…").weak());
             }
         }
-        legend_ui(ui);
+        legend_ui(ui, job.is_some_and(|j| j.beyond_text().is_some()));
     }
 
     // The run so far, the equilibrium and the start.
@@ -294,6 +323,7 @@ pub fn portrait_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
     let texture_id = egui::Id::unique(("lagrange-lab map texture", spec.name));
     let cell_of = |i: usize, j: usize| job.and_then(|j2| j2.shown(i, j));
     let picture = job.map(|job| MapPicture { xs: job.xs(), ys: job.ys(), cell: &cell_of, single_half: 0.5 });
+    let marks = job.and_then(|job| beyond_marks(job.xs(), job.ys(), |i, j| job.beyond(i, j)));
     let mut plot = super::widgets::panel_plot(ui, "phase portrait", spec.name)
         .x_axis_label(axis_label(xq))
         .y_axis_label(axis_label(yq));
@@ -318,6 +348,9 @@ pub fn portrait_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
     let response = plot.show(ui, |plot| {
         if let Some(picture) = &picture {
             picture.draw(plot, texture_id);
+        }
+        if let Some(marks) = marks {
+            plot.points(marks);
         }
         plot.line(Line::new("trajectory", PlotPoints::from(trajectory)).color(TRAJECTORY_COLOR).width(1.5));
         if let Some(eq) = &x_eq {
@@ -419,7 +452,8 @@ pub fn map_figure_ui(ui: &mut Ui, figure: &MapFigure<'_>) {
         ui.heading(figure.title);
         ui.label(RichText::new(figure.subtitle).weak());
     });
-    legend_ui(ui);
+    let marks = beyond_marks(&map.x, &map.y, |i, j| map.beyond[j][i]);
+    legend_ui(ui, marks.is_some());
     let line_scan = map.y.len() == 1;
     ui.label(
         RichText::new(if line_scan {
@@ -447,6 +481,9 @@ pub fn map_figure_ui(ui: &mut Ui, figure: &MapFigure<'_>) {
     }
     plot.show(ui, |plot| {
         picture.draw(plot, egui::Id::unique("lagrange-lab figure texture"));
+        if let Some(marks) = marks {
+            plot.points(marks);
+        }
         plot.points(Points::new("boundary", boundary).radius(1.5).filled(true).color(Color32::from_gray(20)));
         if let Some((x, y)) = figure.equilibrium {
             plot.points(
