@@ -8,7 +8,7 @@ mod map;
 mod session;
 
 pub use action::Action;
-pub use map::{Batch, MAX_CELLS, Map, MapSettings, Remote, job_text, run_job, set_remote};
+pub use map::{Batch, MAX_CELLS, Map, MapSettings, Remote, cells_from_words, job_text, run_job, set_remote};
 pub use session::{Drag, Ghost, HISTORY_SECONDS, LOCUS_POINTS, LqrSummary, Sample, Session, StepWatch};
 
 use crate::dynamics::{ControlMode, Method, Setup, SystemKind};

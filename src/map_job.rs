@@ -149,3 +149,29 @@ pub fn lagrange_lab_warm_up() {
         progress.run_cells(&[0, 1, 2, 3], 0);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cells_go_to_words_and_back_exactly() {
+        let cells: Vec<CellEnd> = [Outcome::Recovered, Outcome::Fell, Outcome::NotSettled]
+            .into_iter()
+            .enumerate()
+            .flat_map(|(k, outcome)| {
+                [false, true].map(|beyond| CellEnd {
+                    cell: 4095 - k,
+                    outcome,
+                    beyond,
+                    digest: 0xfedc_ba98_7654_3210 ^ (k as u64) << 40,
+                })
+            })
+            .collect();
+        assert_eq!(cells_from_words(&cells_to_words(&cells)), Some(cells));
+        // Words it does not write are refused, not read as something else.
+        assert_eq!(cells_from_words(&[0, 3, 0, 0]), None);
+        assert_eq!(cells_from_words(&[0, 2 << 8, 0, 0]), None);
+        assert_eq!(cells_from_words(&[0, 0, 0]), None);
+    }
+}

@@ -190,7 +190,7 @@ fn listen_for_fingers(ctx: &egui::Context) {
 /// The page's web workers for the region-of-attraction map (`web/map-worker.js`): each loads
 /// the dynamics core's module (`lagrange_lab_core`, this library without its app, built for
 /// speed; this page's own module where that one does not load) and runs batches of cells with
-/// [`crate::map_job::run_job`], so a map computes beside the frames, on more cores, to the
+/// [`crate::lab::run_job`], so a map computes beside the frames, on more cores, to the
 /// same bits.
 struct Workers {
     workers: Vec<web_sys::Worker>,
@@ -241,7 +241,7 @@ impl Workers {
                         None => get("result")
                             .ok_or_else(|| "a batch came back without its result".to_string())
                             .and_then(|r| {
-                                crate::map_job::cells_from_words(&js_sys::Uint32Array::new(&r).to_vec())
+                                crate::lab::cells_from_words(&js_sys::Uint32Array::new(&r).to_vec())
                                     .ok_or_else(|| "a batch came back malformed".to_string())
                             }),
                     };

@@ -1044,3 +1044,38 @@ fn a_link_with_a_view_opens_on_the_ghost_the_locus_and_the_speed_and_carries_the
     let plain = harness(SystemKind::Robot);
     assert!(!plain.state().ui.scenario(&plain.state().lab).to_toml().contains("[view]"));
 }
+
+/// Unsaturated, the robot's default map recovers from its far corners only with more torque
+/// than the motor's declared ±50 N m: the panel says how many starts, and the map marks them;
+/// saturated at the range, neither.
+#[test]
+fn the_map_says_where_the_controller_asked_beyond_its_input_range() {
+    let mut h = robot_lqr_map(10.0);
+    let complete = |h: &mut Harness<'static, App>| {
+        for _ in 0..5000 {
+            h.state_mut().lab.tick(0.016);
+            if h.state().lab.session().map().job().is_some_and(|j| j.done()) {
+                break;
+            }
+        }
+        h.run_steps(2);
+    };
+    complete(&mut h);
+    let job = h.state().lab.session().map().job().expect("a map").clone();
+    let marked =
+        (0..16).flat_map(|i| (0..16).map(move |j| (i, j))).filter(|&(i, j)| job.beyond(i, j)).count();
+    // The corners where theta2 and its rate have the same sign, both large.
+    assert!((2..40).contains(&marked), "{marked} of 256 starts marked");
+    assert!(job.beyond(15, 15) && job.beyond(0, 0) && !job.beyond(0, 15) && !job.beyond(8, 8));
+    let line = format!("in {marked} of the 256 starts");
+    assert!(h.query_by_label_contains(&line).is_some(), "no line '{line}'");
+    assert!(h.query_by_label_contains("saturate |u| <= 50").is_some());
+    assert!(h.query_by_label_contains("the input beyond its declared range").is_some(), "no legend entry");
+
+    let mut control = h.state().lab.session().setup().control.clone();
+    control.u_max = Some(50.0);
+    h.state_mut().lab.apply(Action::SetControl(Box::new(control))).unwrap();
+    complete(&mut h);
+    assert!(h.query_by_label_contains("controller asked for more").is_none());
+    assert!(h.query_by_label_contains("the input beyond its declared range").is_none());
+}

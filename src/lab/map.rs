@@ -10,7 +10,7 @@ use crate::dynamics::error::Result;
 use crate::dynamics::format::fmt_short;
 use crate::dynamics::roa::{Axis, RoaProgress, RoaSpec, Tolerance};
 pub use crate::dynamics::roa::{MAX_CELLS, MapSettings};
-pub use crate::map_job::{Batch, job_text, run_job};
+pub use crate::map_job::{Batch, cells_from_words, job_text, run_job};
 
 /// Where a map's cells can run away from the frames: the page's web workers. A batch goes out
 /// with a ticket and the job it belongs to ([`job_text`]); its outcomes come back under the
