@@ -570,3 +570,25 @@ fn an_input_beyond_its_declared_range_is_said_and_blamed() {
         assert_eq!((code, err.as_str()), (0, ""), "{system}");
     }
 }
+
+/// `response` says it too, per run, beside the peak input it reports: the value it names is
+/// that peak (read at every step), and a run saturated within the range says nothing.
+#[test]
+fn a_step_response_says_when_its_input_went_beyond_its_range() {
+    let args = ["response", "drone", "--control", "lqr", "--setpoint", "x_m=5", "--t-end", "2"];
+    let (code, out, err) = run(&args);
+    assert_eq!(code, 0, "{err}");
+    let doc: Value = serde_json::from_str(&out).unwrap();
+    for part in ["nonlinear", "linear"] {
+        let peak = doc[part]["peak_input"].as_f64().unwrap();
+        let text = doc[part]["input_beyond_range"].as_str().unwrap_or_else(|| panic!("{part}: {doc}"));
+        let said: f64 =
+            text.split("reached ").nth(1).and_then(|r| r.split(' ').next()?.parse().ok()).unwrap();
+        assert!(peak > 50.0 && (said - peak).abs() <= 1e-3 * peak, "{part}: said {said}, peak {peak}");
+        assert!(err.contains(&format!("warning: the {part} run: the controller's V reached")), "{err}");
+    }
+    let (code, out, err) = run(&[&args[..], &["--u-max", "50"]].concat());
+    assert_eq!((code, err.as_str()), (0, ""));
+    let doc: Value = serde_json::from_str(&out).unwrap();
+    assert!(doc["nonlinear"].get("input_beyond_range").is_none() && doc["nonlinear"]["peak_input"] == 50.0);
+}

@@ -541,11 +541,17 @@ fn response(args: &ResponseArgs, out: &mut impl Write) -> Result<(), Failure> {
     let (t_end, every) = time_args(&args.time.t_end, &every, scenario.as_ref(), setup.integrator.dt)?;
     let response = setup.step_response(t_end, every)?;
     let spec = setup.spec();
-    let part = |run: &crate::dynamics::RunResponse| {
+    let part = |name: &str, run: &crate::dynamics::RunResponse| {
         let mut v = metrics_json(&run.metrics);
         v["t_end"] = json!(run.t_end);
         if let Some(e) = &run.error {
             v["error"] = json!(e.to_string());
+        }
+        // The metrics are the equations'; that they asked more than the actuator the model
+        // describes is said, as `simulate` says it (`peak_input` alone does not say it).
+        if let Some(excess) = run.input_excess.describe(spec, setup.control.u_max) {
+            eprintln!("warning: the {name} run: {excess}");
+            v["input_beyond_range"] = json!(excess);
         }
         v
     };
@@ -558,8 +564,8 @@ fn response(args: &ResponseArgs, out: &mut impl Write) -> Result<(), Failure> {
         "target": response.target,
         "definitions": "rise time 10-90 % of the step, overshoot past the target in % of the step, \
                         settling time into 2 % of the step for good, peak |u|; null: not reached by t_end",
-        "nonlinear": part(&response.nonlinear),
-        "linear": part(&response.linear),
+        "nonlinear": part("nonlinear", &response.nonlinear),
+        "linear": part("linear", &response.linear),
     });
     let text = serde_json::to_string_pretty(&doc).map_err(|e| Failure::Runtime(e.to_string()))?;
     writeln!(out, "{text}").map_err(io)

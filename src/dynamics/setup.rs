@@ -3,7 +3,7 @@
 //! through here, so a value is checked once, in one place, with one kind of message. The top of
 //! the core: it imports from the layers below and nothing imports it but the region-of-attraction maps (`roa`).
 
-use super::control::{Kick, MAX_KICKS, Signal};
+use super::control::{InputExcess, Kick, MAX_KICKS, Signal};
 use super::design::ControlMode;
 use super::design::{
     ControlConfig, GainDesign, LoopConfig, ObserverKind, build_loop, check_kick, design_dlqr, design_kalman,
@@ -55,6 +55,9 @@ pub struct RunResponse {
     pub t_end: f64,
     /// Why it stopped early (the robot fell, say): the metrics are those up to there.
     pub error: Option<Error>,
+    /// The input furthest beyond its declared range at the samples, where the controller
+    /// asked for more (no saturation, or a `u_max` above the range).
+    pub input_excess: InputExcess,
 }
 
 /// A full run description, every value validated where it is set.
@@ -228,16 +231,26 @@ impl Setup {
         let run = |mut sim: Box<dyn Simulation>| -> RunResponse {
             let mut tracker = StepTracker::new(0.0, initial, target);
             let mut error = None;
+            let mut input_excess = InputExcess::default();
+            let spec = self.spec();
+            input_excess.note(spec, sim.t(), &sim.input());
             for t in sample_times(t_end, every) {
                 if let Err(e) = sim.advance_to(t) {
                     error = Some(e);
                     break;
                 }
+                let u = sim.input();
+                input_excess.note(spec, sim.t(), &u);
                 if let Some(tr) = tracker.as_mut() {
-                    tr.push(sim.t(), sim.state()[output], &sim.input());
+                    tr.push(sim.t(), sim.state()[output], &u);
                 }
             }
-            RunResponse { metrics: tracker.map(|t| t.metrics()).unwrap_or_default(), t_end: sim.t(), error }
+            RunResponse {
+                metrics: tracker.map(|t| t.metrics()).unwrap_or_default(),
+                t_end: sim.t(),
+                error,
+                input_excess,
+            }
         };
         Ok(StepResponse {
             output,
