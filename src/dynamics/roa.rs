@@ -763,36 +763,8 @@ pub fn target_state(setup: &Setup, x_eq: &[f64], tol: &Tolerance) -> (Vec<f64>, 
     none(format!("its run from the equilibrium still moves after {} s", fmt_short(HOLD_SEARCH, 3)))
 }
 
-/// What a run that ended says about its start.
-fn outcome_of(
-    sim: &dyn Simulation,
-    result: &Result<()>,
-    x_eq: &[f64],
-    tol: &Tolerance,
-    zone: Option<&SettleZone>,
-) -> Outcome {
-    // (Where the inputs are watched, `sim.input_beyond()` says the rest: see `cell_end`.)
-    // (Lying on the floor from the start is down too, though it never fell.)
-    if result.is_err() || fell_in(sim.events()) || sim.is_down() {
-        return Outcome::Fell;
-    }
-    // Stopped in the settle zone: it would be inside the tolerance at the horizon.
-    if zone.is_some_and(|z| z.settles(sim.t(), &sim.loop_state())) {
-        return Outcome::Recovered;
-    }
-    let end = sim.state();
-    let angle = angle_mask(sim.system().spec(), end.len());
-    let inside = tol
-        .0
-        .iter()
-        .zip(end.iter().zip(x_eq))
-        .zip(angle)
-        .all(|((t, (v, eq)), angle)| t.is_none_or(|t| deviation(v - eq, angle).abs() <= t));
-    if inside { Outcome::Recovered } else { Outcome::NotSettled }
-}
-
-/// A run's end as a map's cell: [`outcome_of`], whether its input went beyond its range, and
-/// its digest.
+/// A run's end as a map's cell: what it says about its start, whether its input went beyond
+/// its range on the way (where the inputs are watched), and its digest.
 fn cell_end(
     cell: usize,
     sim: &dyn Simulation,
@@ -801,12 +773,24 @@ fn cell_end(
     tol: &Tolerance,
     zone: Option<&SettleZone>,
 ) -> CellEnd {
-    CellEnd {
-        cell,
-        outcome: outcome_of(sim, result, x_eq, tol, zone),
-        beyond: sim.input_beyond(),
-        digest: end_digest(cell, sim),
-    }
+    let outcome = if result.is_err() || fell_in(sim.events()) || sim.is_down() {
+        // (Lying on the floor from the start is down too, though it never fell.)
+        Outcome::Fell
+    } else if zone.is_some_and(|z| z.settles(sim.t(), &sim.loop_state())) {
+        // Stopped in the settle zone: it would be inside the tolerance at the horizon.
+        Outcome::Recovered
+    } else {
+        let end = sim.state();
+        let angle = angle_mask(sim.system().spec(), end.len());
+        let inside = tol
+            .0
+            .iter()
+            .zip(end.iter().zip(x_eq))
+            .zip(angle)
+            .all(|((t, (v, eq)), angle)| t.is_none_or(|t| deviation(v - eq, angle).abs() <= t));
+        if inside { Outcome::Recovered } else { Outcome::NotSettled }
+    };
+    CellEnd { cell, outcome, beyond: sim.input_beyond(), digest: end_digest(cell, sim) }
 }
 
 /// The template a map's starts run from: `setup`'s simulation, its inputs watched where they
