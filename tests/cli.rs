@@ -592,3 +592,43 @@ fn a_step_response_says_when_its_input_went_beyond_its_range() {
     let doc: Value = serde_json::from_str(&out).unwrap();
     assert!(doc["nonlinear"].get("input_beyond_range").is_none() && doc["nonlinear"]["peak_input"] == 50.0);
 }
+
+/// A robot that falls during its step response stops there, with the time `simulate` records
+/// for the fall, and the metrics of lying on the floor are not given; a sample interval longer
+/// than the run is refused (exit 2), and one too coarse for the times found is said.
+#[test]
+fn a_step_response_stops_where_the_robot_fell_and_says_when_it_is_sampled_too_coarsely() {
+    let flags = ["robot", "--control", "lqr", "--setpoint", "theta1=1", "--u-max", "0.1"];
+    let (code, out, err) = run(&[&["simulate"][..], &flags, &["--t-end", "2"]].concat());
+    assert_eq!(code, 0, "{err}");
+    let fell = serde_json::from_str::<Value>(&out).unwrap()["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|e| e["kind"] == "fell")
+        .map(|e| e["t"].as_f64().unwrap())
+        .expect("the robot falls with a tenth of a newton metre");
+    let (code, out, err) = run(&[&["response"][..], &flags, &["--t-end", "10"]].concat());
+    assert_eq!(code, 0, "{err}");
+    let nonlinear = &serde_json::from_str::<Value>(&out).unwrap()["nonlinear"];
+    let error = nonlinear["error"].as_str().unwrap_or_else(|| panic!("no error in {nonlinear}"));
+    assert!(error.contains(&format!("the robot fell at t = {} s", fmt4(fell))), "{error} (fell at {fell})");
+    let t_end = nonlinear["t_end"].as_f64().unwrap();
+    assert!(t_end >= fell && t_end < fell + 0.01, "stopped at {t_end}, fell at {fell}");
+    assert_eq!(nonlinear["settling_time"], Value::Null);
+
+    let args = ["response", "robot", "--control", "lqr", "--setpoint", "theta1=1", "--t-end", "10"];
+    let (code, _, err) = run(&[&args[..], &["--every", "100"]].concat());
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--every 100 is longer than the run (--t-end 10)"), "{err}");
+    let (code, _, err) = run(&[&args[..], &["--every", "1"]].concat());
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("spans fewer than two samples (every 1 s)"), "{err}");
+    let (_, _, err) = run(&args);
+    assert_eq!(err, "", "the default sampling is every step");
+}
+
+/// `t` as the messages print it: four significant digits.
+fn fmt4(t: f64) -> String {
+    lagrange_lab::dynamics::format::fmt_short(t, 4)
+}

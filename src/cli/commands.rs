@@ -539,16 +539,39 @@ fn response(args: &ResponseArgs, out: &mut impl Write) -> Result<(), Failure> {
     };
     let every = args.time.every.clone().or_else(|| Some(default_every.to_string()));
     let (t_end, every) = time_args(&args.time.t_end, &every, scenario.as_ref(), setup.integrator.dt)?;
+    if every > t_end {
+        return Err(Failure::BadInput(format!(
+            "--every {} is longer than the run (--t-end {}): the metrics interpolate between samples, and there would be one interval; sample at most every {} s",
+            fmt_num(every),
+            fmt_num(t_end),
+            fmt_num(t_end)
+        )));
+    }
     let response = setup.step_response(t_end, every)?;
     let spec = setup.spec();
     let part = |name: &str, run: &crate::dynamics::RunResponse| {
         let mut v = metrics_json(&run.metrics);
         v["t_end"] = json!(run.t_end);
         if let Some(e) = &run.error {
-            v["error"] = json!(e.to_string());
+            v["error"] = json!(e);
         }
         // The metrics are the equations'; that they asked more than the actuator the model
         // describes is said, as `simulate` says it (`peak_input` alone does not say it).
+        // A time found within two samples is the interpolation's more than the run's.
+        let coarse = [("rise time", run.metrics.rise_time), ("settling time", run.metrics.settling_time)]
+            .into_iter()
+            .filter_map(|(what, m)| {
+                m.filter(|&m| m < 2.0 * every)
+                    .map(|m| format!("the {what} {} s", crate::dynamics::format::fmt_short(m, 4)))
+            })
+            .collect::<Vec<_>>();
+        if !coarse.is_empty() {
+            eprintln!(
+                "warning: the {name} run: {} spans fewer than two samples (every {} s): sample finer with --every",
+                coarse.join(" and "),
+                fmt_num(every)
+            );
+        }
         if let Some(excess) = run.input_excess.describe(spec, setup.control.u_max) {
             eprintln!("warning: the {name} run: {excess}");
             v["input_beyond_range"] = json!(excess);

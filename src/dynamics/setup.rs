@@ -53,8 +53,9 @@ pub struct RunResponse {
     pub metrics: StepMetrics,
     /// How far the run got [s].
     pub t_end: f64,
-    /// Why it stopped early (the robot fell, say): the metrics are those up to there.
-    pub error: Option<Error>,
+    /// Why it stopped early (the robot fell, or the run left the model's domain): the metrics
+    /// are those up to there.
+    pub error: Option<String>,
     /// The input furthest beyond its declared range at the samples, where the controller
     /// asked for more (no saturation, or a `u_max` above the range).
     pub input_excess: InputExcess,
@@ -234,9 +235,23 @@ impl Setup {
             let mut input_excess = InputExcess::default();
             let spec = self.spec();
             input_excess.note(spec, sim.t(), &sim.input());
-            for t in sample_times(t_end, every) {
+            let fell = |sim: &dyn Simulation| {
+                sim.events().iter().find(|e| e.kind == super::model::EventKind::Fell).map(|e| e.t)
+            };
+            if sim.is_down() {
+                error = Some("the robot lies on the floor from the start: no step to measure".to_string());
+            }
+            for t in sample_times(t_end, every).into_iter().take_while(|_| error.is_none()) {
                 if let Err(e) = sim.advance_to(t) {
-                    error = Some(e);
+                    error = Some(e.to_string());
+                    break;
+                }
+                if let Some(at) = fell(sim.as_ref()) {
+                    // Lying on the floor is not a response of the loop: the metrics stop here.
+                    error = Some(format!(
+                        "the robot fell at t = {} s (its body hit the floor): the metrics are those up to there",
+                        crate::dynamics::format::fmt_short(at, 4)
+                    ));
                     break;
                 }
                 let u = sim.input();
