@@ -632,3 +632,32 @@ fn a_step_response_stops_where_the_robot_fell_and_says_when_it_is_sampled_too_co
 fn fmt4(t: f64) -> String {
     lagrange_lab::dynamics::format::fmt_short(t, 4)
 }
+
+/// An equilibrium held only by an input beyond its declared range is given, with a warning
+/// naming the input: a propeller a million times weaker needs millions of volts to hover.
+#[test]
+fn an_equilibrium_held_beyond_the_input_range_is_said() {
+    for command in ["equilibrium", "linearize"] {
+        let (code, out, err) = run(&[command, "drone", "--set", "kt=1e-12"]);
+        assert_eq!(code, 0, "{err}");
+        let v = serde_json::from_str::<Value>(&out).unwrap()["u_eq"]["V"].as_f64().unwrap();
+        assert!(v > 1e6, "{v}");
+        assert!(
+            err.contains(&format!("warning: holding this equilibrium takes V = {} V", fmt4(v)))
+                && err.contains("[-50, 50] V"),
+            "{err}"
+        );
+        let (_, _, err) = run(&[command, "drone"]);
+        assert_eq!(err, "", "the default hover is within the range");
+    }
+}
+
+/// A pattern of frames that does not name PNG files is refused before the run (exit 2).
+#[test]
+fn a_frame_pattern_must_name_png_files() {
+    let (code, _, err) = run(&["record", "robot", "--duration", "0.2", "--out", "frames/f%04d"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("a pattern of frames must end in .png"), "{err}");
+    let (code, _, err) = run(&["record", "robot", "--duration", "0.2", "--out", "frames/f%04d.jpg"]);
+    assert_eq!(code, 2, "{err}");
+}

@@ -28,6 +28,7 @@ pub fn dispatch(command: Command, out: &mut impl Write) -> Result<(), Failure> {
         Command::Equilibrium(args) => {
             let (setup, _) = args.system.setup()?;
             let lin = setup.linearize()?;
+            warn_held_input(&setup, &lin.u_eq);
             write_json(
                 out,
                 &json!({ "x_eq": named_states(&setup, &lin.x_eq), "u_eq": named_inputs(&setup, &lin.u_eq) }),
@@ -36,6 +37,7 @@ pub fn dispatch(command: Command, out: &mut impl Write) -> Result<(), Failure> {
         Command::Linearize(args) => {
             let (setup, _) = args.system.setup()?;
             let lin = setup.linearize()?;
+            warn_held_input(&setup, &lin.u_eq);
             let format = match args.format {
                 LinearizeFormat::Json => {
                     return write_json(out, &Value::Object(linearization_json(&setup, &lin)));
@@ -252,6 +254,22 @@ fn rows(m: &nalgebra::DMatrix<f64>) -> Value {
 
 fn complex_list(v: &[nalgebra::Complex<f64>]) -> Value {
     Value::Array(v.iter().map(|l| json!({ "re": l.re, "im": l.im })).collect())
+}
+
+/// Says on standard error where the input that holds the equilibrium lies beyond its declared
+/// range: the equilibrium is the equations', but no actuator the model describes holds it.
+fn warn_held_input(setup: &Setup, u_eq: &[f64]) {
+    for (q, &u) in setup.spec().inputs.iter().zip(u_eq) {
+        if crate::dynamics::control::beyond_range(q, u) {
+            eprintln!(
+                "warning: holding this equilibrium takes {} = {} {}, beyond the {} declared for it",
+                q.name,
+                crate::dynamics::format::fmt_short(u, 4),
+                q.unit,
+                q.range_text()
+            );
+        }
+    }
 }
 
 fn linearization_json(setup: &Setup, lin: &Linearization) -> Map<String, Value> {

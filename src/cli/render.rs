@@ -200,6 +200,13 @@ fn sink(out: &Path) -> Result<Sink, Failure> {
         if rest[digits.len()..].starts_with('d') {
             let width: usize = digits.trim_start_matches('0').parse().unwrap_or(1);
             let (head, tail) = (text[..start].to_string(), rest[digits.len() + 1..].to_string());
+            // The frames are PNGs: a pattern that names another kind of file (or none) would
+            // fail at its first frame, after the run.
+            if !tail.to_ascii_lowercase().ends_with(".png") {
+                return Err(bad(format!(
+                    "--out '{text}': a pattern of frames must end in .png (as frames/f%04d.png)"
+                )));
+            }
             return Ok(Sink::Sequence(Box::new(move |i| PathBuf::from(format!("{head}{i:0width$}{tail}")))));
         }
     }
