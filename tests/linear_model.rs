@@ -120,3 +120,55 @@ fn linearize_prints_the_modes() {
     assert_eq!(v["stabilizable"], true);
     assert_eq!(v["uncontrollable_modes"].as_array().unwrap().len(), 0);
 }
+
+/// The pendulum's linear model moves the bob in the horizontal plane through the bottom, as a
+/// two-dimensional oscillator of angular frequency `sqrt(g / l)`. It starts where the line from
+/// the pivot through the model's bob meets that plane, so its `theta, phi` and their rates are
+/// the start's at `t = 0`, and then follow the closed form: the position `l tan(theta0) (cos phi0,
+/// sin phi0)` and velocity from the rates, each coordinate `p0 cos(w t) + v0 / w sin(w t)`, read
+/// as `theta = atan(rho / l)`. A free swing turns at the start's `theta`. A start level with the
+/// pivot has no such point and is refused.
+#[test]
+fn the_linear_pendulum_starts_at_the_models_state_and_swings_as_its_closed_form() {
+    let (l, g): (f64, f64) = (1.3, 9.81);
+    let w = (g / l).sqrt();
+    for (theta0, phi0, theta_dot0, phi_dot0) in
+        [(0.8, 0.0, 0.0, 0.0), (1.2, 0.5, -0.7, 1.5), (0.3, -2.0, 0.4, 2.0)]
+    {
+        let mut setup = Setup::new(SystemKind::Pendulum);
+        setup.set_param("l", l).unwrap();
+        setup.set_param("g", g).unwrap();
+        setup.init = vec![Some(theta0), Some(phi0), Some(theta_dot0), Some(phi_dot0)];
+        let mut sim = setup.build_linear().unwrap();
+        let x = sim.state();
+        for (got, want) in x.iter().zip([theta0, phi0, theta_dot0, phi_dot0]) {
+            assert!((got - want).abs() <= 1e-12 * (1.0 + want.abs()), "start {x:?}");
+        }
+        let rho = l * theta0.tan();
+        let rho_dot = l * theta_dot0 / theta0.cos().powi(2);
+        let (p, v) = (
+            [rho * phi0.cos(), rho * phi0.sin()],
+            [
+                rho_dot * phi0.cos() - rho * phi_dot0 * phi0.sin(),
+                rho_dot * phi0.sin() + rho * phi_dot0 * phi0.cos(),
+            ],
+        );
+        let mut largest: f64 = 0.0;
+        for k in 1..=400 {
+            let t = 0.01 * k as f64;
+            sim.advance_to(t).unwrap();
+            let q: Vec<f64> = (0..2).map(|i| p[i] * (w * t).cos() + v[i] / w * (w * t).sin()).collect();
+            let theta = (q[0].hypot(q[1]) / l).atan();
+            let got = sim.state()[0];
+            assert!((got - theta).abs() < 1e-9, "t = {t}: theta {got} against {theta}");
+            largest = largest.max(got);
+        }
+        if theta_dot0 == 0.0 && phi_dot0 == 0.0 {
+            assert!((largest - theta0).abs() < 1e-4, "a free swing turns at {largest}, not {theta0}");
+        }
+    }
+    let mut setup = Setup::new(SystemKind::Pendulum);
+    setup.init[0] = Some(1.6);
+    let e = setup.build_linear().err().expect("a start above the pivot's level is refused").to_string();
+    assert!(e.contains("theta >= pi/2"), "{e}");
+}

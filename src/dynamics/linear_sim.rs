@@ -120,6 +120,10 @@ impl<S: Model<N, M>, const N: usize, const M: usize> Model<N, M> for Linear<S, N
     /// The nominal model's map, with the values the linear model does not move at the
     /// equilibrium (the pendulum's bob height and vertical speed).
     fn to_internal(&self, x: &[f64]) -> [f64; N] {
+        // (A start the linear model has no state for is refused in `LinearSim::new`.)
+        if let Some(Ok(y)) = self.nominal.linear_to_internal(x, &self.y_eq) {
+            return y;
+        }
         let mut y = self.nominal.to_internal(x);
         for ((yi, moved), eq) in y.iter_mut().zip(self.moved).zip(self.y_eq) {
             if !moved {
@@ -238,6 +242,9 @@ impl<S: Model<N, M>, const N: usize, const M: usize> LinearSim<S, N, M> {
     ) -> Result<Self> {
         let (law, digital) = build_loop(&nominal, control)?;
         let linear = Linear::new(nominal, &control.setpoint)?;
+        if let Some(Err(why)) = linear.nominal.linear_to_internal(x, &linear.y_eq) {
+            return Err(Error::Unsupported(why));
+        }
         let mut sim = Sim::with_loop(linear, x, law, digital, integrator);
         sim.set_disturbance(control.disturbance);
         sim.start_at(t0);

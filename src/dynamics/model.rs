@@ -336,6 +336,18 @@ pub trait Model<const N: usize, const M: usize>:
     fn linear_slots(&self, coordinates: &[Quantity]) -> Option<Vec<usize>> {
         (coordinates.len() == N).then(|| (0..N).collect())
     }
+    /// The integrated state of the linear model at public state `x`, where the values it does
+    /// not move ([`Model::linear_slots`]) stay at the equilibrium's `y_eq`: a state that
+    /// [`Model::to_public`] reads back as `x`, or why the linear model has none. `None`: the
+    /// integrated state is the public one (or its moved values are read back as they are set),
+    /// and [`Model::to_internal`] is it.
+    fn linear_to_internal(
+        &self,
+        _x: &[f64],
+        _y_eq: &[f64; N],
+    ) -> Option<std::result::Result<[f64; N], String>> {
+        None
+    }
 }
 
 /// Lane `lane`'s values of structure-of-arrays values `v[i][lane]`.

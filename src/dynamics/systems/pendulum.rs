@@ -253,4 +253,44 @@ impl Model<6, 0> for Pendulum {
         let bob = coordinates.iter().map(|q| q.name).eq(BOB_COORDINATES.iter().map(|q| q.name));
         bob.then(|| vec![0, 1, 3, 4])
     }
+
+    /// The linear model moves the bob in the horizontal plane through the bottom (its height
+    /// stays there), and `theta`, `phi` are read from the bob's position as for the model
+    /// ([`Model::to_public`]). A start is put where the line from the pivot through the bob
+    /// meets that plane, `l tan(theta)` from the axis, with the rates that read back as given,
+    /// so that the linear run starts at the model's `theta, phi` and their rates (and a free
+    /// swing's turning points are at the start's `theta`). A bob level with the pivot or above
+    /// it meets the plane nowhere.
+    fn linear_to_internal(
+        &self,
+        x: &[f64],
+        y_eq: &[f64; 6],
+    ) -> Option<std::result::Result<[f64; 6], String>> {
+        // About the bottom only (the model's sole equilibrium with the bob below the pivot).
+        if y_eq[2] >= 0.0 {
+            return None;
+        }
+        let [theta, phi, theta_dot, phi_dot] = [x[0], x[1], x[2], x[3]];
+        let (st, ct) = (sin(theta), cos(theta));
+        if ct <= 0.0 {
+            return Some(Err(format!(
+                "the linear model of the pendulum moves the bob in the horizontal plane through the bottom: \
+                 a start at theta = {} rad, level with the pivot or above it (theta >= pi/2), has no place there",
+                crate::dynamics::format::fmt_short(theta, 4)
+            )));
+        }
+        let (sp, cp) = (sin(phi), cos(phi));
+        let l = self.l;
+        let rho = l * st / ct;
+        let rho_dot = l * theta_dot / (ct * ct);
+        let across = rho * phi_dot;
+        Some(Ok([
+            rho * cp,
+            rho * sp,
+            y_eq[2],
+            rho_dot * cp - across * sp,
+            rho_dot * sp + across * cp,
+            y_eq[5],
+        ]))
+    }
 }
