@@ -661,3 +661,38 @@ fn a_frame_pattern_must_name_png_files() {
     let (code, _, err) = run(&["record", "robot", "--duration", "0.2", "--out", "frames/f%04d.jpg"]);
     assert_eq!(code, 2, "{err}");
 }
+
+/// A flag the run it describes would not use is refused, naming what it needs, as is a name
+/// given twice to a repeatable flag and a waveform key the waveform does not read: each would
+/// otherwise be left out without a word.
+#[test]
+fn flags_the_run_would_not_use_are_refused() {
+    let run1 = ["simulate", "robot", "--t-end", "1"];
+    let with = |extra: &[&'static str]| -> Vec<&'static str> { [&run1[..], extra].concat() };
+    rejects(&with(&["--q", "1,1,1,1"]), "--q is an LQR weight: it needs --control lqr");
+    rejects(&with(&["--r", "2"]), "--r is an LQR weight");
+    rejects(&with(&["--control", "lqr", "--input", "tau=3"]), "under --control lqr the controller sets it");
+    rejects(&with(&["--rtol", "1e-6"]), "they need --integrator dopri5");
+    rejects(&with(&["--v", "1,1,1,1"]), "they need --observer kalman");
+    rejects(&with(&["--set", "m1=1", "--set", "m1=3"]), "--set names 'm1' twice");
+    rejects(&with(&["--init", "theta2=0.1", "--init", "theta2=0.2"]), "--init names 'theta2' twice");
+    rejects(&with(&["--disturbance", "theta2:sine:seed=3"]), "'seed' does not shape a sine");
+    rejects(&with(&["--disturbance", "theta2:sine:amplitude=1,amplitude=2"]), "'amplitude' is given twice");
+    rejects(&["simulate", "pendulum", "--u-max", "3", "--t-end", "1"], "'pendulum' has no inputs: --u-max");
+    // A run that would not end while anyone waits.
+    rejects(&with(&["--dt", "1e-12"]), "is 1e12 RK4 steps, more than the 2e9 one run may take");
+    // What they need, given: accepted.
+    for ok in [
+        with(&["--control", "lqr", "--q", "1,1,1,1"]),
+        with(&["--integrator", "dopri5", "--rtol", "1e-6"]),
+        with(&["--disturbance", "theta2:noise:amplitude=0.1,frequency=20,seed=3"]),
+        with(&["--u-max", "3"]),
+    ] {
+        let (code, _, err) = run(&ok);
+        assert_eq!((code, err.as_str()), (0, ""), "{ok:?}");
+    }
+    // A kick after the end is said, not refused (a scenario's kicks outlive a shorter run).
+    let (code, _, err) = run(&with(&["--kick", "theta2=0.5@5"]));
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("warning: the kick on theta2 at 5 s comes at or after the end of the run (1 s)"), "{err}");
+}

@@ -126,14 +126,16 @@ fn ghost_and_nonlinear_run_agree_to_second_order_and_part_for_large_tilts() {
 
 #[test]
 fn the_pendulum_ghost_is_the_linear_oscillator_of_the_bob() {
-    // Bob coordinates: x'' = -(g/l) x from a small planar swing; theta = atan(rho / l).
+    // Bob coordinates: x'' = -(g/l) x from a small planar swing, started where the line from
+    // the pivot through the bob meets the plane through the bottom (l tan theta0); theta =
+    // atan(rho / l).
     let mut setup = Setup::new(SystemKind::Pendulum);
     setup.init = vec![Some(0.01), Some(0.0), Some(0.0), Some(0.0)];
     let mut sim = setup.build_linear().unwrap();
     let w = 9.81_f64.sqrt();
     for t in [0.3, 1.1, 2.0] {
         sim.advance_to(t).unwrap();
-        let bob_x = 0.01_f64.sin() * (w * t).cos();
+        let bob_x = 0.01_f64.tan() * (w * t).cos();
         let theta = (bob_x.abs()).atan2(1.0);
         assert!((sim.state()[0] - theta).abs() < 1e-9, "theta {} against {theta}", sim.state()[0]);
     }

@@ -283,10 +283,26 @@ pub fn parse_disturbance(system: SystemKind, text: &str) -> Result<Disturbance> 
             let (waveform, keys) = rest.split_once(':').unwrap_or((rest, ""));
             signal.waveform =
                 waveform.trim().parse().map_err(|e| Error::Unsupported(format!("{flag}: {e}")))?;
+            let mut seen = Vec::new();
             for item in keys.split(',').filter(|k| !k.trim().is_empty()) {
                 let (key, value) =
                     item.split_once('=').ok_or_else(|| malformed("NAME:WAVEFORM:KEY=VALUE,..."))?;
                 let what = format!("{flag} {}", key.trim());
+                let applies = signal.waveform.keys();
+                if ["offset", "amplitude", "frequency", "delay", "seed"].contains(&key.trim())
+                    && !applies.contains(&key.trim())
+                {
+                    return Err(Error::Unsupported(format!(
+                        "{flag}: '{}' does not shape a {} (its keys: {})",
+                        key.trim(),
+                        signal.waveform.as_str(),
+                        applies.join(", ")
+                    )));
+                }
+                if seen.contains(&key.trim()) {
+                    return Err(Error::Unsupported(format!("{flag}: '{}' is given twice", key.trim())));
+                }
+                seen.push(key.trim());
                 match key.trim() {
                     "offset" => signal.offset = parse_number(&what, value)?,
                     "amplitude" => signal.amplitude = parse_number(&what, value)?,
@@ -396,7 +412,7 @@ impl SamplingArgs {
             sampling.seed = seed.trim().parse().map_err(|_| Error::Malformed {
                 what: "--seed".into(),
                 text: seed.clone(),
-                expected: "a whole number from 0 to 18446744073709551615".into(),
+                expected: format!("a whole number from 0 to {}", crate::dynamics::design::MAX_SEED),
             })?;
         }
         if let Some(o) = self.observer {
@@ -454,7 +470,7 @@ pub struct RunArgs {
     /// Fixed-step RK4 or adaptive Dormand–Prince 5(4).
     #[arg(long, value_name = "METHOD", value_parser = choice::<Method>(Method::ALL.iter().map(|m| m.as_str())))]
     pub integrator: Option<Method>,
-    /// RK4 step [s].
+    /// RK4 step [s] (dopri5 takes it as its first step).
     #[arg(long, value_name = "S", allow_hyphen_values = true)]
     pub dt: Option<String>,
     /// Relative tolerance of dopri5.
@@ -675,10 +691,12 @@ impl SystemArgs {
             }
         };
         let mut setup = scenario.as_ref().map(|s| s.setup.clone()).unwrap_or_else(|| Setup::new(system));
+        once_each("--set", &self.set)?;
         for s in &self.set {
             let (name, value) = split_assignment("--set", s)?;
             setup.set_param(&name, value)?;
         }
+        once_each("--setpoint", &self.setpoint)?;
         for s in &self.setpoint {
             let (name, value) = split_assignment("--setpoint", s)?;
             setup.set_setpoint(&name, value)?;
@@ -690,6 +708,10 @@ impl SystemArgs {
 impl RunArgs {
     pub fn setup(&self) -> Result<(Setup, Option<crate::scenario::Scenario>)> {
         let (mut setup, scenario) = self.system.setup()?;
+        once_each("--init", &self.init)?;
+        once_each("--input", &self.input)?;
+        once_each("--noise", &self.sampling.noise)?;
+        once_each("--counts", &self.sampling.counts)?;
         for s in &self.init {
             let (name, value) = split_assignment("--init", s)?;
             setup.set_init(&name, value)?;
@@ -729,6 +751,60 @@ impl RunArgs {
         if let Some(text) = &self.disturbance {
             setup.control.disturbance = Some(parse_disturbance(setup.system, text)?);
         }
+        self.check_used(&setup)?;
         Ok((setup, scenario))
     }
+
+    /// Refuses flags that the setup they make would not use: a run that leaves a flag out
+    /// without a word is not the run asked for.
+    fn check_used(&self, setup: &Setup) -> Result<()> {
+        let spec = setup.spec();
+        let refuse = |message: String| Err(Error::Unsupported(message));
+        if spec.inputs.is_empty() {
+            let given =
+                [("--q", self.q.is_some()), ("--r", self.r.is_some()), ("--u-max", self.u_max.is_some())];
+            if let Some((flag, _)) = given.iter().find(|(_, g)| *g) {
+                return refuse(format!(
+                    "'{}' has no inputs: {flag} shapes a controller it cannot have",
+                    spec.name
+                ));
+            }
+        }
+        let lqr = setup.control.mode == ControlMode::Lqr;
+        if lqr && !self.input.is_empty() {
+            return refuse(
+                "--input sets an open-loop input, but under --control lqr the controller sets it: drop --input, or run open loop"
+                    .into(),
+            );
+        }
+        if !lqr && (self.q.is_some() || self.r.is_some()) {
+            let flag = if self.q.is_some() { "--q" } else { "--r" };
+            return refuse(format!("{flag} is an LQR weight: it needs --control lqr"));
+        }
+        if setup.integrator.method == Method::Rk4 && (self.rtol.is_some() || self.atol.is_some()) {
+            return refuse(
+                "--rtol and --atol are dopri5's error tolerances: they need --integrator dopri5 (RK4 takes fixed steps of --dt)"
+                    .into(),
+            );
+        }
+        let kalman = setup.control.sampling.observer == ObserverKind::Kalman;
+        if !kalman && (self.sampling.w.is_some() || self.sampling.v.is_some()) {
+            return refuse(
+                "--w and --v are the Kalman observer's noise covariances: they need --observer kalman".into(),
+            );
+        }
+        Ok(())
+    }
+}
+
+/// Refuses a name given twice to a repeatable `NAME=VALUE` flag (which one would count?).
+fn once_each(flag: &str, assignments: &[String]) -> Result<()> {
+    let mut seen = std::collections::HashSet::new();
+    for text in assignments {
+        let name = text.split_once('=').map_or(text.as_str(), |(n, _)| n).trim();
+        if !seen.insert(name) {
+            return Err(Error::Unsupported(format!("{flag} names '{name}' twice; give each once")));
+        }
+    }
+    Ok(())
 }

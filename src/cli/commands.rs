@@ -397,12 +397,39 @@ pub fn time_args(
     Ok((t_end, every))
 }
 
+/// The most fixed steps one run may take: about two minutes at this machine's 60 ns a step.
+const MAX_RUN_STEPS: f64 = 2e9;
+
+/// Refuses a fixed-step run so long in steps that it would not end while someone waits.
+fn check_run_length(setup: &Setup, t_end: f64) -> Result<(), Failure> {
+    let integrator = setup.integrator;
+    if integrator.method == crate::dynamics::Method::Rk4 && t_end / integrator.dt > MAX_RUN_STEPS {
+        return Err(Failure::BadInput(format!(
+            "--t-end {} at --dt {} is {} RK4 steps, more than the {} one run may take; take a longer step or a shorter run",
+            fmt_num(t_end),
+            fmt_num(integrator.dt),
+            crate::dynamics::format::fmt_short(t_end / integrator.dt, 3),
+            fmt_num(MAX_RUN_STEPS)
+        )));
+    }
+    Ok(())
+}
+
 fn simulate(args: &SimulateArgs, out: &mut impl Write) -> Result<(), Failure> {
     let (mut setup, scenario) = args.run.setup()?;
     setup.control.kicks.extend(super::args::parse_kicks(setup.system, &args.kick)?);
     setup.check_step()?;
     let (t_end, every) =
         time_args(&args.time.t_end, &args.time.every, scenario.as_ref(), setup.integrator.dt)?;
+    check_run_length(&setup, t_end)?;
+    for kick in setup.control.kicks.iter().filter(|k| k.at >= t_end) {
+        eprintln!(
+            "warning: the kick on {} at {} s comes at or after the end of the run ({} s): it does not act",
+            setup.system.forced()[kick.coordinate].name,
+            fmt_num(kick.at),
+            fmt_num(t_end)
+        );
+    }
     let model = args.model.unwrap_or_default();
     let mut sim = setup.build_model(model)?;
     let spec = setup.spec();
@@ -557,6 +584,7 @@ fn response(args: &ResponseArgs, out: &mut impl Write) -> Result<(), Failure> {
     };
     let every = args.time.every.clone().or_else(|| Some(default_every.to_string()));
     let (t_end, every) = time_args(&args.time.t_end, &every, scenario.as_ref(), setup.integrator.dt)?;
+    check_run_length(&setup, t_end)?;
     if every > t_end {
         return Err(Failure::BadInput(format!(
             "--every {} is longer than the run (--t-end {}): the metrics interpolate between samples, and there would be one interval; sample at most every {} s",

@@ -26,6 +26,18 @@ spelled_enum! {
     }
 }
 
+impl Waveform {
+    /// The [`Signal`] keys this waveform reads.
+    pub fn keys(self) -> &'static [&'static str] {
+        match self {
+            Self::Constant => &["offset"],
+            Self::Step => &["offset", "amplitude", "delay"],
+            Self::Sine | Self::Square => &["offset", "amplitude", "frequency"],
+            Self::Noise => &["offset", "amplitude", "frequency", "seed"],
+        }
+    }
+}
+
 /// An open-loop signal generator for one input.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Signal {

@@ -270,7 +270,7 @@ impl LoopConfig {
             return Err((
                 S::Measure,
                 Error::Control(format!(
-                    "measuring only {} needs an observer to give the controller the whole state: choose the Kalman observer",
+                    "measuring only {} needs an observer to give the controller the whole state: choose the Kalman observer (--observer kalman)",
                     names.join(", ")
                 )),
             ));

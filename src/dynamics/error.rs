@@ -247,15 +247,16 @@ impl fmt::Display for Error {
             Self::TooStiff { system, closed_loop, pole, steps_per_second } => write!(
                 f,
                 "'{system}' is too stiff to simulate: the fastest {} pole is {} /s, which holds an \
-                 explicit integrator to about {} steps a simulated second; lower the gains (a larger R) \
-                 or change the parameters that make it so fast",
+                 explicit integrator to about {} steps a simulated second; {}change the parameters \
+                 that make it so fast",
                 if *closed_loop { "closed-loop" } else { "open-loop" },
                 if pole.1 == 0.0 {
                     super::format::fmt_short(pole.0, 4)
                 } else {
                     super::format::fmt_complex(pole.0, pole.1, 2)
                 },
-                super::format::fmt_short(*steps_per_second, 2)
+                super::format::fmt_short(*steps_per_second, 2),
+                if *closed_loop { "lower the gains (a larger R) or " } else { "" }
             ),
             Self::Stiff { system, closed_loop, pole, dt, dt_max } => write!(
                 f,

@@ -977,8 +977,8 @@ pub fn check(setup: &Setup, spec: &RoaSpec) -> Result<()> {
             )));
         }
     }
-    if spec.tol.0.iter().flatten().any(|t| !(t.is_finite() && *t > 0.0)) {
-        return Err(Error::Unsupported("--tol must be a finite number > 0".into()));
+    if let Some(t) = spec.tol.0.iter().flatten().find(|t| !(t.is_finite() && **t > 0.0)) {
+        return Err(Error::Unsupported(format!("--tol must be a finite number > 0, got {}", fmt_num(*t))));
     }
     Ok(())
 }

@@ -93,7 +93,7 @@ pub fn check_weights(spec: &'static SystemSpec, q: &[f64], r: &[f64]) -> Result<
     let names = |kind| spec.names(kind).join(", ");
     if spec.inputs.is_empty() {
         return Err(Error::Unsupported(format!(
-            "'{}' has no inputs, so it cannot be controlled; it runs open loop",
+            "'{}' has no inputs, so there is no controller to design: it runs open loop only",
             spec.name
         )));
     }
@@ -101,8 +101,9 @@ pub fn check_weights(spec: &'static SystemSpec, q: &[f64], r: &[f64]) -> Result<
         let declared = spec.list(kind);
         if weights.len() != declared.len() {
             return Err(Error::Weights(format!(
-                "{matrix} needs {} weights for '{}' (one per {}: {}), got {}",
+                "{matrix} needs {} weight{} for '{}' (one per {}: {}), got {}",
                 declared.len(),
+                if declared.len() == 1 { "" } else { "s" },
                 spec.name,
                 kind.noun(),
                 names(kind),
