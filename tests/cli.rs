@@ -694,5 +694,8 @@ fn flags_the_run_would_not_use_are_refused() {
     // A kick after the end is said, not refused (a scenario's kicks outlive a shorter run).
     let (code, _, err) = run(&with(&["--kick", "theta2=0.5@5"]));
     assert_eq!(code, 0, "{err}");
-    assert!(err.contains("warning: the kick on theta2 at 5 s comes at or after the end of the run (1 s)"), "{err}");
+    assert!(
+        err.contains("warning: the kick on theta2 at 5 s comes at or after the end of the run (1 s)"),
+        "{err}"
+    );
 }

@@ -169,6 +169,7 @@ fn the_linear_pendulum_starts_at_the_models_state_and_swings_as_its_closed_form(
     }
     let mut setup = Setup::new(SystemKind::Pendulum);
     setup.init[0] = Some(1.6);
-    let e = setup.build_linear().err().expect("a start above the pivot's level is refused").to_string();
+    let Err(e) = setup.build_linear() else { panic!("a start above the pivot's level is refused") };
+    let e = e.to_string();
     assert!(e.contains("theta >= pi/2"), "{e}");
 }
