@@ -215,7 +215,9 @@ fn ghost_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
     if session.setup().system == crate::dynamics::SystemKind::Pendulum {
         ui.label(
             RichText::new(
-                "the pendulum's linear model is the bob's horizontal motion, two oscillators x'' = −(g/l) x",
+                "the pendulum's linear model is the bob's horizontal motion, two oscillators x'' = −(g/l) x \
+                 in the plane through the bottom, started where the line from the pivot through the bob \
+                 meets it (so both start at the same theta, phi and rates)",
             )
             .weak(),
         );
