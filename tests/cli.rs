@@ -46,6 +46,13 @@ fn systems_json_is_the_declaration() {
         assert!(m.get(key).is_some(), "parameter lacks {key}");
     }
     assert_eq!(drone["inputs"][0]["name"], "V");
+    // The states' ranges (what `--init` takes) and descriptions too, as the text shows them.
+    let x_p_dot = &drone["states"][2];
+    assert_eq!((x_p_dot["min"].as_f64(), x_p_dot["max"].as_f64()), (Some(-1e4), Some(1e4)), "{x_p_dot}");
+    assert!(x_p_dot["description"].as_str().is_some_and(|d| !d.is_empty()));
+    assert!(drone["inputs"][0]["description"].as_str().is_some());
+    let (code, _, err) = run(&["simulate", "drone", "--init", "x_p_dot=1.5e4", "--t-end", "1"]);
+    assert_eq!(code, 2, "{err}");
     let (code, text, _) = run(&["systems"]);
     assert_eq!(code, 0);
     assert!(text.contains("theta1_dot"));

@@ -132,8 +132,8 @@ fn io(e: std::io::Error) -> Failure {
 }
 
 /// A group of declared quantities as `systems` lists them: its name, each quantity with its
-/// columns, and whether the descriptions go into the JSON.
-type Group<'a> = (&'static str, Vec<(&'a Quantity, Columns)>, bool);
+/// columns.
+type Group<'a> = (&'static str, Vec<(&'a Quantity, Columns)>);
 
 /// What `systems` shows of one quantity.
 #[derive(Clone, Copy)]
@@ -143,7 +143,7 @@ struct Columns {
     range: bool,
 }
 
-fn quantity_json(q: &Quantity, columns: Columns, description: bool) -> Value {
+fn quantity_json(q: &Quantity, columns: Columns) -> Value {
     let mut m = Map::new();
     m.insert("name".into(), json!(q.name));
     m.insert("unit".into(), json!(q.unit));
@@ -151,12 +151,14 @@ fn quantity_json(q: &Quantity, columns: Columns, description: bool) -> Value {
         m.insert("default".into(), json!(d));
     }
     if columns.range {
-        m.insert("min".into(), json!(q.range.min));
-        m.insert("max".into(), json!(q.range.max));
+        // An open end is left out (JSON has no infinity).
+        for (key, end) in [("min", q.range.min), ("max", q.range.max)] {
+            if end.is_finite() {
+                m.insert(key.into(), json!(end));
+            }
+        }
     }
-    if description {
-        m.insert("description".into(), json!(q.description));
-    }
+    m.insert("description".into(), json!(q.description));
     Value::Object(m)
 }
 
@@ -172,31 +174,27 @@ fn systems(format: SystemsFormat, out: &mut impl Write) -> Result<(), Failure> {
         let spec = kind.spec();
         let x0 = kind.default_state(&spec.default_params());
         let declared = |q: &Quantity| Columns { default: Some(q.default), range: true };
+        // The states' ranges are what `--init` takes.
         let groups: [Group<'_>; 4] = [
             (
                 "states",
                 spec.states
                     .iter()
                     .zip(&x0)
-                    .map(|(q, &d)| (q, Columns { default: Some(d), range: false }))
+                    .map(|(q, &d)| (q, Columns { default: Some(d), range: true }))
                     .collect(),
-                false,
             ),
-            (
-                "inputs",
-                spec.inputs.iter().map(|q| (q, Columns { default: None, range: true })).collect(),
-                false,
-            ),
-            ("parameters", spec.parameters.iter().map(|q| (q, declared(q))).collect(), true),
-            ("setpoints", spec.setpoints.iter().map(|q| (q, declared(q))).collect(), true),
+            ("inputs", spec.inputs.iter().map(|q| (q, Columns { default: None, range: true })).collect()),
+            ("parameters", spec.parameters.iter().map(|q| (q, declared(q))).collect()),
+            ("setpoints", spec.setpoints.iter().map(|q| (q, declared(q))).collect()),
         ];
         match format {
             SystemsFormat::Json => {
                 let mut m = Map::new();
                 m.insert("name".into(), json!(spec.name));
                 m.insert("description".into(), json!(spec.description));
-                for (name, quantities, description) in &groups {
-                    let items = quantities.iter().map(|(q, c)| quantity_json(q, *c, *description));
+                for (name, quantities) in &groups {
+                    let items = quantities.iter().map(|(q, c)| quantity_json(q, *c));
                     m.insert((*name).into(), Value::Array(items.collect()));
                 }
                 let forced: Vec<Value> = kind
@@ -209,7 +207,7 @@ fn systems(format: SystemsFormat, out: &mut impl Write) -> Result<(), Failure> {
             }
             SystemsFormat::Text => {
                 writeln!(out, "{} — {}", spec.name, spec.description).map_err(io)?;
-                for (name, quantities, _) in &groups {
+                for (name, quantities) in &groups {
                     if !quantities.is_empty() {
                         writeln!(out, "  {name}:").map_err(io)?;
                     }
