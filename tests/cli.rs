@@ -706,3 +706,20 @@ fn flags_the_run_would_not_use_are_refused() {
         "{err}"
     );
 }
+
+/// Where no steady-state Kalman filter is found, the reason given is the one that holds: a
+/// state without process noise, noise levels far apart, or samples too far apart.
+#[test]
+fn lqe_names_the_cause_when_it_finds_no_filter() {
+    let lqe = ["lqe", "robot", "--measure", "theta1"];
+    rejects(&[&lqe[..], &["--w", "0,0,0,0"]].concat(), "the process noise W is zero on some states");
+    rejects(&[&lqe[..], &["--v", "1e-300"]].concat(), "with W 1e-6 and V 1e-300, is too ill-conditioned");
+    let (code, _, err) = run(&[&lqe[..], &["--v", "1e-300"]].concat());
+    assert!(
+        code == 2 && err.contains("bring the noise levels closer") && !err.contains("W is zero"),
+        "{err}"
+    );
+    rejects(&[&lqe[..], &["--sample-rate", "1e-3"]].concat(), "at 0.001 Hz");
+    let (_, _, err) = run(&[&lqe[..], &["--sample-rate", "1e-3"]].concat());
+    assert!(err.contains("sample faster") && !err.contains("closer together"), "{err}");
+}

@@ -247,6 +247,49 @@ fn undetectable(hidden: &HiddenMode, coordinates: &[Quantity], measured: &[usize
 }
 
 /// The steady-state Kalman gain for `x' = A x + B u + w`, `y = C x + v` with `C` picking
+/// Why no steady-state filter was found (continuous, or sampled every `period` s): a state
+/// without process noise can leave an unstable mode unexcited; with every state excited, the
+/// Riccati equation was too ill-conditioned for the solver (noise levels far apart, or samples
+/// so far apart that the unstable modes grow by many orders between them).
+fn no_filter(w: &[f64], v: &[f64], period: Option<f64>) -> Error {
+    let which = match period {
+        Some(t) => format!("discrete Kalman filter at {} Hz", super::format::fmt_short(1.0 / t, 4)),
+        None => "Kalman filter".to_string(),
+    };
+    if w.contains(&0.0) {
+        return Error::Control(format!(
+            "no steady-state {which}: the process noise W is zero on some states, which can leave an unstable mode \
+             unexcited; give every state a positive process noise"
+        ));
+    }
+    let span = |x: &[f64]| {
+        let (lo, hi) = x.iter().fold((f64::INFINITY, 0.0_f64), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+        if lo == hi {
+            super::format::fmt_short(lo, 3)
+        } else {
+            format!("{} to {}", super::format::fmt_short(lo, 3), super::format::fmt_short(hi, 3))
+        }
+    };
+    let all = w.iter().chain(v);
+    let (lo, hi) = all.fold((f64::INFINITY, 0.0_f64), |(lo, hi), &x| (lo.min(x), hi.max(x)));
+    let mut remedies = Vec::new();
+    if hi > 1e8 * lo {
+        remedies.push("bring the noise levels closer together");
+    }
+    if period.is_some() {
+        remedies.push("sample faster (the unstable modes grow between samples)");
+    }
+    if remedies.is_empty() {
+        remedies.push("try other noise levels");
+    }
+    Error::Control(format!(
+        "no steady-state {which}: its Riccati equation, with W {} and V {}, is too ill-conditioned to solve; {}",
+        span(w),
+        span(v),
+        remedies.join(", or ")
+    ))
+}
+
 /// `measured` of `coordinates`, process noise `diag(w)` on the state equations and measurement
 /// noise `diag(v)`: continuous (`period` `None`, intensities) or for the zero-order-hold
 /// discretization at `period` [s] (`w`, `v` the covariances per sample). The caller checks
@@ -270,13 +313,7 @@ pub fn lqe(
     match period {
         None => {
             // Duality: the filter's Riccati equation is the regulator's for (A', C', W, V).
-            let design = lqr(&a.transpose(), &c.transpose(), w, v).map_err(|_| {
-                Error::Control(
-                    "no steady-state Kalman filter: the process noise W leaves an unstable mode unexcited; \
-                     give the states a positive process noise"
-                        .into(),
-                )
-            })?;
+            let design = lqr(&a.transpose(), &c.transpose(), w, v).map_err(|_| no_filter(w, v, None))?;
             let l = design.k.transpose();
             let eigenvalues = eigenvalues(&(a - &l * &c)).unwrap_or_default();
             Ok(KalmanDesign { c, l, p: design.p, observable, eigenvalues })
@@ -284,13 +321,8 @@ pub fn lqe(
         Some(t) => {
             let (ad, _) = zoh(a, &DMatrix::zeros(n, 0), t);
             let (w_mat, v_mat) = (diagonal(w), diagonal(v));
-            let p = dare(&ad.transpose(), &c.transpose(), &w_mat, &v_mat).ok_or_else(|| {
-                Error::Control(format!(
-                    "no steady-state discrete Kalman filter at {} Hz: the process noise leaves an unstable mode \
-                     unexcited",
-                    1.0 / t
-                ))
-            })?;
+            let p = dare(&ad.transpose(), &c.transpose(), &w_mat, &v_mat)
+                .ok_or_else(|| no_filter(w, v, Some(t)))?;
             let s = &c * &p * c.transpose() + &v_mat;
             let l = s.lu().solve(&(&c * &p)).map(|x| x.transpose()).ok_or_else(|| {
                 Error::Control("the discrete Kalman filter's innovation covariance is singular".into())
