@@ -548,7 +548,7 @@ impl InputExcess {
     /// in multiples of the bound it passed (a non-finite input is the run's own failure).
     pub fn note(&mut self, spec: &SystemSpec, t: f64, u: &[f64]) {
         for (i, (q, &v)) in spec.inputs.iter().zip(u).enumerate() {
-            if !v.is_finite() || q.range.contains(v) {
+            if !v.is_finite() || !beyond_range(q, v) {
                 continue;
             }
             if self.worst.is_none_or(|(j, w, _)| excess_of(spec, i, v) > excess_of(spec, j, w)) {
@@ -596,7 +596,7 @@ impl InputExcess {
 /// is a run's own failure).
 #[inline(always)]
 pub fn beyond_range(q: &super::quantity::Quantity, v: f64) -> bool {
-    v < q.range.min || v > q.range.max
+    !v.is_nan() && !q.range.contains(v)
 }
 
 /// The end of `q`'s range that `v`, outside it, passed.

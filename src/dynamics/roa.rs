@@ -276,9 +276,12 @@ impl RoaMap {
 /// watches its runs' inputs ([`Simulation::watch_inputs`]); elsewhere that would cost steps
 /// for nothing.
 pub fn inputs_may_leave_range(setup: &Setup) -> bool {
-    setup.control.u_max.is_none_or(|limit| {
-        setup.spec().inputs.iter().any(|q| !(q.range.min <= -limit && limit <= q.range.max))
-    })
+    let inputs = setup.spec().inputs;
+    !inputs.is_empty()
+        && setup
+            .control
+            .u_max
+            .is_none_or(|limit| inputs.iter().any(|q| !(q.range.min <= -limit && limit <= q.range.max)))
 }
 
 /// The cells beyond the inputs' ranges in words, where any are: "in 36 of the 1024 starts (36
