@@ -130,7 +130,13 @@ fn lqr_design(c: &mut Criterion) {
         group.bench_with_input(
             BenchmarkId::new(format!("{}_riccati_only", kind.name()), format!("{n}_states")),
             &lin,
-            |b, lin| b.iter(|| black_box(lagrange_lab::dynamics::lqr::lqr(&lin.a, &lin.b, &q, &r).unwrap())),
+            |b, lin| {
+                b.iter(|| {
+                    black_box(
+                        lagrange_lab::dynamics::lqr::lqr(&lin.a, &lin.b, &q, &r, lin.coordinates).unwrap(),
+                    )
+                })
+            },
         );
     }
     group.finish();

@@ -7,8 +7,9 @@
 // Tests unwrap freely: a failure is the report.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use lagrange_lab::dynamics::discrete::{dare, dlqr, expm, lqe, selection, unobservable_modes, zoh};
+use lagrange_lab::dynamics::discrete::{dare, dlqr, expm, lqe, zoh};
 use lagrange_lab::dynamics::lqr::lqr;
+use lagrange_lab::dynamics::lqr::{selection, unobservable_modes};
 use lagrange_lab::dynamics::{ControlMode, Quantity, Range, Setup, SystemKind};
 use nalgebra::{DMatrix, DVector, dmatrix};
 
@@ -115,7 +116,7 @@ fn dlqr_of_the_robot_is_the_fixed_point_of_the_riccati_recursion() {
     let lin = setup.linearize().unwrap();
     let (q, r) = (setup.control.q.clone(), setup.control.r.clone());
     for rate in [50.0, 200.0] {
-        let design = dlqr(&lin.a, &lin.b, &q, &r, 1.0 / rate).unwrap();
+        let design = dlqr(&lin.a, &lin.b, &q, &r, 1.0 / rate, lin.coordinates).unwrap();
         let p = value_iteration(&design.ad, &design.bd, &diag(&q), &diag(&r));
         assert!((&design.p - &p).norm() < 1e-7 * p.norm(), "{rate} Hz: {} vs {p}", design.p);
         let s = diag(&r) + design.bd.transpose() * &p * &design.bd;
@@ -131,13 +132,13 @@ fn dlqr_tends_to_the_continuous_lqr_as_the_period_shrinks() {
     let a = dmatrix![0.0, 1.0; 2.0, -0.5];
     let b = dmatrix![0.0; 1.0];
     let (q, r) = ([3.0, 1.0], [0.5]);
-    let k = lqr(&a, &b, &q, &r).unwrap().k;
+    let k = lqr(&a, &b, &q, &r, &[]).unwrap().k;
     let mut last = f64::INFINITY;
     // With `Q T` and `R T` the sum approximates the integral: the gain's error shrinks like T.
     for t in [1e-1, 1e-2, 1e-3] {
         let qd: Vec<f64> = q.iter().map(|v| v * t).collect();
         let rd: Vec<f64> = r.iter().map(|v| v * t).collect();
-        let kd = dlqr(&a, &b, &qd, &rd, t).unwrap().k;
+        let kd = dlqr(&a, &b, &qd, &rd, t, &[]).unwrap().k;
         let err = (&kd - &k).norm() / k.norm();
         assert!(err < last / 5.0, "T = {t}: error {err} after {last}");
         last = err;

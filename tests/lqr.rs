@@ -13,7 +13,7 @@ fn double_integrator_matches_the_closed_form() {
     let a = dmatrix![0.0, 1.0; 0.0, 0.0];
     let b = dmatrix![0.0; 1.0];
     let (q1, q2, r) = (4.0_f64, 3.0_f64, 0.5_f64);
-    let d = lqr(&a, &b, &[q1, q2], &[r]).unwrap();
+    let d = lqr(&a, &b, &[q1, q2], &[r], &[]).unwrap();
     let k1 = (q1 / r).sqrt();
     let k2 = (q2 / r + 2.0 * k1).sqrt();
     assert!((d.k[(0, 0)] - k1).abs() < 1e-12, "{}", d.k);
@@ -24,7 +24,7 @@ fn double_integrator_matches_the_closed_form() {
 fn scalar_riccati_closed_form() {
     // a p + p a - p^2 b^2 / r + q = 0: p = r (a + sqrt(a^2 + b^2 q / r)) / b^2.
     let (a, b, q, r) = (1.5_f64, 2.0_f64, 3.0_f64, 0.7_f64);
-    let d = lqr(&dmatrix![a], &dmatrix![b], &[q], &[r]).unwrap();
+    let d = lqr(&dmatrix![a], &dmatrix![b], &[q], &[r], &[]).unwrap();
     let p = r * (a + (a * a + b * b * q / r).sqrt()) / (b * b);
     assert!((d.p[(0, 0)] - p).abs() < 1e-12 * p);
 }
@@ -78,7 +78,7 @@ fn uncontrollable_unstable_mode_is_reported() {
     // Two decoupled unstable modes, one input reaching only the first.
     let a = dmatrix![1.0, 0.0; 0.0, 2.0];
     let b = dmatrix![1.0; 0.0];
-    let e = lqr(&a, &b, &[1.0, 1.0], &[1.0]).unwrap_err();
+    let e = lqr(&a, &b, &[1.0, 1.0], &[1.0], &[]).unwrap_err();
     let msg = e.to_string();
     assert!(msg.contains("not stabilizable") && msg.contains("2.0"), "{msg}");
 }
@@ -88,7 +88,7 @@ fn unweighted_marginal_mode_is_reported() {
     // Double integrator with no weight at all on position: no stabilizing solution.
     let a = dmatrix![0.0, 1.0; 0.0, 0.0];
     let b = dmatrix![0.0; 1.0];
-    let msg = lqr(&a, &b, &[0.0, 1.0], &[1.0]).unwrap_err().to_string();
+    let msg = lqr(&a, &b, &[0.0, 1.0], &[1.0], &[]).unwrap_err().to_string();
     assert!(msg.contains("unweighted") && msg.contains("#1"), "{msg}");
 }
 
@@ -176,4 +176,26 @@ fn a_feather_of_a_body_is_blamed_on_the_plant_not_the_weights() {
     // A body of 10 g is designed for.
     robot.set_param("m2", 1e-2).unwrap();
     assert!(robot.lqr().is_ok());
+}
+
+/// A weight of zero is the cause only where the mode it leaves unseen does not decay: the
+/// robot's wheel angle (a pure integrator, eigenvalue 0) is named by its name; a zero on the
+/// wheel's rate, whose mode the other weights see, still gives a design.
+#[test]
+fn an_unweighted_mode_is_named_by_its_state() {
+    let mut setup = Setup::new(SystemKind::Robot);
+    setup.control.q = vec![0.0, 1.0, 1.0, 1.0];
+    let msg = setup.lqr().unwrap_err().to_string();
+    assert!(
+        msg.contains("eigenvalue 0 (mostly 'theta1')") && msg.contains("give 'theta1' a positive weight"),
+        "{msg}"
+    );
+    setup.control.q = vec![1.0, 1.0, 0.0, 1.0];
+    let (_, design) = setup.lqr().unwrap();
+    assert!(design.closed_loop.iter().all(|l| l.re < 0.0));
+    // The discrete design says the same, not that the sample rate is too low.
+    setup.control.q = vec![0.0, 1.0, 1.0, 1.0];
+    let msg = setup.dlqr(100.0).unwrap_err().to_string();
+    assert!(msg.contains("discrete") && msg.contains("give 'theta1' a positive weight"), "{msg}");
+    assert!(!msg.contains("sample rate"), "{msg}");
 }

@@ -350,7 +350,7 @@ pub fn design_lqr<S: Model<N, M>, const N: usize, const M: usize>(
 ) -> Result<(Linearization, LqrDesign)> {
     check_weights(S::SPEC, &control.q, &control.r)?;
     let lin = linearize_model(model, &control.setpoint)?;
-    let design = lqr(&lin.a, &lin.b, &control.q, &control.r).map_err(|e| match e {
+    let design = lqr(&lin.a, &lin.b, &control.q, &control.r, lin.coordinates).map_err(|e| match e {
         Error::Control(msg) => Error::Control(format!("LQR for '{}': {msg}", S::SPEC.name)),
         other => other,
     })?;
@@ -497,7 +497,7 @@ pub fn lqr_locus(
         .filter_map(|&value| {
             let mut c = control.clone();
             weight.set(&mut c, value);
-            let design = lqr(&lin.a, &lin.b, &c.q, &c.r).ok()?;
+            let design = lqr(&lin.a, &lin.b, &c.q, &c.r, lin.coordinates).ok()?;
             Some(LocusPoint { value, closed_loop: design.closed_loop })
         })
         .collect()
@@ -515,7 +515,7 @@ pub fn design_dlqr<S: Model<N, M>, const N: usize, const M: usize>(
     }
     check_weights(S::SPEC, &control.q, &control.r)?;
     let lin = linearize_model(model, &control.setpoint)?;
-    let design = dlqr(&lin.a, &lin.b, &control.q, &control.r, 1.0 / rate)
+    let design = dlqr(&lin.a, &lin.b, &control.q, &control.r, 1.0 / rate, lin.coordinates)
         .map_err(|e| Error::Control(format!("discrete LQR for '{}': {e}", S::SPEC.name)))?;
     Ok((lin, design))
 }

@@ -7,11 +7,14 @@
 //! in wasm. The DARE uses the structure-preserving doubling algorithm (Chu, Fan and Lin 2005),
 //! which converges quadratically to the stabilizing solution.
 
-use nalgebra::{Complex, DMatrix, DVector, SVD};
+use nalgebra::{Complex, DMatrix, DVector};
 
 use super::error::{Error, Result};
 use super::format::fmt_complex;
-use super::lqr::{lqr, uncontrollable_modes};
+use super::lqr::{
+    HiddenMode, lqr, mode_text, selection, uncontrollable_modes, unobservable_modes, unweighted_modes,
+    unweighted_text,
+};
 use super::quantity::Quantity;
 use super::spectrum::eigenvalues;
 
@@ -134,23 +137,37 @@ fn diagonal(values: &[f64]) -> DMatrix<f64> {
 }
 
 /// The discrete LQR for the zero-order-hold discretization of `(A, B)` at `period` [s], with
-/// diagonal weights `q` (>= 0) and `r` (> 0) that the caller has checked.
-pub fn dlqr(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &[f64], r: &[f64], period: f64) -> Result<DlqrDesign> {
+/// diagonal weights `q` (>= 0) and `r` (> 0) that the caller has checked. Fails when no
+/// stabilizing solution exists, naming the cause, with the states by their names in
+/// `coordinates` (by number where it is empty).
+pub fn dlqr(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &[f64],
+    r: &[f64],
+    period: f64,
+    coordinates: &[Quantity],
+) -> Result<DlqrDesign> {
     let (ad, bd) = zoh(a, b, period);
     let (q_mat, r_mat) = (diagonal(q), diagonal(r));
     let fail = || {
-        let unreachable = uncontrollable_modes(a, b, true);
-        match unreachable.first() {
-            Some(l) => Error::Control(format!(
+        if let Some(l) = uncontrollable_modes(a, b, true).first() {
+            return Error::Control(format!(
                 "(A, B) is not stabilizable: the mode with eigenvalue {} is not reachable from the inputs",
                 fmt_complex(l.re, l.im, 6)
-            )),
-            None => Error::Control(format!(
-                "no stabilizing discrete LQR at {} Hz: Q leaves an unstable or marginal mode unweighted, \
-                 or the sample rate is too low for the dynamics",
-                1.0 / period
-            )),
+            ));
         }
+        let hidden = unweighted_modes(a, q);
+        if !hidden.is_empty() {
+            return Error::Control(format!(
+                "no stabilizing discrete LQR: {}",
+                unweighted_text(&hidden, coordinates, a.norm() + 1.0)
+            ));
+        }
+        Error::Control(format!(
+            "no stabilizing discrete LQR at {} Hz: the sample rate is too low for the dynamics",
+            super::format::fmt_short(1.0 / period, 4)
+        ))
     };
     let p = dare(&ad, &bd, &q_mat, &r_mat).ok_or_else(fail)?;
     let k = (&r_mat + bd.transpose() * &p * &bd).lu().solve(&(bd.transpose() * &p * &ad)).ok_or_else(fail)?;
@@ -159,49 +176,6 @@ pub fn dlqr(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &[f64], r: &[f64], period: f6
         return Err(fail());
     }
     Ok(DlqrDesign { ad, bd, k, p, closed_loop })
-}
-
-/// A mode the outputs cannot see: its eigenvalue and the coordinate that dominates it.
-#[derive(Clone, Debug, PartialEq)]
-pub struct HiddenMode {
-    pub eigenvalue: Complex<f64>,
-    /// Index of the coordinate with the largest share of the mode's eigenvector.
-    pub coordinate: usize,
-}
-
-/// The modes of `A` that `y = C x` does not see (PBH test on `[A - l I; C]`), each with the
-/// coordinate that dominates it (from the null vector of the PBH matrix).
-pub fn unobservable_modes(a: &DMatrix<f64>, c: &DMatrix<f64>) -> Vec<HiddenMode> {
-    let (n, p) = (a.nrows(), c.nrows());
-    let mut out = Vec::new();
-    let at = a.transpose();
-    let ct = c.transpose();
-    // The same rank test as for controllability, on the dual pair (A', C').
-    for l in uncontrollable_modes(&at, &ct, false) {
-        let mut pbh = DMatrix::<Complex<f64>>::zeros(n + p, n);
-        for i in 0..n {
-            for j in 0..n {
-                pbh[(i, j)] = Complex::new(a[(i, j)], 0.0);
-            }
-            pbh[(i, i)] -= l;
-        }
-        for i in 0..p {
-            for j in 0..n {
-                pbh[(n + i, j)] = Complex::new(c[(i, j)], 0.0);
-            }
-        }
-        let coordinate = SVD::try_new(pbh, false, true, f64::EPSILON, 10_000)
-            .and_then(|svd| {
-                let sigma = &svd.singular_values;
-                let smallest = (0..sigma.len()).min_by(|&x, &y| sigma[x].total_cmp(&sigma[y]))?;
-                let v_t = svd.v_t?;
-                let size = |j: usize| libm::hypot(v_t[(smallest, j)].re, v_t[(smallest, j)].im);
-                (0..n).max_by(|&x, &y| size(x).total_cmp(&size(y)))
-            })
-            .unwrap_or(0);
-        out.push(HiddenMode { eigenvalue: l, coordinate });
-    }
-    out
 }
 
 /// A steady-state Kalman filter design.
@@ -220,33 +194,19 @@ pub struct KalmanDesign {
     pub eigenvalues: Vec<Complex<f64>>,
 }
 
-/// The measurement matrix that picks coordinates `measured` out of `n`.
-pub fn selection(n: usize, measured: &[usize]) -> DMatrix<f64> {
-    let mut c = DMatrix::zeros(measured.len(), n);
-    for (row, &i) in measured.iter().enumerate() {
-        c[(row, i)] = 1.0;
-    }
-    c
-}
-
 /// The error for a measurement from which a mode that does not decay by itself cannot be
 /// estimated, naming the mode by its eigenvalue and dominant coordinate.
-fn undetectable(hidden: &HiddenMode, coordinates: &[Quantity], measured: &[usize]) -> Error {
+fn undetectable(hidden: &HiddenMode, coordinates: &[Quantity], measured: &[usize], scale: f64) -> Error {
     let names: Vec<&str> = measured.iter().map(|&i| coordinates[i].name).collect();
-    // Rounding leaves a zero eigenvalue at 1e-16 or so: say 0.
-    let snap = |v: f64| if v.abs() < 1e-9 { 0.0 } else { v };
-    let l = Complex::new(snap(hidden.eigenvalue.re), snap(hidden.eigenvalue.im));
     Error::Control(format!(
-        "not observable: measuring only {} leaves the mode with eigenvalue {} (mostly '{}') unseen, and it does \
-         not decay by itself, so no observer can estimate it; measure '{}' too",
+        "not observable: measuring only {} leaves {} unseen, and it does not decay by itself, so no \
+         observer can estimate it; measure '{}' too",
         names.join(", "),
-        fmt_complex(l.re, l.im, 6),
-        coordinates[hidden.coordinate].name,
+        mode_text(hidden, coordinates, scale),
         coordinates[hidden.coordinate].name,
     ))
 }
 
-/// The steady-state Kalman gain for `x' = A x + B u + w`, `y = C x + v` with `C` picking
 /// Why no steady-state filter was found (continuous, or sampled every `period` s): a state
 /// without process noise can leave an unstable mode unexcited; with every state excited, the
 /// Riccati equation was too ill-conditioned for the solver (noise levels far apart, or samples
@@ -290,6 +250,7 @@ fn no_filter(w: &[f64], v: &[f64], period: Option<f64>) -> Error {
     ))
 }
 
+/// The steady-state Kalman gain for `x' = A x + B u + w`, `y = C x + v` with `C` picking
 /// `measured` of `coordinates`, process noise `diag(w)` on the state equations and measurement
 /// noise `diag(v)`: continuous (`period` `None`, intensities) or for the zero-order-hold
 /// discretization at `period` [s] (`w`, `v` the covariances per sample). The caller checks
@@ -307,13 +268,13 @@ pub fn lqe(
     let hidden = unobservable_modes(a, &c);
     let scale = a.norm() + 1.0;
     if let Some(h) = hidden.iter().find(|h| h.eigenvalue.re >= -1e-9 * scale) {
-        return Err(undetectable(h, coordinates, measured));
+        return Err(undetectable(h, coordinates, measured, scale));
     }
     let observable = hidden.is_empty();
     match period {
         None => {
             // Duality: the filter's Riccati equation is the regulator's for (A', C', W, V).
-            let design = lqr(&a.transpose(), &c.transpose(), w, v).map_err(|_| no_filter(w, v, None))?;
+            let design = lqr(&a.transpose(), &c.transpose(), w, v, &[]).map_err(|_| no_filter(w, v, None))?;
             let l = design.k.transpose();
             let eigenvalues = eigenvalues(&(a - &l * &c)).unwrap_or_default();
             Ok(KalmanDesign { c, l, p: design.p, observable, eigenvalues })

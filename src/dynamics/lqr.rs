@@ -7,10 +7,11 @@
 //! visible. Up to six states, in fixed-size matrices (it runs on every slider drag).
 //! Decompositions (LU, SVD, eigenvalues) come from nalgebra.
 
-use nalgebra::{Complex, Const, DMatrix, DVector, DimMin, SMatrix};
+use nalgebra::{Complex, Const, DMatrix, DVector, DimMin, SMatrix, SVD};
 
 use super::error::{Error, Result};
 use super::format::{fmt_complex, fmt_num};
+use super::quantity::Quantity;
 use super::spectrum::{eigenvalues, singular_values};
 
 /// An LQR design.
@@ -153,8 +154,15 @@ pub(crate) fn lyapunov(f: &DMatrix<f64>, c: &DMatrix<f64>) -> Option<DMatrix<f64
 }
 
 /// The stabilizing solution of the CARE for diagonal weights `q` (>= 0) and `r` (> 0), which
-/// the caller has validated. Fails when no stabilizing solution exists.
-pub fn lqr(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &[f64], r: &[f64]) -> Result<LqrDesign> {
+/// the caller has validated. Fails when no stabilizing solution exists, naming the cause, with
+/// the states by their names in `coordinates` (by number where it is empty).
+pub fn lqr(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &[f64],
+    r: &[f64],
+    coordinates: &[Quantity],
+) -> Result<LqrDesign> {
     let n = a.nrows();
     let m = b.ncols();
     if m == 0 {
@@ -166,7 +174,7 @@ pub fn lqr(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &[f64], r: &[f64]) -> Result<L
     let q_mat = DMatrix::from_diagonal(&DVector::from_column_slice(q));
     let r_inv = DMatrix::from_diagonal(&DVector::from_iterator(m, r.iter().map(|v| 1.0 / v)));
     let g = b * &r_inv * b.transpose();
-    let no_solution = || no_stabilizing_solution(a, b, q, r);
+    let no_solution = || no_stabilizing_solution(a, b, q, r, coordinates);
     let mut p = subspace_solution(a, &g, q).ok_or_else(no_solution)?;
 
     // Newton–Kleinman polish: each step solves (A - BK)'P + P(A - BK) + Q + K'RK = 0.
@@ -199,7 +207,13 @@ pub fn lqr(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &[f64], r: &[f64]) -> Result<L
 }
 
 /// Explains why no stabilizing Riccati solution exists (or none was found to accuracy).
-fn no_stabilizing_solution(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &[f64], r: &[f64]) -> Error {
+fn no_stabilizing_solution(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &[f64],
+    r: &[f64],
+    coordinates: &[Quantity],
+) -> Error {
     // (A mode that decays, if slowly against the model's fastest, is no obstacle: only those
     // on or right of the axis, up to rounding in the mode's own size.)
     let unreachable = uncontrollable_modes(a, b, true);
@@ -210,16 +224,15 @@ fn no_stabilizing_solution(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &[f64], r: &[f
             fmt_complex(l.re, l.im, 6)
         ));
     }
-    let zeros: Vec<String> =
-        q.iter().enumerate().filter(|(_, w)| **w == 0.0).map(|(i, _)| format!("#{}", i + 1)).collect();
-    if !zeros.is_empty() {
+    let hidden = unweighted_modes(a, q);
+    if !hidden.is_empty() {
+        let scale = a.norm() + 1.0;
         return Error::Control(format!(
-            "no stabilizing LQR solution: Q leaves an unstable or marginal mode unweighted \
-             (zero weights at states {}); give those states a positive weight",
-            zeros.join(", ")
+            "no stabilizing LQR solution: {}",
+            unweighted_text(&hidden, coordinates, scale)
         ));
     }
-    // Every state weighted and every unstable mode reachable: a solution exists, and the
+    // Every mode that does not decay weighted and reachable: a solution exists, and the
     // Riccati solve lost it to rounding: a mode the inputs barely reach (parameters that all
     // but decouple it: the solution is huge), or weights far apart.
     let scale = a.norm() + b.norm() + 1.0;
@@ -293,6 +306,104 @@ pub fn uncontrollable_modes(a: &DMatrix<f64>, b: &DMatrix<f64>, only_unstable: b
     out
 }
 
+/// A mode the outputs cannot see: its eigenvalue and the coordinate that dominates it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HiddenMode {
+    pub eigenvalue: Complex<f64>,
+    /// Index of the coordinate with the largest share of the mode's eigenvector.
+    pub coordinate: usize,
+}
+
+/// The modes of `A` that `y = C x` does not see (PBH test on `[A - l I; C]`), each with the
+/// coordinate that dominates it (from the null vector of the PBH matrix).
+pub fn unobservable_modes(a: &DMatrix<f64>, c: &DMatrix<f64>) -> Vec<HiddenMode> {
+    let (n, p) = (a.nrows(), c.nrows());
+    let mut out = Vec::new();
+    let at = a.transpose();
+    let ct = c.transpose();
+    // The same rank test as for controllability, on the dual pair (A', C').
+    for l in uncontrollable_modes(&at, &ct, false) {
+        let mut pbh = DMatrix::<Complex<f64>>::zeros(n + p, n);
+        for i in 0..n {
+            for j in 0..n {
+                pbh[(i, j)] = Complex::new(a[(i, j)], 0.0);
+            }
+            pbh[(i, i)] -= l;
+        }
+        for i in 0..p {
+            for j in 0..n {
+                pbh[(n + i, j)] = Complex::new(c[(i, j)], 0.0);
+            }
+        }
+        let coordinate = SVD::try_new(pbh, false, true, f64::EPSILON, 10_000)
+            .and_then(|svd| {
+                let sigma = &svd.singular_values;
+                let smallest = (0..sigma.len()).min_by(|&x, &y| sigma[x].total_cmp(&sigma[y]))?;
+                let v_t = svd.v_t?;
+                let size = |j: usize| libm::hypot(v_t[(smallest, j)].re, v_t[(smallest, j)].im);
+                (0..n).max_by(|&x, &y| size(x).total_cmp(&size(y)))
+            })
+            .unwrap_or(0);
+        out.push(HiddenMode { eigenvalue: l, coordinate });
+    }
+    out
+}
+
+/// The measurement matrix that picks coordinates `measured` out of `n`.
+pub fn selection(n: usize, measured: &[usize]) -> DMatrix<f64> {
+    let mut c = DMatrix::zeros(measured.len(), n);
+    for (row, &i) in measured.iter().enumerate() {
+        c[(row, i)] = 1.0;
+    }
+    c
+}
+
+/// The modes that `Q` leaves unweighted and that do not decay by themselves: those of `A` that
+/// the weighted states do not see (the pair `(A, Q^(1/2))` is not detectable), with `Re l >= 0`
+/// up to rounding. Then no weights R and no sample rate give a stabilizing solution: the cost
+/// does not grow with such a mode, so the optimal input leaves it alone.
+pub fn unweighted_modes(a: &DMatrix<f64>, q: &[f64]) -> Vec<HiddenMode> {
+    let weighted: Vec<usize> = (0..q.len()).filter(|&i| q[i] > 0.0).collect();
+    let scale = a.norm() + 1.0;
+    let mut hidden = unobservable_modes(a, &selection(a.nrows(), &weighted));
+    hidden.retain(|h| h.eigenvalue.re >= -1e-9 * scale);
+    hidden
+}
+
+/// "the mode with eigenvalue 0 (mostly 'x')": a mode by its eigenvalue and the state that
+/// dominates it, by name where `coordinates` has names. `scale` is the size of `A` (its norm
+/// plus one): a multiple eigenvalue at 0 (a position and its rate, unweighted) comes out of
+/// the solver split by about the square root of rounding, 1e-7 of it, and reads as 0.
+pub(crate) fn mode_text(hidden: &HiddenMode, coordinates: &[Quantity], scale: f64) -> String {
+    let snap = |v: f64| if v.abs() <= 1e-6 * scale { 0.0 } else { v };
+    let (re, im) = (snap(hidden.eigenvalue.re), snap(hidden.eigenvalue.im));
+    let value = if re == 0.0 && im == 0.0 { "0".to_string() } else { fmt_complex(re, im, 6) };
+    format!("the mode with eigenvalue {value} (mostly {})", state_name(hidden.coordinate, coordinates))
+}
+
+/// "'x'", or "state #1" without names.
+fn state_name(i: usize, coordinates: &[Quantity]) -> String {
+    coordinates.get(i).map_or_else(|| format!("state #{}", i + 1), |c| format!("'{}'", c.name))
+}
+
+/// Why `Q` admits no stabilizing solution: "Q leaves ... unweighted, ...; give 'x' a positive
+/// weight". A hidden mode's dominant state has weight zero (the weighted states are zero on
+/// the mode's eigenvector).
+pub(crate) fn unweighted_text(hidden: &[HiddenMode], coordinates: &[Quantity], scale: f64) -> String {
+    let mut modes: Vec<String> = hidden.iter().map(|h| mode_text(h, coordinates, scale)).collect();
+    modes.dedup();
+    let mut states: Vec<usize> = hidden.iter().map(|h| h.coordinate).collect();
+    states.sort_unstable();
+    states.dedup();
+    let names: Vec<String> = states.iter().map(|&i| state_name(i, coordinates)).collect();
+    let (verb, itself) = if modes.len() == 1 { ("it does", "itself") } else { ("they do", "themselves") };
+    format!(
+        "Q leaves {} unweighted, and {verb} not decay by {itself}; give {} a positive weight",
+        modes.join(" and "),
+        names.join(" and ")
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use nalgebra::dmatrix;
@@ -306,23 +417,23 @@ mod tests {
     fn a_failed_solve_of_a_solvable_problem_blames_rounding() {
         let a = dmatrix![0.0, 1.0; 0.0, 0.0];
         let b = dmatrix![0.0; 1.0];
-        let msg = no_stabilizing_solution(&a, &b, &[1e-10, 1.0], &[1e10]).to_string();
+        let msg = no_stabilizing_solution(&a, &b, &[1e-10, 1.0], &[1e10], &[]).to_string();
         assert!(msg.contains("rounding") && msg.contains("1e-10 to 1e10"), "{msg}");
         assert!(!msg.contains("unweighted"), "{msg}");
         // An unreachable mode at -5 (lightly damped against 1414 rad/s, but decaying).
         let a = dmatrix![0.0, 1.0, 0.0; 0.0, 0.0, 0.0; 0.0, 0.0, -5.0];
         let b = dmatrix![0.0; 1.0; 0.0];
-        let msg = no_stabilizing_solution(&a, &b, &[1.0, 1.0, 1.0], &[1.0]).to_string();
+        let msg = no_stabilizing_solution(&a, &b, &[1.0, 1.0, 1.0], &[1.0], &[]).to_string();
         assert!(msg.contains("rounding") && !msg.contains("not stabilizable"), "{msg}");
         // One that does not decay is named.
         let a = dmatrix![0.0, 1.0, 0.0; 0.0, 0.0, 0.0; 0.0, 0.0, 0.5];
-        let msg = no_stabilizing_solution(&a, &b, &[1.0, 1.0, 1.0], &[1.0]).to_string();
+        let msg = no_stabilizing_solution(&a, &b, &[1.0, 1.0, 1.0], &[1.0], &[]).to_string();
         assert!(msg.contains("not stabilizable") && msg.contains("0.5"), "{msg}");
         // And a marginal mode left unweighted.
         let a = dmatrix![0.0, 1.0; 0.0, 0.0];
         let b = dmatrix![0.0; 1.0];
-        let msg = no_stabilizing_solution(&a, &b, &[0.0, 1.0], &[1.0]).to_string();
-        assert!(msg.contains("unweighted") && msg.contains("#1"), "{msg}");
+        let msg = no_stabilizing_solution(&a, &b, &[0.0, 1.0], &[1.0], &[]).to_string();
+        assert!(msg.contains("unweighted") && msg.contains("eigenvalue 0 (mostly state #1)"), "{msg}");
     }
 
     /// A mode the inputs barely reach is named as the cause, not the weights (the robot's own
@@ -331,7 +442,7 @@ mod tests {
     fn a_barely_reachable_mode_is_blamed_not_the_weights() {
         let a = dmatrix![1.0, 0.0; 0.0, -1.0];
         let b = dmatrix![1e-9; 1.0];
-        let msg = no_stabilizing_solution(&a, &b, &[1.0, 1.0], &[1.0]).to_string();
+        let msg = no_stabilizing_solution(&a, &b, &[1.0, 1.0], &[1.0], &[]).to_string();
         assert!(msg.contains("barely reach") && msg.contains("eigenvalue 1"), "{msg}");
         assert!(!msg.contains("closer together"), "{msg}");
     }

@@ -399,9 +399,17 @@ impl Setup {
         let rate = sampling.sample_rate;
         let k = match (sampling.gain_design, rate) {
             (GainDesign::Discrete, Some(rate)) => {
-                dlqr(&designed.a, &designed.b, &self.control.q, &self.control.r, 1.0 / rate)?.k
+                dlqr(
+                    &designed.a,
+                    &designed.b,
+                    &self.control.q,
+                    &self.control.r,
+                    1.0 / rate,
+                    designed.coordinates,
+                )?
+                .k
             }
-            _ => lqr(&designed.a, &designed.b, &self.control.q, &self.control.r)?.k,
+            _ => lqr(&designed.a, &designed.b, &self.control.q, &self.control.r, designed.coordinates)?.k,
         };
         let poles = match rate {
             Some(rate) => {
