@@ -723,3 +723,93 @@ fn lqe_names_the_cause_when_it_finds_no_filter() {
     let (_, _, err) = run(&[&lqe[..], &["--sample-rate", "1e-3"]].concat());
     assert!(err.contains("sample faster") && !err.contains("closer together"), "{err}");
 }
+
+/// The matrices of NumPy source, `NAME = np.array([[..], ..])`, by name.
+fn numpy_matrices(text: &str) -> std::collections::HashMap<String, nalgebra::DMatrix<f64>> {
+    let mut out = std::collections::HashMap::new();
+    for line in text.lines() {
+        let Some((name, rest)) = line.split_once(" = np.array([") else { continue };
+        let body = rest.strip_suffix("])").unwrap();
+        let rows: Vec<Vec<f64>> = body
+            .trim_start_matches('[')
+            .trim_end_matches(']')
+            .split("], [")
+            .map(|row| row.split(", ").filter(|t| !t.is_empty()).map(|t| t.parse().unwrap()).collect())
+            .collect();
+        let (n, m) = (rows.len(), rows[0].len());
+        out.insert(name.to_string(), nalgebra::DMatrix::from_fn(n, m, |i, j| rows[i][j]));
+    }
+    out
+}
+
+fn json_matrix(v: &Value) -> nalgebra::DMatrix<f64> {
+    let rows: Vec<Vec<f64>> = v
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect())
+        .collect();
+    nalgebra::DMatrix::from_fn(rows.len(), rows[0].len(), |i, j| rows[i][j])
+}
+
+/// `lqr`, `dlqr` and `lqe` print their designs as NumPy source that reads back to the JSON's
+/// numbers bit for bit, and the matrices read back satisfy their Riccati equations: continuous
+/// (`A'P + PA - P B R^-1 B' P + Q = 0`, `K = R^-1 B' P`), discrete
+/// (`P = Ad'P Ad - Ad'P Bd (R + Bd'P Bd)^-1 Bd'P Ad + Q`, `K = (R + Bd'P Bd)^-1 Bd'P Ad`) and
+/// the filter's dual (`A P + P A' - P C' V^-1 C P + W = 0`, `L = P C' V^-1`). MATLAB's text
+/// has the same numbers; the locus, JSON only, refuses another format.
+#[test]
+fn the_designs_export_as_source_that_reads_back_exactly() {
+    let close =
+        |residual: f64, scale: f64, what: &str| assert!(residual <= 1e-9 * scale, "{what}: {residual:e}");
+    for system in ["pulleys", "drone", "robot"] {
+        let (code, text, err) = run(&["lqr", system, "--format", "numpy"]);
+        assert_eq!(code, 0, "{err}");
+        let m = numpy_matrices(&text);
+        let doc = json(&["lqr", system]);
+        for name in ["A", "B", "K", "P"] {
+            assert_eq!(m[name], json_matrix(&doc[name]), "{system}: {name}");
+        }
+        let (a, b, q, r, k, p) = (&m["A"], &m["B"], &m["Q"], &m["R"], &m["K"], &m["P"]);
+        let r_inv = r.clone().try_inverse().unwrap();
+        let care = a.transpose() * p + p * a - p * b * &r_inv * b.transpose() * p + q;
+        close(care.norm(), (a.transpose() * p).norm() + q.norm(), &format!("{system}: CARE"));
+        close((k - &r_inv * b.transpose() * p).norm(), k.norm(), &format!("{system}: K"));
+        let (code, matlab, _) = run(&["lqr", system, "--format", "matlab"]);
+        assert_eq!(code, 0);
+        let k_line = matlab.lines().find(|l| l.starts_with("K = [")).unwrap();
+        let k_row: Vec<f64> =
+            k_line[5..k_line.len() - 2].split([',', ';']).map(|t| t.trim().parse().unwrap()).collect();
+        let k_flat: Vec<f64> = (0..k.nrows()).flat_map(|i| (0..k.ncols()).map(move |j| k[(i, j)])).collect();
+        assert_eq!(k_row, k_flat, "{system}: MATLAB K");
+    }
+
+    let (code, text, err) = run(&["dlqr", "robot", "--sample-rate", "50", "--format", "numpy"]);
+    assert_eq!(code, 0, "{err}");
+    let m = numpy_matrices(&text);
+    let doc = json(&["dlqr", "robot", "--sample-rate", "50"]);
+    for name in ["Ad", "Bd", "K", "P"] {
+        assert_eq!(m[name], json_matrix(&doc[name]), "dlqr: {name}");
+    }
+    let (ad, bd, q, r, k, p) = (&m["Ad"], &m["Bd"], &m["Q"], &m["R"], &m["K"], &m["P"]);
+    let s = (r + bd.transpose() * p * bd).try_inverse().unwrap();
+    let dare = ad.transpose() * p * ad - ad.transpose() * p * bd * &s * bd.transpose() * p * ad + q - p;
+    close(dare.norm(), p.norm(), "DARE");
+    close((k - &s * bd.transpose() * p * ad).norm(), k.norm(), "dlqr K");
+    assert!(text.contains("Ts = 0.02 s"), "{text}");
+
+    let (code, text, err) = run(&["lqe", "robot", "--measure", "theta1,theta2", "--format", "numpy"]);
+    assert_eq!(code, 0, "{err}");
+    let m = numpy_matrices(&text);
+    let doc = json(&["lqe", "robot", "--measure", "theta1,theta2"]);
+    for name in ["C", "L", "P"] {
+        assert_eq!(m[name], json_matrix(&doc[name]), "lqe: {name}");
+    }
+    let (a, c, w, v, l, p) = (&m["A"], &m["C"], &m["W"], &m["V"], &m["L"], &m["P"]);
+    let v_inv = v.clone().try_inverse().unwrap();
+    let filter = a * p + p * a.transpose() - p * c.transpose() * &v_inv * c * p + w;
+    close(filter.norm(), (a * p).norm() + w.norm(), "filter ARE");
+    close((l - p * c.transpose() * &v_inv).norm(), l.norm(), "L");
+
+    rejects(&["lqr", "robot", "--locus", "q2=1:10:3", "--format", "matlab"], "--locus prints JSON only");
+}

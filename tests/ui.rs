@@ -1079,3 +1079,38 @@ fn the_map_says_where_the_controller_asked_beyond_its_input_range() {
     assert!(h.query_by_label_contains("controller asked for more").is_none());
     assert!(h.query_by_label_contains("the input beyond its declared range").is_none());
 }
+
+/// Under LQR the copy buttons under the gain copy the design the loop uses: the K shown, with
+/// the matrices it was designed from; a discrete gain comes with its sampled model.
+#[test]
+fn the_gain_copies_as_source_with_its_design() {
+    use lagrange_lab::dynamics::MatrixFormat;
+    let text = "system = \"robot\"\n[control]\nmode = \"lqr\"\n";
+    let mut h = harness_for_link(text, egui::vec2(1280.0, 800.0));
+    for (label, format) in [("MATLAB", MatrixFormat::Matlab), ("NumPy", MatrixFormat::NumPy)] {
+        h.get_by_label(label).click();
+        h.step();
+        let copied = copied(&h).unwrap_or_else(|| panic!("{label} copied nothing"));
+        let setup = h.state().lab.session().setup().clone();
+        assert_eq!(copied, setup.loop_gain_source(format).unwrap(), "{label}");
+        // The K in it is the K on the panel, every digit.
+        let k = &h.state().lab.session().lqr().unwrap().k[0];
+        let line = copied.lines().find(|l| l.starts_with("K = ")).unwrap();
+        let numbers: Vec<f64> = line[4..]
+            .split(|c: char| ", []();".contains(c) || c.is_alphabetic() && c != 'e')
+            .filter(|t| !t.is_empty() && *t != ".")
+            .map(|t| t.parse().unwrap())
+            .collect();
+        assert_eq!(&numbers, k, "{label}: {line}");
+    }
+    // A discrete gain at 50 Hz: Ad and Bd at Ts = 0.02 s.
+    let text = "system = \"robot\"\n[control]\nmode = \"lqr\"\n[control.sampling]\nsample_rate = 50\ngain_design = \"discrete\"\n";
+    let mut h = harness_for_link(text, egui::vec2(1280.0, 800.0));
+    h.get_by_label("MATLAB").click();
+    h.step();
+    let copied = copied(&h).unwrap();
+    assert!(
+        copied.contains("Ad = [") && copied.contains("Ts = 0.02 s") && copied.contains("dlqr(Ad, Bd, Q, R)"),
+        "{copied}"
+    );
+}

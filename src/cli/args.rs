@@ -128,15 +128,28 @@ pub struct AnalysisArgs {
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum LinearizeFormat {
+pub enum MatrixOutput {
     /// Everything: matrices, equilibrium, modes, verdicts.
     Json,
-    /// `A = [...]; B = [...]; C = eye(n); D = zeros(n, m);`
+    /// `A = [...]; B = [...]; ...` (every digit)
     Matlab,
-    /// `A = np.array([...])`, ...
+    /// `A = np.array([...])`, ... (every digit)
     Numpy,
-    /// `A = \begin{bmatrix} ... \end{bmatrix}`, ...
+    /// `A = \begin{bmatrix} ... \end{bmatrix}`, ... (six digits)
     Latex,
+}
+
+impl MatrixOutput {
+    /// The source format, `None` for JSON.
+    pub fn source(self) -> Option<crate::dynamics::MatrixFormat> {
+        use crate::dynamics::MatrixFormat;
+        match self {
+            Self::Json => None,
+            Self::Matlab => Some(MatrixFormat::Matlab),
+            Self::Numpy => Some(MatrixFormat::NumPy),
+            Self::Latex => Some(MatrixFormat::Latex),
+        }
+    }
 }
 
 #[derive(Args, Debug, Clone)]
@@ -144,8 +157,8 @@ pub struct LinearizeArgs {
     #[command(flatten)]
     pub system: SystemArgs,
     /// Output format: JSON, or the matrices as MATLAB, NumPy or LaTeX source.
-    #[arg(long, value_enum, default_value_t = LinearizeFormat::Json)]
-    pub format: LinearizeFormat,
+    #[arg(long, value_enum, default_value_t = MatrixOutput::Json)]
+    pub format: MatrixOutput,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -162,9 +175,10 @@ pub struct LqrArgs {
     /// and print the closed-loop eigenvalues at each.
     #[arg(long, value_name = "WEIGHT=MIN:MAX:N", allow_hyphen_values = true)]
     pub locus: Option<String>,
-    /// Output format (JSON is the one there is).
-    #[arg(long, value_parser = ["json"], default_value = "json")]
-    pub format: String,
+    /// Output format: JSON (the locus only there), or A, B, Q, R, the gain K and the Riccati
+    /// solution P as MATLAB, NumPy or LaTeX source.
+    #[arg(long, value_enum, default_value_t = MatrixOutput::Json)]
+    pub format: MatrixOutput,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -180,9 +194,9 @@ pub struct DlqrArgs {
     /// The controller's sample rate [Hz].
     #[arg(long = "sample-rate", value_name = "HZ", allow_hyphen_values = true, required = true)]
     pub sample_rate: String,
-    /// Output format (JSON is the one there is).
-    #[arg(long, value_parser = ["json"], default_value = "json")]
-    pub format: String,
+    /// Output format: JSON, or Ad, Bd, Q, R, K and P as MATLAB, NumPy or LaTeX source.
+    #[arg(long, value_enum, default_value_t = MatrixOutput::Json)]
+    pub format: MatrixOutput,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -202,9 +216,10 @@ pub struct LqeArgs {
     /// Discrete filter at this rate [Hz] (w and v then per sample); continuous without it.
     #[arg(long = "sample-rate", value_name = "HZ", allow_hyphen_values = true)]
     pub sample_rate: Option<String>,
-    /// Output format (JSON is the one there is).
-    #[arg(long, value_parser = ["json"], default_value = "json")]
-    pub format: String,
+    /// Output format: JSON, or A (Ad with a sample rate), C, W, V, the gain L and P as MATLAB,
+    /// NumPy or LaTeX source.
+    #[arg(long, value_enum, default_value_t = MatrixOutput::Json)]
+    pub format: MatrixOutput,
 }
 
 /// How the controller meets the plant: sampling, sensors, observer, design parameters.

@@ -5,7 +5,7 @@ use std::io::Write;
 use serde_json::{Map, Value, json};
 
 use super::args::{
-    Command, LinearizeFormat, ResponseArgs, RoaArgs, RoaFormat, SimulateArgs, SimulateFormat, SystemsFormat,
+    Command, MatrixOutput, ResponseArgs, RoaArgs, RoaFormat, SimulateArgs, SimulateFormat, SystemsFormat,
     parse_list, parse_opt,
 };
 use super::failure::Failure;
@@ -13,8 +13,7 @@ use crate::dynamics::design::{Weight, log_space, lqr_locus};
 use crate::dynamics::format::{fmt_num, fmt_short};
 use crate::dynamics::setup::sample_times;
 use crate::dynamics::{
-    Error, LinearModel, Linearization, LqrDesign, MatrixFormat, Quantity, Setup, StepMetrics, SystemKind,
-    SystemSpec,
+    Error, LinearModel, Linearization, LqrDesign, Quantity, Setup, StepMetrics, SystemKind, SystemSpec,
 };
 
 pub fn dispatch(command: Command, out: &mut impl Write) -> Result<(), Failure> {
@@ -38,13 +37,8 @@ pub fn dispatch(command: Command, out: &mut impl Write) -> Result<(), Failure> {
             let (setup, _) = args.system.setup()?;
             let lin = setup.linearize()?;
             warn_held_input(&setup, &lin.u_eq);
-            let format = match args.format {
-                LinearizeFormat::Json => {
-                    return write_json(out, &Value::Object(linearization_json(&setup, &lin)));
-                }
-                LinearizeFormat::Matlab => MatrixFormat::Matlab,
-                LinearizeFormat::Numpy => MatrixFormat::NumPy,
-                LinearizeFormat::Latex => MatrixFormat::Latex,
+            let Some(format) = args.format.source() else {
+                return write_json(out, &Value::Object(linearization_json(&setup, &lin)));
             };
             // The same text the app's "Copy as" buttons copy.
             let model = LinearModel::new(lin);
@@ -59,7 +53,17 @@ pub fn dispatch(command: Command, out: &mut impl Write) -> Result<(), Failure> {
                 setup.control.r = parse_list("--r", r)?;
             }
             let locus = args.locus.as_deref().map(|text| parse_locus(setup.spec(), text)).transpose()?;
+            if locus.is_some() && args.format != MatrixOutput::Json {
+                return Err(Failure::BadInput(
+                    "--locus prints JSON only: leave out --format, or --locus for the matrices".into(),
+                ));
+            }
             let (lin, design) = setup.lqr()?;
+            if let Some(format) = args.format.source() {
+                let (q, r) = (&setup.control.q, &setup.control.r);
+                let text = crate::dynamics::lqr_source(&lin, setup.spec().inputs, q, r, &design, format);
+                return write!(out, "{text}").map_err(io);
+            }
             let mut doc = lqr_json(&setup, &lin, &design);
             if let Some((weight, values)) = locus {
                 let points = lqr_locus(&lin, &setup.control, weight, &values);
@@ -82,6 +86,19 @@ pub fn dispatch(command: Command, out: &mut impl Write) -> Result<(), Failure> {
             }
             let rate = crate::dynamics::error::parse_number("--sample-rate", &args.sample_rate)?;
             let (lin, design) = setup.dlqr(rate)?;
+            if let Some(format) = args.format.source() {
+                let (q, r) = (&setup.control.q, &setup.control.r);
+                let text = crate::dynamics::dlqr_source(
+                    &lin,
+                    setup.spec().inputs,
+                    q,
+                    r,
+                    1.0 / rate,
+                    &design,
+                    format,
+                );
+                return write!(out, "{text}").map_err(io);
+            }
             let mut doc = linearization_json(&setup, &lin);
             doc.insert("sample_rate".into(), json!(rate));
             doc.insert("Q".into(), json!(setup.control.q));
@@ -104,14 +121,29 @@ pub fn dispatch(command: Command, out: &mut impl Write) -> Result<(), Failure> {
             };
             sampling.apply(&mut setup)?;
             let (lin, kalman) = setup.lqe()?;
+            let sampling = &setup.control.sampling;
+            let v: Vec<f64> = sampling.measured().iter().map(|&i| sampling.v[i]).collect();
+            if let Some(format) = args.format.source() {
+                let period = sampling.sample_rate.map(|r| 1.0 / r);
+                let measured = sampling.measured();
+                let text = crate::dynamics::lqe_source(
+                    &lin,
+                    setup.spec().inputs,
+                    &measured,
+                    &sampling.w,
+                    &v,
+                    period,
+                    &kalman,
+                    format,
+                );
+                return write!(out, "{text}").map_err(io);
+            }
             let mut doc = linearization_json(&setup, &lin);
             let measured: Vec<&str> =
-                setup.control.sampling.measured().iter().map(|&i| setup.spec().states[i].name).collect();
+                sampling.measured().iter().map(|&i| setup.spec().states[i].name).collect();
             doc.insert("measure".into(), json!(measured));
             doc.insert("sample_rate".into(), json!(setup.control.sampling.sample_rate));
             doc.insert("W".into(), json!(setup.control.sampling.w));
-            let v: Vec<f64> =
-                setup.control.sampling.measured().iter().map(|&i| setup.control.sampling.v[i]).collect();
             doc.insert("V".into(), json!(v));
             doc.insert("C".into(), rows(&kalman.c));
             doc.insert("L".into(), rows(&kalman.l));

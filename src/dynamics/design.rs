@@ -4,11 +4,12 @@
 
 use super::control::{Controller, Disturbance, Feedback, Kick, Law, Signal, check_u_max};
 use super::digital::{Channel, Digital, FilterForm, Observer, SENSOR_RATE};
-use super::discrete::{DlqrDesign, KalmanDesign, dlqr, lqe, zoh};
+use super::discrete::{DlqrDesign, KalmanDesign, diagonal, dlqr, lqe, zoh};
 use super::error::{Error, Field, Result, spelled_enum};
-use super::linearize::Linearization;
+use super::linearize::{Linearization, MatrixFormat, matrices_source, names, variables};
 use super::lqr::{LqrDesign, lqr};
 use super::model::Model;
+use super::quantity::Quantity;
 use super::spec::{QuantityKind, SystemSpec, check_values, check_weights};
 
 spelled_enum! {
@@ -671,4 +672,133 @@ pub fn build_loop<S: Model<N, M>, const N: usize, const M: usize>(
         spec.states.len(),
     );
     Ok((law, Some(digital)))
+}
+
+/// A continuous LQR design as MATLAB, NumPy or LaTeX source: `A`, `B` of the linearization it
+/// was designed on, `Q`, `R`, the gain `K` and the Riccati solution `P`, with the law and the
+/// call that checks it (MATLAB's `lqr`, SciPy's `solve_continuous_are`) in comments.
+pub fn lqr_source(
+    lin: &Linearization,
+    inputs: &[Quantity],
+    q: &[f64],
+    r: &[f64],
+    design: &LqrDesign,
+    format: MatrixFormat,
+) -> String {
+    let (q, r) = (diagonal(q), diagonal(r));
+    let comment = format!(
+        "LQR about the setpoint's equilibrium, u = u_eq - K (x - x_eq), minimizing the integral of \
+         x'Qx + u'Ru; {}, deviations from the equilibrium",
+        variables(lin.coordinates, inputs)
+    );
+    let text = matrices_source(
+        format,
+        &comment,
+        &[("A", &lin.a), ("B", &lin.b), ("Q", &q), ("R", &r), ("K", &design.k), ("P", &design.p)],
+    );
+    match format {
+        MatrixFormat::Matlab => format!("{text}% check: [K2, P2] = lqr(A, B, Q, R)\n"),
+        MatrixFormat::NumPy => format!(
+            "{text}# check: P2 = scipy.linalg.solve_continuous_are(A, B, Q, R); K2 = np.linalg.solve(R, B.T @ P2)\n"
+        ),
+        MatrixFormat::Latex => text,
+    }
+}
+
+/// A discrete LQR design (sample time `period` [s]) as MATLAB, NumPy or LaTeX source: the
+/// zero-order-hold `Ad`, `Bd`, `Q`, `R`, `K`, `P`, with the check (MATLAB's `dlqr`, SciPy's
+/// `solve_discrete_are`) in comments.
+pub fn dlqr_source(
+    lin: &Linearization,
+    inputs: &[Quantity],
+    q: &[f64],
+    r: &[f64],
+    period: f64,
+    design: &DlqrDesign,
+    format: MatrixFormat,
+) -> String {
+    let (q, r) = (diagonal(q), diagonal(r));
+    let comment = format!(
+        "discrete LQR at the sample time Ts = {period:?} s (zero-order hold), u[k] = u_eq - K (x[k] - x_eq), \
+         minimizing the sum of x'Qx + u'Ru; {}, deviations from the equilibrium",
+        variables(lin.coordinates, inputs)
+    );
+    let text = matrices_source(
+        format,
+        &comment,
+        &[("Ad", &design.ad), ("Bd", &design.bd), ("Q", &q), ("R", &r), ("K", &design.k), ("P", &design.p)],
+    );
+    match format {
+        MatrixFormat::Matlab => format!("{text}% check: [K2, P2] = dlqr(Ad, Bd, Q, R)\n"),
+        MatrixFormat::NumPy => format!(
+            "{text}# check: P2 = scipy.linalg.solve_discrete_are(Ad, Bd, Q, R); \
+             K2 = np.linalg.solve(R + Bd.T @ P2 @ Bd, Bd.T @ P2 @ Ad)\n"
+        ),
+        MatrixFormat::Latex => text,
+    }
+}
+
+/// A steady-state Kalman filter as MATLAB, NumPy or LaTeX source: `A` (or the sampled `Ad` at
+/// `period` [s]) and `B` (`Bd`), `C`, the noise weights `W` (one per state) and `V` (one per measured state),
+/// the gain `L` and the error covariance `P`, with the filter's law and the check in comments.
+pub fn lqe_source(
+    lin: &Linearization,
+    inputs: &[Quantity],
+    measured: &[usize],
+    w: &[f64],
+    v: &[f64],
+    period: Option<f64>,
+    design: &KalmanDesign,
+    format: MatrixFormat,
+) -> String {
+    let (w, v) = (diagonal(w), diagonal(v));
+    let measured: Vec<Quantity> = measured.iter().map(|&i| lin.coordinates[i]).collect();
+    let (law, [a_name, b_name], (a, b)) = match period {
+        None => (
+            "x_hat' = A x_hat + B u + L (y - C x_hat), for x' = A x + B u + w, y = C x + v (W, V their intensities)"
+                .to_string(),
+            ["A", "B"],
+            (lin.a.clone(), lin.b.clone()),
+        ),
+        Some(t) => (
+            format!(
+                "x_hat[k] = x_pred + L (y[k] - C x_pred), x_pred = Ad x_hat[k-1] + Bd u[k-1], at the sample time \
+                 Ts = {t:?} s (W, V covariances per sample; P before the update)"
+            ),
+            ["Ad", "Bd"],
+            zoh(&lin.a, &lin.b, t),
+        ),
+    };
+    let comment = format!(
+        "Kalman filter: {law}; {}, y = [{}], deviations from the equilibrium",
+        variables(lin.coordinates, inputs),
+        names(&measured)
+    );
+    let text = matrices_source(
+        format,
+        &comment,
+        &[
+            (a_name, &a),
+            (b_name, &b),
+            ("C", &design.c),
+            ("W", &w),
+            ("V", &v),
+            ("L", &design.l),
+            ("P", &design.p),
+        ],
+    );
+    match (format, period) {
+        (MatrixFormat::Matlab, None) => format!("{text}% check: L2 = lqe(A, eye({}), C, W, V)\n", a.nrows()),
+        (MatrixFormat::Matlab, Some(_)) => {
+            format!("{text}% check: P2 = idare(Ad', C', W, V); L2 = P2 * C' / (C * P2 * C' + V)\n")
+        }
+        (MatrixFormat::NumPy, None) => format!(
+            "{text}# check: P2 = scipy.linalg.solve_continuous_are(A.T, C.T, W, V); L2 = P2 @ C.T @ np.linalg.inv(V)\n"
+        ),
+        (MatrixFormat::NumPy, Some(_)) => format!(
+            "{text}# check: P2 = scipy.linalg.solve_discrete_are(Ad.T, C.T, W, V); \
+             L2 = P2 @ C.T @ np.linalg.inv(C @ P2 @ C.T + V)\n"
+        ),
+        (MatrixFormat::Latex, _) => text,
+    }
 }

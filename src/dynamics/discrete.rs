@@ -132,7 +132,8 @@ pub struct DlqrDesign {
     pub closed_loop: Vec<Complex<f64>>,
 }
 
-fn diagonal(values: &[f64]) -> DMatrix<f64> {
+/// `diag(values)`.
+pub(crate) fn diagonal(values: &[f64]) -> DMatrix<f64> {
     DMatrix::from_diagonal(&DVector::from_column_slice(values))
 }
 

@@ -241,52 +241,69 @@ impl LinearModel {
     /// form); LaTeX six significant digits.
     pub fn matrices_text(&self, inputs: &[Quantity], format: MatrixFormat) -> String {
         let lin = &self.linearization;
-        let names = |qs: &[Quantity]| qs.iter().map(|q| q.name).collect::<Vec<_>>().join(", ");
-        let (states, inputs) = (names(lin.coordinates), names(inputs));
         let (n, m) = (lin.a.nrows(), lin.b.ncols());
-        let rows = |mat: &DMatrix<f64>, num: &dyn Fn(f64) -> String, sep: &str| -> Vec<String> {
-            (0..mat.nrows())
-                .map(|i| (0..mat.ncols()).map(|j| num(mat[(i, j)])).collect::<Vec<_>>().join(sep))
-                .collect()
-        };
-        let exact = |v: f64| format!("{v:?}");
+        let comment = format!("{}, deviations from the equilibrium", variables(lin.coordinates, inputs));
+        let text = matrices_source(format, &comment, &[("A", &lin.a), ("B", &lin.b)]);
         match format {
-            MatrixFormat::Matlab => {
-                let mat = |name: &str, mat: &DMatrix<f64>| {
-                    format!("{name} = [{}];\n", rows(mat, &exact, ", ").join("; "))
-                };
-                format!(
-                    "% x = [{states}], u = [{inputs}], deviations from the equilibrium\n{}{}C = eye({n});\nD = zeros({n}, {m});\n",
-                    mat("A", &lin.a),
-                    mat("B", &lin.b)
-                )
-            }
-            MatrixFormat::NumPy => {
-                let mat = |name: &str, mat: &DMatrix<f64>| {
+            MatrixFormat::Matlab => format!("{text}C = eye({n});\nD = zeros({n}, {m});\n"),
+            MatrixFormat::NumPy => format!("{text}C = np.eye({n})\nD = np.zeros(({n}, {m}))\n"),
+            MatrixFormat::Latex => format!("{},\\quad C = I_{{{n}}},\\quad D = 0\n", text.trim_end()),
+        }
+    }
+}
+
+/// "x = [theta1, theta2, ...], u = [tau]": the order of a model's rows and columns.
+pub fn variables(states: &[Quantity], inputs: &[Quantity]) -> String {
+    format!("x = [{}], u = [{}]", names(states), names(inputs))
+}
+
+/// "theta1, theta2": the quantities' names in order.
+pub fn names(quantities: &[Quantity]) -> String {
+    quantities.iter().map(|q| q.name).collect::<Vec<_>>().join(", ")
+}
+
+/// Named matrices as MATLAB, NumPy or LaTeX source, after a comment line (`comment`, without
+/// its comment sign). MATLAB and NumPy get every digit (the shortest form that reads back to
+/// the same `f64`), LaTeX six significant digits. NumPy's text starts with its import.
+pub fn matrices_source(format: MatrixFormat, comment: &str, matrices: &[(&str, &DMatrix<f64>)]) -> String {
+    let rows = |mat: &DMatrix<f64>, num: &dyn Fn(f64) -> String, sep: &str| -> Vec<String> {
+        (0..mat.nrows())
+            .map(|i| (0..mat.ncols()).map(|j| num(mat[(i, j)])).collect::<Vec<_>>().join(sep))
+            .collect()
+    };
+    let exact = |v: f64| format!("{v:?}");
+    match format {
+        MatrixFormat::Matlab => {
+            let body: String = matrices
+                .iter()
+                .map(|(name, mat)| format!("{name} = [{}];\n", rows(mat, &exact, ", ").join("; ")))
+                .collect();
+            format!("% {comment}\n{body}")
+        }
+        MatrixFormat::NumPy => {
+            let body: String = matrices
+                .iter()
+                .map(|(name, mat)| {
                     let rows: Vec<String> =
                         rows(mat, &exact, ", ").into_iter().map(|r| format!("[{r}]")).collect();
+                    // (A matrix without columns keeps its shape: np.array([[], []]) is 2 x 0.)
                     format!("{name} = np.array([{}])\n", rows.join(", "))
-                };
-                format!(
-                    "import numpy as np\n# x = [{states}], u = [{inputs}], deviations from the equilibrium\n{}{}C = np.eye({n})\nD = np.zeros(({n}, {m}))\n",
-                    mat("A", &lin.a),
-                    mat("B", &lin.b)
-                )
-            }
-            MatrixFormat::Latex => {
-                let short = |v: f64| fmt_short(v, 6);
-                let mat = |name: &str, mat: &DMatrix<f64>| {
+                })
+                .collect();
+            format!("import numpy as np\n# {comment}\n{body}")
+        }
+        MatrixFormat::Latex => {
+            let short = |v: f64| fmt_short(v, 6);
+            let body: Vec<String> = matrices
+                .iter()
+                .map(|(name, mat)| {
                     format!(
                         "{name} = \\begin{{bmatrix}} {} \\end{{bmatrix}}",
                         rows(mat, &short, " & ").join(" \\\\ ")
                     )
-                };
-                format!(
-                    "% x = ({states}), u = ({inputs})\n{},\\quad\n{},\\quad C = I_{{{n}}},\\quad D = 0\n",
-                    mat("A", &lin.a),
-                    mat("B", &lin.b)
-                )
-            }
+                })
+                .collect();
+            format!("% {comment}\n{}\n", body.join(",\\quad\n"))
         }
     }
 }

@@ -36,7 +36,10 @@ pub mod table;
 pub mod trig;
 
 pub use control::{Controller, Signal, Waveform};
-pub use design::{ControlConfig, ControlMode, GainDesign, LoopConfig, LoopSetting, ObserverKind};
+pub use design::{
+    ControlConfig, ControlMode, GainDesign, LoopConfig, LoopSetting, ObserverKind, dlqr_source, lqe_source,
+    lqr_source,
+};
 pub use error::{Error, Field, Result};
 pub use integrate::{Integrator, Method};
 pub use linearize::{Analysis, LinearModel, Linearization, MatrixFormat, Mode, Stability};

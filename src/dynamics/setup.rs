@@ -7,7 +7,7 @@ use super::control::{InputExcess, Kick, MAX_KICKS, Signal};
 use super::design::ControlMode;
 use super::design::{
     ControlConfig, GainDesign, LoopConfig, ObserverKind, build_loop, check_kick, design_dlqr, design_kalman,
-    design_lqr, linearize_model,
+    design_lqr, dlqr_source, linearize_model, lqr_source,
 };
 use nalgebra::{Complex, DMatrix};
 
@@ -15,7 +15,7 @@ use super::discrete::{DlqrDesign, KalmanDesign, dlqr, zoh};
 use super::error::{Error, MAX_STEPS_PER_SECOND, Result, spelled_enum};
 use super::integrate::{Integrator, Method, rk4_step_limit};
 use super::linear_sim::LinearSim;
-use super::linearize::Linearization;
+use super::linearize::{Linearization, MatrixFormat};
 use super::lqr::LqrDesign;
 use super::lqr::lqr;
 use super::model::Model as _;
@@ -388,29 +388,13 @@ impl Setup {
     /// loop with its delay line ([`delayed_loop`]; the delay's own poles at `z = 0` left out),
     /// given as the s-plane poles `ln(z) / T` so they sit on the same map as continuous ones.
     pub fn loop_gain(&self) -> Result<(DMatrix<f64>, Vec<Complex<f64>>)> {
+        let (plant, _, gain) = self.loop_design()?;
+        let k = match &gain {
+            LoopGain::Continuous(design) => design.k.clone(),
+            LoopGain::Discrete(_, design) => design.k.clone(),
+        };
+        let rate = self.control.sampling.sample_rate;
         let sampling = &self.control.sampling;
-        sampling.check(self.spec())?;
-        check_weights(self.spec(), &self.control.q, &self.control.r)?;
-        let plant = self.linearize()?;
-        let designed = match &sampling.design_params {
-            Some(p) => Setup { params: p.clone(), ..self.clone() }.linearize()?,
-            None => plant.clone(),
-        };
-        let rate = sampling.sample_rate;
-        let k = match (sampling.gain_design, rate) {
-            (GainDesign::Discrete, Some(rate)) => {
-                dlqr(
-                    &designed.a,
-                    &designed.b,
-                    &self.control.q,
-                    &self.control.r,
-                    1.0 / rate,
-                    designed.coordinates,
-                )?
-                .k
-            }
-            _ => lqr(&designed.a, &designed.b, &self.control.q, &self.control.r, designed.coordinates)?.k,
-        };
         let poles = match rate {
             Some(rate) => {
                 let (ad, bd) = zoh(&plant.a, &plant.b, 1.0 / rate);
@@ -429,6 +413,40 @@ impl Setup {
             None => eigenvalues(&(&plant.a - &plant.b * &k)).unwrap_or_default(),
         };
         Ok((k, poles))
+    }
+
+    /// The design behind [`Setup::loop_gain`]: the plant's linearization, the one the gain was
+    /// designed on (the design parameters' where the loop has them), and the design.
+    fn loop_design(&self) -> Result<(Linearization, Linearization, LoopGain)> {
+        let sampling = &self.control.sampling;
+        sampling.check(self.spec())?;
+        check_weights(self.spec(), &self.control.q, &self.control.r)?;
+        let plant = self.linearize()?;
+        let designed = match &sampling.design_params {
+            Some(p) => Setup { params: p.clone(), ..self.clone() }.linearize()?,
+            None => plant.clone(),
+        };
+        let (q, r, names) = (&self.control.q, &self.control.r, designed.coordinates);
+        let gain = match (sampling.gain_design, sampling.sample_rate) {
+            (GainDesign::Discrete, Some(rate)) => {
+                LoopGain::Discrete(1.0 / rate, dlqr(&designed.a, &designed.b, q, r, 1.0 / rate, names)?)
+            }
+            _ => LoopGain::Continuous(lqr(&designed.a, &designed.b, q, r, names)?),
+        };
+        Ok((plant, designed, gain))
+    }
+
+    /// The gain the loop uses, with what it was designed from, as MATLAB, NumPy or LaTeX source
+    /// ([`lqr_source`], [`dlqr_source`]): what the app's "copy as" buttons under the gain copy.
+    pub fn loop_gain_source(&self, format: MatrixFormat) -> Result<String> {
+        let (_, designed, gain) = self.loop_design()?;
+        let (inputs, q, r) = (self.spec().inputs, &self.control.q, &self.control.r);
+        Ok(match &gain {
+            LoopGain::Continuous(design) => lqr_source(&designed, inputs, q, r, design, format),
+            LoopGain::Discrete(period, design) => {
+                dlqr_source(&designed, inputs, q, r, *period, design, format)
+            }
+        })
     }
 
     /// The LQR loop's verdict where it does not grow (the other case is
@@ -555,4 +573,10 @@ pub fn sample_times(t_end: f64, every: f64) -> Vec<f64> {
         times.push(t_end);
     }
     times
+}
+
+/// A loop's LQR gain: continuous, or discrete at a sample time [s].
+enum LoopGain {
+    Continuous(LqrDesign),
+    Discrete(f64, DlqrDesign),
 }

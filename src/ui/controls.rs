@@ -8,7 +8,9 @@ use super::widgets::{label, log_slider, number_slider, quantity_slider};
 use crate::dynamics::control::{MAX_KICK, check_u_max};
 use crate::dynamics::format::{fmt_complex, fmt_duration, fmt_num, fmt_short};
 use crate::dynamics::spec::{check_value, check_weights};
-use crate::dynamics::{ControlMode, Integrator, Method, QuantityKind, Signal, SystemSpec, Waveform};
+use crate::dynamics::{
+    ControlMode, Integrator, MatrixFormat, Method, QuantityKind, Signal, SystemSpec, Waveform,
+};
 use crate::lab::{Action, Session};
 
 pub fn controls_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
@@ -208,6 +210,10 @@ fn control_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
                     let gains: Vec<String> = row.iter().map(|k| format!("{k:.4}")).collect();
                     ui.label(format!("K ({}) = [{}]", q.name, gains.join(", ")));
                 }
+                copy_buttons(ui, "the design's A, B, Q, R, K and P to the clipboard", &|format| {
+                    // (Designed the same way as the gain shown: it cannot fail where that did not.)
+                    session.setup().loop_gain_source(format).ok()
+                });
                 let poles: Vec<String> = lqr.poles.iter().map(|(re, im)| pole_text(*re, *im)).collect();
                 ui.label(format!("closed-loop poles: {}", poles.join(", ")));
                 let open: Vec<String> =
@@ -465,7 +471,6 @@ fn integrator_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
 /// The linearization at the setpoint's equilibrium: `A` and `B` with named rows and columns, the
 /// modes, what the inputs reach, and the matrices to copy into other tools.
 fn linear_model_ui(session: &Session, model: &crate::dynamics::LinearModel, ui: &mut Ui) {
-    use crate::dynamics::MatrixFormat;
     let spec = session.setup().spec();
     let lin = &model.linearization;
     ui.label(
@@ -530,13 +535,20 @@ fn linear_model_ui(session: &Session, model: &crate::dynamics::LinearModel, ui: 
             format!("not controllable ({verdict}): the inputs cannot move the modes at {}", modes.join(", ")),
         );
     }
+    copy_buttons(ui, "A, B, C, D to the clipboard", &|format| Some(model.matrices_text(spec.inputs, format)));
+}
+
+/// "copy as MATLAB NumPy LaTeX": each button puts `text` in its format on the clipboard.
+fn copy_buttons(ui: &mut Ui, hover: &str, text: &dyn Fn(MatrixFormat) -> Option<String>) {
     ui.horizontal(|ui| {
         ui.label("copy as");
         for (label, format) in
             [("MATLAB", MatrixFormat::Matlab), ("NumPy", MatrixFormat::NumPy), ("LaTeX", MatrixFormat::Latex)]
         {
-            if ui.button(label).on_hover_text("A, B, C, D to the clipboard").clicked() {
-                ui.ctx().copy_text(model.matrices_text(spec.inputs, format));
+            if ui.button(label).on_hover_text(hover).clicked()
+                && let Some(text) = text(format)
+            {
+                ui.ctx().copy_text(text);
             }
         }
     });
