@@ -124,18 +124,7 @@ pub fn dispatch(command: Command, out: &mut impl Write) -> Result<(), Failure> {
             let sampling = &setup.control.sampling;
             let v: Vec<f64> = sampling.measured().iter().map(|&i| sampling.v[i]).collect();
             if let Some(format) = args.format.source() {
-                let period = sampling.sample_rate.map(|r| 1.0 / r);
-                let measured = sampling.measured();
-                let text = crate::dynamics::lqe_source(
-                    &lin,
-                    setup.spec().inputs,
-                    &measured,
-                    &sampling.w,
-                    &v,
-                    period,
-                    &kalman,
-                    format,
-                );
+                let text = crate::dynamics::lqe_source(&lin, setup.spec().inputs, sampling, &kalman, format);
                 return write!(out, "{text}").map_err(io);
             }
             let mut doc = linearization_json(&setup, &lin);

@@ -738,20 +738,21 @@ pub fn dlqr_source(
     }
 }
 
-/// A steady-state Kalman filter as MATLAB, NumPy or LaTeX source: `A` (or the sampled `Ad` at
-/// `period` [s]) and `B` (`Bd`), `C`, the noise weights `W` (one per state) and `V` (one per measured state),
-/// the gain `L` and the error covariance `P`, with the filter's law and the check in comments.
+/// A steady-state Kalman filter as MATLAB, NumPy or LaTeX source: `A` and `B` (or the sampled
+/// `Ad`, `Bd` at the loop's sample rate), `C`, the noise weights `W` (one per state) and `V`
+/// (one per measured state) of `sampling`, the gain `L` and the error covariance `P`, with the
+/// filter's law and the check in comments.
 pub fn lqe_source(
     lin: &Linearization,
     inputs: &[Quantity],
-    measured: &[usize],
-    w: &[f64],
-    v: &[f64],
-    period: Option<f64>,
+    sampling: &LoopConfig,
     design: &KalmanDesign,
     format: MatrixFormat,
 ) -> String {
-    let (w, v) = (diagonal(w), diagonal(v));
+    let measured = sampling.measured();
+    let v: Vec<f64> = measured.iter().map(|&i| sampling.v[i]).collect();
+    let period = sampling.sample_rate.map(|rate| 1.0 / rate);
+    let (w, v) = (diagonal(&sampling.w), diagonal(&v));
     let measured: Vec<Quantity> = measured.iter().map(|&i| lin.coordinates[i]).collect();
     let (law, [a_name, b_name], (a, b)) = match period {
         None => (
