@@ -69,7 +69,7 @@ const CLICKS: &[&str] = &[
     "Control",
     "Integrator",
     "View",
-    "saturate |u| ≤",
+    "saturate |u| ≤ u_max",
     "follow the subject",
     "reset view",
     "tau [N m] waveform",

@@ -1114,3 +1114,19 @@ fn the_gain_copies_as_source_with_its_design() {
         "{copied}"
     );
 }
+
+/// A refused `u_max` says why on a line of its own under the slider, inside the left panel (it
+/// used to sit beside the checkbox's row, cut off after "no").
+#[test]
+fn a_refused_u_max_says_why_within_the_panel() {
+    let text = "system = \"robot\"\n[control]\nmode = \"lqr\"\nu_max = 5\n";
+    let mut h = harness_for_link(text, egui::vec2(1280.0, 800.0));
+    commit_text(&mut h, "u_max value", Some("0"));
+    assert_eq!(h.state().lab.session().setup().control.u_max, Some(5.0), "the last good value stays");
+    let note = h.get_by_label_contains("not applied");
+    let slider = h.get_by_role_and_label(egui::accesskit::Role::TextInput, "u_max value").rect();
+    let (note, width) = (note.rect(), 8.0);
+    assert!(note.top() >= slider.bottom() - 1.0, "the note is under the slider: {note:?} against {slider:?}");
+    assert!(note.left() <= slider.left() + width, "the note starts at the panel's margin: {note:?}");
+    assert!(note.right() <= 360.0, "the note stays in the left panel: {note:?}");
+}

@@ -223,16 +223,16 @@ fn control_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
         }
     }
     let mut saturate = control.u_max.is_some();
-    ui.horizontal(|ui| {
-        if ui.checkbox(&mut saturate, "saturate |u| ≤").changed() {
-            control.u_max = saturate.then(|| spec.inputs.first().map_or(1.0, |q| q.range.max));
-            changed = true;
-        }
-        if let Some(limit) = control.u_max.as_mut() {
-            let check = |v: f64| check_u_max(v).map_err(|e| e.to_string());
-            changed |= log_slider(ui, "u_max", limit, 1e-3, 1e3, &check);
-        }
-    });
+    if ui.checkbox(&mut saturate, "saturate |u| ≤ u_max").changed() {
+        control.u_max = saturate.then(|| spec.inputs.first().map_or(1.0, |q| q.range.max));
+        changed = true;
+    }
+    // (On a line of its own: the reason a typed value was refused goes on the line below it,
+    // which a row beside the checkbox would push out of the panel.)
+    if let Some(limit) = control.u_max.as_mut() {
+        let check = |v: f64| check_u_max(v).map_err(|e| e.to_string());
+        changed |= log_slider(ui, "u_max", limit, 1e-3, 1e3, &check);
+    }
     if changed {
         actions.push(Action::SetControl(Box::new(control)));
     }
