@@ -207,7 +207,8 @@ impl Scenario {
 
     /// Reads a scenario from a link, where a wrong key should not cost the rest: as
     /// [`Scenario::from_toml`], but a key that fails is left out (its value then the default)
-    /// and the rest read again, up to [`LINK_LEFT_OUT_MAX`] keys. Returns the scenario, if any,
+    /// and the rest read again, up to [`LINK_LEFT_OUT_MAX`] keys; so is a key that leaves the
+    /// controller without a design ([`Scenario::check_design`]). Returns the scenario, if any,
     /// and every key's error in order (a position only on the first: the others are found in
     /// the text without the keys before them). Nothing is read where the text is not TOML, a
     /// key is wrong that the others depend on (`system`), or more keys are wrong.
@@ -216,7 +217,7 @@ impl Scenario {
         let mut table: Option<toml::Table> = None;
         let mut current = text.to_string();
         loop {
-            let error = match Self::from_toml(&current) {
+            let error = match Self::from_toml(&current).and_then(|s| s.check_design().map(|()| s)) {
                 Ok(scenario) => return (Some(scenario), errors),
                 Err(e) => e,
             };
@@ -247,6 +248,58 @@ impl Scenario {
                 Err(_) => return (None, errors),
             }
         }
+    }
+
+    /// Whether the run can be built: every value may be within its range and the controller
+    /// still have no design (weights that leave a mode unweighted or are too far apart,
+    /// parameters the input cannot control, a filter without a solution). The error names the
+    /// key to leave out for a run that can be built: the weights (`control.q` where it leaves
+    /// a mode unweighted, else the one that is not the default), the observer's (what is
+    /// measured where a mode that does not decay goes unseen, else the noise weights or the
+    /// rate), or, where the plant itself cannot be controlled, `control.mode`.
+    pub fn check_design(&self) -> Result<()> {
+        let setup = &self.setup;
+        let Err(e) = setup.build() else { return Ok(()) };
+        let control = &setup.control;
+        let defaults = Setup::new(setup.system).control;
+        let key = if control.mode != crate::dynamics::ControlMode::Lqr || setup.loop_gain().is_ok() {
+            // The gain has a design: the loop's observer has none.
+            let (sampling, usual) = (&control.sampling, &defaults.sampling);
+            let hidden = setup.linearize().is_ok_and(|lin| {
+                let c = crate::dynamics::lqr::selection(lin.a.nrows(), &sampling.measured());
+                let scale = lin.a.norm() + 1.0;
+                crate::dynamics::lqr::unobservable_modes(&lin.a, &c)
+                    .iter()
+                    .any(|h| h.eigenvalue.re >= -1e-9 * scale)
+            });
+            if hidden && sampling.measure != usual.measure {
+                "control.sampling.measure"
+            } else if sampling.w != usual.w {
+                "control.sampling.w"
+            } else if sampling.v != usual.v {
+                "control.sampling.v"
+            } else if sampling.sample_rate != usual.sample_rate {
+                "control.sampling.sample_rate"
+            } else {
+                "control.sampling"
+            }
+        } else {
+            let unweighted = setup
+                .linearize()
+                .is_ok_and(|lin| !crate::dynamics::lqr::unweighted_modes(&lin.a, &control.q).is_empty());
+            if unweighted && control.q != defaults.q {
+                "control.q"
+            } else if control.r != defaults.r {
+                "control.r"
+            } else if control.q != defaults.q {
+                "control.q"
+            } else if control.sampling != defaults.sampling {
+                "control.sampling"
+            } else {
+                "control.mode"
+            }
+        };
+        Err(err(key, e.to_string()))
     }
 
     /// The scenario as TOML. Every value is written in full, with Rust's shortest round-trip

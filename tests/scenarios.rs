@@ -518,8 +518,8 @@ fn a_loop_setting_that_the_others_rule_out_is_named_and_left_out_alone() {
     let cases = [
         // Noise on a state that is not measured.
         (
-            "measure = [\"theta2\"]\nobserver = \"kalman\"\nnoise = { theta1 = 0.01, theta2 = 0.001 }\n",
-            "control.sampling.noise.theta1",
+            "measure = [\"theta1\", \"theta2\"]\nobserver = \"kalman\"\nnoise = { theta2_dot = 0.01, theta2 = 0.001 }\n",
+            "control.sampling.noise.theta2_dot",
         ),
         ("counts = { theta1_dot = 100 }\n", "control.sampling.counts.theta1_dot"),
         ("measure = [\"theta2\"]\n", "control.sampling.measure"),
@@ -551,13 +551,13 @@ fn a_loop_setting_that_the_others_rule_out_is_named_and_left_out_alone() {
     }
     // The other noise stays where only one is wrong.
     let text = format!(
-        "{}measure = [\"theta2\"]\nobserver = \"kalman\"\nnoise = {{ theta1 = 0.01, theta2 = 0.001 }}\n",
+        "{}measure = [\"theta1\", \"theta2\"]\nobserver = \"kalman\"\nnoise = {{ theta2_dot = 0.01, theta2 = 0.001 }}\n",
         head.replace("measure = [\"theta2\", \"theta2_dot\", \"theta1\", \"theta1_dot\"]\n", "")
     );
     let (s, _) = Scenario::from_toml_lenient(&text);
     let sampling = s.unwrap().setup.control.sampling;
-    assert_eq!((sampling.noise[0], sampling.noise[1]), (0.0, 0.001));
-    assert_eq!(sampling.measured(), vec![1]);
+    assert_eq!((sampling.noise[3], sampling.noise[1]), (0.0, 0.001));
+    assert_eq!(sampling.measured(), vec![0, 1]);
     // A delay without a sample rate names the delay.
     let e =
         Scenario::from_toml("system = \"robot\"\n[control.sampling]\ndelay = 2\n").unwrap_err().to_string();
@@ -609,4 +609,52 @@ fn a_wrong_map_key_in_a_link_leaves_the_rest_of_the_map() {
         assert_eq!(map.settings.cells, default.cells, "{bad}");
         assert_eq!(map.settings.horizon, default.horizon, "{bad}");
     }
+}
+
+/// A link whose values are each in range but leave the controller without a design keeps the
+/// rest: the weight that is the cause is left out (Q where it leaves a mode unweighted, R where
+/// the two are too far apart), the run stays under LQR, and the notice gives the design's
+/// reason. Where the parameters themselves rule out a design, the link runs open loop.
+#[test]
+fn a_link_whose_controller_has_no_design_leaves_out_the_weight_alone() {
+    let defaults = Setup::new(SystemKind::Robot).control;
+    let base = "system = \"robot\"\n[initial]\ntheta2 = 0.2\n[control]\nmode = \"lqr\"\nu_max = 5\n";
+    for (extra, key) in [
+        ("q = [1, 100, 1, 10]\nr = [1e300]\n", "control.r"),
+        ("q = [1, 0, 1, 10]\nr = [1e-300]\n", "control.r"),
+        ("q = [0, 100, 1, 10]\n", "control.q"),
+    ] {
+        let text = format!("{base}{extra}");
+        assert!(Scenario::from_toml(&text).is_ok(), "each value is in range: {extra}");
+        let (s, errors) = Scenario::from_toml_lenient(&text);
+        let s = s.unwrap_or_else(|| panic!("{extra}: nothing applied: {errors:?}"));
+        assert_eq!(errors.len(), 1, "{extra}: {errors:?}");
+        let message = errors[0].to_string();
+        assert!(message.contains(&format!("'{key}'")) && message.contains("LQR"), "{extra}: {message}");
+        assert_eq!(s.setup.control.mode, ControlMode::Lqr, "{extra}");
+        assert_eq!(s.setup.control.u_max, Some(5.0));
+        assert_eq!(s.setup.initial_state()[1], 0.2);
+        if key == "control.r" {
+            assert_eq!(s.setup.control.r, defaults.r);
+        } else {
+            assert_eq!(s.setup.control.q, defaults.q);
+        }
+        assert!(s.setup.build().is_ok());
+    }
+    // An observer that cannot see a mode that does not decay: what is measured is left out
+    // (all measured, then), the rest of the loop stays.
+    let text = format!(
+        "{base}[control.sampling]\nsample_rate = 50\nmeasure = [\"theta2\"]\nobserver = \"kalman\"\n"
+    );
+    let (s, errors) = Scenario::from_toml_lenient(&text);
+    let s = s.expect("the rest applies");
+    assert_eq!(errors.len(), 1, "{errors:?}");
+    let message = errors[0].to_string();
+    assert!(
+        message.contains("'control.sampling.measure'") && message.contains("not observable"),
+        "{message}"
+    );
+    assert_eq!(s.setup.control.sampling.sample_rate, Some(50.0));
+    assert_eq!(s.setup.control.sampling.measured(), vec![0, 1, 2, 3]);
+    assert!(s.setup.build().is_ok());
 }
