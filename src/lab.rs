@@ -208,6 +208,7 @@ impl Lab {
             Action::SetInit(init) => self.session_mut().set_init(init),
             Action::SetControl(control) => self.session_mut().set_control(*control),
             Action::SetIntegrator(integrator) => self.session_mut().set_integrator(integrator),
+            Action::RunBeyondLimit => self.session_mut().run_beyond_limit(),
             Action::SetFollow(follow) => self.session_mut().set_follow(follow),
             Action::ResetCamera => self.session_mut().reset_camera(),
             Action::Orbit { yaw, pitch } => self.session_mut().orbit(yaw, pitch),

@@ -117,13 +117,16 @@ fn the_robot_tilt_slider_reaches_the_floor() {
 #[test]
 fn plots_recover_after_a_divergence_through_reset_and_switches() {
     let mut h = harness(SystemKind::Robot, false);
-    // Stiff gains at a coarse step: the app warns, runs, and the run blows up.
+    // Stiff gains at a coarse step: the app says so and waits; run anyway, the run blows up.
     let lab = &mut h.state_mut().lab;
     let mut control = lab.session().setup().control.clone();
     control.mode = ControlMode::Lqr;
     control.r = vec![3e-6];
     lab.apply(Action::SetControl(Box::new(control))).unwrap();
     assert!(lab.session().warning().is_some(), "the step is beyond RK4's limit: say so");
+    assert!(lab.session().blocked() && !lab.session().can_run(), "and wait");
+    lab.apply(Action::RunBeyondLimit).unwrap();
+    assert!(lab.session().can_run() && lab.session().warning().is_some());
     for _ in 0..200 {
         h.state_mut().lab.tick(0.05);
         h.run_steps(1);
@@ -157,6 +160,7 @@ fn a_halted_run_does_not_pause_the_others_and_runs_again_after_reset() {
     params[6] = 1e5; // k2
     lab.apply(Action::SetParams(params)).unwrap();
     lab.apply(Action::SetIntegrator(Integrator::rk4(0.05))).unwrap();
+    lab.apply(Action::RunBeyondLimit).unwrap();
     for _ in 0..400 {
         h.state_mut().lab.tick(0.1);
         if h.state().lab.session().halted().is_some() {
@@ -438,4 +442,45 @@ fn the_app_says_when_the_controller_asks_beyond_the_inputs_range() {
     h.state_mut().lab.apply(Action::SetControl(Box::new(control))).unwrap();
     h.run_steps(2);
     assert!(!shows(&h, "the controller's V reached"));
+}
+
+/// RK4 beyond its stability need not blow up: the drone with a platform of 0.05 g, at the
+/// default 500 µs step, chattered and then settled on a platform resting 22 m up at -2e5 m/s
+/// (a fixed point of the integrator, not a motion of the model). The app does not run such a
+/// step: it waits and says why; the step it offers runs, and agrees with Dormand–Prince at a
+/// tight tolerance.
+#[test]
+fn a_step_beyond_rk4s_stability_waits_and_the_offered_step_agrees_with_dopri5() {
+    let (mut lab, _) = Lab::new(StartOptions { system: SystemKind::Drone, ..StartOptions::default() });
+    let mut control = lab.session().setup().control.clone();
+    control.mode = ControlMode::Lqr;
+    lab.apply(Action::SetControl(Box::new(control))).unwrap();
+    let mut params = lab.session().setup().params.clone();
+    let m = SystemKind::Drone.spec().parameters.iter().position(|q| q.name == "m").unwrap();
+    params[m] = 5e-5; // the platform's mass [kg]
+    lab.apply(Action::SetParams(params)).unwrap();
+    lab.apply(Action::Reset).unwrap();
+    assert!(lab.session().blocked(), "{:?}", lab.session().warning());
+    for _ in 0..10 {
+        lab.tick(0.02);
+    }
+    assert_eq!(lab.session().sim().t(), 0.0, "it waits");
+    let (_, dt) = lab.session().warning().unwrap();
+    lab.apply(Action::SetIntegrator(Integrator::rk4(dt.unwrap()))).unwrap();
+    assert!(!lab.session().blocked() && lab.session().warning().is_none());
+    while lab.session().sim().t() < 0.1 {
+        lab.tick(0.02);
+    }
+    let t = lab.session().sim().t();
+    let x = lab.session().sim().state();
+    let mut reference = lab.session().setup().clone();
+    reference.integrator = Integrator::dopri5(1e-11, 1e-13);
+    let mut sim = reference.build().unwrap();
+    sim.advance_to(t).unwrap();
+    let y = sim.state();
+    for (i, (a, b)) in x.iter().zip(&y).enumerate() {
+        assert!((a - b).abs() <= 1e-5 * (1.0 + b.abs()), "state {i} at t = {t}: RK4 {a} against dopri5 {b}");
+    }
+    // And it is sane: the platform rises on the thrust, the load hangs below it.
+    assert!(x[1] > 0.0 && x[1] < 1.0 && x[3] < x[1], "{x:?}");
 }

@@ -252,8 +252,14 @@ fn a_diverging_simulation_stops_at_its_last_good_state_and_says_so() {
     lab.apply(Action::SetParams(params)).unwrap();
     lab.apply(Action::SetIntegrator(lagrange_lab::dynamics::Integrator::rk4(0.05))).unwrap();
     assert!(lab.session().error().is_none(), "{:?}", lab.session().error());
+    // RK4 at 50 ms on these springs (|lambda| dt >> 2.8): it waits, and says why, until asked
+    // to run anyway; then it grows until it overflows.
+    h.run_steps(2);
+    assert!(h.query_by_label_contains("Not running: 'pulleys' is too stiff for this step").is_some());
+    h.get_by_label("run anyway").click();
+    h.run_steps(2);
+    assert!(h.query_by_label_contains("Running beyond RK4's stability, as asked").is_some());
     h.state_mut().lab.apply(Action::TogglePlay).unwrap();
-    // RK4 at 50 ms on these springs (|lambda| dt >> 2.8) grows until it overflows.
     for _ in 0..400 {
         h.state_mut().lab.tick(0.1);
         if !h.state().lab.running() {

@@ -27,6 +27,8 @@ pub enum Action {
     SetControl(Box<ControlConfig>),
     /// New integrator settings.
     SetIntegrator(Integrator),
+    /// Run RK4 beyond its stability for the setup after all (it waits otherwise).
+    RunBeyondLimit,
     /// Whether the camera follows the moving subject.
     SetFollow(bool),
     /// Back to the system's default view.

@@ -141,8 +141,11 @@ pub struct Session {
     verdict: Option<(Stability, String)>,
     /// The linear model at that equilibrium (`None` where it cannot be computed).
     linear: Option<crate::dynamics::LinearModel>,
-    /// The setup is too stiff to simulate (see the warning): the run waits for an edit.
+    /// The setup is too stiff to simulate, or RK4's step is beyond its stability for it (see
+    /// the warning): the run waits for an edit, or (the latter) for [`Session::run_beyond_limit`].
     blocked: bool,
+    /// The user asked to run RK4 beyond its stability anyway (until the step is fine again).
+    beyond_limit: bool,
     /// Why the last edit was rejected (shown inline; the previous value stays).
     error: Option<String>,
     /// Why the simulation stopped by itself (divergence).
@@ -214,6 +217,7 @@ impl Session {
             verdict: None,
             linear: None,
             blocked: false,
+            beyond_limit: false,
             error: None,
             halted: None,
             lqr: None,
@@ -297,8 +301,7 @@ impl Session {
         &self.marks
     }
 
-    /// The stability verdict of the open-loop linearization at the setpoint's equilibrium,
-    /// and why.
+    /// The open-loop linear model at the setpoint's equilibrium.
     pub fn linear_model(&self) -> Option<&crate::dynamics::LinearModel> {
         self.linear.as_ref()
     }
@@ -317,8 +320,19 @@ impl Session {
     fn check_step(&mut self) {
         let check = self.setup.check_step();
         // Too stiff for any explicit integrator: a frame would take seconds, so it waits for
-        // an edit instead (RK4 beyond its limit runs, and stops when it blows up).
-        self.blocked = matches!(check, Err(crate::dynamics::Error::TooStiff { .. }));
+        // an edit instead. RK4 beyond its stability waits too: its numbers are the
+        // integrator's, not the model's, and need not blow up to be wrong (they can settle
+        // on a state no motion reaches, a platform resting in mid-air). Unless asked to run
+        // anyway: to see how RK4 fails.
+        use crate::dynamics::Error;
+        if !matches!(check, Err(Error::Stiff { .. })) {
+            self.beyond_limit = false;
+        }
+        self.blocked = match &check {
+            Err(Error::TooStiff { .. }) => true,
+            Err(Error::Stiff { .. }) => !self.beyond_limit,
+            _ => false,
+        };
         self.warning = match check {
             Err(e @ crate::dynamics::Error::Stiff { dt_max, .. }) => {
                 Some((e.to_string(), Some(nice_step_below(dt_max))))
@@ -326,6 +340,24 @@ impl Session {
             Err(e) => Some((e.to_string(), None)),
             Ok(()) => None,
         };
+    }
+
+    /// Runs RK4 beyond its stability for this setup after all, where that is what stops the
+    /// run (to see the integrator fail); the warning stays.
+    pub fn run_beyond_limit(&mut self) {
+        self.beyond_limit = true;
+        self.check_step();
+    }
+
+    /// Whether the run waits for an edit (too stiff, or a step beyond RK4's stability that
+    /// [`Session::run_beyond_limit`] would run anyway).
+    pub fn blocked(&self) -> bool {
+        self.blocked
+    }
+
+    /// Whether RK4 runs beyond its stability because the user asked for it.
+    pub fn beyond_limit(&self) -> bool {
+        self.beyond_limit
     }
 
     /// Whether the run can go on: not halted, and not too stiff to simulate.

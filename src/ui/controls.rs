@@ -26,12 +26,30 @@ pub fn controls_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
         ui.colored_label(ERROR_COLOR, why);
     }
     if let Some((warning, dt)) = session.warning() {
-        ui.colored_label(WARNING_COLOR, warning);
+        if session.blocked() {
+            ui.colored_label(ERROR_COLOR, format!("Not running: {warning}"));
+        } else if session.beyond_limit() {
+            ui.colored_label(ERROR_COLOR, format!("Running beyond RK4's stability, as asked: {warning}"));
+        } else {
+            ui.colored_label(WARNING_COLOR, warning);
+        }
         if let Some(dt) = dt {
-            let integrator = Integrator { dt, ..session.setup().integrator };
-            if super::widgets::button(ui, &format!("use dt = {}", fmt_duration(dt))).clicked() {
-                actions.push(Action::SetIntegrator(integrator));
-            }
+            ui.horizontal_wrapped(|ui| {
+                let integrator = Integrator { dt, ..session.setup().integrator };
+                if super::widgets::button(ui, &format!("use dt = {}", fmt_duration(dt))).clicked() {
+                    actions.push(Action::SetIntegrator(integrator));
+                }
+                if session.blocked()
+                    && super::widgets::button(ui, "run anyway")
+                        .on_hover_text(
+                            "run RK4 beyond its stability, to see it fail: the numbers are the \
+                             integrator's, not the model's",
+                        )
+                        .clicked()
+                {
+                    actions.push(Action::RunBeyondLimit);
+                }
+            });
         }
     }
     let mode = session.sim().mode_text();

@@ -114,9 +114,16 @@ fn plots_in(session: &Session, ui: &mut Ui, stacked: bool) {
             .x_axis_formatter(super::widgets::x_grid_label)
             .allow_drag(!stacked)
             .allow_zoom(!stacked)
-            .allow_scroll(!stacked)
+            // The wheel pans a plot off the run it follows, mostly by accident (a scroll of
+            // the panel above that carries on): zoom with Ctrl and the wheel, pan by dragging.
+            .allow_scroll(false)
             .allow_boxed_zoom(!stacked)
+            .allow_axis_zoom_drag(!stacked)
             .sense(if stacked { egui::Sense::click() } else { egui::Sense::click_and_drag() })
+    };
+    let show = |ui: &mut Ui, p: Plot<'_>, name: &str, body: &mut dyn FnMut(&mut PlotUi<'_>)| {
+        let response = p.show(ui, |plot| body(plot));
+        follow_button(ui, plot_id(session, name), response.response.rect);
     };
     let charts_ui = |ui: &mut Ui| {
         for (name, indices) in &charts {
@@ -137,7 +144,7 @@ fn plots_in(session: &Session, ui: &mut Ui, stacked: bool) {
             for y in y_bounds(values(), 1e-6, rows, height) {
                 p = p.include_y(y);
             }
-            p.show(ui, |plot| {
+            show(ui, p, name, &mut |plot| {
                 for &i in indices {
                     let q = &spec.states[i];
                     // An angle that jumps by about pi between samples (the pendulum's azimuth at
@@ -167,7 +174,7 @@ fn plots_in(session: &Session, ui: &mut Ui, stacked: bool) {
             for y in y_bounds(values(), 1e-6, rows, height) {
                 p = p.include_y(y);
             }
-            p.show(ui, |plot| {
+            show(ui, p, "inputs", &mut |plot| {
                 for (i, q) in spec.inputs.iter().enumerate() {
                     for points in pieces(session.history(), |s| s.u[i], f64::INFINITY) {
                         plot.line(Line::new(super::widgets::label(q), points).color(color(i)));
@@ -211,7 +218,7 @@ fn plots_in(session: &Session, ui: &mut Ui, stacked: bool) {
         for y in y_bounds(values.into_iter(), if conserved { 1e-12 } else { 1e-6 }, 2, height) {
             p = p.include_y(y);
         }
-        p.show(ui, |plot| energy_plot(session, conserved, plot));
+        show(ui, p, "energy", &mut |plot| energy_plot(session, conserved, plot));
         ui.vertical(|ui| {
             ui.set_width(log_width);
             ui.strong("Events");
@@ -233,6 +240,22 @@ fn plots_in(session: &Session, ui: &mut Ui, stacked: bool) {
         ui.vertical(charts_ui);
     } else {
         ui.horizontal(charts_ui);
+    }
+}
+
+/// Where a plot's view was moved off the run (dragged or zoomed), a button in its corner puts
+/// it back to following the run (as a double-click on it does, which is not to be guessed).
+fn follow_button(ui: &mut Ui, id: Id, rect: egui::Rect) {
+    let Some(mut memory) = egui_plot::PlotMemory::load(ui.ctx(), id) else { return };
+    if memory.auto_bounds.all() {
+        return;
+    }
+    let size = egui::vec2(52.0, 18.0);
+    let at = egui::Rect::from_min_size(egui::pos2(rect.right() - size.x - 4.0, rect.top() + 4.0), size);
+    let button = egui::Button::new(egui::RichText::new("follow").small());
+    if ui.place(at, button).on_hover_text("follow the run again (or double-click the plot)").clicked() {
+        memory.auto_bounds = egui::Vec2b::TRUE;
+        memory.store(ui.ctx(), id);
     }
 }
 

@@ -144,7 +144,12 @@ pub fn legend_ui(ui: &mut Ui, beyond: bool) {
 }
 
 /// The marks of the cells whose input went beyond its declared range: a cross at each start.
-fn beyond_marks(xs: &[f64], ys: &[f64], beyond: impl Fn(usize, usize) -> bool) -> Option<Points<'static>> {
+fn beyond_marks(
+    xs: &[f64],
+    ys: &[f64],
+    width: f32,
+    beyond: impl Fn(usize, usize) -> bool,
+) -> Option<Points<'static>> {
     let marks: Vec<[f64; 2]> = ys
         .iter()
         .enumerate()
@@ -152,9 +157,15 @@ fn beyond_marks(xs: &[f64], ys: &[f64], beyond: impl Fn(usize, usize) -> bool) -
         .filter(|&(i, j, _, _)| beyond(i, j))
         .map(|(_, _, x, y)| [x, y])
         .collect();
-    // Small enough for a 64-cell axis to keep its colours visible.
+    // A cross over most of its cell (the plot about `width` points wide), yet not so large
+    // that a coarse map's few cells become crosses with no colour left to see.
+    let cell = width / xs.len().max(1) as f32;
+    let radius = (0.35 * cell).clamp(2.0, 6.0);
     (!marks.is_empty()).then(|| {
-        Points::new("input beyond its range", marks).shape(MarkerShape::Cross).radius(2.0).color(BEYOND_COLOR)
+        Points::new("input beyond its range", marks)
+            .shape(MarkerShape::Cross)
+            .radius(radius)
+            .color(BEYOND_COLOR)
     })
 }
 
@@ -323,7 +334,8 @@ pub fn portrait_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
     let texture_id = egui::Id::unique(("lagrange-lab map texture", spec.name));
     let cell_of = |i: usize, j: usize| job.and_then(|j2| j2.shown(i, j));
     let picture = job.map(|job| MapPicture { xs: job.xs(), ys: job.ys(), cell: &cell_of, single_half: 0.5 });
-    let marks = job.and_then(|job| beyond_marks(job.xs(), job.ys(), |i, j| job.beyond(i, j)));
+    let width = ui.available_width();
+    let marks = job.and_then(|job| beyond_marks(job.xs(), job.ys(), width, |i, j| job.beyond(i, j)));
     let mut plot = super::widgets::panel_plot(ui, "phase portrait", spec.name)
         .x_axis_label(axis_label(xq))
         .y_axis_label(axis_label(yq));
@@ -341,7 +353,11 @@ pub fn portrait_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
                 .allow_drag(false)
                 .allow_zoom(false)
                 .allow_scroll(false)
-                .allow_boxed_zoom(false);
+                .allow_boxed_zoom(false)
+                // (A drag over the axes' labels would zoom them, and a swipe there on a phone
+                // scroll nothing; a double-click would restart the run twice, then reset.)
+                .allow_axis_zoom_drag(false)
+                .allow_double_click_reset(false);
         }
         _ => {}
     }
@@ -452,7 +468,7 @@ pub fn map_figure_ui(ui: &mut Ui, figure: &MapFigure<'_>) {
         ui.heading(figure.title);
         ui.label(RichText::new(figure.subtitle).weak());
     });
-    let marks = beyond_marks(&map.x, &map.y, |i, j| map.beyond[j][i]);
+    let marks = beyond_marks(&map.x, &map.y, ui.available_width(), |i, j| map.beyond[j][i]);
     legend_ui(ui, marks.is_some());
     let line_scan = map.y.len() == 1;
     ui.label(

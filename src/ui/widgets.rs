@@ -392,6 +392,7 @@ pub fn panel_plot<'a>(ui: &Ui, name: &'a str, system: &str) -> egui_plot::Plot<'
         .allow_zoom(!narrow)
         .allow_scroll(!narrow)
         .allow_boxed_zoom(!narrow)
+        .allow_axis_zoom_drag(!narrow)
         .sense(if narrow { egui::Sense::click() } else { egui::Sense::click_and_drag() })
 }
 
