@@ -1136,3 +1136,19 @@ fn a_refused_u_max_says_why_within_the_panel() {
     assert!(note.left() <= slider.left() + width, "the note starts at the panel's margin: {note:?}");
     assert!(note.right() <= 360.0, "the note stays in the left panel: {note:?}");
 }
+
+/// A map of a loop whose step is beyond RK4's stability says that its outcomes are the
+/// integrator's, with the step that works.
+#[test]
+fn a_map_on_a_step_beyond_rk4s_stability_says_so() {
+    let text = "system = \"robot\"\n[control]\nmode = \"lqr\"\nr = [3e-6]\n\
+                [map]\ncells = 4\nhorizon = 0.5\non = true\n[view]\nanalysis = true\n";
+    let mut h = harness_for_link(text, egui::vec2(1280.0, 1600.0));
+    h.run_steps(4);
+    assert!(h.state().lab.session().blocked());
+    assert!(
+        h.query_by_label_contains("the map's runs take the run's step, which is beyond RK4's stability")
+            .is_some()
+    );
+    assert!(h.query_by_label_contains("Not running: 'robot' is too stiff for this step").is_some());
+}

@@ -6,7 +6,7 @@
 use egui::{Color32, ColorImage, RichText, TextureHandle, TextureOptions, Ui};
 use egui_plot::{Line, MarkerShape, Plot, PlotImage, PlotPoint, PlotPoints, PlotUi, Points};
 
-use crate::dynamics::format::fmt_short;
+use crate::dynamics::format::{fmt_duration, fmt_short};
 use crate::dynamics::roa::Outcome;
 use crate::dynamics::{Quantity, SystemSpec};
 use crate::lab::{Action, MapSettings, Session};
@@ -284,6 +284,19 @@ pub fn portrait_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
                 }
                 if let Some(beyond) = job.beyond_text() {
                     ui.colored_label(super::style::WARNING_COLOR, beyond);
+                }
+                // The map's runs take the run's step: where that is beyond RK4's stability, so
+                // are they, and their outcomes are the integrator's.
+                if let Some((_, Some(dt))) = session.warning() {
+                    ui.colored_label(
+                        super::style::ERROR_COLOR,
+                        format!(
+                            "the map's runs take the run's step, which is beyond RK4's stability here (see the \
+                             warning at the top): its outcomes are the integrator's, not the model's; use dt = {} \
+                             or less",
+                            fmt_duration(dt)
+                        ),
+                    );
                 }
                 let kicks = session.setup().control.kicks.len();
                 if kicks > 0 {
