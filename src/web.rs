@@ -162,7 +162,7 @@ impl Address {
             notices.push(format!("this entry's setup was not loaded: {e}"));
         }
         if !notices.is_empty() {
-            app.ui.set_notice(Some(notices.join("; ")));
+            app.ui.set_notice(Some(notices.join("\n")));
         }
         self.written = setup_text(app);
         self.pending = None;
@@ -428,11 +428,12 @@ pub async fn start(canvas_id: String) -> Result<(), JsValue> {
                 let mut ui = UiState::new(backend, cc.wgpu_render_state.is_some());
                 let mut notices = Vec::new();
                 if !problems.is_empty() {
-                    notices.push(format!("ignored in the link: {}", problems.join("; ")));
+                    // One line a key: each names the key and why.
+                    notices.push(format!("ignored in the link:\n{}", problems.join("\n")));
                 }
                 notices.extend(problem);
                 if !notices.is_empty() {
-                    ui.set_notice(Some(notices.join("; ")));
+                    ui.set_notice(Some(notices.join("\n")));
                 }
                 // The map's cells in web workers where the page can start them; else in the
                 // frames' time slices.

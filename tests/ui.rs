@@ -1152,3 +1152,23 @@ fn a_map_on_a_step_beyond_rk4s_stability_says_so() {
     );
     assert!(h.query_by_label_contains("Not running: 'robot' is too stiff for this step").is_some());
 }
+
+/// Once the robot lies on the floor under LQR, the loop's verdict is said to be the upright
+/// loop's, and that the controller drives on.
+#[test]
+fn a_fallen_robot_under_lqr_says_its_verdict_is_the_upright_loops() {
+    let text = "system = \"robot\"\n[initial]\ntheta2 = 0.45\ntheta2_dot = 2\n[control]\nmode = \"lqr\"\nu_max = 5\n";
+    let mut h = harness_for_link(text, egui::vec2(1280.0, 800.0));
+    assert!(h.query_by_label_contains("the body is down").is_none());
+    h.state_mut().lab.apply(Action::TogglePlay).unwrap();
+    for _ in 0..40 {
+        h.state_mut().lab.tick(0.05);
+        if h.state().lab.session().sim().is_down() {
+            break;
+        }
+    }
+    assert!(h.state().lab.session().sim().is_down(), "it fell");
+    h.run_steps(2);
+    assert!(h.query_by_label_contains("closed loop: asymptotically stable").is_some());
+    assert!(h.query_by_label_contains("the body is down: the verdict above is the upright loop's").is_some());
+}

@@ -70,6 +70,15 @@ pub fn controls_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
              loop still recovers (the saturation, the nonlinear model) is the region-of-attraction map's \
              question (Analysis, Phase portrait)",
         );
+        // A robot on the floor is far outside what that verdict is about, and its controller
+        // (for the upright body) drives on: said, lest the verdict read as the run's.
+        if session.sim().is_down() {
+            ui.colored_label(
+                WARNING_COLOR,
+                "the body is down: the verdict above is the upright loop's; the controller, designed for \
+                 the body upright, keeps driving the wheel along the floor (Reset, or a start on the map)",
+            );
+        }
     }
     if let Some(model) = session.linear_model() {
         CollapsingHeader::new("Linear model")

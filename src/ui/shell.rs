@@ -505,13 +505,16 @@ impl UiState {
             .fixed_pos(rect.left_top() + egui::vec2(8.0, 8.0))
             .order(egui::Order::Foreground)
             .show(ui.ctx(), |ui| {
+                // Within the view, wrapped: a link's notice can name several keys, each with
+                // its reason, and none may run off the screen.
+                ui.set_max_width((rect.width() - 16.0).max(120.0));
                 egui::Frame::popup(ui.style()).show(ui, |ui| {
-                    ui.horizontal(|ui| {
-                        ui.label(egui::RichText::new(text).italics());
-                        if widgets::button(ui, "Dismiss").clicked() {
-                            self.notice = None;
-                        }
-                    });
+                    for line in text.lines() {
+                        ui.add(egui::Label::new(egui::RichText::new(line).italics()).wrap());
+                    }
+                    if widgets::button(ui, "Dismiss").clicked() {
+                        self.notice = None;
+                    }
                 });
             });
     }
