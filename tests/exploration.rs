@@ -484,3 +484,20 @@ fn a_step_beyond_rk4s_stability_waits_and_the_offered_step_agrees_with_dopri5() 
     // And it is sane: the platform rises on the thrust, the load hangs below it.
     assert!(x[1] > 0.0 && x[1] < 1.0 && x[3] < x[1], "{x:?}");
 }
+
+/// The drone's hover height is a level, not a constant to scale by decades: its slider runs
+/// linearly to ten times the default (5 m, the scene's scale), not to 500 m with the default
+/// at its left end.
+#[test]
+fn the_drones_setpoint_slider_spans_the_scene() {
+    let mut h = harness(SystemKind::Drone, true);
+    let lab = &mut h.state_mut().lab;
+    let mut control = lab.session().setup().control.clone();
+    control.mode = ControlMode::Lqr;
+    lab.apply(Action::SetControl(Box::new(control))).unwrap();
+    h.run_steps(3);
+    let slider = h.get_by_role_and_label(Role::Slider, "x_m [m]");
+    let node = slider.accesskit_node();
+    let (min, max) = (node.min_numeric_value().unwrap(), node.max_numeric_value().unwrap());
+    assert!(min < 1e-6 && (max - 5.0).abs() < 1e-12, "{min} .. {max}");
+}

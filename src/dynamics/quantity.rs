@@ -127,14 +127,22 @@ impl Quantity {
     /// within the valid range (logarithmic). Everything else: the valid range, narrowed to ten
     /// times the default (or ±10) where it is very wide.
     pub fn slider_range(&self) -> (f64, f64) {
-        let Range { min, max, .. } = self.range;
         let d = self.default.abs();
         if self.is_positive_constant() && d > 0.0 {
-            (d * 1e-3, max.min(d * 1e3))
+            (d * 1e-3, self.range.max.min(d * 1e3))
         } else {
-            let span = if d > 0.0 { 10.0 * d } else { 10.0 };
-            (self.range.clamp(min.max(-span)), self.range.clamp(max.min(span)))
+            self.level_slider_range()
         }
+    }
+
+    /// The range a linear slider of a level spans (a setpoint: a height to hover at is not a
+    /// constant to scale by decades): the valid range, narrowed to ten times the default (or
+    /// ±10) where it is very wide.
+    pub fn level_slider_range(&self) -> (f64, f64) {
+        let Range { min, max, .. } = self.range;
+        let d = self.default.abs();
+        let span = if d > 0.0 { 10.0 * d } else { 10.0 };
+        (self.range.clamp(min.max(-span)), self.range.clamp(max.min(span)))
     }
 }
 

@@ -209,7 +209,7 @@ fn control_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
             for (i, q) in spec.setpoints.iter().enumerate() {
                 let check =
                     |v: f64| check_value(spec, QuantityKind::Setpoint, q, v).map_err(|e| e.to_string());
-                let range = q.slider_range();
+                let range = q.level_slider_range();
                 changed |=
                     quantity_slider(ui, q, &mut control.setpoint[i], range, false, Some(q.default), &check);
             }
