@@ -263,6 +263,20 @@ pub fn portrait_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
                     format!("computing: {run} of {all} starts")
                 };
                 ui.label(RichText::new(text).weak());
+                // Nothing settles where nothing dissipates: "0 % recovered" is the physics, not
+                // a failure of the map.
+                if session.sim().conserves_energy()
+                    && session.setup().control.mode == crate::dynamics::ControlMode::OpenLoop
+                {
+                    ui.label(
+                        RichText::new(
+                            "nothing in this system dissipates energy and nothing controls it: a start \
+                             settles at the equilibrium only if it starts there (within the tolerance)",
+                        )
+                        .weak()
+                        .small(),
+                    );
+                }
                 let sampling = &session.setup().control.sampling;
                 if sampling.noise.iter().any(|&n| n != 0.0) || sampling.counts.iter().any(|&c| c != 0) {
                     ui.label(
