@@ -6,7 +6,7 @@
 //! rounding noise (each plot spans at least a thousandth of its values' size).
 
 use egui::{Color32, Id, Ui};
-use egui_plot::{Corner, GridInput, Legend, Line, LineStyle, Plot, PlotPoints, PlotUi, VLine};
+use egui_plot::{Corner, Legend, Line, LineStyle, Plot, PlotPoints, PlotUi, VLine};
 
 use crate::dynamics::format::fmt_short;
 use crate::lab::{Sample, Session};
@@ -30,24 +30,6 @@ pub const PLOTS: [&str; 5] = ["coordinates", "rates", "other states", "inputs", 
 /// wild one) never outlive it.
 pub fn plot_id(session: &Session, name: &str) -> Id {
     Id::unique(("lagrange-lab plot", name, session.system().name(), session.generation()))
-}
-
-/// Time ticks: a labelled one every second or so over the 10 s window, not one every ten.
-fn time_grid(input: GridInput) -> Vec<egui_plot::GridMark> {
-    let span = (input.bounds.1 - input.bounds.0).abs();
-    if !(span.is_finite() && span < 1e6) {
-        // Bounds egui_plot could not make sense of (a frame before it recovers): no ticks
-        // rather than a tick for every second of an astronomical span.
-        return Vec::new();
-    }
-    let steps = if span <= 2.0 {
-        [0.1, 0.5, 1.0]
-    } else if span <= 20.0 {
-        [0.5, 1.0, 5.0]
-    } else {
-        [5.0, 10.0, 50.0]
-    };
-    egui_plot::uniform_grid_spacer(move |_| steps)(input)
 }
 
 /// The states in three groups: coordinates that have a rate among the states (`x` with
@@ -110,7 +92,9 @@ fn plots_in(session: &Session, ui: &mut Ui, stacked: bool) {
             .width(plot_width)
             .height(height)
             .x_axis_label("t [s]")
-            .x_grid_spacer(time_grid)
+            // (Ticks from the plot's width: at least two labelled on a narrow plot early in a
+            // run, where steps of seconds left only "0".)
+            .x_grid_spacer(super::widgets::nice_x_grid)
             .x_axis_formatter(super::widgets::x_grid_label)
             .allow_drag(!stacked)
             .allow_zoom(!stacked)
