@@ -85,17 +85,23 @@ fn plots_in(session: &Session, ui: &mut Ui, stacked: bool) {
         let width = (ui.available_width() - log_width - (count as f32 + 1.0) * spacing) / count as f32;
         (log_width, width.max(80.0))
     };
+    // At least a second of time on the axis: at the start of a run its few samples span
+    // microseconds, and the ticks would read 0.00000.
+    let t0 = session.history().front().map_or(0.0, |s| s.t);
     let plot = |name: &str| {
         Plot::new(name)
             .id(plot_id(session, name))
             .legend(legend())
+            .include_x(t0)
+            .include_x(t0 + 1.0)
             .width(plot_width)
             .height(height)
             .x_axis_label("t [s]")
             // (Ticks from the plot's width: at least two labelled on a narrow plot early in a
             // run, where steps of seconds left only "0".)
             .x_grid_spacer(super::widgets::nice_x_grid)
-            .x_axis_formatter(super::widgets::x_grid_label)
+            .x_axis_formatter(super::widgets::grid_label)
+            .y_axis_formatter(super::widgets::grid_label)
             .allow_drag(!stacked)
             .allow_zoom(!stacked)
             // The wheel pans a plot off the run it follows, mostly by accident (a scroll of

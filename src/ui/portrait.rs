@@ -513,7 +513,7 @@ pub fn map_figure_ui(ui: &mut Ui, figure: &MapFigure<'_>) {
     let boundary: Vec<[f64; 2]> = map.boundary.iter().map(|p| [p.x, p.y]).collect();
     let mut plot = Plot::new("region of attraction figure")
         .x_grid_spacer(super::widgets::nice_x_grid)
-        .x_axis_formatter(super::widgets::x_grid_label)
+        .x_axis_formatter(super::widgets::grid_label)
         .x_axis_label(figure.x_label)
         .y_axis_label(figure.y_label)
         .allow_drag(false)

@@ -334,7 +334,7 @@ fn nice_below(step: f64) -> f64 {
 /// Grid lines along x at 1, 2 or 5 times a power of ten, the labelled ones at least 80 points
 /// apart (where egui_plot draws x labels at full strength). egui_plot's own grid steps by powers
 /// of ten only, and labels a step only where its labels are 60 points apart: a map of
-/// ±0.6 rad across a 250-point panel got a single label, "0". Pair it with [`x_grid_label`].
+/// ±0.6 rad across a 250-point panel got a single label, "0". Pair it with [`grid_label`].
 pub fn nice_x_grid(input: egui_plot::GridInput) -> Vec<egui_plot::GridMark> {
     // `base_step_size` is the span of the plot's finest grid spacing, 8 points.
     let base = input.base_step_size.abs();
@@ -372,8 +372,13 @@ pub fn nice_x_grid(input: egui_plot::GridInput) -> Vec<egui_plot::GridMark> {
 }
 
 /// A tick's label with the decimals its step needs: one for 0.5 and 0.2 as for 0.1 (egui_plot's
-/// own formatter rounds the step's logarithm, and wrote 2.5 on a grid of halves as "2").
-pub fn x_grid_label(mark: egui_plot::GridMark, _range: &std::ops::RangeInclusive<f64>) -> String {
+/// own formatter rounds the step's logarithm, and wrote 2.5 on a grid of halves as "2"), on
+/// either axis.
+pub fn grid_label(mark: egui_plot::GridMark, _range: &std::ops::RangeInclusive<f64>) -> String {
+    // Zero is "0" at any step (a state at rest read "0.00000" on a span of microunits).
+    if mark.value == 0.0 {
+        return "0".to_string();
+    }
     let decimals = (-mark.step_size.abs().log10() - 1e-9).ceil().clamp(0.0, 15.0) as usize;
     egui::emath::format_with_decimals_in_range(mark.value, decimals..=decimals)
 }
@@ -387,7 +392,7 @@ pub fn panel_plot<'a>(ui: &Ui, name: &'a str, system: &str) -> egui_plot::Plot<'
         .id(egui::Id::unique(("lagrange-lab", name, system)))
         .height(ui.available_width().clamp(160.0, 300.0))
         .x_grid_spacer(nice_x_grid)
-        .x_axis_formatter(x_grid_label)
+        .x_axis_formatter(grid_label)
         .allow_drag(!narrow)
         .allow_zoom(!narrow)
         .allow_scroll(!narrow)
@@ -408,7 +413,7 @@ mod tests {
         marks
             .into_iter()
             .filter(|m| m.step_size / per_point > 60.0)
-            .map(|m| (m.value, m.step_size, x_grid_label(m, &(bounds.0..=bounds.1))))
+            .map(|m| (m.value, m.step_size, grid_label(m, &(bounds.0..=bounds.1))))
             .collect()
     }
 
