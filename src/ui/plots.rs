@@ -241,7 +241,8 @@ fn follow_button(ui: &mut Ui, id: Id, rect: egui::Rect) {
         return;
     }
     let size = egui::vec2(52.0, 18.0);
-    let at = egui::Rect::from_min_size(egui::pos2(rect.right() - size.x - 4.0, rect.top() + 4.0), size);
+    // Bottom right: the legend holds the top left, and on a narrow plot its width.
+    let at = egui::Rect::from_min_size(rect.right_bottom() - size - egui::vec2(4.0, 4.0), size);
     let button = egui::Button::new(egui::RichText::new("follow").small());
     if ui.place(at, button).on_hover_text("follow the run again (or double-click the plot)").clicked() {
         memory.auto_bounds = egui::Vec2b::TRUE;
