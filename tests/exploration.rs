@@ -501,3 +501,21 @@ fn the_drones_setpoint_slider_spans_the_scene() {
     let (min, max) = (node.min_numeric_value().unwrap(), node.max_numeric_value().unwrap());
     assert!(min < 1e-6 && (max - 5.0).abs() < 1e-12, "{min} .. {max}");
 }
+
+/// A plot moved off the run (a drag, a zoom) shows a "follow" button, which puts it back to
+/// following the run; a plot that follows shows none.
+#[test]
+fn a_moved_plot_offers_to_follow_the_run_again() {
+    let mut h = harness(SystemKind::Robot, false);
+    h.run_steps(3);
+    assert!(h.query_by_label("follow").is_none());
+    let id = plot_id(h.state().lab.session(), PLOTS[0]);
+    let mut memory = egui_plot::PlotMemory::load(&h.ctx, id).expect("the plot was drawn");
+    memory.auto_bounds = egui::Vec2b::FALSE;
+    memory.store(&h.ctx, id);
+    h.run_steps(2);
+    h.get_by_label("follow").click();
+    h.run_steps(2);
+    assert!(egui_plot::PlotMemory::load(&h.ctx, id).unwrap().auto_bounds.all(), "it follows again");
+    assert!(h.query_by_label("follow").is_none());
+}
