@@ -742,16 +742,6 @@ fn numpy_matrices(text: &str) -> std::collections::HashMap<String, nalgebra::DMa
     out
 }
 
-fn json_matrix(v: &Value) -> nalgebra::DMatrix<f64> {
-    let rows: Vec<Vec<f64>> = v
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|r| r.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect())
-        .collect();
-    nalgebra::DMatrix::from_fn(rows.len(), rows[0].len(), |i, j| rows[i][j])
-}
-
 /// `lqr`, `dlqr` and `lqe` print their designs as NumPy source that reads back to the JSON's
 /// numbers bit for bit, and the matrices read back satisfy their Riccati equations: continuous
 /// (`A'P + PA - P B R^-1 B' P + Q = 0`, `K = R^-1 B' P`), discrete
@@ -768,7 +758,7 @@ fn the_designs_export_as_source_that_reads_back_exactly() {
         let m = numpy_matrices(&text);
         let doc = json(&["lqr", system]);
         for name in ["A", "B", "K", "P"] {
-            assert_eq!(m[name], json_matrix(&doc[name]), "{system}: {name}");
+            assert_eq!(m[name], matrix(&doc[name]), "{system}: {name}");
         }
         let (a, b, q, r, k, p) = (&m["A"], &m["B"], &m["Q"], &m["R"], &m["K"], &m["P"]);
         let r_inv = r.clone().try_inverse().unwrap();
@@ -789,7 +779,7 @@ fn the_designs_export_as_source_that_reads_back_exactly() {
     let m = numpy_matrices(&text);
     let doc = json(&["dlqr", "robot", "--sample-rate", "50"]);
     for name in ["Ad", "Bd", "K", "P"] {
-        assert_eq!(m[name], json_matrix(&doc[name]), "dlqr: {name}");
+        assert_eq!(m[name], matrix(&doc[name]), "dlqr: {name}");
     }
     let (ad, bd, q, r, k, p) = (&m["Ad"], &m["Bd"], &m["Q"], &m["R"], &m["K"], &m["P"]);
     let s = (r + bd.transpose() * p * bd).try_inverse().unwrap();
@@ -803,7 +793,7 @@ fn the_designs_export_as_source_that_reads_back_exactly() {
     let m = numpy_matrices(&text);
     let doc = json(&["lqe", "robot", "--measure", "theta1,theta2"]);
     for name in ["C", "L", "P"] {
-        assert_eq!(m[name], json_matrix(&doc[name]), "lqe: {name}");
+        assert_eq!(m[name], matrix(&doc[name]), "lqe: {name}");
     }
     let (a, c, w, v, l, p) = (&m["A"], &m["C"], &m["W"], &m["V"], &m["L"], &m["P"]);
     let v_inv = v.clone().try_inverse().unwrap();
