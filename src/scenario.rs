@@ -266,11 +266,7 @@ impl Scenario {
             // The gain has a design: the loop's observer has none.
             let (sampling, usual) = (&control.sampling, &defaults.sampling);
             let hidden = setup.linearize().is_ok_and(|lin| {
-                let c = crate::dynamics::lqr::selection(lin.a.nrows(), &sampling.measured());
-                let scale = lin.a.norm() + 1.0;
-                crate::dynamics::lqr::unobservable_modes(&lin.a, &c)
-                    .iter()
-                    .any(|h| h.eigenvalue.re >= -1e-9 * scale)
+                !crate::dynamics::lqr::undetectable_modes(&lin.a, &sampling.measured()).is_empty()
             });
             if hidden && sampling.measure != usual.measure {
                 "control.sampling.measure"

@@ -699,7 +699,7 @@ pub fn lqr_source(
     match format {
         MatrixFormat::Matlab => format!("{text}% check: [K2, P2] = lqr(A, B, Q, R)\n"),
         MatrixFormat::NumPy => format!(
-            "{text}# check: P2 = scipy.linalg.solve_continuous_are(A, B, Q, R); K2 = np.linalg.solve(R, B.T @ P2)\n"
+            "{text}# check: import scipy.linalg; P2 = scipy.linalg.solve_continuous_are(A, B, Q, R); K2 = np.linalg.solve(R, B.T @ P2)\n"
         ),
         MatrixFormat::Latex => text,
     }
@@ -731,7 +731,7 @@ pub fn dlqr_source(
     match format {
         MatrixFormat::Matlab => format!("{text}% check: [K2, P2] = dlqr(Ad, Bd, Q, R)\n"),
         MatrixFormat::NumPy => format!(
-            "{text}# check: P2 = scipy.linalg.solve_discrete_are(Ad, Bd, Q, R); \
+            "{text}# check: import scipy.linalg; P2 = scipy.linalg.solve_discrete_are(Ad, Bd, Q, R); \
              K2 = np.linalg.solve(R + Bd.T @ P2 @ Bd, Bd.T @ P2 @ Ad)\n"
         ),
         MatrixFormat::Latex => text,
@@ -794,10 +794,10 @@ pub fn lqe_source(
             format!("{text}% check: P2 = idare(Ad', C', W, V); L2 = P2 * C' / (C * P2 * C' + V)\n")
         }
         (MatrixFormat::NumPy, None) => format!(
-            "{text}# check: P2 = scipy.linalg.solve_continuous_are(A.T, C.T, W, V); L2 = P2 @ C.T @ np.linalg.inv(V)\n"
+            "{text}# check: import scipy.linalg; P2 = scipy.linalg.solve_continuous_are(A.T, C.T, W, V); L2 = P2 @ C.T @ np.linalg.inv(V)\n"
         ),
         (MatrixFormat::NumPy, Some(_)) => format!(
-            "{text}# check: P2 = scipy.linalg.solve_discrete_are(Ad.T, C.T, W, V); \
+            "{text}# check: import scipy.linalg; P2 = scipy.linalg.solve_discrete_are(Ad.T, C.T, W, V); \
              L2 = P2 @ C.T @ np.linalg.inv(C @ P2 @ C.T + V)\n"
         ),
         (MatrixFormat::Latex, _) => text,

@@ -12,8 +12,8 @@ use nalgebra::{Complex, DMatrix, DVector};
 use super::error::{Error, Result};
 use super::format::fmt_complex;
 use super::lqr::{
-    HiddenMode, lqr, mode_text, selection, uncontrollable_modes, unobservable_modes, unweighted_modes,
-    unweighted_text,
+    HiddenMode, lqr, mode_text, selection, uncontrollable_modes, undetectable_modes, unobservable_modes,
+    unweighted_modes, unweighted_text,
 };
 use super::quantity::Quantity;
 use super::spectrum::eigenvalues;
@@ -266,12 +266,11 @@ pub fn lqe(
 ) -> Result<KalmanDesign> {
     let n = a.nrows();
     let c = selection(n, measured);
-    let hidden = unobservable_modes(a, &c);
     let scale = a.norm() + 1.0;
-    if let Some(h) = hidden.iter().find(|h| h.eigenvalue.re >= -1e-9 * scale) {
+    if let Some(h) = undetectable_modes(a, measured).first() {
         return Err(undetectable(h, coordinates, measured, scale));
     }
-    let observable = hidden.is_empty();
+    let observable = unobservable_modes(a, &c).is_empty();
     match period {
         None => {
             // Duality: the filter's Riccati equation is the regulator's for (A', C', W, V).

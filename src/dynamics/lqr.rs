@@ -364,8 +364,15 @@ pub fn selection(n: usize, measured: &[usize]) -> DMatrix<f64> {
 /// does not grow with such a mode, so the optimal input leaves it alone.
 pub fn unweighted_modes(a: &DMatrix<f64>, q: &[f64]) -> Vec<HiddenMode> {
     let weighted: Vec<usize> = (0..q.len()).filter(|&i| q[i] > 0.0).collect();
+    undetectable_modes(a, &weighted)
+}
+
+/// The modes of `A` that the coordinates `seen` do not see and that do not decay by
+/// themselves (`Re l >= 0` up to rounding): what no observer measuring only those, and no
+/// cost weighting only those, can deal with.
+pub fn undetectable_modes(a: &DMatrix<f64>, seen: &[usize]) -> Vec<HiddenMode> {
     let scale = a.norm() + 1.0;
-    let mut hidden = unobservable_modes(a, &selection(a.nrows(), &weighted));
+    let mut hidden = unobservable_modes(a, &selection(a.nrows(), seen));
     hidden.retain(|h| h.eigenvalue.re >= -1e-9 * scale);
     hidden
 }

@@ -389,10 +389,7 @@ impl Setup {
     /// given as the s-plane poles `ln(z) / T` so they sit on the same map as continuous ones.
     pub fn loop_gain(&self) -> Result<(DMatrix<f64>, Vec<Complex<f64>>)> {
         let (plant, _, gain) = self.loop_design()?;
-        let k = match &gain {
-            LoopGain::Continuous(design) => design.k.clone(),
-            LoopGain::Discrete(_, design) => design.k.clone(),
-        };
+        let k = gain.k().clone();
         let rate = self.control.sampling.sample_rate;
         let sampling = &self.control.sampling;
         let poles = match rate {
@@ -579,4 +576,13 @@ pub fn sample_times(t_end: f64, every: f64) -> Vec<f64> {
 enum LoopGain {
     Continuous(LqrDesign),
     Discrete(f64, DlqrDesign),
+}
+
+impl LoopGain {
+    fn k(&self) -> &DMatrix<f64> {
+        match self {
+            Self::Continuous(design) => &design.k,
+            Self::Discrete(_, design) => &design.k,
+        }
+    }
 }
