@@ -63,28 +63,51 @@ async function viewShot(page, name) {
 const MAP_SCENARIO = 'system = "robot"\n[control]\nmode = "lqr"\nu_max = 5\n';
 
 /// Clicks a widget once it holds still (sections open and close with an animation, and what
-/// lies below them moves meanwhile).
+/// lies below them moves meanwhile). Still means the same rectangle over two new frames: on a
+/// slow software renderer frames come close to a second apart, and two looks within one frame
+/// prove nothing.
 async function clickWidget(page, label) {
   await page.waitForFunction((l) => window.lagrangeLab.state().widgets[l], label, { timeout: 20_000 });
-  let r = (await state(page)).widgets[label];
-  for (let i = 0; i < 20; i++) {
-    await page.waitForTimeout(250);
-    const now = (await state(page)).widgets[label];
-    if (JSON.stringify(now) === JSON.stringify(r)) break;
-    r = now;
+  const look = () => page.evaluate((l) => {
+    const s = window.lagrangeLab.state();
+    return { frame: s.frame, rect: s.widgets[l] };
+  }, label);
+  let last = await look();
+  let stillFrames = 0;
+  for (let i = 0; i < 200 && stillFrames < 2; i++) {
+    await page.waitForTimeout(100);
+    const now = await look();
+    if (now.frame === last.frame) continue;
+    stillFrames = now.rect && JSON.stringify(now.rect) === JSON.stringify(last.rect) ? stillFrames + 1 : 0;
+    last = now;
   }
+  const r = last.rect ?? (await state(page)).widgets[label];
   await page.mouse.click(r[0] + r[2] / 2, r[1] + r[3] / 2);
 }
 
-/// Opens the analysis panel's phase portrait alone and switches its map on.
+/// Waits for `frames` new frames (a click is handled in the frame after it).
+async function nextFrames(page, frames = 2, timeout = 20_000) {
+  const f0 = (await state(page)).frame;
+  await page.waitForFunction(([f0, n]) => window.lagrangeLab.state().frame >= f0 + n, [f0, frames], { timeout }).catch(() => {});
+}
+
+/// Opens the analysis panel's phase portrait alone and switches its map on. A slow frame can
+/// swallow a click, so each step is checked and, where it did not take, clicked again.
 async function mapOn(page) {
-  await clickWidget(page, 'Analysis');
-  // The other sections closed, the portrait opened, the map on.
+  const has = async (label) => (await state(page)).widgets[label] != null;
+  for (let i = 0; i < 5 && !(await has('Pole map')); i++) {
+    await clickWidget(page, 'Analysis');
+    await nextFrames(page);
+  }
+  // The other sections closed (room for the portrait): best effort, the map needs none of it.
   for (const section of ['Pole map', 'Linear ghost', 'Step response']) {
     await clickWidget(page, section);
+    await nextFrames(page);
   }
-  await clickWidget(page, 'Phase portrait');
-  // A slow first frame can swallow a click: click again until the map is on.
+  for (let i = 0; i < 5 && !(await has('map on')); i++) {
+    await clickWidget(page, 'Phase portrait');
+    await nextFrames(page, 3);
+  }
   for (let i = 0; i < 5 && !(await state(page)).analysis.map.on; i++) {
     await clickWidget(page, 'map on');
     await page.waitForFunction(() => window.lagrangeLab.state().analysis.map.on, null, { timeout: 5_000 }).catch(() => {});
