@@ -365,6 +365,8 @@ fn analysis_json(s: &Session) -> serde_json::Value {
             "target": w.nonlinear.target,
             "nonlinear": metrics(w.nonlinear.metrics()),
             "linear": w.linear.as_ref().map(|t| metrics(t.metrics())),
+            "fell_at": w.fell_at,
+            "caveats": s.step_caveats(),
         })),
     })
 }

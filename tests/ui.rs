@@ -1172,3 +1172,45 @@ fn a_fallen_robot_under_lqr_says_its_verdict_is_the_upright_loops() {
     assert!(h.query_by_label_contains("closed loop: asymptotically stable").is_some());
     assert!(h.query_by_label_contains("the body is down: the verdict above is the upright loop's").is_some());
 }
+
+/// The step metrics of a run whose body fell say so, and what the response never reached
+/// reads "not reached" (it read "not yet" beside a robot on the floor, as if it might).
+#[test]
+fn step_metrics_of_a_robot_that_fell_say_so() {
+    let mut h = harness(SystemKind::Robot);
+    h.get_by_label("Analysis").click();
+    h.run_steps(2);
+    let mut control = h.state().lab.session().setup().control.clone();
+    control.mode = lagrange_lab::dynamics::ControlMode::Lqr;
+    control.u_max = Some(5.0);
+    h.state_mut().lab.apply(Action::SetControl(Box::new(control.clone()))).unwrap();
+    // A tilt far beyond what 5 N m recovers, then a step of the wheel angle.
+    let spec = h.state().lab.session().setup().spec();
+    let init = spec.states.iter().map(|q| (q.name == "theta2").then_some(1.2)).collect();
+    h.state_mut().lab.apply(Action::SetInit(init)).unwrap();
+    control.setpoint[0] = 1.0;
+    h.state_mut().lab.apply(Action::SetControl(Box::new(control))).unwrap();
+    h.run_steps(2);
+    assert!(h.state().lab.session().step_caveats().is_empty(), "upright yet: no caveat");
+    h.state_mut().lab.apply(Action::TogglePlay).unwrap();
+    for _ in 0..40 {
+        h.state_mut().lab.tick(0.05);
+    }
+    h.run_steps(2);
+    let session = h.state().lab.session();
+    assert!(session.sim().is_down(), "the robot fell");
+    let fell = session.step_watch().unwrap().fell_at.expect("the fall is recorded");
+    assert!(fell > 0.0 && fell < session.sim().t(), "fell at {fell}");
+    assert!(h.query_by_label_contains("the body fell at t = ").is_some());
+    assert!(h.query_by_label("not reached").is_some(), "the settling time is not 'not yet'");
+    assert!(h.query_by_label("not yet").is_none());
+    // A reset is a new step of nothing: the caveat goes with it.
+    h.state_mut().lab.apply(Action::Reset).unwrap();
+    let session = h.state().lab.session();
+    assert!(
+        session.step_caveats().iter().all(|c| !c.contains("fell")),
+        "t = {}: {:?}",
+        session.sim().t(),
+        session.step_caveats()
+    );
+}

@@ -114,6 +114,9 @@ pub struct StepWatch {
     pub output: usize,
     pub nonlinear: StepTracker,
     pub linear: Option<StepTracker>,
+    /// When the body fell after the step [s] (the robot; the step's time where it started
+    /// down): from there the output is not the upright loop's response.
+    pub fell_at: Option<f64>,
 }
 
 #[derive(Clone)]
@@ -428,6 +431,45 @@ impl Session {
         self.step.as_ref()
     }
 
+    /// Why the step's metrics are not, or no longer, those of the loop's response to the
+    /// step: the run stopped, the body fell, the loop as it runs is unstable, the linear model
+    /// stopped. Empty where they are.
+    pub fn step_caveats(&self) -> Vec<String> {
+        let Some(watch) = &self.step else { return Vec::new() };
+        let mut caveats = Vec::new();
+        if let Some(why) = &self.halted {
+            caveats.push(format!(
+                "the run stopped at t = {} s ({why}): the metrics are of the response up to then",
+                fmt_short(self.sim.t(), 4)
+            ));
+        }
+        if let Some(t) = watch.fell_at {
+            caveats.push(format!(
+                "the body fell at t = {} s: from there the output is the fallen robot's, not the \
+                 upright loop's response",
+                fmt_short(t, 4)
+            ));
+        }
+        if let Some(why) = &self.unstable {
+            caveats.push(format!("the loop as it runs is unstable ({why}): the response will not settle"));
+        }
+        if let (Some(_), Some(ghost)) = (&watch.linear, &self.ghost)
+            && let Some(why) = &ghost.halted
+        {
+            caveats.push(format!(
+                "the linear model stopped at t = {} s ({why}): its column ends there",
+                fmt_short(ghost.sim.t(), 4)
+            ));
+        }
+        caveats
+    }
+
+    /// Whether the nonlinear run's step can no longer reach what it has not reached: the run
+    /// stopped, or the body fell.
+    pub fn step_over(&self) -> bool {
+        self.halted.is_some() || self.step.as_ref().is_some_and(|w| w.fell_at.is_some())
+    }
+
     /// The weight the root locus sweeps.
     pub fn locus_weight(&self) -> Option<Weight> {
         self.locus_weight
@@ -532,7 +574,8 @@ impl Session {
         let t = self.sim.t();
         let Some(nonlinear) = StepTracker::new(t, self.sim.state()[output], target) else { return };
         let linear = self.ghost.as_ref().and_then(|g| StepTracker::new(t, g.sim.state()[output], target));
-        self.step = Some(StepWatch { output, nonlinear, linear });
+        let fell_at = self.sim.is_down().then_some(t);
+        self.step = Some(StepWatch { output, nonlinear, linear, fell_at });
         self.push_step();
     }
 
@@ -541,6 +584,9 @@ impl Session {
         let Some(watch) = self.step.as_mut() else { return };
         let (t, x, u) = (self.sim.t(), self.sim.state(), self.sim.input());
         watch.nonlinear.push(t, x[watch.output], &u);
+        if watch.fell_at.is_none() && self.sim.is_down() {
+            watch.fell_at = Some(t);
+        }
         if let (Some(tracker), Some(ghost)) = (watch.linear.as_mut(), self.ghost.as_ref())
             && ghost.halted.is_none()
         {

@@ -224,9 +224,12 @@ fn ghost_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
     }
 }
 
-fn metric(v: Option<f64>, unit: &str) -> String {
+/// A metric; one not reached reads "not yet" while the response goes on, "not reached" where
+/// it has ended (`over`).
+fn metric(v: Option<f64>, unit: &str, over: bool) -> String {
     match v {
         Some(v) => format!("{} {unit}", fmt_short(v, 3)),
+        None if over => "not reached".into(),
         None => "not yet".into(),
     }
 }
@@ -264,22 +267,28 @@ fn step_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
                     ui.label(RichText::new("linear").weak());
                 }
                 ui.end_row();
-                type Row<'a> = (&'a str, &'a dyn Fn(&StepMetrics) -> String);
+                type Row<'a> = (&'a str, &'a dyn Fn(&StepMetrics, bool) -> String);
                 let rows: [Row<'_>; 4] = [
-                    ("rise time (10–90 %)", &|m| metric(m.rise_time, "s")),
-                    ("overshoot", &|m| metric(m.overshoot, "%")),
-                    ("settling time (2 %)", &|m| metric(m.settling_time, "s")),
-                    ("peak |u|", &|m| metric(m.peak_input, unit)),
+                    ("rise time (10–90 %)", &|m, over| metric(m.rise_time, "s", over)),
+                    ("overshoot", &|m, over| metric(m.overshoot, "%", over)),
+                    ("settling time (2 %)", &|m, over| metric(m.settling_time, "s", over)),
+                    ("peak |u|", &|m, over| metric(m.peak_input, unit, over)),
                 ];
+                let over = session.step_over();
+                let ghost_over = session.ghost().is_some_and(|g| g.halted.is_some());
                 for (name, value) in rows {
                     ui.label(name);
-                    ui.label(value(&nonlinear));
+                    ui.label(value(&nonlinear, over));
                     if let Some(l) = &linear {
-                        ui.label(value(l));
+                        ui.label(value(l, ghost_over));
                     }
                     ui.end_row();
                 }
             });
+            // Numbers that are not the loop's response to the step say so beside them.
+            for caveat in session.step_caveats() {
+                ui.colored_label(WARNING_COLOR, caveat);
+            }
         }
         None => {
             ui.label(
