@@ -36,6 +36,11 @@ const BUDGET_PIECE: f64 = 0.004;
 /// frames a second (software rendering), short enough to follow a change of speed.
 const REALTIME_MEMORY: f64 = 3.0;
 
+/// How long frames must have come since the measurement began (a start, play, a change of
+/// system or speed) before the real-time factor is told [s]: the first frames after a change
+/// of speed are too few to tell it by (it read 0.91x at once on a switch to 4x).
+const REALTIME_SETTLE: f64 = 1.0;
+
 /// Speeds the lab runs at (simulated seconds per wall-clock second).
 pub use crate::scenario::SPEED_RANGE;
 
@@ -135,9 +140,10 @@ impl Lab {
 
     /// Simulated seconds per wall-clock second over the last few seconds, as the frames came:
     /// below the asked speed where frames are slow or the simulation cannot keep up. `None`
-    /// before any frame ran.
+    /// until frames have come for a second since the run started, played, or changed system
+    /// or speed.
     pub fn realtime_factor(&self) -> Option<f64> {
-        (self.elapsed > 0.0).then(|| self.simulated / self.elapsed)
+        (self.elapsed >= REALTIME_SETTLE).then(|| self.simulated / self.elapsed)
     }
 
     /// Simulated seconds per wall-clock second.
@@ -201,6 +207,11 @@ impl Lab {
                         SPEED_RANGE.start(),
                         SPEED_RANGE.end()
                     ));
+                }
+                if speed != self.speed {
+                    // The factor measured so far is the old speed's.
+                    self.simulated = 0.0;
+                    self.elapsed = 0.0;
                 }
                 self.speed = speed;
             }

@@ -252,10 +252,16 @@ fn time_runs_at_the_asked_speed_under_slow_frames_or_says_it_does_not() {
     // At 4x too.
     lab.apply(Action::SetSpeed(4.0)).unwrap();
     let t = lab.session().sim().t();
-    for _ in 0..10 {
+    // Just after the switch nothing is told: the frames so far ran at 1x (a blend of them
+    // read "runs at 0.91x" beside 4x).
+    lab.tick(0.2);
+    assert_eq!(lab.realtime_factor(), None, "told after one frame at 4x");
+    for _ in 0..9 {
         lab.tick(0.2);
     }
     assert!((lab.session().sim().t() - t - 8.0).abs() < 1e-9, "4x: {} s in 2 s", lab.session().sim().t() - t);
+    let factor = lab.realtime_factor().unwrap();
+    assert!((factor - 4.0).abs() < 0.04, "4x runs at {factor}x");
     // A gap (a hidden tab) is dropped, and the factor says so.
     lab.apply(Action::SetSpeed(1.0)).unwrap();
     for _ in 0..5 {
