@@ -145,4 +145,7 @@ fn display_formatting_rounds_only_the_text() {
     assert_eq!(fmt_short(-0.1, 6), "-0.1");
     assert_eq!(fmt_short(100000.0, 6), "100000");
     assert_eq!(fmt_short(0.0, 6), "0");
+    // A negative zero (a product with zero, a reflected rest) reads as zero.
+    assert_eq!(fmt_short(-0.0, 6), "0");
+    assert_eq!(lagrange_lab::dynamics::format::fmt_fixed(-0.0, 3), "0.000");
 }

@@ -1214,3 +1214,20 @@ fn step_metrics_of_a_robot_that_fell_say_so() {
         session.step_caveats()
     );
 }
+
+/// "-0" typed into a box is zero: the state holds +0 and the box shows "0" (it showed "-0").
+#[test]
+fn minus_zero_typed_into_a_box_is_zero() {
+    let mut h = harness(SystemKind::Pendulum);
+    h.get_by_label("Initial state").click();
+    h.run_steps(2);
+    let spec = h.state().lab.session().setup().spec();
+    let i = spec.states.iter().position(|q| q.name == "theta").unwrap();
+    let label = format!("{} value", lagrange_lab::ui::widgets::label(&spec.states[i]));
+    commit_text(&mut h, &label, Some("-0"));
+    let v = h.state().lab.session().setup().init[i];
+    assert_eq!(v.map(f64::to_bits), Some(0.0f64.to_bits()), "theta = {v:?}");
+    assert!(h.query_by_label_contains("Not applied").is_none());
+    let node = h.get_by_role_and_label(egui::accesskit::Role::TextInput, &label);
+    assert_eq!(node.value().as_deref(), Some("0"));
+}

@@ -291,7 +291,9 @@ pub fn parse_number(what: &str, text: &str) -> Result<f64> {
             expected: "a number".into(),
         })?,
     };
-    Ok(v)
+    // "-0" is zero: adding +0 turns -0 into +0 (and leaves every other value as it is), so a
+    // box does not show "-0" back, nor a run carry a negative zero nobody meant.
+    Ok(v + 0.0)
 }
 
 /// `a`, `a or b`, `a, b or c`: how a message lists the allowed spellings.

@@ -16,7 +16,11 @@ pub fn fmt_num(v: f64) -> String {
 /// Formats a number for display with at most `digits` significant digits (`0.4905` for
 /// 0.49050000000000005); the value itself is not changed.
 pub fn fmt_short(v: f64, digits: usize) -> String {
-    if !v.is_finite() || v == 0.0 {
+    if v == 0.0 {
+        // Also -0 (a product with a zero, a reflected rest): shown as what it is, zero.
+        return "0".into();
+    }
+    if !v.is_finite() {
         return fmt_num(v);
     }
     let magnitude = libm::floor(libm::log10(v.abs())) as i32;
@@ -38,6 +42,8 @@ pub fn fmt_short(v: f64, digits: usize) -> String {
 /// A number with `decimals` digits after the point (`-1.250`), or in scientific notation where
 /// that would show no digit or too many (`3.125e-6`, `2.500e8`).
 pub fn fmt_fixed(v: f64, decimals: usize) -> String {
+    // -0 reads 0.000 (adding +0 makes it +0).
+    let v = v + 0.0;
     let a = v.abs();
     if v.is_finite() && a != 0.0 && (a < libm::pow(10.0, -(decimals as f64)) || a >= 1e6) {
         format!("{v:.decimals$e}")
