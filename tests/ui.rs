@@ -1231,3 +1231,23 @@ fn minus_zero_typed_into_a_box_is_zero() {
     let node = h.get_by_role_and_label(egui::accesskit::Role::TextInput, &label);
     assert_eq!(node.value().as_deref(), Some("0"));
 }
+
+/// The top bar's frame-rate toggle shows the rate (a bare "fps" read as a number missing),
+/// and pressed it adds the frame and CPU times.
+#[test]
+fn the_fps_toggle_shows_the_frame_rate() {
+    let mut h = harness(SystemKind::Pendulum);
+    assert!(h.query_by_label("– fps").is_some(), "paused from the start: nothing measured");
+    h.state_mut().lab.apply(Action::TogglePlay).unwrap();
+    h.run_steps(5);
+    let label = h
+        .query_all_by_role(egui::accesskit::Role::Button)
+        .filter_map(|n| egui_kittest::kittest::NodeT::accesskit_node(&n).label())
+        .find(|l| l.ends_with(" fps"))
+        .expect("a frame-rate toggle");
+    let rate: f64 = label.trim_end_matches(" fps").parse().unwrap_or_else(|_| panic!("'{label}'"));
+    assert!(rate > 0.0, "{label}");
+    h.get_by_label(&label).click();
+    h.run_steps(2);
+    assert!(h.query_by_label_contains("ms/frame").is_some());
+}

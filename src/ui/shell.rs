@@ -390,19 +390,22 @@ impl UiState {
         ui.separator();
         ui.label(format!("t = {:.2} s", lab.session().sim().t()));
         // Short: the top bar holds one row at 1280 points (the keys are listed under View).
-        if ui
-            .selectable_label(self.show_frame_time, "fps")
-            .on_hover_text("show the frame time, the CPU time and the renderer")
-            .clicked()
-        {
+        // The toggle is the frame rate itself ("fps" alone read as a number missing); pressed,
+        // it adds the frame time, the CPU time and the renderer.
+        let interval = self.frame_interval * 1e3;
+        // (Measured while running: paused, the page draws only on demand.)
+        let fps = if interval > 0.0 { format!("{:.0} fps", 1e3 / interval) } else { "– fps".to_string() };
+        let toggle = ui
+            .selectable_label(self.show_frame_time, fps)
+            .on_hover_text("frames per second as the browser delivers them; click for the frame time, the CPU time and the renderer");
+        widgets::track(ui, "fps", &toggle);
+        if toggle.clicked() {
             self.show_frame_time = !self.show_frame_time;
         }
         if self.show_frame_time {
-            let interval = self.frame_interval * 1e3;
-            let fps = if interval > 0.0 { 1e3 / interval } else { 0.0 };
             let scale = if self.render_scale < 1.0 { " · 3D at half resolution" } else { "" };
             ui.label(format!(
-                "{interval:.0} ms/frame ({fps:.0} fps), {:.2} ms CPU · {}{scale}",
+                "{interval:.0} ms/frame, {:.2} ms CPU · {}{scale}",
                 self.frame_ms,
                 self.backend.as_str()
             ));
