@@ -1251,3 +1251,31 @@ fn the_fps_toggle_shows_the_frame_rate() {
     h.run_steps(2);
     assert!(h.query_by_label_contains("ms/frame").is_some());
 }
+
+/// A typed weight that leaves LQR without a design is refused under its own box, with the
+/// design's reason; the weights and the gain stay (the reason showed at the top of the panel,
+/// far from the box).
+#[test]
+fn a_weight_without_a_design_is_refused_by_its_box() {
+    let mut h = harness(SystemKind::Robot);
+    h.get_by_label("LQR").click();
+    h.run_steps(2);
+    let before = h.state().lab.session().setup().control.clone();
+    let gain = h.state().lab.session().lqr().unwrap().k.clone();
+    commit_text(&mut h, "Q theta1 value", Some("0"));
+    let session = h.state().lab.session();
+    assert_eq!(session.error(), None, "not at the top of the panel");
+    assert_eq!(session.setup().control, before);
+    assert_eq!(session.lqr().unwrap().k, gain);
+    let refusal = h.get_by_label_contains("unweighted");
+    let (box_rect, refusal_rect) =
+        (h.get_by_role_and_label(egui::accesskit::Role::TextInput, "Q theta1 value").rect(), refusal.rect());
+    assert!(
+        refusal_rect.min.y > box_rect.max.y && refusal_rect.min.y - box_rect.max.y < 40.0,
+        "the reason {refusal_rect:?} is right under the box {box_rect:?}"
+    );
+    // A weight that designs is taken.
+    commit_text(&mut h, "Q theta1 value", Some("2"));
+    assert_eq!(h.state().lab.session().setup().control.q[0], 2.0);
+    assert!(h.query_by_label_contains("unweighted").is_none());
+}

@@ -215,11 +215,21 @@ fn control_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
             }
             ui.label("State weights Q (diagonal)");
             let (q_now, r_now) = (control.q.clone(), control.r.clone());
+            // A typed weight is checked by the design itself, so where it leaves no gain (a mode
+            // left unweighted, weights too far apart) the reason shows under its own box, not
+            // at the top of the panel.
+            let designs = |q: &[f64], r: &[f64]| -> Result<(), String> {
+                check_weights(spec, q, r).map_err(|e| e.to_string())?;
+                let mut candidate = setup.clone();
+                candidate.control.q = q.to_vec();
+                candidate.control.r = r.to_vec();
+                candidate.loop_gain().map(|_| ()).map_err(|e| e.to_string())
+            };
             for (j, q) in spec.states.iter().enumerate() {
                 let check = |v: f64| {
                     let mut weights = q_now.clone();
                     weights[j] = v;
-                    check_weights(spec, &weights, &r_now).map_err(|e| e.to_string())
+                    designs(&weights, &r_now)
                 };
                 changed |= log_slider(ui, &format!("Q {}", q.name), &mut control.q[j], 1e-6, 1e6, &check);
             }
@@ -228,7 +238,7 @@ fn control_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
                 let check = |v: f64| {
                     let mut weights = r_now.clone();
                     weights[j] = v;
-                    check_weights(spec, &q_now, &weights).map_err(|e| e.to_string())
+                    designs(&q_now, &weights)
                 };
                 changed |= log_slider(ui, &format!("R {}", q.name), &mut control.r[j], 1e-6, 1e6, &check);
             }
