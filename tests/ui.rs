@@ -637,6 +637,14 @@ fn the_map_fills_coarse_first_and_a_click_restarts_from_the_cell() {
     let at = rect.center();
     h.event(egui::Event::PointerMoved(at));
     h.run_steps(1);
+    // Held over a cell, the pointer tells the cell's start and outcome.
+    for _ in 0..3 {
+        h.event(egui::Event::PointerMoved(at));
+        h.run_steps(2);
+    }
+    let tip = h.get_by_label_contains("click to start the run there");
+    let text = egui_kittest::kittest::NodeT::accesskit_node(&tip).label().unwrap_or_default();
+    assert!(text.starts_with("from theta2 = ") && text.contains(", theta2_dot = "), "{text}");
     for pressed in [true, false] {
         h.event(egui::Event::PointerButton {
             pos: at,
@@ -656,6 +664,19 @@ fn the_map_fills_coarse_first_and_a_click_restarts_from_the_cell() {
     });
     assert!(hit.is_some(), "the initial state is a cell's start: {init:?}");
     assert_eq!(session.sim().t(), 0.0, "the run restarted");
+    // The tip told the start clicked and its outcome.
+    let (i, j) = hit.unwrap();
+    let fmt = |v: f64| lagrange_lab::dynamics::format::fmt_short(v, 4);
+    let (x, y) = (job.start(i, j)[1], job.start(i, j)[3]);
+    let outcome = lagrange_lab::ui::portrait::outcome_text(job.shown(i, j).unwrap().0);
+    assert_eq!(
+        text,
+        format!(
+            "from theta2 = {} rad, theta2_dot = {} rad/s: {outcome}\nclick to start the run there",
+            fmt(x),
+            fmt(y)
+        )
+    );
     // An edit of the design starts the map afresh.
     let generation = session.map().generation;
     let mut control = session.setup().control.clone();

@@ -29,6 +29,15 @@ pub fn cell_color(outcome: Outcome, exact: bool) -> Color32 {
     Color32::from_rgba_unmultiplied(c.r(), c.g(), c.b(), alpha)
 }
 
+/// What an outcome means, in the legend's words.
+pub fn outcome_text(outcome: Outcome) -> &'static str {
+    match outcome {
+        Outcome::Recovered => "recovered",
+        Outcome::Fell => "fell or left the range",
+        Outcome::NotSettled => "not settled by the horizon",
+    }
+}
+
 /// A map as a picture: its grid and each cell's outcome (`None`: not yet known).
 pub struct MapPicture<'a> {
     pub xs: &'a [f64],
@@ -122,11 +131,8 @@ fn axis_label(q: &Quantity) -> String {
 /// beyond its declared range, where the map has one).
 pub fn legend_ui(ui: &mut Ui, beyond: bool) {
     ui.horizontal_wrapped(|ui| {
-        for (color, text) in [
-            (RECOVERED_COLOR, "recovered"),
-            (FELL_COLOR, "fell or left the range"),
-            (NOT_SETTLED_COLOR, "not settled by the horizon"),
-        ] {
+        for outcome in [Outcome::Recovered, Outcome::Fell, Outcome::NotSettled] {
+            let (color, text) = (cell_color(outcome, true), outcome_text(outcome));
             // A swatch painted, not a glyph: the UI font has no filled square.
             let (rect, _) = ui.allocate_exact_size(egui::vec2(12.0, 12.0), egui::Sense::hover());
             ui.painter().rect_filled(rect, 2.0, color);
@@ -421,6 +427,27 @@ pub fn portrait_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
         plot.pointer_coordinate()
     });
     super::widgets::track(ui, "phase portrait", &response.response);
+    // Over a cell: its start and what became of it (the colours alone leave a student
+    // guessing which start a cell is, and whether it was run or stands in for a coarser one).
+    if let (Some(p), Some(picture), Some(job)) = (response.inner, &picture, job)
+        && response.response.hovered()
+        && let Some((i, j)) = picture.cell_at(p)
+    {
+        let start = job.start(i, j);
+        let coordinate = |q: &Quantity, v: f64| format!("{} = {} {}", q.name, fmt_short(v, 4), q.unit);
+        let outcome = match job.shown(i, j) {
+            Some((o, true)) => outcome_text(o).to_string(),
+            Some((o, false)) => format!("{} (a coarser cell's, not run yet)", outcome_text(o)),
+            None => "not run yet".to_string(),
+        };
+        let beyond = if job.beyond(i, j) { "\nits input went beyond the declared range" } else { "" };
+        let text = format!(
+            "from {}, {}: {outcome}{beyond}\nclick to start the run there",
+            coordinate(xq, start[settings.x]),
+            coordinate(yq, start[settings.y])
+        );
+        response.response.clone().on_hover_text_at_pointer(text);
+    }
     if response.response.clicked()
         && let (Some(p), Some(picture), Some(job)) = (response.inner, &picture, job)
         && let Some((i, j)) = picture.cell_at(p)
