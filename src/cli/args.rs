@@ -608,7 +608,9 @@ pub struct RecordArgs {
     /// Frames per second.
     #[arg(long, value_name = "N", allow_hyphen_values = true)]
     pub fps: Option<String>,
-    /// Output: .gif, .png (APNG) or a folder / pattern for a PNG sequence.
+    /// Output: a .gif or a .png (APNG), in a folder that exists; or a PNG sequence: a folder, or
+    /// a pattern like frames/f%04d.png, whose folder is made where it is missing (it is the
+    /// output).
     #[arg(long, value_name = "FILE", allow_hyphen_values = true)]
     pub out: PathBuf,
 }
