@@ -461,17 +461,24 @@ pub fn portrait_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
     let text = if on {
         format!(
             "each cell: a run from that ({}, {}), the other states at the equilibrium, for {} s; \
-             recovered: both within {} of the equilibrium then, and it never fell. {markers} (or \
-             the state the loop holds, where a constant disturbance moves it)",
+             recovered: {} then, and it never fell. {markers} (or the state the loop holds, where \
+             a constant disturbance moves it)",
             xq.name,
             yq.name,
             fmt_short(settings.horizon, 3),
-            fmt_short(settings.tol, 3)
+            tolerance_text(xq, yq, settings.tol)
         )
     } else {
         format!("{markers}.")
     };
     ui.label(RichText::new(text).weak().small());
+}
+
+/// What "recovered" asks of the two mapped states at the horizon, in their units.
+fn tolerance_text(xq: &Quantity, yq: &Quantity, tol: f64) -> String {
+    let within =
+        |q: &Quantity| format!("{} within {} {}", q.name, fmt_short(tol, 3), q.unit).trim_end().to_string();
+    format!("{} and {} of the equilibrium", within(xq), within(yq))
 }
 
 fn map_settings_ui(ui: &mut Ui, setup: &crate::dynamics::Setup, s: &mut MapSettings) {
@@ -492,7 +499,19 @@ fn map_settings_ui(ui: &mut Ui, setup: &crate::dynamics::Setup, s: &mut MapSetti
     super::widgets::log_slider(ui, &format!("± {} [{}]", xq.name, xq.unit), &mut s.x_span, 1e-3, 1e3, &x_ok);
     super::widgets::log_slider(ui, &format!("± {} [{}]", yq.name, yq.unit), &mut s.y_span, 1e-3, 1e4, &y_ok);
     super::widgets::log_slider(ui, "horizon [s]", &mut s.horizon, 0.5, 100.0, &horizon_ok);
-    super::widgets::log_slider(ui, "tolerance", &mut s.tol, 1e-4, 1.0, &tol_ok);
+    // One number for both axes, each in its own unit: the label names both units.
+    let units = if xq.unit == yq.unit { xq.unit.to_string() } else { format!("{}, {}", xq.unit, yq.unit) };
+    let hover = format!("recovered: {} at the horizon", tolerance_text(xq, yq, s.tol));
+    super::widgets::number_slider(
+        ui,
+        &format!("tolerance [{units}]"),
+        &mut s.tol,
+        (1e-4, 1.0),
+        true,
+        None,
+        Some(&hover),
+        &tol_ok,
+    );
     ui.horizontal(|ui| {
         ui.label("cells per axis");
         for n in [16, 32, 64] {
