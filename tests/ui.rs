@@ -1300,3 +1300,24 @@ fn a_weight_without_a_design_is_refused_by_its_box() {
     assert_eq!(h.state().lab.session().setup().control.q[0], 2.0);
     assert!(h.query_by_label_contains("unweighted").is_none());
 }
+
+/// The top bar holds one row at 1280 points (a row more moves every panel below it, and the
+/// analysis panel's last section went under the plots), with the time and the frame rate in
+/// slots of their widest text.
+#[test]
+fn the_top_bar_holds_one_row_at_1280_points() {
+    for system in SystemKind::ALL {
+        let mut h = harness(system);
+        let row = |h: &Harness<'static, App>| {
+            let rects = lagrange_lab::ui::widgets::rects(&h.ctx);
+            let y = |label: &str| rects.0.iter().find(|(l, _)| l == label).map(|(_, r)| r.center().y);
+            (y("Analysis"), y("fps"))
+        };
+        let (analysis, fps) = row(&h);
+        assert!(analysis.is_some() && analysis == fps, "{system:?}: {analysis:?} {fps:?}");
+        h.state_mut().lab.apply(Action::TogglePlay).unwrap();
+        h.run_steps(5);
+        let (analysis, fps) = row(&h);
+        assert!(analysis.is_some() && analysis == fps, "{system:?} running: {analysis:?} {fps:?}");
+    }
+}

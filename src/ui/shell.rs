@@ -309,10 +309,13 @@ impl UiState {
     /// The wide layout's top bar: everything about the run in one (wrapped) row.
     fn top_bar(&mut self, lab: &Lab, ui: &mut Ui, actions: &mut Vec<Action>) {
         ui.horizontal_wrapped(|ui| {
+            // A little closer than egui's 8 points: the bar holds one row at 1280 points, with
+            // room for the slots of the time, the frame rate and the real-time factor.
+            ui.spacing_mut().item_spacing.x = 6.0;
             ui.heading("lagrange-lab");
-            ui.separator();
+            bar_separator(ui);
             system_tabs(lab, ui, actions);
-            ui.separator();
+            bar_separator(ui);
             run_buttons(lab, ui, actions);
             let toggle = ui
                 .selectable_label(self.analysis, "Analysis")
@@ -339,8 +342,8 @@ impl UiState {
         // A short track: the top bar must hold in one row at 1280 points.
         let changed = ui
             .scope(|ui| {
-                ui.set_max_width(190.0);
-                widgets::log_slider(ui, "speed", &mut speed, range.0, range.1, &check)
+                ui.set_max_width(166.0);
+                widgets::number_slider_boxed(ui, "speed", &mut speed, range, true, None, None, &check, 44.0)
             })
             .inner;
         if changed {
@@ -349,7 +352,7 @@ impl UiState {
         // Honest time: say so when the run goes slower (or faster) than asked, in a slot of its
         // own width, so that nothing moves when it comes and goes.
         let factor = lab.realtime_factor().filter(|f| lab.running() && (f / lab.speed() - 1.0).abs() > 0.05);
-        let slot = egui::vec2(80.0, ui.spacing().interact_size.y);
+        let slot = egui::vec2(text_width(ui, "runs at 0.00x"), ui.spacing().interact_size.y);
         match factor {
             Some(factor) => {
                 let label = egui::Label::new(
@@ -365,7 +368,7 @@ impl UiState {
                 ui.allocate_space(slot);
             }
         }
-        ui.separator();
+        bar_separator(ui);
         if widgets::button(ui, "Save PNG").on_hover_text("download the 3D view").clicked() {
             self.view.request_png(ui.ctx());
         }
@@ -387,16 +390,25 @@ impl UiState {
         {
             self.editor = Some(ScenarioEditor { text: self.scenario(lab).to_toml(), error: None });
         }
-        ui.separator();
-        ui.label(format!("t = {:.2} s", lab.session().sim().t()));
-        // Short: the top bar holds one row at 1280 points (the keys are listed under View).
+        bar_separator(ui);
+        // The time and the frame rate in slots of their widest text, so that the bar keeps its
+        // one row at 1280 points as they grow (a run past 100 s wrapped the bar, and every panel
+        // below moved down a row).
+        let height = ui.spacing().interact_size.y;
+        let time = egui::Label::new(time_text(lab.session().sim().t())).halign(egui::Align::Min);
+        ui.add_sized(egui::vec2(text_width(ui, TIME_WIDEST), height), time);
         // The toggle is the frame rate itself ("fps" alone read as a number missing); pressed,
         // it adds the frame time, the CPU time and the renderer.
         let interval = self.frame_interval * 1e3;
         // (Measured while running: paused, the page draws only on demand.)
-        let fps = if interval > 0.0 { format!("{:.0} fps", 1e3 / interval) } else { "– fps".to_string() };
+        let fps = if interval > 0.0 {
+            format!("{:.0} fps", (1e3 / interval).min(999.0))
+        } else {
+            "– fps".to_string()
+        };
+        let fps_width = text_width(ui, "999 fps") + 2.0 * ui.spacing().button_padding.x;
         let toggle = ui
-            .selectable_label(self.show_frame_time, fps)
+            .add_sized(egui::vec2(fps_width, height), egui::Button::selectable(self.show_frame_time, fps))
             .on_hover_text("frames per second as the browser delivers them; click for the frame time, the CPU time and the renderer");
         widgets::track(ui, "fps", &toggle);
         if toggle.clicked() {
@@ -637,5 +649,66 @@ fn run_buttons(lab: &Lab, ui: &mut Ui, actions: &mut Vec<Action>) {
     }
     if widgets::button(ui, "Reset").on_hover_text("back to the initial state (R)").clicked() {
         actions.push(Action::Reset);
+    }
+}
+
+/// The simulated time for the top bar: hundredths up to 1000 s, then fewer decimals, so that
+/// it never needs more room than [`TIME_WIDEST`] (up to 10^6 s).
+fn time_text(t: f64) -> String {
+    if t < 999.995 {
+        format!("t = {t:.2} s")
+    } else if t < 9999.95 {
+        format!("t = {t:.1} s")
+    } else {
+        format!("t = {t:.0} s")
+    }
+}
+
+/// The widest [`time_text`] (its digits as wide as the font's widest).
+const TIME_WIDEST: &str = "t = 000.00 s";
+
+/// The width [points] of `text` in the body font, with its digits the widest of the font's.
+fn text_width(ui: &Ui, text: &str) -> f32 {
+    let font = egui::TextStyle::Body.resolve(ui.style());
+    let width = |t: String| ui.painter().layout_no_wrap(t, font.clone(), egui::Color32::WHITE).size().x;
+    ('0'..='9')
+        .map(|d| width(text.chars().map(|c| if c.is_ascii_digit() { d } else { c }).collect()))
+        .fold(0.0, f32::max)
+}
+
+/// A separator between the top bar's groups, narrower than egui's (the bar holds one row at
+/// 1280 points).
+fn bar_separator(ui: &mut Ui) {
+    ui.add(egui::Separator::default().spacing(2.0));
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_time_never_needs_more_than_its_slot() {
+        let ctx = egui::Context::default();
+        let mut output = ctx.run_ui(egui::RawInput::default(), |ui| {
+            let slot = text_width(ui, TIME_WIDEST);
+            let mut t = 0.0;
+            while t < 1e5 {
+                let width = ui
+                    .painter()
+                    .layout_no_wrap(
+                        time_text(t),
+                        egui::TextStyle::Body.resolve(ui.style()),
+                        egui::Color32::WHITE,
+                    )
+                    .size()
+                    .x;
+                assert!(width <= slot + 1e-3, "{}: {width} > {slot}", time_text(t));
+                t = if t < 1.0 { t + 0.125 } else { t * 1.0137 + 0.0011 };
+            }
+            for (t, text) in [(999.99, "t = 999.99 s"), (999.996, "t = 1000.0 s"), (9999.96, "t = 10000 s")] {
+                assert_eq!(time_text(t), text);
+            }
+        });
+        output.textures_delta.clear();
     }
 }

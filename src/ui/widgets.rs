@@ -63,11 +63,31 @@ pub fn number_slider(
     hover: Option<&str>,
     check: Check<'_>,
 ) -> bool {
+    number_slider_boxed(ui, text, value, range, logarithmic, reset_to, hover, check, VALUE_BOX)
+}
+
+/// The width of a value box [points]: six digits, a sign and an exponent.
+pub const VALUE_BOX: f32 = 68.0;
+
+/// [`number_slider`] with a value box `box_width` points wide (the top bar's speed takes a
+/// short one: its values have at most four characters).
+#[allow(clippy::too_many_arguments)]
+pub fn number_slider_boxed(
+    ui: &mut Ui,
+    text: &str,
+    value: &mut f64,
+    range: (f64, f64),
+    logarithmic: bool,
+    reset_to: Option<f64>,
+    hover: Option<&str>,
+    check: Check<'_>,
+    box_width: f32,
+) -> bool {
     let id = ui.scope_id().with(("number slider", text));
     let mut changed = false;
     ui.horizontal(|ui| {
         // The value box first, so the boxes of a column of sliders line up.
-        changed |= typed_value(ui, id, value, text, check);
+        changed |= typed_value_shown(ui, id, value, text, check, &|v| fmt_short(v, 6), box_width);
         // The track takes what the row leaves (the panel must not grow to fit a long label:
         // the 3D view beside it would change width).
         let spacing = ui.spacing().item_spacing.x;
@@ -180,13 +200,9 @@ fn set_refusal(ui: &Ui, id: Id, refusal: Option<String>) {
     ui.data_mut(|d| d.insert_temp(id.with("refusal"), refusal));
 }
 
-/// The value box: shows the value; typed text is applied on Enter or when focus leaves, if it
-/// parses and `check` accepts it; Escape gives up the edit.
-fn typed_value(ui: &mut Ui, id: Id, value: &mut f64, name: &str, check: Check<'_>) -> bool {
-    typed_value_shown(ui, id, value, name, check, &|v| fmt_short(v, 6), 68.0)
-}
-
-/// [`typed_value`] showing the value with `show`, in a box `width` points wide.
+/// The value box: shows the value with `show`, in a box `width` points wide; typed text is
+/// applied on Enter or when focus leaves, if it parses and `check` accepts it; Escape gives up
+/// the edit.
 fn typed_value_shown(
     ui: &mut Ui,
     id: Id,
