@@ -173,6 +173,14 @@ fn step_metrics_of_a_first_order_loop_are_its_closed_forms() {
     let short = samples(&y, 0.5, 1e-3);
     let m = step_metrics(short.iter().map(|(t, y, u)| (*t, *y, u.as_slice())), 2.0, 5.0).unwrap();
     assert_eq!((m.rise_time, m.settling_time), (None, None));
+    // A "step" of round-off (what a settled run leaves) is none; a small real one is one.
+    let flat = samples(&|_| 0.0, 1.0, 1e-3);
+    assert!(step_metrics(flat.iter().map(|(t, y, u)| (*t, *y, u.as_slice())), 5.351e-17, 0.0).is_none());
+    assert!(step_metrics(flat.iter().map(|(t, y, u)| (*t, *y, u.as_slice())), 3.0, 3.0 + 1e-15).is_none());
+    let small = |t: f64| 1e-6 * (1.0 - (-t / tau).exp());
+    let s = samples(&small, 10.0, 1e-3);
+    let m = step_metrics(s.iter().map(|(t, y, u)| (*t, *y, u.as_slice())), 0.0, 1e-6).unwrap();
+    assert!((m.rise_time.unwrap() - tau * 9f64.ln()).abs() < 1e-6, "{m:?}");
 }
 
 #[test]

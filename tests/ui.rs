@@ -1321,3 +1321,21 @@ fn the_top_bar_holds_one_row_at_1280_points() {
         assert!(analysis.is_some() && analysis == fps, "{system:?} running: {analysis:?} {fps:?}");
     }
 }
+
+/// A start a hair off zero (a run that settled leaves 5e-17 rad) is no step to measure (it
+/// measured the round-off's "rise time"); a real step from there reads "from 0", at the step's
+/// own scale, not "from 5.351e-17".
+#[test]
+fn a_step_from_a_hair_off_zero_reads_from_zero() {
+    let text = "system = \"robot\"\n[initial]\ntheta1 = 5.351e-17\n[control]\nmode = \"lqr\"\n";
+    let mut h = harness_for_link(text, egui::vec2(1280.0, 800.0));
+    h.get_by_label("Analysis").click();
+    h.run_steps(2);
+    assert!(h.state().lab.session().step_watch().is_none());
+    assert!(h.query_by_label_contains("no step").is_some());
+    h.get_by_label("step").click();
+    h.run_steps(2);
+    assert_eq!(h.state().lab.session().step_watch().map(|w| w.nonlinear.initial), Some(5.351e-17));
+    assert!(h.query_by_label_contains("theta1 from 0 to 1 rad").is_some());
+    assert!(h.query_by_label_contains("e-17").is_none());
+}

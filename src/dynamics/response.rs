@@ -49,12 +49,23 @@ pub struct StepTracker {
     peak_input: Option<f64>,
 }
 
+/// The smallest step measured, relative to the larger of its ends and of the output's SI
+/// unit: a run that settled leaves the output a few 1e-17 off its target, and a "step" of that
+/// size measured round-off (a rise time of the noise).
+pub const MIN_STEP: f64 = 1e-9;
+
+/// Whether `initial` to `target` is a step to measure: finite, and larger than [`MIN_STEP`]
+/// times the larger of 1 and its ends' magnitudes.
+pub fn is_step(initial: f64, target: f64) -> bool {
+    let step = target - initial;
+    step.is_finite() && step.abs() > MIN_STEP * initial.abs().max(target.abs()).max(1.0)
+}
+
 impl StepTracker {
-    /// A step from `initial` to `target` at time `t0` [s]. `None` for a step of zero size,
-    /// where none of the metrics means anything.
+    /// A step from `initial` to `target` at time `t0` [s]. `None` for a step too small to
+    /// measure ([`is_step`]), where none of the metrics means anything.
     pub fn new(t0: f64, initial: f64, target: f64) -> Option<Self> {
-        let step = target - initial;
-        (step.is_finite() && step != 0.0).then_some(Self {
+        is_step(initial, target).then_some(Self {
             t0,
             initial,
             target,
@@ -124,7 +135,7 @@ impl StepTracker {
 }
 
 /// The metrics of a sampled response `(t, y, u)` to a step from `initial` to `target` at the
-/// first sample's time; `None` for a step of zero size.
+/// first sample's time; `None` for a step too small to measure ([`is_step`]).
 pub fn step_metrics<'a>(
     samples: impl IntoIterator<Item = (f64, f64, &'a [f64])>,
     initial: f64,

@@ -223,7 +223,8 @@ impl Setup {
         let target = lin.x_eq[output];
         let zero_step = || {
             Error::Unsupported(format!(
-                "the step of '{}' is zero: it starts at its target {}; give another --init or --setpoint",
+                "the step of '{}' is zero: it starts at its target {} (within 1e-9 of it, relative, or of \
+                 its unit); give another --init or --setpoint",
                 self.spec().states[output].name,
                 crate::dynamics::format::fmt_num(target)
             ))

@@ -249,11 +249,15 @@ fn step_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
     match session.step_watch() {
         Some(watch) => {
             let tracker = &watch.nonlinear;
+            // At the step's own scale: a start a billionth of the step from zero (5.351e-17
+            // rad after a run settled) reads 0, as four digits of the step would show it.
+            let scale = (tracker.target - tracker.initial).abs().max(tracker.target.abs());
+            let show = |v: f64| if v.abs() < 1e-9 * scale { "0".to_string() } else { fmt_short(v, 4) };
             ui.label(format!(
                 "{} from {} to {} {} (since t = {:.2} s)",
                 q.name,
-                fmt_short(tracker.initial, 4),
-                fmt_short(tracker.target, 4),
+                show(tracker.initial),
+                show(tracker.target),
                 q.unit,
                 tracker.t0
             ));
