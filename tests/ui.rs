@@ -594,6 +594,8 @@ fn the_equations_panel_writes_each_system_with_symbols_and_the_current_numbers()
 fn the_map_fills_coarse_first_and_a_click_restarts_from_the_cell() {
     // A small map, so that the test is quick: 16 x 16 cells, 3 s.
     let mut h = robot_lqr_map(3.0);
+    // The caption says what the line is: the plotted history, not the whole run.
+    assert!(h.query_by_label_contains("Blue line: the run's last 10 s, to now").is_some());
     // Paused, the map still computes, a slice per frame.
     let mut seen_partial = false;
     let mut seen_coarse_before_done = false;
@@ -691,7 +693,7 @@ fn the_map_settings_refuse_junk_inline_and_keep_the_last_good_value() {
     let mut h = harness(SystemKind::Robot);
     open_map(&mut h);
     let before = h.state().lab.session().map().settings.clone();
-    for junk in ["-1", "abc", "0"] {
+    for junk in ["-1", "abc", "0", "1e-300"] {
         let text = h.get_by_role_and_label(egui::accesskit::Role::TextInput, "± theta2 [rad] value");
         text.focus();
         // Replace what the box shows (typing alone appends).
@@ -705,6 +707,8 @@ fn the_map_settings_refuse_junk_inline_and_keep_the_last_good_value() {
         assert!(h.query_by_label_contains("not applied").is_some(), "'{junk}' is refused inline");
         assert_eq!(h.state().lab.session().map().settings, before, "'{junk}' changed the map");
     }
+    // Too fine to draw, and said in short (not 300 zeros).
+    assert!(h.query_by_label_contains("must be at least 1e-9 (in the state's unit), got 1e-300").is_some());
     // A good value is taken, and the map starts afresh with it.
     let text = h.get_by_role_and_label(egui::accesskit::Role::TextInput, "± theta2 [rad] value");
     text.focus();
@@ -1027,9 +1031,13 @@ fn whole_number_boxes_refuse_junk_inline_instead_of_clamping() {
         ("noise seed value", "1e300", "whole number from 0 to 9007199254740991"),
     ] {
         commit(&mut h, label, junk);
+        let refusal = h.query_all_by_label_contains(range).next().map(|n| n.rect());
+        let refusal = refusal.unwrap_or_else(|| panic!("'{junk}' in {label} is refused inline: {range}"));
+        // Under the box's row, from the panel's left (beside the box it ran off the panel, cut).
+        let field = h.get_by_role_and_label(egui::accesskit::Role::TextInput, label).rect();
         assert!(
-            h.query_all_by_label_contains(range).next().is_some(),
-            "'{junk}' in {label} is refused inline: {range}"
+            refusal.min.y >= field.max.y && refusal.min.x < field.min.x,
+            "{label}: {refusal:?} {field:?}"
         );
         assert_eq!(sampling(&h), before, "{label} '{junk}' changed the loop");
     }
@@ -1270,7 +1278,10 @@ fn the_fps_toggle_shows_the_frame_rate() {
     assert!(rate > 0.0, "{label}");
     h.get_by_label(&label).click();
     h.run_steps(2);
-    assert!(h.query_by_label_contains("ms/frame").is_some());
+    // Whole, on a row of its own (at the end of the bar's row it was cut at 1280 points).
+    let detail = h.get_by_label_contains("ms/frame").rect();
+    let toggle = h.get_by_label(&label).rect();
+    assert!(detail.min.y >= toggle.max.y && detail.height() < 2.0 * toggle.height(), "{detail:?} {toggle:?}");
 }
 
 /// A typed weight that leaves LQR without a design is refused under its own box, with the

@@ -95,6 +95,10 @@ pub struct MapSettings {
 /// Most cells along an axis the app maps (a 64 x 64 map is a few seconds of time slices).
 pub const MAX_CELLS: usize = 64;
 
+/// The smallest span of a live map's axis (either side of the equilibrium), in the state's SI
+/// unit: its cells stay apart in the plot's f64 coordinates around values up to 1e4.
+pub const MIN_SPAN: f64 = 1e-9;
+
 impl MapSettings {
     /// The map each system opens with: the robot's tilt and its rate, the drone's load height
     /// and rotor speed, the first coordinate and its rate for the others.
@@ -130,7 +134,19 @@ impl MapSettings {
             if !(v.is_finite() && v > 0.0) {
                 return bad(
                     key,
-                    format!("the map's {} must be a finite number > 0, got {v}", key.describe()),
+                    format!("the map's {} must be a finite number > 0, got {}", key.describe(), fmt_num(v)),
+                );
+            }
+            // A map finer than this has cells its plot cannot tell apart (1e-300 drew nothing).
+            if key != MapKey::Tol && v < MIN_SPAN {
+                return bad(
+                    key,
+                    format!(
+                        "the map's {} must be at least {} (in the state's unit), got {}",
+                        key.describe(),
+                        fmt_num(MIN_SPAN),
+                        fmt_num(v)
+                    ),
                 );
             }
         }
@@ -145,7 +161,7 @@ impl MapSettings {
                 MapKey::Horizon,
                 format!(
                     "the map's horizon must be in (0, 100] s (live; the command line's roa takes up to 1e4 s), got {}",
-                    self.horizon
+                    fmt_num(self.horizon)
                 ),
             );
         }
@@ -155,7 +171,8 @@ impl MapSettings {
                 MapKey::Horizon,
                 format!(
                     "the map's horizon ({} s) is shorter than one step ({} s): no run would move",
-                    self.horizon, dt
+                    fmt_num(self.horizon),
+                    fmt_num(dt)
                 ),
             );
         }

@@ -337,12 +337,13 @@ pub fn signal_editor(
         Waveform::Noise => {
             let c = check_with(|s, v| s.frequency = v);
             changed |= log_slider(ui, "new value every 1/f, f [Hz]", &mut s.frequency, 0.1, 1000.0, &c);
+            let name = format!("{} seed", q.name);
             ui.horizontal(|ui| {
                 ui.label("seed");
-                let name = format!("{} seed", q.name);
                 changed |=
                     super::widgets::whole_box(ui, &name, &mut s.seed, 0, crate::dynamics::control::MAX_SEED);
             });
+            super::widgets::whole_box_refusal(ui, &name);
         }
         Waveform::Step => {
             let c = check_with(|s, v| s.delay = v);

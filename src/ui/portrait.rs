@@ -456,8 +456,13 @@ pub fn portrait_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
         actions.push(Action::SetInit(job.start(i, j).into_iter().map(Some).collect()));
     }
     // The markers named here, not in a legend over the plot's corner (where the start can be).
-    let markers = "Blue line: the run so far, from its start (blue diamond) to now (dark dot); black \
-                   cross: the equilibrium";
+    // (The line is the plotted history, the last ten seconds: "from its start" left the start's
+    // diamond alone, far from the line, once a run was longer.)
+    let markers = format!(
+        "Blue line: the run's last {} s, to now (dark dot); blue diamond: its start; black cross: \
+         the equilibrium",
+        fmt_short(crate::lab::HISTORY_SECONDS, 3)
+    );
     let text = if on {
         format!(
             "each cell: a run from that ({}, {}), the other states at the equilibrium, for {} s; \

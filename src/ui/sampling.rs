@@ -6,7 +6,7 @@
 use egui::{RichText, Ui};
 
 use super::style::{ERROR_COLOR, WARNING_COLOR};
-use super::widgets::{log_slider, number_slider, track, whole_box};
+use super::widgets::{log_slider, number_slider, track, whole_box, whole_box_refusal};
 use crate::dynamics::design::{MAX_COUNTS, MAX_DELAY, MAX_SEED};
 use crate::dynamics::digital::SENSOR_RATE;
 use crate::dynamics::format::{fmt_complex, fmt_num};
@@ -51,6 +51,7 @@ pub fn sampling_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
             ui.label(if s.delay == 1 { "sample" } else { "samples" });
             ui.label(RichText::new(format!("= {} ms", fmt_num(1e3 * period * f64::from(s.delay)))).weak());
         });
+        whole_box_refusal(ui, "delay");
         if lqr {
             ui.horizontal_wrapped(|ui| {
                 ui.label("gain");
@@ -82,6 +83,7 @@ pub fn sampling_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
                 ui.label(RichText::new(if s.counts[i] == 0 { "counts (0: exact)" } else { "counts" }).weak());
             }
         });
+        whole_box_refusal(ui, &format!("counts {}", q.name));
         if s.measure[i] {
             let hi = 0.05 * q.slider_range().1.abs().max(q.slider_range().0.abs()).max(1e-3);
             let bound = 10.0 * q.range.max.abs().max(q.range.min.abs()).min(1e6);
@@ -106,6 +108,7 @@ pub fn sampling_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
             ui.label("noise seed");
             changed |= whole_box(ui, "noise seed", &mut s.seed, 0, MAX_SEED);
         });
+        whole_box_refusal(ui, "noise seed");
     }
 
     ui.horizontal_wrapped(|ui| {

@@ -415,6 +415,8 @@ impl UiState {
             self.show_frame_time = !self.show_frame_time;
         }
         if self.show_frame_time {
+            // On a row of its own: at the end of the bar's row it was cut off at 1280 points.
+            ui.end_row();
             let scale = if self.render_scale < 1.0 { " · 3D at half resolution" } else { "" };
             ui.label(format!(
                 "{interval:.0} ms/frame, {:.2} ms CPU · {}{scale}",

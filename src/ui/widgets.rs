@@ -260,8 +260,9 @@ pub fn value_box(ui: &mut Ui, name: &str, value: &mut f64, check: Check<'_>) -> 
 }
 
 /// A box for a whole number in `[min, max]` (a delay in samples, encoder counts, a seed), in a
-/// row, shown in full: as [`value_box`], a value that is not one is refused beside the box,
-/// not clamped.
+/// row, shown in full: as [`value_box`], a value that is not one is refused, not clamped; the
+/// reason shows where the row's caller puts [`whole_box_refusal`], under the row (beside the
+/// box it ran off the panel's edge, cut, and widened the panel).
 pub fn whole_box<T>(ui: &mut Ui, name: &str, value: &mut T, min: T, max: T) -> bool
 where
     T: Copy + Into<u64>,
@@ -280,15 +281,19 @@ where
     let mut number = (*value).into() as f64;
     let width = if hi > 1_000_000 { 120.0 } else { 60.0 };
     let changed = typed_value_shown(ui, id, &mut number, name, &check, &|v| format!("{}", v as u64), width);
-    if let Some(refusal) = refusal(ui, id) {
-        ui.colored_label(ERROR_COLOR, refusal);
-    }
     match (number as u64).try_into() {
         Ok(v) if changed => {
             *value = v;
             true
         }
         _ => false,
+    }
+}
+
+/// Why the [`whole_box`] `name` refused its last typed value, if it did: on a line of its own.
+pub fn whole_box_refusal(ui: &mut Ui, name: &str) {
+    if let Some(refusal) = refusal(ui, Id::unique(("value box", name))) {
+        ui.colored_label(ERROR_COLOR, refusal);
     }
 }
 
