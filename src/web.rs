@@ -106,6 +106,12 @@ impl Address {
             } else if self.pending.as_ref().is_none_or(|(p, _)| *p != toml) {
                 self.pending = Some((toml, now));
             }
+        } else if self.pending.is_none() {
+            // A frame between two looks (an input's): look when the next is due, even if
+            // nothing else draws then. A paused page draws only on input, and a switch of
+            // system clicked just after a look never reached the address.
+            let wait = ADDRESS_CHECK_MS - (now - self.last_check);
+            ctx.request_repaint_after(std::time::Duration::from_millis(wait.max(1.0).ceil() as u64));
         }
         match &self.pending {
             Some((toml, since)) if now - since >= ADDRESS_SETTLE_MS => {
