@@ -655,7 +655,7 @@ fn run_buttons(lab: &Lab, ui: &mut Ui, actions: &mut Vec<Action>) {
 }
 
 /// The simulated time for the top bar: hundredths up to 1000 s, then fewer decimals, so that
-/// it never needs more room than [`TIME_WIDEST`] (up to 10^6 s).
+/// it never needs more room than [`TIME_WIDEST`] (up to 10^5 s, where it gains a digit).
 fn time_text(t: f64) -> String {
     if t < 999.995 {
         format!("t = {t:.2} s")
