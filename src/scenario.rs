@@ -57,7 +57,8 @@
 //! y_span = 3
 //! cells = 32              # per axis, 2 to 64
 //! horizon = 10            # s
-//! tol = 0.01              # both mapped states within this at the horizon
+//! x_tol = 0.01            # recovered: the x state within this at the horizon (its unit)
+//! y_tol = 0.01            # and the y state within this (`tol = T` sets both)
 //! on = true               # the map drawn (the panel open)
 //! [view]                  # the app's: what else is shown, and how fast
 //! analysis = true         # the analysis panel open
@@ -422,7 +423,8 @@ impl Scenario {
             let _ = writeln!(s, "y_span = {}", num(m.y_span));
             let _ = writeln!(s, "cells = {}", m.cells);
             let _ = writeln!(s, "horizon = {}", num(m.horizon));
-            let _ = writeln!(s, "tol = {}", num(m.tol));
+            let _ = writeln!(s, "x_tol = {}", num(m.x_tol));
+            let _ = writeln!(s, "y_tol = {}", num(m.y_tol));
             let _ = writeln!(s, "on = {}", view.on);
         }
         let v = &self.view;
@@ -592,7 +594,10 @@ struct MapFile {
     y_span: Option<Spanned<Number>>,
     cells: Option<Spanned<Number>>,
     horizon: Option<Spanned<Number>>,
+    /// Both tolerances at once (what a link wrote before each axis had its own).
     tol: Option<Spanned<Number>>,
+    x_tol: Option<Spanned<Number>>,
+    y_tol: Option<Spanned<Number>>,
     on: Option<bool>,
 }
 
@@ -1072,11 +1077,27 @@ impl Check<'_> {
                 spans.push((key, name.span()));
             }
         }
+        // `tol` is both tolerances; with either of its own as well, which one holds is a guess.
+        let shorthand = m.tol.is_some();
+        let (x_tol, y_tol) = match (m.tol, m.x_tol, m.y_tol) {
+            (Some(both), None, None) => (Some(both.clone()), Some(both)),
+            (Some(both), _, _) => {
+                return Err(self.at(
+                    "map.tol",
+                    both.span(),
+                    Error::Unsupported(
+                        "tol sets both tolerances: give tol, or x_tol and y_tol, not both".into(),
+                    ),
+                ));
+            }
+            (None, x, y) => (x, y),
+        };
         for (key, value, slot) in [
             (MapKey::XSpan, m.x_span, &mut settings.x_span),
             (MapKey::YSpan, m.y_span, &mut settings.y_span),
             (MapKey::Horizon, m.horizon, &mut settings.horizon),
-            (MapKey::Tol, m.tol, &mut settings.tol),
+            (MapKey::XTol, x_tol, &mut settings.x_tol),
+            (MapKey::YTol, y_tol, &mut settings.y_tol),
         ] {
             if let Some(v) = value {
                 *slot = v.get_ref().0;
@@ -1087,6 +1108,8 @@ impl Check<'_> {
             settings.cells = self.whole_in("map.cells", &cells, 2.0, MAX_CELLS as f64)? as usize;
         }
         settings.check_key(setup).map_err(|(key, e)| match spans.iter().find(|(k, _)| *k == key) {
+            // (A refused `tol` is named as written.)
+            Some((MapKey::XTol | MapKey::YTol, span)) if shorthand => self.at("map.tol", span.clone(), e),
             Some((_, span)) => self.at(&format!("map.{}", key.name()), span.clone(), e),
             // A default refused for another key's sake (`y` left at the default `x` took)
             // has no line of its own: the table is what is wrong.

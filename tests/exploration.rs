@@ -64,6 +64,83 @@ fn plots_have_axes(h: &Harness<'static, App>) -> Result<(), String> {
     Ok(())
 }
 
+/// A pendulum that spins about the vertical for a minute has an azimuth of some 100 rad; its
+/// plot draws it within ±pi (and says so), so the polar angle beside it on the shared axis
+/// keeps its scale. The run's own values stay unwrapped.
+#[test]
+fn a_spinning_azimuth_is_plotted_within_a_turn() {
+    let text = "system = \"pendulum\"\n[initial]\ntheta = 1.2\nphi_dot = 2\n";
+    let scenario = lagrange_lab::scenario::Scenario::from_toml(text).unwrap();
+    let (lab, _) =
+        Lab::new(StartOptions { scenario: Some(scenario), paused: false, ..StartOptions::default() });
+    let app = App::new(lab, UiState::new(Backend::None, false));
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1280.0, 800.0))
+        .build_ui_state(|ui, app: &mut App| app.show(ui), app);
+    h.run_steps(2);
+    for _ in 0..600 {
+        h.state_mut().lab.tick(0.1);
+    }
+    h.run_steps(3);
+    let session = h.state().lab.session();
+    let phi = session.sim().state()[1];
+    assert!(phi > 50.0, "the azimuth is unwrapped in the run: {phi}");
+    let memory = egui_plot::PlotMemory::load(&h.ctx, plot_id(session, "coordinates")).expect("plotted");
+    let (min, max) = (memory.bounds().min(), memory.bounds().max());
+    // (Room for the legend above the lines: a few radians more.)
+    assert!(min[1] >= -8.0 && max[1] <= 8.0, "the coordinates plot spans {min:?} to {max:?}");
+    assert!(h.query_by_label_contains("phi [rad] mod 2π").is_some(), "the legend says it is wrapped");
+}
+
+/// A robot 183 km down the floor is drawn as one near zero, moved by what its wheel turns
+/// apart: the renderer's f32 had steps of 1.5 cm there, and the floor's 10 cm grid broke up.
+/// The picture is built about a point near the robot, in f64 first.
+#[test]
+fn a_robot_far_out_is_drawn_as_one_near_zero() {
+    let robot =
+        lagrange_lab::dynamics::systems::Robot::from_params(&SystemKind::Robot.spec().default_params());
+    let near = 0.3 / robot.r;
+    // Whole turns of the wheel apart: the same picture, only moved along x.
+    let turns = (183e3 / (std::f64::consts::TAU * robot.r)).round();
+    let far = near + std::f64::consts::TAU * turns;
+    let scene_at = |theta1: f64| {
+        let text = format!("system = \"robot\"\n[initial]\ntheta1 = {theta1:?}\n");
+        let scenario = lagrange_lab::scenario::Scenario::from_toml(&text).unwrap();
+        let (lab, _) =
+            Lab::new(StartOptions { scenario: Some(scenario), paused: true, ..StartOptions::default() });
+        let session = lab.session();
+        let origin = lagrange_lab::scene::render_origin(
+            SystemKind::Robot,
+            &session.setup().params,
+            &session.sim().state(),
+        );
+        (session.scene(), robot.travel(theta1) - origin[0])
+    };
+    let ((a, at_a), (b, at_b)) = (scene_at(near), scene_at(far));
+    assert!(robot.travel(far) > 1.8e5);
+    let shift = (at_b - at_a) as f32;
+    assert_eq!(a.instances.len(), b.instances.len());
+    for (p, q) in a.instances.iter().zip(&b.instances) {
+        let (p, q) = (p.world_from_local, q.world_from_local);
+        for c in 0..3 {
+            assert!((p.col(c) - q.col(c)).abs().max_element() < 1e-5, "{p:?} against {q:?}");
+        }
+        let moved = q.col(3).truncate() - glam::Vec3::X * shift;
+        assert!((p.col(3).truncate() - moved).abs().max_element() < 1e-5, "{p:?} against {q:?}");
+        assert!(q.col(3).x.abs() < 20.0, "drawn {} m from the renderer's origin", q.col(3).x);
+    }
+    let (ga, gb) = (a.ground.unwrap(), b.ground.unwrap());
+    assert!((ga.center[0] - (gb.center[0] - shift)).abs() < 1e-5, "{ga:?} against {gb:?}");
+    assert!(
+        (a.camera.target - (b.camera.target - glam::Vec3::X * shift)).length() < 0.02,
+        "the camera follows"
+    );
+    // The floor's marks still read the distance from zero.
+    let marks: Vec<&str> = b.labels.iter().map(|(_, text)| text.as_str()).collect();
+    let whole = robot.travel(far).round();
+    assert!(marks.contains(&format!("{whole} m").as_str()), "{marks:?}");
+}
+
 #[test]
 fn a_typed_value_applies_on_enter_not_per_keystroke() {
     let mut h = harness(SystemKind::Pendulum, true);
@@ -100,7 +177,7 @@ fn junk_and_out_of_range_values_are_refused_inline_and_the_last_good_value_stays
     h.key_press(egui::Key::Enter);
     h.run_steps(2);
     assert_eq!(h.state().lab.session().setup().params[6], 0.07);
-    assert!(h.query_by_label_contains("not applied").is_none());
+    assert!(h.query_by_label_contains("Not applied").is_none());
 }
 
 #[test]
@@ -413,10 +490,12 @@ fn a_parameter_that_breaks_the_design_is_refused_beside_its_box() {
     h.key_press(egui::Key::Enter);
     h.run_steps(2);
     assert_eq!(h.state().lab.session().setup().params[1], 3.5, "m2 changed");
-    assert!(h.query_by_label_contains("not applied").is_some(), "no inline refusal");
+    assert!(h.query_by_label_contains("Not applied").is_some(), "no inline refusal");
     let inline = h.query_by_label_contains("barely reach");
     assert!(inline.is_some(), "no inline reason naming the unreachable mode");
-    assert!(h.query_by_label_contains("Not applied:").is_none(), "the reason went to the top of the panel");
+    // Once, beside the box: not also at the top of the panel, as the session's refusal.
+    assert_eq!(h.query_all_by_label_contains("Not applied").count(), 1, "the reason went to the top too");
+    assert!(h.state().lab.session().error().is_none(), "the reason went to the top of the panel");
     type_into(&mut h, "m2 [kg]", "2", 1);
     h.key_press(egui::Key::Enter);
     h.run_steps(2);

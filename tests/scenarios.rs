@@ -102,9 +102,10 @@ fn map_view(kind: SystemKind) -> impl Strategy<Value = lagrange_lab::scenario::M
         2..=lagrange_lab::dynamics::roa::MAX_CELLS,
         log_uniform(0.1, 100.0),
         log_uniform(1e-6, 10.0),
+        log_uniform(1e-6, 10.0),
         any::<bool>(),
     )
-        .prop_map(move |(x, shift, x_span, y_span, cells, horizon, tol, on)| {
+        .prop_map(move |(x, shift, x_span, y_span, cells, horizon, x_tol, y_tol, on)| {
             lagrange_lab::scenario::MapView {
                 settings: lagrange_lab::dynamics::roa::MapSettings {
                     x,
@@ -113,7 +114,8 @@ fn map_view(kind: SystemKind) -> impl Strategy<Value = lagrange_lab::scenario::M
                     y_span,
                     cells,
                     horizon,
-                    tol,
+                    x_tol,
+                    y_tol,
                 },
                 on,
             }
@@ -427,8 +429,10 @@ fn bad_scenarios_name_the_key_and_what_is_allowed() {
         ("system = \"robot\"\n[map]\nx = \"theta2_dot\"", &["'map'", "two different states"]),
         ("system = \"robot\"\n[map]\nx = \"theta1\"\ny = \"theta1\"", &["'map.y'", "two different states"]),
         ("system = \"robot\"\n[map]\nhorizon = 0", &["'map.horizon'", "horizon"]),
-        ("system = \"robot\"\n[map]\ntol = -1", &["'map.tol'", "tolerance"]),
-        ("system = \"robot\"\n[map]\ny_span = inf", &["'map.y_span'", "y span"]),
+        ("system = \"robot\"\n[map]\ntol = -1", &["'map.tol'", "tolerance on theta2 [rad]"]),
+        ("system = \"robot\"\n[map]\ny_tol = 0", &["'map.y_tol'", "tolerance on theta2_dot [rad/s]"]),
+        ("system = \"robot\"\n[map]\ntol = 0.1\nx_tol = 0.2", &["'map.tol'", "not both"]),
+        ("system = \"robot\"\n[map]\ny_span = inf", &["'map.y_span'", "span ± theta2_dot"]),
         ("system = \"robot\"\n[map]\nzoom = 2", &["'map.zoom'"]),
         ("system = \"robot\"\n[view]\nlocus = \"q9\"", &["'view.locus'", "q1, q2, q3, q4, r1"]),
         ("system = \"robot\"\n[view]\nspeed = 10", &["'view.speed'", "[0.1, 4]"]),
@@ -594,6 +598,8 @@ fn a_wrong_map_key_in_a_link_leaves_the_rest_of_the_map() {
         ("cells = 500", "map.cells"),
         ("horizon = 1e9", "map.horizon"),
         ("tol = 0", "map.tol"),
+        ("x_tol = -1", "map.x_tol"),
+        ("y_tol = nan", "map.y_tol"),
         ("x_span = -1", "map.x_span"),
     ] {
         let text = format!("system = \"robot\"\n[map]\n{bad}\nx_span = 0.3\ny_span = 2\non = true\n");
@@ -609,6 +615,27 @@ fn a_wrong_map_key_in_a_link_leaves_the_rest_of_the_map() {
         assert_eq!(map.settings.cells, default.cells, "{bad}");
         assert_eq!(map.settings.horizon, default.horizon, "{bad}");
     }
+}
+
+/// Each axis of the map has its own tolerance (`x_tol`, `y_tol`); `tol`, as links wrote it
+/// before, sets both, and a link that has it still opens on the same map. The text written back
+/// names each.
+#[test]
+fn the_map_keeps_a_tolerance_per_axis_and_reads_tol_as_both() {
+    let own = Scenario::from_toml("system = \"drone\"\n[map]\nx_tol = 0.002\ny_tol = 5\n").unwrap();
+    let settings = &own.map.as_ref().unwrap().settings;
+    assert_eq!((settings.x_tol, settings.y_tol), (0.002, 5.0));
+    let text = own.to_toml();
+    assert!(text.contains("x_tol = 0.002\ny_tol = 5.0\n"), "{text}");
+    assert_eq!(Scenario::from_toml(&text).unwrap().map, own.map);
+    // One given: the other stays at the default.
+    let one = Scenario::from_toml("system = \"drone\"\n[map]\ny_tol = 5\n").unwrap();
+    let default = lagrange_lab::lab::MapSettings::default_for(SystemKind::Drone);
+    assert_eq!(one.map.unwrap().settings.x_tol, default.x_tol);
+    // The old spelling: both at once.
+    let both = Scenario::from_toml("system = \"robot\"\n[map]\ntol = 0.05\n").unwrap();
+    let settings = both.map.unwrap().settings;
+    assert_eq!((settings.x_tol, settings.y_tol), (0.05, 0.05));
 }
 
 /// A link whose values are each in range but leave the controller without a design keeps the

@@ -704,11 +704,11 @@ fn the_map_settings_refuse_junk_inline_and_keep_the_last_good_value() {
         h.run_steps(1);
         h.key_press(egui::Key::Enter);
         h.run_steps(2);
-        assert!(h.query_by_label_contains("not applied").is_some(), "'{junk}' is refused inline");
+        assert!(h.query_by_label_contains("Not applied").is_some(), "'{junk}' is refused inline");
         assert_eq!(h.state().lab.session().map().settings, before, "'{junk}' changed the map");
     }
     // Too fine to draw, and said in short (not 300 zeros).
-    assert!(h.query_by_label_contains("must be at least 1e-9 (in the state's unit), got 1e-300").is_some());
+    assert!(h.query_by_label_contains("span ± theta2 [rad] must be at least 1e-9, got 1e-300").is_some());
     // A good value is taken, and the map starts afresh with it.
     let text = h.get_by_role_and_label(egui::accesskit::Role::TextInput, "± theta2 [rad] value");
     text.focus();
@@ -722,6 +722,68 @@ fn the_map_settings_refuse_junk_inline_and_keep_the_last_good_value() {
     assert_eq!(h.state().lab.session().map().settings.x_span, 0.3);
 }
 
+/// Each axis of the map has a tolerance of its own, in its state's unit: the drone's map asks
+/// for the load height in metres and the rotor speed in rad/s, and each cell's outcome is that
+/// of a plain run from its start, judged with the two tolerances.
+#[test]
+fn each_map_axis_has_its_own_tolerance_in_its_unit() {
+    let mut h = harness(SystemKind::Drone);
+    h.get_by_label("LQR").click();
+    h.run_steps(2);
+    open_map(&mut h);
+    assert!(h.query_by_role_and_label(egui::accesskit::Role::Slider, "tolerance x_m [m]").is_some());
+    assert!(h.query_by_role_and_label(egui::accesskit::Role::Slider, "tolerance omega [rad/s]").is_some());
+    assert!(h.query_by_label_contains("tolerance [m, rad/s]").is_none(), "one slider for both units");
+    let mut settings = h.state().lab.session().map().settings.clone();
+    (settings.cells, settings.horizon) = (8, 1.0);
+    h.state_mut().lab.apply(Action::SetMapSettings(settings)).unwrap();
+    h.run_steps(2);
+    // Typed into the rotor speed's box: that tolerance alone changes.
+    commit_text(&mut h, "tolerance omega [rad/s] value", Some("20"));
+    let settings = h.state().lab.session().map().settings.clone();
+    assert_eq!((settings.x_tol, settings.y_tol), (0.01, 20.0));
+    let caption = "x_m within 0.01 m and omega within 20 rad/s of the equilibrium";
+    assert!(h.query_by_label_contains(caption).is_some(), "the caption names both");
+    // Junk is refused with the axis named, and the last good value stays.
+    commit_text(&mut h, "tolerance x_m [m] value", Some("0"));
+    assert!(h.query_by_label_contains("tolerance on x_m [m] must be a finite number > 0").is_some());
+    assert_eq!(h.state().lab.session().map().settings, settings);
+
+    // Each cell against a plain run, at both tolerances of omega.
+    let mut differ = 0;
+    for y_tol in [20.0, 0.01] {
+        let mut s = h.state().lab.session().map().settings.clone();
+        s.y_tol = y_tol;
+        h.state_mut().lab.apply(Action::SetMapSettings(s)).unwrap();
+        for _ in 0..5000 {
+            h.state_mut().lab.tick(0.016);
+            if h.state().lab.session().map().job().is_some_and(|j| j.done()) {
+                break;
+            }
+        }
+        let session = h.state().lab.session();
+        let job = session.map().job().unwrap();
+        assert!(job.done());
+        let x_eq = session.setup().linearize().unwrap().x_eq;
+        let (x_m, omega) = (3, 0);
+        for i in 0..8 {
+            for j in 0..8 {
+                let mut setup = session.setup().clone();
+                setup.init = job.start(i, j).iter().copied().map(Some).collect();
+                let mut plain = setup.build().unwrap();
+                let ok = plain.advance_to(1.0).is_ok();
+                let end = plain.state();
+                let within = (end[x_m] - x_eq[x_m]).abs() <= 0.01;
+                let recovered = ok && within && (end[omega] - x_eq[omega]).abs() <= y_tol;
+                let shown = job.shown(i, j).unwrap().0 == lagrange_lab::dynamics::roa::Outcome::Recovered;
+                assert_eq!(shown, recovered, "cell ({i}, {j}) at an omega tolerance of {y_tol}");
+                differ += usize::from(ok && within && (end[omega] - x_eq[omega]).abs() > 0.01);
+            }
+        }
+    }
+    assert!(differ > 0, "no cell tells the two tolerances of omega apart: the test shows nothing");
+}
+
 /// A refusal stays until the box is edited again: then it goes, also where the edit commits the
 /// value the box already shows (it used to stay beside the good value, and wrap the top bar).
 #[test]
@@ -730,11 +792,11 @@ fn a_refusal_goes_when_its_box_is_edited_again() {
     let label = "speed value";
     let commit = |h: &mut Harness<'static, App>, text: Option<&str>| commit_text(h, label, text);
     commit(&mut h, Some("abc"));
-    assert!(h.query_by_label_contains("not applied").is_some(), "'abc' is refused inline");
+    assert!(h.query_by_label_contains("Not applied").is_some(), "'abc' is refused inline");
     assert_eq!(h.state().lab.speed(), 1.0);
     // Enter on the value the box shows again.
     commit(&mut h, None);
-    assert!(h.query_by_label_contains("not applied").is_none(), "the refusal outlived the next edit");
+    assert!(h.query_by_label_contains("Not applied").is_none(), "the refusal outlived the next edit");
     assert_eq!(h.state().lab.speed(), 1.0);
 }
 
@@ -855,6 +917,12 @@ fn the_map_says_where_the_sensor_noise_alone_keeps_the_loop_outside_the_toleranc
     assert!(h.query_by_label_contains("may be the noise").is_none());
 }
 
+/// What a node says: a label's text is its value.
+fn text_of(node: &egui_kittest::Node<'_>) -> String {
+    let node = egui_kittest::kittest::NodeT::accesskit_node(node);
+    node.label().or_else(|| node.value()).unwrap_or_default()
+}
+
 fn sampling(h: &Harness<'static, App>) -> lagrange_lab::dynamics::LoopConfig {
     h.state().lab.session().setup().control.sampling.clone()
 }
@@ -883,13 +951,28 @@ fn the_sampling_panel_samples_designs_discretely_observes_and_refuses_what_it_ca
     );
     assert_ne!(h.state().lab.session().lqr().unwrap().k, continuous_k, "the discrete gain is in use");
 
-    // Measuring only the angles needs an observer: refused inline, the last good loop kept.
+    // Measuring only the angles needs an observer: refused under the box, naming the choice on
+    // the screen (not the command line's flag), the last good loop kept, nothing moved.
+    let checkbox = |h: &Harness<'static, App>, name: &str| h.get_by_label(name).rect();
+    let (clicked, below) = (checkbox(&h, "theta1_dot"), checkbox(&h, "theta2_dot"));
     h.get_by_label("theta1_dot").click();
     h.run_steps(2);
-    assert!(h.query_by_label_contains("needs an observer").is_some(), "the refusal is shown");
+    let note = h.get_by_label_contains("needs an observer");
+    let text = text_of(&note);
+    assert!(text.starts_with("Not applied: measuring only theta1, theta2, theta2_dot"), "{text}");
+    assert!(text.contains("\"a Kalman estimate\"") && !text.contains("--observer"), "{text}");
+    let (note, row) = (note.rect(), checkbox(&h, "theta1_dot"));
+    assert!(
+        note.top() >= row.bottom() - 1.0 && note.top() < row.bottom() + 20.0,
+        "{note:?} not under {row:?}"
+    );
+    assert!(h.state().lab.session().error().is_none(), "said at the top of the panel too");
     assert!(sampling(&h).measure[2], "the last good measurement stays");
+    assert_eq!(checkbox(&h, "theta1_dot"), clicked, "the box moved under the pointer");
+    assert!(checkbox(&h, "theta2_dot").top() > below.top(), "the row below made room for it");
     h.get_by_label("a Kalman estimate").click();
     h.run_steps(2);
+    assert!(h.query_by_label_contains("needs an observer").is_none(), "the refusal outlived the choice");
     h.get_by_label("theta1_dot").click();
     h.run_steps(2);
     h.get_by_label("theta2_dot").click();
@@ -916,12 +999,15 @@ fn the_sampling_panel_samples_designs_discretely_observes_and_refuses_what_it_ca
     h.get_by_label("a Kalman estimate").click();
     h.run_steps(2);
     assert_eq!(sampling(&h).observer, lagrange_lab::dynamics::ObserverKind::Kalman);
-    // Measuring only the body's angle cannot see where the wheel is: refused, naming the mode.
+    // Measuring only the body's angle cannot see where the wheel is: refused under the box,
+    // naming the mode.
     h.get_by_label("theta1").click();
     h.run_steps(2);
-    let error = h.state().lab.session().error().unwrap_or_default().to_string();
-    assert!(error.contains("not observable") && error.contains("'theta1'"), "{error}");
-    assert!(h.query_by_label_contains("not observable").is_some(), "shown inline");
+    let note = h.get_by_label_contains("not observable");
+    let error = text_of(&note);
+    assert!(error.starts_with("Not applied: ") && error.contains("'theta1'"), "{error}");
+    assert!(note.rect().top() >= checkbox(&h, "theta1").bottom() - 1.0, "not under its box");
+    assert!(h.state().lab.session().error().is_none(), "said at the top of the panel too");
     assert_eq!(sampling(&h).measure, vec![true, true, false, false], "the last good measurement stays");
 
     // A design on a frozen copy keeps its gain while the plant's mass changes.
@@ -991,7 +1077,9 @@ fn a_link_with_a_map_opens_on_the_map_and_carries_it() {
     let session = h.state().lab.session();
     assert!(session.map_on());
     let settings = &session.map().settings;
-    assert_eq!((settings.x_span, settings.cells, settings.horizon, settings.tol), (0.5, 16, 3.0, 0.05));
+    // (`tol` sets both tolerances, as links wrote it before each axis had its own.)
+    let got = (settings.x_span, settings.cells, settings.horizon, settings.x_tol, settings.y_tol);
+    assert_eq!(got, (0.5, 16, 3.0, 0.05, 0.05));
     assert!(h.query_by_label("Phase portrait").is_some(), "the analysis panel is open");
     assert!(session.map().job().is_some(), "the map computes: {:?}", session.map().error);
     assert!(
@@ -1158,7 +1246,7 @@ fn a_refused_u_max_says_why_within_the_panel() {
     let mut h = harness_for_link(text, egui::vec2(1280.0, 800.0));
     commit_text(&mut h, "u_max value", Some("0"));
     assert_eq!(h.state().lab.session().setup().control.u_max, Some(5.0), "the last good value stays");
-    let note = h.get_by_label_contains("not applied");
+    let note = h.get_by_label_contains("Not applied");
     let slider = h.get_by_role_and_label(egui::accesskit::Role::TextInput, "u_max value").rect();
     let (note, width) = (note.rect(), 8.0);
     assert!(note.top() >= slider.bottom() - 1.0, "the note is under the slider: {note:?} against {slider:?}");
@@ -1331,6 +1419,25 @@ fn the_top_bar_holds_one_row_at_1280_points() {
         let (analysis, fps) = row(&h);
         assert!(analysis.is_some() && analysis == fps, "{system:?} running: {analysis:?} {fps:?}");
     }
+}
+
+/// A refused speed says why under the slider, over what lies below, and moves nothing: in the
+/// bar's row the reason wrapped the bar onto a second line, and the panels under it moved down.
+#[test]
+fn a_refused_speed_floats_its_reason_and_moves_nothing() {
+    let mut h = harness(SystemKind::Robot);
+    let at = |h: &Harness<'static, App>, label: &str| {
+        let rects = lagrange_lab::ui::widgets::rects(&h.ctx);
+        rects.0.iter().find(|(l, _)| l == label).map(|(_, r)| *r).unwrap_or_else(|| panic!("no {label}"))
+    };
+    let (lqr, fps) = (at(&h, "LQR"), at(&h, "fps"));
+    commit_text(&mut h, "speed value", Some("9"));
+    assert_eq!(h.state().lab.speed(), 1.0, "the last good speed stays");
+    let note = h.get_by_label_contains("Not applied: speed must be in [0.1, 4]").rect();
+    // Under the bar, where the left panel is: drawn over it.
+    assert!(note.top() >= fps.bottom(), "{note:?} is in the bar (fps at {fps:?})");
+    assert_eq!(at(&h, "fps"), fps, "the bar changed");
+    assert_eq!(at(&h, "LQR"), lqr, "the panel under the bar moved");
 }
 
 /// A start a hair off zero (a run that settled leaves 5e-17 rad) is no step to measure (it

@@ -87,10 +87,16 @@ pub struct MapSettings {
     pub cells: usize,
     /// Simulated time each start runs [s].
     pub horizon: f64,
-    /// Recovered: both mapped states within this of the equilibrium at the horizon (in their
-    /// units), and never fell.
-    pub tol: f64,
+    /// Recovered: the x state within `x_tol` and the y state within `y_tol` of the equilibrium
+    /// at the horizon, each in its own unit, and never fell. One number for both served the
+    /// drone's load height in metres and its rotor speed in rad/s alike.
+    pub x_tol: f64,
+    pub y_tol: f64,
 }
+
+/// The tolerance a mapped state starts with, in its unit (also when an axis is given a new
+/// state).
+pub const DEFAULT_TOL: f64 = 0.01;
 
 /// Most cells along an axis the app maps (a 64 x 64 map is a few seconds of time slices).
 pub const MAX_CELLS: usize = 64;
@@ -103,16 +109,16 @@ impl MapSettings {
     /// The map each system opens with: the robot's tilt and its rate, the drone's load height
     /// and rotor speed, the first coordinate and its rate for the others.
     pub fn default_for(system: SystemKind) -> Self {
-        let (x, y, x_span, y_span, tol) = match system {
-            SystemKind::Robot => (1, 3, 0.6, 3.0, 0.01),
-            SystemKind::Drone => (3, 0, 0.05, 300.0, 0.01),
-            SystemKind::Pulleys => (0, 3, 0.05, 0.5, 0.01),
-            SystemKind::Pendulum => (0, 2, 1.0, 2.0, 0.01),
+        let (x, y, x_span, y_span) = match system {
+            SystemKind::Robot => (1, 3, 0.6, 3.0),
+            SystemKind::Drone => (3, 0, 0.05, 300.0),
+            SystemKind::Pulleys => (0, 3, 0.05, 0.5),
+            SystemKind::Pendulum => (0, 2, 1.0, 2.0),
         };
-        Self { x, y, x_span, y_span, cells: 32, horizon: 10.0, tol }
+        Self { x, y, x_span, y_span, cells: 32, horizon: 10.0, x_tol: DEFAULT_TOL, y_tol: DEFAULT_TOL }
     }
 
-    /// Checks the settings for `setup`'s system: distinct known states, spans and a tolerance
+    /// Checks the settings for `setup`'s system: distinct known states, spans and tolerances
     /// above zero, 2 to [`MAX_CELLS`] cells, a horizon in (0, 100] s and of at least a step.
     pub fn check(&self, setup: &Setup) -> Result<()> {
         self.check_key(setup).map_err(|(_, e)| e)
@@ -129,24 +135,28 @@ impl MapSettings {
         if self.y >= n || self.x == self.y {
             return bad(MapKey::Y, "the map needs two different states".into());
         }
-        for (key, v) in [(MapKey::XSpan, self.x_span), (MapKey::YSpan, self.y_span), (MapKey::Tol, self.tol)]
-        {
+        let states = setup.spec().states;
+        let (x, y) = (&states[self.x], &states[self.y]);
+        for (key, v, q) in [
+            (MapKey::XSpan, self.x_span, x),
+            (MapKey::YSpan, self.y_span, y),
+            (MapKey::XTol, self.x_tol, x),
+            (MapKey::YTol, self.y_tol, y),
+        ] {
+            // Named as the panel names it: the span or the tolerance of a state, in its unit.
+            let what = match key {
+                MapKey::XTol | MapKey::YTol => format!("tolerance on {} [{}]", q.name, q.unit),
+                _ => format!("span ± {} [{}]", q.name, q.unit),
+            };
             if !(v.is_finite() && v > 0.0) {
-                return bad(
-                    key,
-                    format!("the map's {} must be a finite number > 0, got {}", key.describe(), fmt_num(v)),
-                );
+                return bad(key, format!("the map's {what} must be a finite number > 0, got {}", fmt_num(v)));
             }
             // A map finer than this has cells its plot cannot tell apart (1e-300 drew nothing).
-            if key != MapKey::Tol && v < MIN_SPAN {
+            let spans = matches!(key, MapKey::XSpan | MapKey::YSpan);
+            if spans && v < MIN_SPAN {
                 return bad(
                     key,
-                    format!(
-                        "the map's {} must be at least {} (in the state's unit), got {}",
-                        key.describe(),
-                        fmt_num(MIN_SPAN),
-                        fmt_num(v)
-                    ),
+                    format!("the map's {what} must be at least {}, got {}", fmt_num(MIN_SPAN), fmt_num(v)),
                 );
             }
         }
@@ -189,7 +199,8 @@ pub enum MapKey {
     YSpan,
     Cells,
     Horizon,
-    Tol,
+    XTol,
+    YTol,
 }
 
 impl MapKey {
@@ -202,17 +213,8 @@ impl MapKey {
             Self::YSpan => "y_span",
             Self::Cells => "cells",
             Self::Horizon => "horizon",
-            Self::Tol => "tol",
-        }
-    }
-
-    /// In words, for a message.
-    fn describe(self) -> &'static str {
-        match self {
-            Self::XSpan => "x span",
-            Self::YSpan => "y span",
-            Self::Tol => "tolerance",
-            other => other.name(),
+            Self::XTol => "x_tol",
+            Self::YTol => "y_tol",
         }
     }
 }

@@ -73,21 +73,24 @@ pub fn noise_floor(setup: &Setup, x_eq: &[f64], s: &MapSettings) -> Option<Strin
     sim.advance_to(s.horizon).ok()?;
     let end = sim.state();
     let names = setup.spec().states;
-    let off: Vec<String> = [s.x, s.y]
+    let off: Vec<String> = [(s.x, s.x_tol), (s.y, s.y_tol)]
         .into_iter()
-        .filter(|&i| {
+        .filter(|&(i, tol)| {
             let d = (end[i] - x_eq[i]).abs();
-            d > s.tol || d.is_nan()
+            d > tol || d.is_nan()
         })
-        .map(|i| format!("{} by {} {}", names[i].name, fmt_short((end[i] - x_eq[i]).abs(), 2), names[i].unit))
+        .map(|(i, tol)| {
+            let q = &names[i];
+            let d = fmt_short((end[i] - x_eq[i]).abs(), 2);
+            format!("{} by {d} {} (tolerance {} {})", q.name, q.unit, fmt_short(tol, 3), q.unit)
+        })
         .collect();
     (!off.is_empty()).then(|| {
         format!(
             "started at the equilibrium itself, the loop ends off it in {} after {} s: the sensor noise \
-             moves it by more than the tolerance ({}), so \"not settled\" may be the noise, not the controller",
+             moves it by more than the tolerance, so \"not settled\" may be the noise, not the controller",
             off.join(" and "),
             fmt_short(s.horizon, 3),
-            fmt_short(s.tol, 3)
         )
     })
 }
@@ -271,8 +274,8 @@ impl Map {
             Axis { state, min: (x_eq[state] - span).max(lo), max: (x_eq[state] + span).min(hi), n: s.cells }
         };
         let mut tol = vec![None; x_eq.len()];
-        tol[s.x] = Some(s.tol);
-        tol[s.y] = Some(s.tol);
+        tol[s.x] = Some(s.x_tol);
+        tol[s.y] = Some(s.y_tol);
         let spec = RoaSpec {
             x: axis(s.x, s.x_span),
             y: axis(s.y, s.y_span),

@@ -622,6 +622,11 @@ impl Session {
             _ => glam::Vec3::ZERO,
         };
         let trail = self.visuals.trail(bob);
+        // Drawn about a point near the subject: the camera is moved with it, so the picture is
+        // the same (see `render_origin`).
+        let origin = crate::scene::render_origin(self.setup.system, &self.setup.params, &x);
+        let shift = glam::DVec3::from_array(origin).as_vec3();
+        let camera = OrbitCamera { target: self.camera.target - shift, ..self.camera };
         let view = View {
             system: self.setup.system,
             params: &self.setup.params,
@@ -629,8 +634,9 @@ impl Session {
             input: &u,
             trail: &trail,
             propeller_angle: self.visuals.propeller_angle,
+            origin,
         };
-        let mut scene = crate::scene::build(&view, self.camera);
+        let mut scene = crate::scene::build(&view, camera);
         let mut ghosts = Vec::new();
         if let Some(ghost) = self.ghost.as_ref().filter(|g| g.halted.is_none()) {
             ghosts.push((ghost.sim.state(), ghost.sim.input(), GHOST_COLOR));
@@ -642,15 +648,15 @@ impl Session {
             let handles = crate::scene::handles(self.setup.system, &self.setup.params, &x);
             if let Some(h) = handles.iter().find(|h| h.name == drag.handle) {
                 // The spring as an arrow along its force, to the point held.
-                scene.sphere(drag.target, 0.012, DRAG_COLOR);
+                scene.sphere(drag.target - shift, 0.012, DRAG_COLOR);
                 if force.length() > 1e-6 {
-                    scene.arrow(h.position, drag.target, 0.006, DRAG_COLOR);
+                    scene.arrow(h.position - shift, drag.target - shift, 0.006, DRAG_COLOR);
                 }
             }
         }
         for (gx, gu, color) in ghosts {
             let view = View { state: &gx, input: &gu, trail: &[], ..view };
-            let ghost_scene = crate::scene::build(&view, self.camera);
+            let ghost_scene = crate::scene::build(&view, camera);
             // Only what moved: the fixed parts would be drawn twice in the same place.
             let moved: Vec<_> = ghost_scene
                 .instances
@@ -685,6 +691,7 @@ impl Session {
             input: &u,
             trail: &[],
             propeller_angle: 0.0,
+            origin: [0.0; 3],
         };
         out.extend(crate::scene::caveats(&view));
         out

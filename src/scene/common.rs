@@ -19,6 +19,9 @@ pub struct View<'a> {
     pub trail: &'a [Vec3],
     /// Drawn propeller angle [rad] (integrated from omega at a viewable rate by the caller).
     pub propeller_angle: f32,
+    /// The world point [m] drawn at the renderer's origin: positions are taken relative to it in
+    /// f64 before they become f32 (see [`super::render_origin`]). Zero but for a robot far out.
+    pub origin: [f64; 3],
 }
 
 pub(crate) const STEEL: Color = [0.55, 0.57, 0.6, 1.0];

@@ -77,6 +77,25 @@ fn robot_scale(params: &[f64]) -> f32 {
     if scale.is_finite() && scale > 0.0 { scale as f32 } else { 1.0 }
 }
 
+/// Distance between two of the points [`render_origin`] takes [m]: a whole number of the floor
+/// grid's major cells (1 m), so that the grid drawn about one lies where it lies about zero.
+const ORIGIN_STEP: f64 = 10.0;
+
+/// The world point to draw at the renderer's origin [m] ([`View::origin`]): for the robot, its
+/// travel to the nearest ten metres; zero for the rest, which stay within a few kilometres.
+/// The renderer works in f32, whose steps are 1.5 cm at 183 km: the floor's grid of 10 cm fell
+/// apart there, and the wheel's spokes jumped.
+pub fn render_origin(system: SystemKind, params: &[f64], state: &[f64]) -> [f64; 3] {
+    match system {
+        SystemKind::Robot => {
+            let travel = Robot::from_params(params).travel(state[THETA1]);
+            let x = (travel / ORIGIN_STEP).round() * ORIGIN_STEP;
+            [if x.is_finite() { x } else { 0.0 }, 0.0, 0.0]
+        }
+        _ => [0.0; 3],
+    }
+}
+
 /// Where the camera target should be for a moving subject (the robot travels, the drone
 /// climbs, the pulleys' mass can fly off); `None` when the subject stays put.
 pub fn follow_target(system: SystemKind, params: &[f64], state: &[f64]) -> Option<Vec3> {

@@ -29,9 +29,12 @@ pub fn build(view: &View<'_>, scene: &mut Scene) {
     let robot = Robot::from_params(p);
     let (l, r) = (robot.l as f32, robot.r as f32);
     let x = view.state;
-    let (theta1, theta2) = (x[THETA1] as f32, x[THETA2] as f32);
+    // The wheel's turn within a turn, and its travel from the view's origin, in f64 first: as
+    // f32, 183 km out, the spokes' angle stepped by a quarter radian and the wheel by 1.5 cm.
+    let theta1 = libm::remainder(x[THETA1], std::f64::consts::TAU) as f32;
+    let theta2 = x[THETA2] as f32;
     let tau = view.input.first().copied().unwrap_or(0.0) as f32;
-    let travel = r * theta1;
+    let travel = (robot.travel(x[THETA1]) - view.origin[0]) as f32;
     let axle = Vec3::new(travel, 0.0, r);
     let track = track(r);
     scene.ground = Some(floor([travel, 0.0], 4.0, 0.1, 10.0));
@@ -77,7 +80,11 @@ pub fn build(view: &View<'_>, scene: &mut Scene) {
 
 /// Metre marks along the floor near the robot.
 pub fn labels(view: &View<'_>) -> Vec<(Vec3, String)> {
-    let travel = Robot::from_params(view.params).travel(view.state[THETA1]) as f32;
-    let first = (travel - 3.0).ceil() as i32;
-    (first..first + 7).map(|k| (Vec3::new(k as f32, -0.25, 0.0), format!("{k} m"))).collect()
+    let travel = Robot::from_params(view.params).travel(view.state[THETA1]);
+    let first = (travel - 3.0).ceil();
+    // Each mark where it is relative to the view's origin, its text the distance from zero.
+    (0..7)
+        .map(|k| first + f64::from(k))
+        .map(|at| (Vec3::new((at - view.origin[0]) as f32, -0.25, 0.0), format!("{at} m")))
+        .collect()
 }

@@ -9,6 +9,7 @@ use egui::{Color32, Id, Ui};
 use egui_plot::{Corner, Legend, Line, LineStyle, Plot, PlotPoints, PlotUi, VLine};
 
 use crate::dynamics::format::fmt_short;
+use crate::dynamics::trig::wrap_angle;
 use crate::lab::{Sample, Session};
 
 /// Widest the event log column gets [points].
@@ -115,10 +116,15 @@ fn plots_in(session: &Session, ui: &mut Ui, stacked: bool) {
         let response = p.show(ui, |plot| body(plot));
         follow_button(ui, plot_id(session, name), response.response.rect);
     };
+    // An angle on a circle (the pendulum's azimuth, the robot's tilt) is drawn within ±pi: a
+    // spinning pendulum's azimuth, 150 rad after a minute, flattened the polar angle beside it
+    // on the shared axis. Its legend says so; the history keeps the unwrapped values.
+    let shown = |i: usize, v: f64| if spec.angles.contains(&i) { wrap_angle(v) } else { v };
     let charts_ui = |ui: &mut Ui| {
         for (name, indices) in &charts {
             let mut p = plot(name);
-            let values = || session.history().iter().flat_map(|s| indices.iter().map(move |&i| s.x[i]));
+            let values =
+                || session.history().iter().flat_map(|s| indices.iter().map(move |&i| shown(i, s.x[i])));
             // One legend row per line name: the states, the ghost, the measurement, the estimate.
             let history = session.history();
             let measured = history.iter().any(|s| {
@@ -140,11 +146,16 @@ fn plots_in(session: &Session, ui: &mut Ui, stacked: bool) {
                     // An angle that jumps by about pi between samples (the pendulum's azimuth at
                     // the bottom of a planar swing) is drawn with a gap, not a wall.
                     let jump = if q.unit == "rad" { 3.0 } else { f64::INFINITY };
-                    for points in pieces(session.history(), |s| s.x[i], jump) {
-                        plot.line(Line::new(super::widgets::label(q), points).color(color(i)));
+                    let name = if spec.angles.contains(&i) {
+                        format!("{} mod 2π", super::widgets::label(q))
+                    } else {
+                        super::widgets::label(q)
+                    };
+                    for points in pieces(session.history(), |s| shown(i, s.x[i]), jump) {
+                        plot.line(Line::new(name.clone(), points).color(color(i)));
                     }
-                    ghost_lines(plot, session, |g| g.0[i], jump, color(i));
-                    sensed_lines(plot, session, i, jump, color(i));
+                    ghost_lines(plot, session, |g| shown(i, g.0[i]), jump, color(i));
+                    sensed_lines(plot, session, i, &|v| shown(i, v), jump, color(i));
                 }
             });
         }
@@ -270,12 +281,20 @@ fn ghost_lines(
 
 /// What a sampled loop's controller had of state `i`: the measurement as dots, the observer's
 /// estimate dotted, in the colour of the state (one legend entry each).
-fn sensed_lines(plot: &mut PlotUi<'_>, session: &Session, i: usize, jump: f64, color: Color32) {
+fn sensed_lines(
+    plot: &mut PlotUi<'_>,
+    session: &Session,
+    i: usize,
+    shown: &dyn Fn(f64) -> f64,
+    jump: f64,
+    color: Color32,
+) {
     let history = session.history();
     let measured: Vec<[f64; 2]> = history
         .iter()
         .filter_map(|s| {
-            s.measured.as_ref().and_then(|m| m.get(i).copied()).filter(|v| plottable(*v)).map(|v| [s.t, v])
+            let v = s.measured.as_ref().and_then(|m| m.get(i).copied()).filter(|v| plottable(*v))?;
+            Some([s.t, shown(v)])
         })
         .collect();
     if !measured.is_empty() {
@@ -283,7 +302,7 @@ fn sensed_lines(plot: &mut PlotUi<'_>, session: &Session, i: usize, jump: f64, c
         plot.points(egui_plot::Points::new("measured (dots)", measured).color(faded).radius(1.5));
     }
     if history.iter().any(|s| s.estimate.is_some()) {
-        let series = |s: &Sample| s.estimate.as_ref().map_or(f64::NAN, |e| e[i]);
+        let series = |s: &Sample| s.estimate.as_ref().map_or(f64::NAN, |e| shown(e[i]));
         for points in pieces(history, series, jump) {
             plot.line(Line::new("estimate (dotted)", points).color(color).style(LineStyle::dotted_dense()));
         }

@@ -7,7 +7,7 @@ use egui::{Color32, ColorImage, RichText, TextureHandle, TextureOptions, Ui};
 use egui_plot::{Line, MarkerShape, Plot, PlotImage, PlotPoint, PlotPoints, PlotUi, Points};
 
 use crate::dynamics::format::{fmt_duration, fmt_short};
-use crate::dynamics::roa::Outcome;
+use crate::dynamics::roa::{DEFAULT_TOL, Outcome};
 use crate::dynamics::{Quantity, SystemSpec};
 use crate::lab::{Action, MapSettings, Session};
 
@@ -130,21 +130,31 @@ fn axis_label(q: &Quantity) -> String {
 /// A legend line of what the colours mean (`beyond`: and the mark of a cell whose input went
 /// beyond its declared range, where the map has one).
 pub fn legend_ui(ui: &mut Ui, beyond: bool) {
+    // Each entry, its mark and its words, is one piece that goes to the next line whole
+    // ("not settled by the horizon" broke after "by" at 1280 points).
+    let entry = |ui: &mut Ui, text: &str, mark: &dyn Fn(&egui::Painter, egui::Rect)| {
+        ui.horizontal(|ui| {
+            ui.spacing_mut().item_spacing.x = 4.0;
+            let (rect, _) = ui.allocate_exact_size(egui::vec2(12.0, 12.0), egui::Sense::hover());
+            mark(ui.painter(), rect);
+            ui.add(egui::Label::new(RichText::new(text).small()).wrap_mode(egui::TextWrapMode::Extend));
+        });
+    };
     ui.horizontal_wrapped(|ui| {
         for outcome in [Outcome::Recovered, Outcome::Fell, Outcome::NotSettled] {
-            let (color, text) = (cell_color(outcome, true), outcome_text(outcome));
+            let color = cell_color(outcome, true);
             // A swatch painted, not a glyph: the UI font has no filled square.
-            let (rect, _) = ui.allocate_exact_size(egui::vec2(12.0, 12.0), egui::Sense::hover());
-            ui.painter().rect_filled(rect, 2.0, color);
-            ui.label(RichText::new(text).small());
+            entry(ui, outcome_text(outcome), &|painter, rect| {
+                painter.rect_filled(rect, 2.0, color);
+            });
         }
         if beyond {
-            let (rect, _) = ui.allocate_exact_size(egui::vec2(12.0, 12.0), egui::Sense::hover());
-            let (c, r) = (rect.center(), 3.5);
-            let stroke = egui::Stroke::new(1.2, BEYOND_COLOR);
-            ui.painter().line_segment([c + egui::vec2(-r, -r), c + egui::vec2(r, r)], stroke);
-            ui.painter().line_segment([c + egui::vec2(-r, r), c + egui::vec2(r, -r)], stroke);
-            ui.label(RichText::new("the input beyond its declared range").small());
+            entry(ui, "the input beyond its declared range", &|painter, rect| {
+                let (c, r) = (rect.center(), 3.5);
+                let stroke = egui::Stroke::new(1.2, BEYOND_COLOR);
+                painter.line_segment([c + egui::vec2(-r, -r), c + egui::vec2(r, r)], stroke);
+                painter.line_segment([c + egui::vec2(-r, r), c + egui::vec2(r, -r)], stroke);
+            });
         }
     });
 }
@@ -219,20 +229,26 @@ pub fn portrait_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
     ui.horizontal(|ui| {
         for label in ["x", "y"] {
             let label_id = ui.label(label).id;
-            // (this axis, the other) as (state, span), in `edited`.
+            // (this axis, the other) as (state, span, tolerance), in `edited`.
             let (state, other) =
                 if label == "x" { (settings.x, settings.y) } else { (settings.y, settings.x) };
             if let Some(i) = state_combo(ui, spec, label, label_id, state) {
-                let span = if label == "x" { settings.x_span } else { settings.y_span };
-                let (mine, theirs) = if label == "x" {
-                    ((&mut edited.x, &mut edited.x_span), (&mut edited.y, &mut edited.y_span))
+                let (span, tol) = if label == "x" {
+                    (settings.x_span, settings.x_tol)
                 } else {
-                    ((&mut edited.y, &mut edited.y_span), (&mut edited.x, &mut edited.x_span))
+                    (settings.y_span, settings.y_tol)
                 };
-                (*mine.0, *mine.1) = (i, default_span(&spec.states[i]));
-                // Choosing the other axis's state swaps the two.
+                let e = &mut edited;
+                let (mine, theirs) = if label == "x" {
+                    ((&mut e.x, &mut e.x_span, &mut e.x_tol), (&mut e.y, &mut e.y_span, &mut e.y_tol))
+                } else {
+                    ((&mut e.y, &mut e.y_span, &mut e.y_tol), (&mut e.x, &mut e.x_span, &mut e.x_tol))
+                };
+                // A new state's span and tolerance in its own unit (the last state's were not).
+                (*mine.0, *mine.1, *mine.2) = (i, default_span(&spec.states[i]), DEFAULT_TOL);
+                // Choosing the other axis's state swaps the two, each with its own.
                 if i == other {
-                    (*theirs.0, *theirs.1) = (state, span);
+                    (*theirs.0, *theirs.1, *theirs.2) = (state, span, tol);
                 }
             }
         }
@@ -471,7 +487,7 @@ pub fn portrait_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
             xq.name,
             yq.name,
             fmt_short(settings.horizon, 3),
-            tolerance_text(xq, yq, settings.tol)
+            tolerance_text(xq, yq, settings)
         )
     } else {
         format!("{markers}.")
@@ -480,11 +496,15 @@ pub fn portrait_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
 }
 
 /// What "recovered" asks of the two mapped states at the horizon, in their units.
-fn tolerance_text(xq: &Quantity, yq: &Quantity, tol: f64) -> String {
-    let within =
-        |q: &Quantity| format!("{} within {} {}", q.name, fmt_short(tol, 3), q.unit).trim_end().to_string();
-    format!("{} and {} of the equilibrium", within(xq), within(yq))
+fn tolerance_text(xq: &Quantity, yq: &Quantity, s: &MapSettings) -> String {
+    let within = |q: &Quantity, tol: f64| {
+        format!("{} within {} {}", q.name, fmt_short(tol, 3), q.unit).trim_end().to_string()
+    };
+    format!("{} and {} of the equilibrium", within(xq, s.x_tol), within(yq, s.y_tol))
 }
+
+/// The top of a tolerance slider's track, in the state's unit (a typed value may be larger).
+const TOL_SLIDER_MAX: f64 = 10.0;
 
 fn map_settings_ui(ui: &mut Ui, setup: &crate::dynamics::Setup, s: &mut MapSettings) {
     // A typed value is checked by the map's own rules, on the settings it would make.
@@ -498,25 +518,27 @@ fn map_settings_ui(ui: &mut Ui, setup: &crate::dynamics::Setup, s: &mut MapSetti
         }
     };
     let (x_ok, y_ok) = (rule(|c, v| c.x_span = v), rule(|c, v| c.y_span = v));
-    let (horizon_ok, tol_ok) = (rule(|c, v| c.horizon = v), rule(|c, v| c.tol = v));
+    let horizon_ok = rule(|c, v| c.horizon = v);
+    let (x_tol_ok, y_tol_ok) = (rule(|c, v| c.x_tol = v), rule(|c, v| c.y_tol = v));
     let spec = setup.spec();
     let (xq, yq) = (&spec.states[s.x], &spec.states[s.y]);
     super::widgets::log_slider(ui, &format!("± {} [{}]", xq.name, xq.unit), &mut s.x_span, 1e-3, 1e3, &x_ok);
     super::widgets::log_slider(ui, &format!("± {} [{}]", yq.name, yq.unit), &mut s.y_span, 1e-3, 1e4, &y_ok);
     super::widgets::log_slider(ui, "horizon [s]", &mut s.horizon, 0.5, 100.0, &horizon_ok);
-    // One number for both axes, each in its own unit: the label names both units.
-    let units = if xq.unit == yq.unit { xq.unit.to_string() } else { format!("{}, {}", xq.unit, yq.unit) };
-    let hover = format!("recovered: {} at the horizon", tolerance_text(xq, yq, s.tol));
-    super::widgets::number_slider(
-        ui,
-        &format!("tolerance [{units}]"),
-        &mut s.tol,
-        (1e-4, 1.0),
-        true,
-        None,
-        Some(&hover),
-        &tol_ok,
-    );
+    // A tolerance per axis, each in its state's unit (one number served metres and rad/s).
+    let hover = format!("recovered: {} at the horizon", tolerance_text(xq, yq, s));
+    for (q, tol, ok) in [(xq, &mut s.x_tol, &x_tol_ok), (yq, &mut s.y_tol, &y_tol_ok)] {
+        super::widgets::number_slider(
+            ui,
+            &format!("tolerance {} [{}]", q.name, q.unit),
+            tol,
+            (1e-4, TOL_SLIDER_MAX),
+            true,
+            None,
+            Some(&hover),
+            ok,
+        );
+    }
     ui.horizontal(|ui| {
         ui.label("cells per axis");
         for n in [16, 32, 64] {

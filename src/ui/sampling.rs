@@ -13,12 +13,31 @@ use crate::dynamics::format::{fmt_complex, fmt_num};
 use crate::dynamics::{ControlMode, Error, Field, GainDesign, ObserverKind};
 use crate::lab::{Action, Session};
 
-/// The check a typed sample rate must pass (the core's own message).
+/// Why the loop `sampling` (what is measured just changed) cannot run `setup`'s controller,
+/// in the panel's words, if it cannot.
+fn measure_refusal(setup: &crate::dynamics::Setup, sampling: &crate::dynamics::LoopConfig) -> Option<String> {
+    let spec = setup.spec();
+    if sampling.observer == ObserverKind::None && sampling.measured().len() < spec.states.len() {
+        let names: Vec<&str> = sampling.measured().iter().map(|&i| spec.states[i].name).collect();
+        let which =
+            if names.is_empty() { "nothing".to_string() } else { format!("only {}", names.join(", ")) };
+        return Some(format!(
+            "measuring {which}, the controller needs an observer to estimate the rest: choose \
+             \"a Kalman estimate\" under \"the controller sees\" below"
+        ));
+    }
+    let mut candidate = setup.clone();
+    candidate.control.sampling = sampling.clone();
+    candidate.build().err().map(|e| e.to_string())
+}
+
+/// The check a typed sample rate must pass: the core's, named as the slider names it (the
+/// core's neutral spelling is the scenario key, `sample_rate`).
 fn check_rate(v: f64) -> Result<(), String> {
     if v.is_finite() && v > 0.0 && v <= 1e5 {
         Ok(())
     } else {
-        Err(Error::setting(Field::SampleRate, "in (0, 100000] Hz", v).to_string())
+        Err(format!("the sample rate must be in (0, 100000] Hz, got {}", fmt_num(v)))
     }
 }
 
@@ -67,8 +86,13 @@ pub fn sampling_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
     }
 
     ui.label("Sensors: measured states, noise σ, encoder counts per turn");
+    // Why the last tick or untick of a measured state was refused, and which: shown under its
+    // row (at the top of the panel it was out of view, and moved the panel under the pointer).
+    let refusal_id = egui::Id::unique(("measure refusal", spec.name));
+    let mut refusal: Option<(usize, String)> = ui.data(|d| d.get_temp(refusal_id)).flatten();
     for (i, q) in spec.states.iter().enumerate() {
         ui.horizontal(|ui| {
+            let before = (s.noise[i], s.counts[i]);
             let response = ui.checkbox(&mut s.measure[i], q.name);
             track(ui, &format!("measure {}", q.name), &response);
             if response.changed() {
@@ -76,7 +100,18 @@ pub fn sampling_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
                     s.noise[i] = 0.0;
                     s.counts[i] = 0;
                 }
-                changed = true;
+                match measure_refusal(setup, s) {
+                    Some(why) => {
+                        // Refused: the box and its noise stay as they were.
+                        s.measure[i] = !s.measure[i];
+                        (s.noise[i], s.counts[i]) = before;
+                        refusal = Some((i, why));
+                    }
+                    None => {
+                        refusal = None;
+                        changed = true;
+                    }
+                }
             }
             if q.unit == "rad" && s.measure[i] {
                 changed |= whole_box(ui, &format!("counts {}", q.name), &mut s.counts[i], 0, MAX_COUNTS);
@@ -84,6 +119,9 @@ pub fn sampling_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
             }
         });
         whole_box_refusal(ui, &format!("counts {}", q.name));
+        if let Some((_, why)) = refusal.as_ref().filter(|(at, _)| *at == i) {
+            ui.colored_label(ERROR_COLOR, format!("Not applied: {why}"));
+        }
         if s.measure[i] {
             let hi = 0.05 * q.slider_range().1.abs().max(q.slider_range().0.abs()).max(1e-3);
             let bound = 10.0 * q.range.max.abs().max(q.range.min.abs()).min(1e6);
@@ -113,6 +151,7 @@ pub fn sampling_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
 
     ui.horizontal_wrapped(|ui| {
         ui.label("the controller sees");
+
         let none = ui.radio_value(&mut s.observer, ObserverKind::None, "the measurement");
         track(ui, "no observer", &none);
         let kalman = ui.radio_value(&mut s.observer, ObserverKind::Kalman, "a Kalman estimate");
@@ -122,6 +161,11 @@ pub fn sampling_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
         track(ui, "continuous Kalman observer", &continuous);
         changed |= none.changed() || kalman.changed() || continuous.changed();
     });
+    // (A new choice of what the controller sees makes the last refusal history.)
+    if s.observer != setup.control.sampling.observer {
+        refusal = None;
+    }
+    ui.data_mut(|d| d.insert_temp(refusal_id, refusal));
     if s.observer != ObserverKind::None {
         // One weight for every state and one for every measurement (a scenario may hold more).
         let units = match s.observer {

@@ -159,7 +159,9 @@ impl ViewState {
         if !session.follow()
             && let Some(subject) = crate::scene::follow_target(setup.system, &setup.params, &x)
         {
-            let clip = clip_from_world * subject.extend(1.0);
+            // (In the world's frame: the scene's camera is about the scene's origin.)
+            let world_clip = session.camera().clip_from_world(rect.width() / rect.height().max(1.0));
+            let clip = world_clip * subject.extend(1.0);
             let inside = clip.w > 0.0 && (clip.truncate() / clip.w).truncate().abs().max_element() <= 1.0;
             if !inside {
                 caveats.push("out of view: turn on \"follow the subject\" (View) or reset the view".into());

@@ -85,7 +85,8 @@ pub fn number_slider_boxed(
 ) -> bool {
     let id = ui.scope_id().with(("number slider", text));
     let mut changed = false;
-    ui.horizontal(|ui| {
+    let in_row = ui.layout().is_horizontal();
+    let row = ui.horizontal(|ui| {
         // The value box first, so the boxes of a column of sliders line up.
         changed |= typed_value_shown(ui, id, value, text, check, &|v| fmt_short(v, 6), box_width);
         // The track takes what the row leaves (the panel must not grow to fit a long label:
@@ -130,10 +131,28 @@ pub fn number_slider_boxed(
         }
     });
     if let Some(refusal) = refusal(ui, id) {
-        ui.colored_label(ERROR_COLOR, refusal);
+        if in_row {
+            // In a row of other widgets (the top bar's speed), the reason floats under the
+            // slider, over what is below: in the row it wrapped the bar onto a second line.
+            egui::Area::new(id.with("refusal"))
+                .order(egui::Order::Foreground)
+                .fixed_pos(row.response.rect.left_bottom() + egui::vec2(0.0, 4.0))
+                .interactable(false)
+                .show(ui.ctx(), |ui| {
+                    egui::Frame::popup(ui.style()).show(ui, |ui| {
+                        ui.set_max_width(REFUSAL_WIDTH);
+                        ui.colored_label(ERROR_COLOR, refusal);
+                    });
+                });
+        } else {
+            ui.colored_label(ERROR_COLOR, refusal);
+        }
     }
     changed
 }
+
+/// Widest a refusal floating under a slider in a row gets [points].
+const REFUSAL_WIDTH: f32 = 320.0;
 
 /// How far a finger moves on a slider before its gesture counts as a drag along it or a swipe
 /// across it [points].
@@ -238,7 +257,7 @@ fn typed_value_shown(
                     *value = v;
                     set_refusal(ui, id, None);
                 }
-                Err(reason) => set_refusal(ui, id, Some(format!("not applied: {reason}"))),
+                Err(reason) => set_refusal(ui, id, Some(format!("Not applied: {reason}"))),
             }
         }
         typing = Typing::default();
@@ -395,13 +414,43 @@ pub fn nice_x_grid(input: egui_plot::GridInput) -> Vec<egui_plot::GridMark> {
 /// A tick's label with the decimals its step needs: one for 0.5 and 0.2 as for 0.1 (egui_plot's
 /// own formatter rounds the step's logarithm, and wrote 2.5 on a grid of halves as "2"), on
 /// either axis.
-pub fn grid_label(mark: egui_plot::GridMark, _range: &std::ops::RangeInclusive<f64>) -> String {
+///
+/// An axis whose values need more than six characters written out is labelled with powers of
+/// ten, where that is shorter, all its ticks alike ("1.5e7", "5e-4"): written out, "-10000000"
+/// and "0.000001" took the plot's margin and were read by counting zeros. (Decided on the
+/// axis's farthest value, so that the ticks of one axis read alike.)
+pub fn grid_label(mark: egui_plot::GridMark, range: &std::ops::RangeInclusive<f64>) -> String {
     // Zero is "0" at any step (a state at rest read "0.00000" on a span of microunits).
     if mark.value == 0.0 {
         return "0".to_string();
     }
-    let decimals = (-mark.step_size.abs().log10() - 1e-9).ceil().clamp(0.0, 15.0) as usize;
-    egui::emath::format_with_decimals_in_range(mark.value, decimals..=decimals)
+    let decimals = (-mark.step_size.abs().log10() - 1e-9).ceil();
+    let fixed = |v: f64| {
+        let d = decimals.clamp(0.0, 15.0) as usize;
+        egui::emath::format_with_decimals_in_range(v, d..=d)
+    };
+    // The mantissa's decimals that the step needs, at the value's own power of ten.
+    let powers = |v: f64| {
+        let digits = (decimals + v.abs().log10().floor()).clamp(0.0, 15.0) as usize;
+        trim_mantissa(&format!("{:.*e}", digits, v))
+    };
+    let reach = range.start().abs().max(range.end().abs());
+    let long = reach.is_finite() && reach > 0.0 && {
+        let (plain, short) = (fixed(reach).chars().count(), powers(reach).chars().count());
+        plain > PLAIN_CHARS && short < plain
+    };
+    if long { powers(mark.value) } else { fixed(mark.value) }
+}
+
+/// The most characters a tick's value takes written out ([`grid_label`]).
+const PLAIN_CHARS: usize = 6;
+
+/// "1.50e7" as "1.5e7", "2.0e-6" as "2e-6": the mantissa without trailing zeros.
+fn trim_mantissa(text: &str) -> String {
+    match text.split_once('e') {
+        Some((m, e)) if m.contains('.') => format!("{}e{e}", m.trim_end_matches('0').trim_end_matches('.')),
+        _ => text.to_string(),
+    }
 }
 
 /// A square-ish plot of the panel's width. On a phone the sheet scrolls by dragging: there a
@@ -414,6 +463,7 @@ pub fn panel_plot<'a>(ui: &Ui, name: &'a str, system: &str) -> egui_plot::Plot<'
         .height(ui.available_width().clamp(160.0, 300.0))
         .x_grid_spacer(nice_x_grid)
         .x_axis_formatter(grid_label)
+        .y_axis_formatter(grid_label)
         .allow_drag(!narrow)
         .allow_zoom(!narrow)
         .allow_scroll(!narrow)
@@ -476,6 +526,34 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// An axis far from zero or close to it reads in powers of ten, every tick alike, short
+    /// ("-10000000" and "0.000001" were written out); one in between, as before.
+    #[test]
+    fn far_and_tiny_axes_read_in_powers_of_ten() {
+        for (lo, hi) in [(-2e7, 1e6), (0.0, 3e-6), (0.0, 3e-5), (-3e6, 3e6)] {
+            for width in [160.0, 250.0, 1000.0] {
+                let ticks = labels((lo, hi), width);
+                assert!(!ticks.is_empty(), "{lo}..{hi}");
+                for (value, _, text) in &ticks {
+                    assert!(text == "0" || text.contains('e'), "{lo}..{hi}: {text} for {value}");
+                    assert!(text.len() <= 9, "{lo}..{hi}: {text} for {value}");
+                }
+            }
+        }
+        let text = |value: f64, step_size: f64, range: std::ops::RangeInclusive<f64>| {
+            grid_label(egui_plot::GridMark { value, step_size }, &range)
+        };
+        assert_eq!(text(-1e7, 5e6, -2e7..=1e6), "-1e7");
+        assert_eq!(text(1.5e7, 5e5, 0.0..=2e7), "1.5e7");
+        assert_eq!(text(1e-6, 1e-6, 0.0..=3e-6), "1e-6");
+        assert_eq!(text(2.5e-4, 5e-5, -4e-4..=4e-4), "2.5e-4");
+        // Six characters or fewer: as before; and where powers of ten would be longer.
+        assert_eq!(text(-10000.0, 5000.0, -2e4..=0.0), "-10000");
+        assert_eq!(text(-300000.0, 1e5, -3e5..=3e5), "-300000");
+        assert_eq!(text(0.25, 0.05, -0.6..=0.6), "0.25");
+        assert_eq!(text(100000.2, 0.2, 1e5..=1.00002e5), "100000.2");
     }
 
     #[test]
