@@ -391,6 +391,10 @@ fn input_excess_keeps_the_furthest_and_its_advice_fits_every_input_range() {
     excess.note(spec, 0.5, &[-80.0]);
     excess.note(spec, 1.0, &[70.0]);
     excess.note(spec, 1.5, &[f64::NAN]);
-    let text = excess.describe(spec, None).unwrap();
+    let text = excess.describe(spec, None, true).unwrap();
     assert!(text.contains("reached -80 V at t = 0.5 s") && text.contains("saturate |u| <= 50"), "{text}");
+    assert!(text.starts_with("the controller's V"), "{text}");
+    // In open loop no controller asked for it: the signal did.
+    let text = excess.describe(spec, None, false).unwrap();
+    assert!(text.starts_with("the open-loop V reached -80 V"), "{text}");
 }

@@ -527,6 +527,17 @@ fn the_app_says_when_the_controller_asks_beyond_the_inputs_range() {
     h.state_mut().lab.apply(Action::SetControl(Box::new(control))).unwrap();
     h.run_steps(2);
     assert!(!shows(&h, "the controller's V reached"));
+
+    // In open loop there is no controller: the signal asked for it, and the panel says so.
+    let mut h = harness(SystemKind::Robot, true);
+    let lab = &mut h.state_mut().lab;
+    let mut control = lab.session().setup().control.clone();
+    control.signals[0] = Some(lagrange_lab::dynamics::Signal { offset: 500.0, ..Default::default() });
+    lab.apply(Action::SetControl(Box::new(control))).unwrap();
+    h.run_steps(2);
+    let caveats = h.state().lab.session().caveats();
+    assert!(caveats.iter().any(|c| c.starts_with("the open-loop tau reached 500 N m")), "{caveats:?}");
+    assert!(caveats.iter().all(|c| !c.contains("controller's")), "{caveats:?}");
 }
 
 /// RK4 beyond its stability need not blow up: the drone with a platform of 0.05 g, at the

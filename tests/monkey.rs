@@ -210,6 +210,19 @@ fn check(h: &Harness<'static, App>) -> Result<(), String> {
             }
         }
     }
+    // The 3D view keeps to its place between the panels: content wider than a side panel once
+    // spread the view over the analysis panel, hiding its boxes under the picture.
+    let rects = lagrange_lab::ui::widgets::rects(&h.ctx).0;
+    if let Some((_, view)) = rects.iter().find(|(label, _)| label == "3D view") {
+        if view.left() < 0.0 || view.right() > 1280.0 {
+            return Err(format!("the 3D view {view:?} leaves the window"));
+        }
+        if let Some((label, r)) =
+            rects.iter().find(|(label, r)| label != "3D view" && view.shrink(1.0).intersects(*r))
+        {
+            return Err(format!("the 3D view {view:?} covers '{label}' at {r:?}"));
+        }
+    }
     let json: serde_json::Value =
         serde_json::from_str(&h.state().state_json(&h.ctx)).map_err(|e| e.to_string())?;
     let frame_ms = json["frame_ms"].as_f64().unwrap_or(0.0);

@@ -748,6 +748,10 @@ fn each_map_axis_has_its_own_tolerance_in_its_unit() {
     commit_text(&mut h, "tolerance x_m [m] value", Some("0"));
     assert!(h.query_by_label_contains("tolerance on x_m [m] must be a finite number > 0").is_some());
     assert_eq!(h.state().lab.session().map().settings, settings);
+    // An edit applied elsewhere makes that refusal history (it stayed beside the good value).
+    commit_text(&mut h, "tolerance omega [rad/s] value", Some("21"));
+    assert_eq!(h.state().lab.session().map().settings.y_tol, 21.0);
+    assert!(h.query_by_label_contains("tolerance on x_m").is_none(), "a refusal outlived the next edit");
 
     // Each cell against a plain run, at both tolerances of omega.
     let mut differ = 0;
@@ -970,14 +974,24 @@ fn the_sampling_panel_samples_designs_discretely_observes_and_refuses_what_it_ca
     assert!(sampling(&h).measure[2], "the last good measurement stays");
     assert_eq!(checkbox(&h, "theta1_dot"), clicked, "the box moved under the pointer");
     assert!(checkbox(&h, "theta2_dot").top() > below.top(), "the row below made room for it");
-    h.get_by_label("a Kalman estimate").click();
+    // What was meant, in one click: the untick, with the estimate it needs.
+    h.get_by_label("unmeasure theta1_dot with a Kalman estimate").click();
     h.run_steps(2);
+    assert_eq!(sampling(&h).measure, vec![true, true, false, true]);
+    assert_eq!(sampling(&h).observer, lagrange_lab::dynamics::ObserverKind::Kalman);
     assert!(h.query_by_label_contains("needs an observer").is_none(), "the refusal outlived the choice");
-    h.get_by_label("theta1_dot").click();
+    // Back to the measurement alone, with a state unmeasured: refused under the choice.
+    h.get_by_label("the measurement").click();
     h.run_steps(2);
+    assert_eq!(sampling(&h).observer, lagrange_lab::dynamics::ObserverKind::Kalman, "the choice stays");
+    let note = h.get_by_label_contains("tick the others under Sensors first");
+    assert!(text_of(&note).starts_with("Not applied: the controller sees the measurement alone"));
+    assert!(note.rect().top() >= checkbox(&h, "the measurement").bottom() - 1.0, "not under the choice");
+    assert!(h.state().lab.session().error().is_none(), "said at the top of the panel too");
     h.get_by_label("theta2_dot").click();
     h.run_steps(2);
     assert_eq!(sampling(&h).measure, vec![true, true, false, false]);
+    assert!(h.query_by_label_contains("tick the others").is_none(), "the refusal outlived the next edit");
     assert!(h.state().lab.session().error().is_none(), "{:?}", h.state().lab.session().error());
     assert!(h.query_by_label_contains("estimator poles (z)").is_some());
     assert!(h.state().lab.session().sim().estimate().is_some(), "the observer runs");
@@ -1194,6 +1208,22 @@ fn the_map_says_where_the_controller_asked_beyond_its_input_range() {
     assert!(h.query_by_label_contains(&line).is_some(), "no line '{line}'");
     assert!(h.query_by_label_contains("saturate |u| <= 50").is_some());
     assert!(h.query_by_label_contains("the input beyond its declared range").is_some(), "no legend entry");
+    // The four entries of the legend stay inside the panel, each on one line: a legend wider
+    // than the panel once widened the 3D view over the analysis panel.
+    let rects = lagrange_lab::ui::widgets::rects(&h.ctx);
+    let at = |label: &str| rects.0.iter().find(|(l, _)| l == label).map(|(_, r)| *r).unwrap();
+    let (view, portrait) = (at("3D view"), at("phase portrait"));
+    assert!(view.right() <= portrait.left(), "the view {view:?} reaches over the map {portrait:?}");
+    for entry in [
+        "recovered",
+        "fell or left the range",
+        "not settled by the horizon",
+        "the input beyond its declared range",
+    ] {
+        let r = h.get_by_label(entry).rect();
+        assert!(r.right() <= 1280.0 && r.left() >= portrait.left() - 40.0, "'{entry}' at {r:?}");
+        assert!(r.height() < 20.0, "'{entry}' broke across lines: {r:?}");
+    }
 
     let mut control = h.state().lab.session().setup().control.clone();
     control.u_max = Some(50.0);
@@ -1438,6 +1468,9 @@ fn a_refused_speed_floats_its_reason_and_moves_nothing() {
     assert!(note.top() >= fps.bottom(), "{note:?} is in the bar (fps at {fps:?})");
     assert_eq!(at(&h, "fps"), fps, "the bar changed");
     assert_eq!(at(&h, "LQR"), lqr, "the panel under the bar moved");
+    // It floats a few seconds, then uncovers what it lay over (on a phone, the bar's buttons).
+    h.run_steps(30);
+    assert!(h.query_by_label_contains("Not applied: speed").is_none(), "it stayed over the panel");
 }
 
 /// A start a hair off zero (a run that settled leaves 5e-17 rad) is no step to measure (it

@@ -468,7 +468,13 @@ fn simulate(args: &SimulateArgs, out: &mut impl Write) -> Result<(), Failure> {
     let mut excess = crate::dynamics::control::InputExcess::default();
     let cause = |excess: &mut crate::dynamics::control::InputExcess, at: &dyn crate::dynamics::Simulation| {
         excess.note(spec, at.t(), &at.input());
-        unstable.clone().or_else(|| excess.describe(spec, setup.control.u_max))
+        unstable.clone().or_else(|| {
+            excess.describe(
+                spec,
+                setup.control.u_max,
+                setup.control.mode == crate::dynamics::ControlMode::Lqr,
+            )
+        })
     };
     let mut last_copy = None;
     for t in sample_times(t_end, every) {
@@ -503,7 +509,11 @@ fn simulate(args: &SimulateArgs, out: &mut impl Write) -> Result<(), Failure> {
         sim = copy;
     }
     if failure.is_none()
-        && let Some(text) = excess.describe(spec, setup.control.u_max)
+        && let Some(text) = excess.describe(
+            spec,
+            setup.control.u_max,
+            setup.control.mode == crate::dynamics::ControlMode::Lqr,
+        )
     {
         eprintln!("warning: {text}");
     }
@@ -637,7 +647,11 @@ fn response(args: &ResponseArgs, out: &mut impl Write) -> Result<(), Failure> {
                 fmt_num(every)
             );
         }
-        if let Some(excess) = run.input_excess.describe(spec, setup.control.u_max) {
+        if let Some(excess) = run.input_excess.describe(
+            spec,
+            setup.control.u_max,
+            setup.control.mode == crate::dynamics::ControlMode::Lqr,
+        ) {
             eprintln!("warning: the {name} run: {excess}");
             v["input_beyond_range"] = json!(excess);
         }

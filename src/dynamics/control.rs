@@ -562,10 +562,11 @@ impl InputExcess {
         self.worst.is_some()
     }
 
-    /// In words, with what holds the input within its range (`u_max` the loop's saturation):
+    /// In words, with what holds the input within its range (`u_max` the saturation):
     /// "the controller's V reached 180 V at t = 0 s, beyond the [-50, 50] V declared for it;
-    /// saturate |u| <= 50 to keep it there".
-    pub fn describe(&self, spec: &SystemSpec, u_max: Option<f64>) -> Option<String> {
+    /// saturate |u| <= 50 to keep it there"; in open loop, "the open-loop tau reached …" (there
+    /// is no controller, `closed_loop` false: the signal asked for it).
+    pub fn describe(&self, spec: &SystemSpec, u_max: Option<f64>, closed_loop: bool) -> Option<String> {
         let (i, v, t) = self.worst?;
         let q = &spec.inputs[i];
         // (The saturation is symmetric: |u| <= the bound passed keeps the input there, as
@@ -581,8 +582,9 @@ impl InputExcess {
             }
             None => format!("saturate |u| <= {} to keep it there", super::format::fmt_num(bound)),
         };
+        let whose = if closed_loop { "the controller's" } else { "the open-loop" };
         Some(format!(
-            "the controller's {} reached {} {} at t = {} s, beyond the {} declared for it; {remedy}",
+            "{whose} {} reached {} {} at t = {} s, beyond the {} declared for it; {remedy}",
             q.name,
             super::format::fmt_short(v, 4),
             q.unit,

@@ -796,7 +796,11 @@ impl Session {
 
     /// The controller's input beyond its declared range since the last change, in words.
     fn input_excess_text(&self) -> Option<String> {
-        self.input_excess.describe(self.setup.spec(), self.setup.control.u_max)
+        self.input_excess.describe(
+            self.setup.spec(),
+            self.setup.control.u_max,
+            self.setup.control.mode == ControlMode::Lqr,
+        )
     }
 
     /// Why a run that broke down did: an unstable loop, else an input beyond its range (the

@@ -129,16 +129,36 @@ fn axis_label(q: &Quantity) -> String {
 
 /// A legend line of what the colours mean (`beyond`: and the mark of a cell whose input went
 /// beyond its declared range, where the map has one).
+/// The side of a legend's swatch [points].
+const SWATCH: f32 = 12.0;
+
 pub fn legend_ui(ui: &mut Ui, beyond: bool) {
-    // Each entry, its mark and its words, is one piece that goes to the next line whole
-    // ("not settled by the horizon" broke after "by" at 1280 points).
+    // Each entry, its mark and its words, goes to the next line whole where the line has no
+    // room left for it ("not settled by the horizon" broke after "by" at 1280 points). (Its
+    // words never wrap, so it is measured first: a row of them that ran on past the panel
+    // widened the panel's content, and the 3D view beside it spread over the map.)
     let entry = |ui: &mut Ui, text: &str, mark: &dyn Fn(&egui::Painter, egui::Rect)| {
-        ui.horizontal(|ui| {
-            ui.spacing_mut().item_spacing.x = 4.0;
-            let (rect, _) = ui.allocate_exact_size(egui::vec2(12.0, 12.0), egui::Sense::hover());
-            mark(ui.painter(), rect);
-            ui.add(egui::Label::new(RichText::new(text).small()).wrap_mode(egui::TextWrapMode::Extend));
-        });
+        let text = RichText::new(text).small();
+        let galley = egui::WidgetText::from(text.clone()).into_galley(
+            ui,
+            Some(egui::TextWrapMode::Extend),
+            f32::INFINITY,
+            egui::TextStyle::Small,
+        );
+        let width = SWATCH + ui.spacing().item_spacing.x + galley.size().x;
+        let row_start = ui.cursor().min.x <= ui.max_rect().min.x + 0.5;
+        if !row_start && ui.available_size_before_wrap().x < width {
+            ui.end_row();
+        }
+        let (rect, _) = ui.allocate_exact_size(egui::vec2(SWATCH, SWATCH), egui::Sense::hover());
+        mark(ui.painter(), rect);
+        // (Wider than a whole row, on a very narrow panel: then it wraps after all.)
+        let wrap = if width <= ui.max_rect().width() {
+            egui::TextWrapMode::Extend
+        } else {
+            egui::TextWrapMode::Wrap
+        };
+        ui.add(egui::Label::new(text).wrap_mode(wrap));
     };
     ui.horizontal_wrapped(|ui| {
         for outcome in [Outcome::Recovered, Outcome::Fell, Outcome::NotSettled] {

@@ -13,23 +13,45 @@ use crate::dynamics::format::{fmt_complex, fmt_num};
 use crate::dynamics::{ControlMode, Error, Field, GainDesign, ObserverKind};
 use crate::lab::{Action, Session};
 
-/// Why the loop `sampling` (what is measured just changed) cannot run `setup`'s controller,
-/// in the panel's words, if it cannot.
-fn measure_refusal(setup: &crate::dynamics::Setup, sampling: &crate::dynamics::LoopConfig) -> Option<String> {
+/// Why the loop `sampling` cannot run `setup`'s controller, in the panel's words, if it cannot:
+/// `observer_chosen` where the choice of what the controller sees just changed, else what is
+/// measured. With the second, whether a Kalman estimate would make it run.
+fn loop_refusal(
+    setup: &crate::dynamics::Setup,
+    sampling: &crate::dynamics::LoopConfig,
+    observer_chosen: bool,
+) -> Option<(String, bool)> {
     let spec = setup.spec();
     if sampling.observer == ObserverKind::None && sampling.measured().len() < spec.states.len() {
         let names: Vec<&str> = sampling.measured().iter().map(|&i| spec.states[i].name).collect();
         let which =
             if names.is_empty() { "nothing".to_string() } else { format!("only {}", names.join(", ")) };
-        return Some(format!(
-            "measuring {which}, the controller needs an observer to estimate the rest: choose \
-             \"a Kalman estimate\" under \"the controller sees\" below"
-        ));
+        return Some(if observer_chosen {
+            (
+                format!(
+                    "the controller sees the measurement alone only where every state is measured (now \
+                     {which}): tick the others under Sensors first, or keep an estimate"
+                ),
+                false,
+            )
+        } else {
+            (
+                format!(
+                    "measuring {which}, the controller needs an observer to estimate the rest: choose \
+                     \"a Kalman estimate\" under \"the controller sees\" below"
+                ),
+                true,
+            )
+        });
     }
     let mut candidate = setup.clone();
     candidate.control.sampling = sampling.clone();
-    candidate.build().err().map(|e| e.to_string())
+    candidate.build().err().map(|e| (e.to_string(), false))
 }
+
+/// Where a refusal of the choice of what the controller sees is shown (the others are under the
+/// row of their state).
+const OBSERVER_ROW: usize = usize::MAX;
 
 /// The check a typed sample rate must pass: the core's, named as the slider names it (the
 /// core's neutral spelling is the scenario key, `sample_rate`).
@@ -86,10 +108,12 @@ pub fn sampling_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
     }
 
     ui.label("Sensors: measured states, noise σ, encoder counts per turn");
-    // Why the last tick or untick of a measured state was refused, and which: shown under its
-    // row (at the top of the panel it was out of view, and moved the panel under the pointer).
+    // Why the last tick or untick of a measured state was refused, and which (or the choice of
+    // what the controller sees, `OBSERVER_ROW`): shown under its row (at the top of the panel it
+    // was out of view, and moved the panel under the pointer). With whether a Kalman estimate
+    // would take the untick.
     let refusal_id = egui::Id::unique(("measure refusal", spec.name));
-    let mut refusal: Option<(usize, String)> = ui.data(|d| d.get_temp(refusal_id)).flatten();
+    let mut refusal: Option<(usize, String, bool)> = ui.data(|d| d.get_temp(refusal_id)).flatten();
     for (i, q) in spec.states.iter().enumerate() {
         ui.horizontal(|ui| {
             let before = (s.noise[i], s.counts[i]);
@@ -100,12 +124,12 @@ pub fn sampling_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
                     s.noise[i] = 0.0;
                     s.counts[i] = 0;
                 }
-                match measure_refusal(setup, s) {
-                    Some(why) => {
+                match loop_refusal(setup, s, false) {
+                    Some((why, kalman_would)) => {
                         // Refused: the box and its noise stay as they were.
                         s.measure[i] = !s.measure[i];
                         (s.noise[i], s.counts[i]) = before;
-                        refusal = Some((i, why));
+                        refusal = Some((i, why, kalman_would && s.measure[i]));
                     }
                     None => {
                         refusal = None;
@@ -119,8 +143,25 @@ pub fn sampling_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
             }
         });
         whole_box_refusal(ui, &format!("counts {}", q.name));
-        if let Some((_, why)) = refusal.as_ref().filter(|(at, _)| *at == i) {
+        if let Some((_, why, kalman_would)) = refusal.clone().filter(|(at, _, _)| *at == i) {
             ui.colored_label(ERROR_COLOR, format!("Not applied: {why}"));
+            // What was meant, in one click: the untick with the estimate it needs.
+            if kalman_would
+                && super::widgets::button(ui, &format!("unmeasure {} with a Kalman estimate", q.name))
+                    .clicked()
+            {
+                let mut wanted = s.clone();
+                (wanted.measure[i], wanted.noise[i], wanted.counts[i]) = (false, 0.0, 0);
+                wanted.observer = ObserverKind::Kalman;
+                match loop_refusal(setup, &wanted, false) {
+                    Some((why, _)) => refusal = Some((i, why, false)),
+                    None => {
+                        *s = wanted;
+                        refusal = None;
+                        changed = true;
+                    }
+                }
+            }
         }
         if s.measure[i] {
             let hi = 0.05 * q.slider_range().1.abs().max(q.slider_range().0.abs()).max(1e-3);
@@ -159,11 +200,20 @@ pub fn sampling_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
         let continuous =
             ui.radio_value(&mut s.observer, ObserverKind::KalmanContinuous, "a continuous Kalman estimate");
         track(ui, "continuous Kalman observer", &continuous);
-        changed |= none.changed() || kalman.changed() || continuous.changed();
+        if none.changed() || kalman.changed() || continuous.changed() {
+            // (A new choice makes the last refusal history, or is refused itself.)
+            refusal = None;
+            match loop_refusal(setup, s, true) {
+                Some((why, _)) => {
+                    s.observer = setup.control.sampling.observer;
+                    refusal = Some((OBSERVER_ROW, why, false));
+                }
+                None => changed = true,
+            }
+        }
     });
-    // (A new choice of what the controller sees makes the last refusal history.)
-    if s.observer != setup.control.sampling.observer {
-        refusal = None;
+    if let Some((_, why, _)) = refusal.as_ref().filter(|(at, _, _)| *at == OBSERVER_ROW) {
+        ui.colored_label(ERROR_COLOR, format!("Not applied: {why}"));
     }
     ui.data_mut(|d| d.insert_temp(refusal_id, refusal));
     if s.observer != ObserverKind::None {

@@ -116,6 +116,7 @@ pub fn number_slider_boxed(
         if response.changed() && !swiped {
             changed = true;
             set_refusal(ui, id, None);
+            applied(ui);
         }
         if let Some(default) = reset_to {
             let at_default = (*value - default).abs() <= 1e-12 * default.abs().max(1e-300);
@@ -127,13 +128,21 @@ pub fn number_slider_boxed(
                 *value = default;
                 changed = true;
                 set_refusal(ui, id, None);
+                applied(ui);
             }
         }
     });
-    if let Some(refusal) = refusal(ui, id) {
-        if in_row {
+    if let Some((refusal, since)) = refusal_since(ui, id) {
+        let shown_for = ui.input(|i| i.time) - since;
+        if in_row && shown_for > FLOATING_SECONDS {
+            // Long enough: it covered what is under it (on a phone, the bar's buttons).
+        } else if in_row {
             // In a row of other widgets (the top bar's speed), the reason floats under the
-            // slider, over what is below: in the row it wrapped the bar onto a second line.
+            // slider, over what is below, for a few seconds: in the row it wrapped the bar onto
+            // a second line.
+            ui.ctx().request_repaint_after(std::time::Duration::from_secs_f64(
+                (FLOATING_SECONDS - shown_for).max(0.0),
+            ));
             egui::Area::new(id.with("refusal"))
                 .order(egui::Order::Foreground)
                 .fixed_pos(row.response.rect.left_bottom() + egui::vec2(0.0, 4.0))
@@ -150,6 +159,9 @@ pub fn number_slider_boxed(
     }
     changed
 }
+
+/// How long a refusal floats under a slider in a row [s].
+const FLOATING_SECONDS: f64 = 6.0;
 
 /// Widest a refusal floating under a slider in a row gets [points].
 const REFUSAL_WIDTH: f32 = 320.0;
@@ -211,12 +223,40 @@ struct Typing {
     shown: String,
 }
 
+/// How many edits the boxes and sliders have applied: a refusal is shown until the next one,
+/// of any box (a refusal beside a box that an edit elsewhere has left behind reads as current).
+fn edits_id() -> Id {
+    Id::unique("lagrange-lab edits applied")
+}
+
+fn edits(ui: &Ui) -> u64 {
+    ui.data(|d| d.get_temp::<u64>(edits_id())).unwrap_or(0)
+}
+
+/// Notes an edit applied by a box or a slider: the refusals shown so far are history.
+fn applied(ui: &Ui) {
+    ui.data_mut(|d| *d.get_temp_mut_or_default::<u64>(edits_id()) += 1);
+}
+
+/// A box's refusal: its text, the count of edits applied then, and when it was made [s of
+/// egui's clock].
+type Refusal = Option<(String, u64, f64)>;
+
+fn refusal_since(ui: &Ui, id: Id) -> Option<(String, f64)> {
+    let now = edits(ui);
+    ui.data(|d| d.get_temp::<Refusal>(id.with("refusal")))
+        .flatten()
+        .filter(|(_, at, _)| *at == now)
+        .map(|(text, _, since)| (text, since))
+}
+
 fn refusal(ui: &Ui, id: Id) -> Option<String> {
-    ui.data(|d| d.get_temp::<Option<String>>(id.with("refusal"))).flatten()
+    refusal_since(ui, id).map(|(text, _)| text)
 }
 
 fn set_refusal(ui: &Ui, id: Id, refusal: Option<String>) {
-    ui.data_mut(|d| d.insert_temp(id.with("refusal"), refusal));
+    let (at, time) = (edits(ui), ui.input(|i| i.time));
+    ui.data_mut(|d| d.insert_temp::<Refusal>(id.with("refusal"), refusal.map(|r| (r, at, time))));
 }
 
 /// The value box: shows the value with `show`, in a box `width` points wide; typed text is
@@ -256,6 +296,9 @@ fn typed_value_shown(
                     changed = v != *value;
                     *value = v;
                     set_refusal(ui, id, None);
+                    if changed {
+                        applied(ui);
+                    }
                 }
                 Err(reason) => set_refusal(ui, id, Some(format!("Not applied: {reason}"))),
             }
