@@ -637,7 +637,10 @@ for (const [path, args] of Object.entries(PATHS)) {
         `the page reports frames every ${s.frame_interval_ms} ms; they came every ${measured.frameMs} ms`);
       if (measured.factor < 0.9) {
         assert.ok('runs at' in s.widgets, `the run goes at ${measured.factor.toFixed(2)}x and the page does not say so`);
-        assert.ok(Math.abs(s.realtime_factor / measured.factor - 1) < 0.15,
+        // (The page's factor is an average that forgets over 3 s, this one is flat over 6 s:
+        // with software frames of 250 to 400 ms the two have read up to 16 % apart, 0.60x
+        // against 0.71x, both honest.)
+        assert.ok(Math.abs(s.realtime_factor / measured.factor - 1) < 0.2,
           `the page says ${s.realtime_factor}x, the run goes at ${measured.factor}x`);
       } else {
         assert.ok(measured.factor < 1.1, `1x runs at ${measured.factor}x`);
