@@ -192,7 +192,6 @@ pub fn sampling_ui(session: &Session, ui: &mut Ui, actions: &mut Vec<Action>) {
 
     ui.horizontal_wrapped(|ui| {
         ui.label("the controller sees");
-
         let none = ui.radio_value(&mut s.observer, ObserverKind::None, "the measurement");
         track(ui, "no observer", &none);
         let kalman = ui.radio_value(&mut s.observer, ObserverKind::Kalman, "a Kalman estimate");
